@@ -1,0 +1,106 @@
+"""The ``crackscale`` command line: argparse subcommands over the library functions.
+
+Each subcommand lives in its own module ``compare/_cmd_<name>.py`` that defines
+
+- ``HELP``: one line for the subcommand list,
+- ``DESCRIPTION``: the longer ``--help`` text,
+- ``add_arguments(parser)``: its options,
+- ``run(args) -> int``: parse-free work; it calls library functions and returns the
+  exit status.
+
+Modules import the heavy libraries inside ``run`` so that ``--help`` stays fast. No
+physics or image logic lives here. Errors a user can fix (bad parameters, unreadable
+files) are raised by the libraries as ``ValueError`` or ``OSError``; they are printed
+as one ``error: ...`` line on stderr with exit status 2, or as a traceback with
+``--debug``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import sys
+
+# Order is the order shown in ``crackscale --help``.
+SUBCOMMANDS = ("analyze", "simulate", "render", "collapse", "sweep", "reproduce")
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse parser whose usage errors are one line and exit with status 2."""
+
+    def error(self, message: str):  # noqa: D102 - argparse API
+        self.exit(EXIT_USAGE, f"error: {message} (see '{self.prog} --help')\n")
+
+
+def _command_modules():
+    for name in SUBCOMMANDS:
+        module_name = f"compare._cmd_{name}"
+        if importlib.util.find_spec(module_name) is None:
+            continue  # subcommand not built yet
+        yield name, importlib.import_module(module_name)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="crackscale",
+        description=(
+            "Crack networks in drying shrinkable granular packings (Cho & Datta, "
+            "PRL 2019): analyse micrographs, simulate drying, collapse both on the "
+            "scaling law N ~ delta_hat^(2/3) Phi^-(2m/3+2/9) H_eff^(4/3)."
+        ),
+    )
+    parser.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, module in _command_modules():
+        p = sub.add_parser(
+            name,
+            help=module.HELP,
+            description=getattr(module, "DESCRIPTION", module.HELP),
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                       help="show full tracebacks on errors")
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``crackscale`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return int(args._run(args) or EXIT_OK)
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as exc:
+        if args.debug:
+            raise
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+    except Exception as exc:  # a bug, not bad input: say so, still on one line
+        if args.debug:
+            raise
+        print(f"error: internal {type(exc).__name__}: {_one_line(exc)} (rerun with --debug)",
+              file=sys.stderr)
+        return EXIT_FAILURE
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc) or type(exc).__name__
+    if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in text:
+        text = f"{text}: {exc.filename}"
+    return " ".join(text.split())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""Initial packings: ordered triangular-lattice disks (and, in ``_disordered``, random ones).
+
+All lengths are in reduced units of the wet bead radius ``R_wet`` (model.md section 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads"]
+
+# Sites are kept when |r| <= R + _SITE_TOL (in lattice spacings), so that sites lying
+# exactly on the circle (there are many on a triangular lattice) are included
+# deterministically despite round-off.
+_SITE_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Packing:
+    """Bead centres, radii and the initial capillary-bond graph.
+
+    Attributes
+    ----------
+    positions : (M, 2) ndarray of float64
+        Bead centres [R_wet].
+    radii : (M,) ndarray of float64
+        Wet bead radii [R_wet]; 1 for a monodisperse packing.
+    bonds : (B, 2) ndarray of int64
+        Bonded pairs ``(i, j)`` with ``i < j``, sorted lexicographically.
+    """
+
+    positions: np.ndarray
+    radii: np.ndarray
+    bonds: np.ndarray
+
+    @property
+    def n_beads(self) -> int:
+        return int(self.positions.shape[0])
+
+
+def _lattice_sites(disk_radius: float) -> np.ndarray:
+    """Triangular-lattice sites (unit spacing) within ``disk_radius`` of a site."""
+    n = int(np.ceil(disk_radius)) + 1
+    i, j = np.meshgrid(np.arange(-2 * n, 2 * n + 1), np.arange(-2 * n, 2 * n + 1), indexing="ij")
+    x = i + 0.5 * j
+    y = j * (np.sqrt(3.0) / 2.0)
+    keep = np.hypot(x, y) <= disk_radius + _SITE_TOL
+    sites = np.column_stack([x[keep], y[keep]])
+    # Deterministic order: by row (y), then x.
+    order = np.lexsort((sites[:, 0], sites[:, 1]))
+    return sites[order]
+
+
+def _sorted_pairs(pairs: np.ndarray) -> np.ndarray:
+    pairs = np.sort(np.asarray(pairs, dtype=np.int64).reshape(-1, 2), axis=1)
+    order = np.lexsort((pairs[:, 1], pairs[:, 0]))
+    return np.ascontiguousarray(pairs[order])
+
+
+def lattice_disk(disk_radius: float, *, delta_hat: float) -> Packing:
+    """Ordered triangular-lattice disk of equal beads, centred on a site.
+
+    Parameters
+    ----------
+    disk_radius : float
+        Disk radius [lattice spacings]; sites with ``|r| <= disk_radius`` are kept.
+        Radii 5, 13 and 15 give the paper's 91, 613 and 823 beads.
+    delta_hat : float
+        Wet compression ``delta_wet / R_wet``. Neighbours start at centre distance
+        ``b = 2 - delta_hat`` (model.md section 6, a choice), so the packing starts at
+        the bonded force balance and force-free.
+
+    Returns
+    -------
+    Packing
+        Bonds join every nearest-neighbour pair.
+
+    Examples
+    --------
+    >>> p = lattice_disk(5, delta_hat=0.1)
+    >>> p.n_beads, len(p.bonds)
+    (91, 240)
+    """
+    if not np.isfinite(disk_radius) or disk_radius < 0:
+        raise ValueError(f"disk_radius must be a finite number >= 0, got {disk_radius!r}")
+    sites = _lattice_sites(float(disk_radius))
+    if len(sites) > 1:
+        pairs = cKDTree(sites).query_pairs(1.0 + 1e-6, output_type="ndarray")
+    else:
+        pairs = np.empty((0, 2), dtype=np.int64)
+    spacing = 2.0 - float(delta_hat)
+    return Packing(
+        positions=np.ascontiguousarray(sites * spacing),
+        radii=np.ones(len(sites)),
+        bonds=_sorted_pairs(pairs),
+    )
+
+
+def lattice_disk_radius_for_beads(beads: int) -> float:
+    """Disk radius [lattice spacings] whose lattice disk has the bead count nearest ``beads``.
+
+    Ties go to the smaller disk. ``beads = 1`` gives radius 0 (a single bead).
+    """
+    beads = int(beads)
+    if beads < 1:
+        raise ValueError(f"beads must be >= 1, got {beads}")
+    # Bead counts change only at the distinct site distances from the centre.
+    r_max = np.sqrt(beads / (np.pi * 2 / np.sqrt(3.0))) + 3.0
+    sites = _lattice_sites(r_max)
+    distances = np.unique(np.round(np.hypot(sites[:, 0], sites[:, 1]), 9))
+    counts = np.searchsorted(np.sort(np.hypot(sites[:, 0], sites[:, 1])), distances + _SITE_TOL, side="right")
+    best = int(np.argmin(np.abs(counts - beads)))
+    return float(distances[best])
