@@ -1,3 +1,31 @@
-"""compare: run tables from images and simulations, the scaling-law collapse, figures, the CLI."""
+"""compare: run tables from images and simulations, the scaling-law collapse, figures, the CLI.
 
-__all__: list[str] = []
+Public names (imported on first use, so that the command line starts fast)::
+
+    fit = compare.collapse(table, *, m=9/4)   # -> CollapseFit
+    compare.read_table(path); compare.write_table(df, path)
+    compare.experiment_rows(analyses, metadata); compare.simulation_row(result)
+    compare.match_experiment(row)
+"""
+
+import importlib
+
+_EXPORTS = {
+    "collapse": "compare.fit", "CollapseFit": "compare.fit",
+    "read_table": "compare.tables", "write_table": "compare.tables",
+    "read_tables": "compare.tables", "experiment_rows": "compare.tables",
+    "simulation_row": "compare.tables", "aggregate_seeds": "compare.tables",
+    "match_experiment": "compare.matching", "sample_matches": "compare.matching",
+}
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'compare' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + __all__)

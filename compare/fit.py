@@ -1,0 +1,440 @@
+"""The scaling-law collapse (paper eq. 5; model.md §7) fitted to a run table.
+
+Model, in log space (natural logarithms)::
+
+    ln N = ln C + a ln(delta_hat) + b ln(Phi) + c ln(H_eff) + e
+
+with theory exponents ``a = 2/3``, ``b = -(2m/3 + 2/9)``, ``c = 4/3``.
+
+Weights. Row ``i`` has log-space variance ``s_i**2 = (N_err_i/N_i)**2 + tau**2``. The
+first term is the stated uncertainty of ``N`` (zero where ``N_err`` is missing); the
+second, ``tau``, is a scatter common to all rows (finite-size noise, model error) that
+the fit estimates so that the reduced chi-square is one (Paule-Mandel). Without any
+``N_err`` this is ordinary least squares; with errors that explain the scatter,
+``tau = 0`` and it is plain weighted least squares. Confidence intervals use Student's
+t with ``n - p`` degrees of freedom.
+
+Collapse quality. ``r2`` is the coefficient of determination of ``ln N`` about the
+fixed-exponent collapse line, unweighted:
+``r2 = 1 - sum((ln N - ln N_fit)**2) / sum((ln N - mean(ln N))**2)``. It is the fraction
+of the spread of ``ln N`` over the table that the collapse variable (theory exponents,
+fitted ``C``) explains; 1 is a perfect collapse, and it can be negative when the law
+does worse than a constant. The paper's 0.98 is for its own regression, whose
+definition it does not give.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from scipy import optimize, stats
+
+#: Order of the exponents everywhere (design-matrix columns after the intercept).
+VARIABLES = ("delta_hat", "Phi", "H_eff")
+
+#: The paper's fitted prefactor and its coefficient of determination (own definition of N).
+PAPER_C = 3.39
+PAPER_R2 = 0.98
+
+#: How ``C`` is defined here (for reports and figure legends).
+C_DEFINITION = ("N = C * delta_hat^(2/3) * Phi^-(2m/3+2/9) * H_eff^(4/3), with N = N_u = "
+                "12 M^2/u^2 for simulations and N from the crack length for images; "
+                "C from a log-space least-squares fit")
+
+
+def theory_exponents(m: float = 9 / 4) -> dict[str, float]:
+    """The eq. 5 exponents for stiffening exponent ``m``: ``{delta_hat, Phi, H_eff}``."""
+    return {"delta_hat": 2.0 / 3.0, "Phi": -(2.0 * m / 3.0 + 2.0 / 9.0), "H_eff": 4.0 / 3.0}
+
+
+def collapse_variable(table: pd.DataFrame, *, m: float = 9 / 4) -> np.ndarray:
+    """``x = delta_hat**(2/3) * Phi**(-(2m/3+2/9)) * H_eff**(4/3)`` per row, shape (n,)."""
+    th = theory_exponents(m)
+    return np.exp(sum(th[v] * np.log(table[v].to_numpy(float)) for v in VARIABLES))
+
+
+# ----------------------------------------------------------------------------- input
+
+def _check_positive(table: pd.DataFrame, cols) -> None:
+    for col in cols:
+        if col not in table.columns:
+            raise ValueError(f"table lacks the column {col!r} needed for the collapse")
+        vals = pd.to_numeric(table[col], errors="coerce").to_numpy(float)
+        bad = ~(np.isfinite(vals) & (vals > 0))
+        if bad.any():
+            labels = (table["label"].astype(str) if "label" in table else
+                      pd.Series(table.index.astype(str), index=table.index))
+            which = ", ".join(labels[bad].iloc[:3])
+            more = f" and {bad.sum() - 3} more" if bad.sum() > 3 else ""
+            raise ValueError(f"column {col!r} must be finite and positive; "
+                             f"{bad.sum()} row(s) are not ({which}{more})")
+
+
+def _log_sigma(table: pd.DataFrame) -> np.ndarray:
+    """Stated log-space uncertainty of N per row (0 where unknown)."""
+    if "N_err" not in table.columns:
+        return np.zeros(len(table))
+    err = pd.to_numeric(table["N_err"], errors="coerce").to_numpy(float)
+    if np.any(err[np.isfinite(err)] < 0):
+        raise ValueError("column 'N_err' has negative values")
+    err = np.where(np.isfinite(err), err, 0.0)
+    return err / table["N"].to_numpy(float)
+
+
+# ----------------------------------------------------------------------------- solver
+
+@dataclass(frozen=True)
+class _LinFit:
+    beta: np.ndarray        # (p,)
+    cov: np.ndarray         # (p, p)
+    dof: int
+    tau: float              # common log-space scatter added to the stated errors
+    sigma: np.ndarray       # (n,) total log-space sigma used as weights (nan for OLS)
+
+
+def _wls(X: np.ndarray, y: np.ndarray, s_meas: np.ndarray) -> _LinFit:
+    """Least squares of ``y`` on ``X`` with variances ``s_meas**2 + tau**2``, tau fitted."""
+    n, p = X.shape
+    dof = n - p
+    if np.linalg.matrix_rank(X) < p:
+        raise ValueError("the table does not vary enough to fit these exponents "
+                         "(design matrix is rank deficient)")
+
+    def solve(w):
+        sw = np.sqrt(w)
+        beta, *_ = np.linalg.lstsq(X * sw[:, None], y * sw, rcond=None)
+        return beta
+
+    def chi2(tau2):
+        w = 1.0 / (s_meas**2 + tau2)
+        r = y - X @ solve(w)
+        return float(np.sum(w * r**2))
+
+    if not np.any(s_meas > 0):  # no stated errors: ordinary least squares
+        beta = solve(np.ones(n))
+        rss = float(np.sum((y - X @ beta) ** 2))
+        s2 = rss / dof if dof > 0 else np.nan
+        cov = s2 * np.linalg.inv(X.T @ X)
+        return _LinFit(beta, cov, dof, math.sqrt(s2) if dof > 0 else np.nan, np.full(n, np.nan))
+
+    if dof <= 0:
+        tau2 = 0.0 if np.all(s_meas > 0) else 1e-300
+    elif np.all(s_meas > 0) and chi2(0.0) <= dof:
+        tau2 = 0.0  # stated errors already explain the scatter
+    else:
+        hi = max(float(np.var(y)), 1e-12)
+        while chi2(hi) > dof:
+            hi *= 10.0
+        f = lambda t: chi2(t) - dof  # noqa: E731 - one-liner for brentq
+        lo = 1e-300
+        tau2 = lo if f(lo) <= 0 else optimize.brentq(f, lo, hi, xtol=1e-14 * hi, rtol=1e-12)
+    w = 1.0 / (s_meas**2 + tau2)
+    beta = solve(w)
+    cov = np.linalg.inv(X.T @ (X * w[:, None]))
+    return _LinFit(beta, cov, dof, math.sqrt(tau2), 1.0 / np.sqrt(w))
+
+
+def _t(level: float, dof: int) -> float:
+    return float(stats.t.ppf(0.5 + level / 2.0, dof)) if dof > 0 else math.inf
+
+
+# ----------------------------------------------------------------------------- results
+
+@dataclass(frozen=True)
+class Exponent:
+    """A fitted exponent: value, confidence interval (analytic and bootstrap), theory."""
+
+    name: str
+    value: float
+    ci: tuple[float, float]
+    ci_analytic: tuple[float, float]
+    theory: float
+    free: bool = True
+
+    def to_dict(self) -> dict:
+        return {"value": self.value, "ci": list(self.ci),
+                "ci_analytic": list(self.ci_analytic), "theory": self.theory,
+                "free": self.free}
+
+
+@dataclass(frozen=True)
+class CollapseFit:
+    """Result of :func:`collapse`.
+
+    Attributes
+    ----------
+    C : float
+        Prefactor for the theory exponents (definition: :data:`C_DEFINITION`).
+    C_ci : (float, float)
+        Its confidence interval (``level``, Student t, from the log-space fit).
+    r2 : float
+        Coefficient of determination of ``ln N`` about the collapse line (module doc).
+    n_points : int
+        Rows fitted.
+    m : float
+        Stiffening exponent used for the theory.
+    theory : dict
+        Theory exponents ``{delta_hat, Phi, H_eff}``.
+    exponents : dict of Exponent
+        Free fit; ``ci`` is the bootstrap percentile interval where it could be computed
+        (otherwise the analytic one). An exponent whose variable does not vary in the
+        table is held at theory (``free=False``).
+    C_free : float
+        Prefactor of the free fit.
+    m_free : Exponent
+        ``m`` implied by the free ``Phi`` exponent, ``m = -(3/2)(b + 2/9)``.
+    r2_free : float
+        Coefficient of determination of the free fit.
+    tau : float
+        Common log-space scatter added to the stated errors (fixed-exponent fit).
+    residuals : pandas.Series
+        ``ln N - ln(C x)`` per row, indexed like the input table.
+    table : pandas.DataFrame
+        The rows fitted, with columns ``x`` (collapse variable) and ``residual`` added.
+    level : float
+        Confidence level of all intervals.
+    n_boot : int
+        Bootstrap resamples used for the free-fit intervals (0: analytic only).
+    """
+
+    C: float
+    C_ci: tuple[float, float]
+    r2: float
+    n_points: int
+    m: float
+    theory: dict
+    exponents: dict
+    C_free: float
+    m_free: Exponent
+    r2_free: float
+    tau: float
+    residuals: pd.Series = field(repr=False)
+    table: pd.DataFrame = field(repr=False)
+    level: float = 0.95
+    n_boot: int = 0
+
+    def predict(self, table: pd.DataFrame) -> np.ndarray:
+        """``C * x`` for the rows of ``table`` (theory exponents), shape (n,)."""
+        return self.C * collapse_variable(table, m=self.m)
+
+    def to_dict(self) -> dict:
+        """The architecture.md ``collapse`` keys, plus detail keys after them."""
+        return {
+            "C": self.C, "r2": self.r2, "n_points": self.n_points,
+            "exponents": {k: e.to_dict() for k, e in self.exponents.items()},
+            "theory": dict(self.theory),
+            "C_ci": list(self.C_ci), "m": self.m, "level": self.level,
+            "C_free": self.C_free, "m_free": self.m_free.to_dict(), "r2_free": self.r2_free,
+            "tau": self.tau, "n_boot": self.n_boot, "C_definition": C_DEFINITION,
+            "paper": {"C": PAPER_C, "r2": PAPER_R2},
+            "residuals": [{"label": str(lab), "residual": float(r)} for lab, r in
+                          zip(self.table.get("label", self.table.index), self.residuals)],
+        }
+
+    def plot(self, ax=None, **kwargs):
+        """Draw the collapse on ``ax`` (new figure if None); returns the axes.
+
+        Keyword arguments go to :func:`compare.figures.plot_collapse`.
+        """
+        from compare.figures import plot_collapse
+
+        return plot_collapse(self.table, self, ax=ax, **kwargs)
+
+    def _repr_png_(self):
+        import io
+
+        import matplotlib.pyplot as plt
+
+        ax = self.plot()
+        buf = io.BytesIO()
+        ax.figure.savefig(buf, format="png", dpi=100)
+        plt.close(ax.figure)
+        return buf.getvalue()
+
+
+def _r2(y, yhat) -> float:
+    ss_tot = float(np.sum((y - y.mean()) ** 2))
+    ss_res = float(np.sum((y - yhat) ** 2))
+    if ss_tot == 0.0:
+        return 1.0 if ss_res == 0.0 else -math.inf
+    return 1.0 - ss_res / ss_tot
+
+
+def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
+             n_boot: int = 2000, seed: int = 0) -> CollapseFit:
+    """Fit the scaling law to a run table.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Run-table rows (columns ``Phi``, ``delta_hat``, ``H_eff``, ``N``, optional
+        ``N_err``, ``m``, ``label``). All four values must be finite and positive.
+    m : float, default 9/4
+        Stiffening exponent of the theory's ``Phi`` exponent ``-(2m/3 + 2/9)``. A table
+        ``m`` column, where present, must agree.
+    level : float, default 0.95
+        Confidence level of the intervals.
+    n_boot : int, default 2000
+        Bootstrap resamples (rows with replacement) for the free-fit intervals; 0 gives
+        analytic intervals only.
+    seed : int, default 0
+        Seed of the bootstrap's ``numpy.random.default_rng``.
+
+    Returns
+    -------
+    CollapseFit
+
+    Raises
+    ------
+    ValueError
+        Missing columns, non-positive or NaN values, negative ``N_err``, a conflicting
+        ``m``, or fewer rows than parameters (1 for ``C``; 1 + number of varying
+        variables for the free fit).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> t = pd.DataFrame({"Phi": [2, 4, 8, 2], "delta_hat": [0.1, 0.1, 0.1, 0.05],
+    ...                   "H_eff": [20, 20, 50, 20]})
+    >>> t["N"] = 3.0 * t.delta_hat**(2/3) * t.Phi**(-(1.5 + 2/9)) * t.H_eff**(4/3)
+    >>> round(collapse(t, n_boot=0).C, 6)
+    3.0
+    """
+    if not isinstance(table, pd.DataFrame):
+        raise ValueError(f"collapse needs a pandas DataFrame, got {type(table).__name__}")
+    if not (0.0 < level < 1.0):
+        raise ValueError(f"level must lie in (0, 1), got {level}")
+    if not (math.isfinite(m) and m > 0):
+        raise ValueError(f"m must be finite and positive, got {m}")
+    _check_positive(table, ("N", *VARIABLES))
+    if len(table) < 1:
+        raise ValueError("the table has no rows to fit")
+    if "m" in table.columns:
+        tm = pd.to_numeric(table["m"], errors="coerce").to_numpy(float)
+        tm = tm[np.isfinite(tm)]
+        if tm.size and np.any(np.abs(tm - m) > 1e-9):
+            raise ValueError(f"table rows have m = {sorted(set(np.round(tm, 6)))}, but the "
+                             f"collapse was asked for m = {m:g}; pass m= or split the table")
+    table = table.copy()
+    th = theory_exponents(m)
+    y = np.log(table["N"].to_numpy(float))
+    L = np.column_stack([np.log(table[v].to_numpy(float)) for v in VARIABLES])  # (n, 3)
+    theta = np.array([th[v] for v in VARIABLES])
+    s_meas = _log_sigma(table)
+    n = len(y)
+
+    # Fixed exponents: one parameter, ln C.
+    fixed = _wls(np.ones((n, 1)), y - L @ theta, s_meas)
+    lnC, se = float(fixed.beta[0]), math.sqrt(max(float(fixed.cov[0, 0]), 0.0))
+    tq = _t(level, fixed.dof)
+    C_ci = (math.exp(lnC - tq * se), math.exp(lnC + tq * se)) if math.isfinite(tq * se) \
+        else (0.0, math.inf)
+    yhat = lnC + L @ theta
+    resid = y - yhat
+
+    # Free fit over the variables that vary; the others are held at theory.
+    varies = [np.ptp(L[:, k]) > 1e-12 for k in range(3)]
+    free_idx = [k for k in range(3) if varies[k]]
+    p = 1 + len(free_idx)
+    if n < p:
+        raise ValueError(f"{n} row(s) cannot fit {p} parameters (C and the exponents of "
+                         f"{', '.join(VARIABLES[k] for k in free_idx)}); add rows")
+    held = [k for k in range(3) if not varies[k]]
+    y_free = y - L[:, held] @ theta[held]
+    X = np.column_stack([np.ones(n), L[:, free_idx]])
+    free = _wls(X, y_free, s_meas)
+    tq_free = _t(level, free.dof)
+    se_free = np.sqrt(np.clip(np.diag(free.cov), 0.0, None))
+    boot = _bootstrap(X, y_free, free.sigma, n_boot, seed) if n_boot > 0 and free.dof > 0 \
+        else None
+    alpha = (1.0 - level) / 2.0
+    exps = {}
+    for j, k in enumerate(free_idx, start=1):
+        b, s = float(free.beta[j]), float(se_free[j])
+        ana = (b - tq_free * s, b + tq_free * s)
+        ci = tuple(float(q) for q in np.quantile(boot[:, j], [alpha, 1 - alpha])) \
+            if boot is not None else ana
+        exps[VARIABLES[k]] = Exponent(VARIABLES[k], b, ci, ana, float(theta[k]))
+    for k in held:
+        exps[VARIABLES[k]] = Exponent(VARIABLES[k], float(theta[k]), (math.nan, math.nan),
+                                      (math.nan, math.nan), float(theta[k]), free=False)
+    exps = {v: exps[v] for v in VARIABLES}
+    b_phi = exps["Phi"]
+    m_free = Exponent("m", -1.5 * (b_phi.value + 2.0 / 9.0),
+                      tuple(sorted(-1.5 * (q + 2.0 / 9.0) for q in b_phi.ci)),
+                      tuple(sorted(-1.5 * (q + 2.0 / 9.0) for q in b_phi.ci_analytic)),
+                      m, free=b_phi.free)
+
+    table["x"] = np.exp(L @ theta)
+    table["residual"] = resid
+    return CollapseFit(
+        C=math.exp(lnC), C_ci=C_ci, r2=_r2(y, yhat), n_points=n, m=m, theory=th,
+        exponents=exps, C_free=math.exp(float(free.beta[0])), m_free=m_free,
+        r2_free=_r2(y_free, X @ free.beta), tau=fixed.tau,
+        residuals=pd.Series(resid, index=table.index, name="residual"), table=table,
+        level=level, n_boot=n_boot if boot is not None else 0)
+
+
+def _bootstrap(X, y, sigma, n_boot: int, seed: int) -> np.ndarray:
+    """Row-resampling bootstrap of the weighted fit; returns (n_ok, p) coefficients.
+
+    The weights are those of the full-data fit (stated errors plus its common scatter),
+    so each resample is one weighted least-squares solve. Resamples that cannot
+    identify every coefficient are dropped.
+    """
+    rng = np.random.default_rng(seed)
+    n, p = X.shape
+    w = np.ones(n) if np.all(np.isnan(sigma)) else 1.0 / sigma**2
+    sw = np.sqrt(w)
+    Xw, yw = X * sw[:, None], y * sw
+    out = []
+    for _ in range(n_boot):
+        idx = rng.integers(0, n, n)
+        A = Xw[idx]
+        if np.linalg.matrix_rank(A) < p:
+            continue
+        beta, *_ = np.linalg.lstsq(A, yw[idx], rcond=None)
+        out.append(beta)
+    if len(out) < max(20, n_boot // 10):
+        return None
+    return np.array(out)
+
+
+def sweep_exponent(table: pd.DataFrame, variable: str, *, group_by=None,
+                   level: float = 0.95) -> dict:
+    """Slope of ``ln N`` against ``ln variable``, one intercept per group.
+
+    Used for the one-at-a-time sweeps (paper Fig. 2d-f): rows in a group share every
+    parameter but ``variable`` (by default grouped on the other two variables and on
+    ``disordered``/``M`` where present), so the common slope is that variable's exponent.
+
+    Returns
+    -------
+    dict
+        ``value``, ``ci`` (Student t, analytic), ``n_points``, ``n_groups``.
+    """
+    if variable not in VARIABLES:
+        raise ValueError(f"variable must be one of {VARIABLES}, got {variable!r}")
+    _check_positive(table, ("N", variable))
+    if group_by is None:
+        group_by = [v for v in VARIABLES if v != variable]
+        group_by += [c for c in ("disordered", "M") if c in table.columns]
+    keys = table[list(group_by)].round(12).astype(str).agg("|".join, axis=1) \
+        if group_by else pd.Series("", index=table.index)
+    codes, uniq = pd.factorize(keys)
+    G = np.eye(len(uniq))[codes]
+    x = np.log(table[variable].to_numpy(float))
+    X = np.column_stack([x, G])
+    y = np.log(table["N"].to_numpy(float))
+    if len(y) < X.shape[1] + 1:
+        raise ValueError(f"sweep over {variable} has {len(y)} rows; need at least "
+                         f"{X.shape[1] + 1} to fit a slope with a confidence interval")
+    fit = _wls(X, y, _log_sigma(table))
+    s = math.sqrt(max(float(fit.cov[0, 0]), 0.0))
+    tq = _t(level, fit.dof)
+    b = float(fit.beta[0])
+    return {"value": b, "ci": [b - tq * s, b + tq * s], "n_points": len(y),
+            "n_groups": len(uniq)}

@@ -1,0 +1,385 @@
+"""Run tables: one row per packing, from images or simulations, in one schema.
+
+The schema (``../shared/design/architecture.md``) has the columns of
+:data:`REQUIRED_COLUMNS`, ``_err`` columns where an uncertainty is known (one standard
+deviation, same units as the value), side-specific columns, and provenance. All
+quantities are dimensionless except those with a unit suffix (``_um``).
+
+``H_eff = H / f_fr`` (paper eq. 3), with ``H`` the packing height in bead monolayers and
+``f_fr = F_fr / (2*pi*gamma*R_wet)`` the reduced substrate friction. A simulation is one
+monolayer (``H = 1``), so ``H_eff = 1/friction``; the experiments use ``F_fr = 0.02``.
+
+CSV is always available; Parquet (``.parquet``) needs pyarrow. Writes are atomic.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+#: Columns every run table has.
+REQUIRED_COLUMNS = ("source", "label", "Phi", "delta_hat", "H_eff", "m", "N")
+
+#: Known optional columns, in the order written after the required ones.
+OPTIONAL_COLUMNS = (
+    "Phi_err", "delta_hat_err", "H_eff_err", "N_err",
+    # simulation side
+    "M", "u", "N_u", "bonds_initial", "bonds_intact", "n_clusters", "mean_cluster_size",
+    "friction", "disordered", "seed", "n_seeds", "wall_s",
+    # experiment side
+    "bead_class", "H", "H_err", "F_fr", "delta_wet_um", "delta_wet_um_err", "R_wet_um",
+    "R_wet_um_err", "pixel_size_um", "L_c_um", "N_image", "N_image_err", "image",
+    # provenance
+    "sweep", "params_json", "version",
+)
+
+SOURCES = ("experiment", "simulation")
+
+#: Reduced substrate friction of the experiments, ``F_fr / (2*pi*gamma*R_wet)`` (paper).
+EXPERIMENT_FRICTION = 0.02
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return "crackscale " + version("crackscale")
+    except Exception:  # not installed (running from a checkout)
+        return "crackscale (uninstalled)"
+
+
+def order_columns(df: pd.DataFrame) -> pd.DataFrame:
+    """Return ``df`` with the schema's columns first, in schema order, then the rest."""
+    known = [c for c in (*REQUIRED_COLUMNS, *OPTIONAL_COLUMNS) if c in df.columns]
+    rest = [c for c in df.columns if c not in known]
+    return df[known + rest]
+
+
+def validate_table(df: pd.DataFrame, *, name: str = "table") -> pd.DataFrame:
+    """Check that ``df`` has the required columns and sane values; return it.
+
+    Raises
+    ------
+    ValueError
+        Missing required columns, an unknown ``source``, or no rows.
+    """
+    if not isinstance(df, pd.DataFrame):
+        raise ValueError(f"{name} is a {type(df).__name__}, not a pandas DataFrame")
+    missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
+    if missing:
+        raise ValueError(f"{name} lacks the run-table column(s) {', '.join(missing)}")
+    if len(df) == 0:
+        raise ValueError(f"{name} has no rows")
+    bad = sorted(set(df["source"].astype(str)) - set(SOURCES))
+    if bad:
+        raise ValueError(f"{name} has unknown source value(s) {bad}; expected one of {SOURCES}")
+    return df
+
+
+def read_table(path) -> pd.DataFrame:
+    """Read a run table from CSV or Parquet (chosen by the suffix) and validate it.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``*.csv`` or ``*.parquet``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per packing, schema columns first.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``path`` does not exist.
+    ValueError
+        Unreadable or not a run table (missing columns, no rows).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no run table at {path}")
+    try:
+        if path.suffix.lower() in (".parquet", ".pq"):
+            df = pd.read_parquet(path)
+        else:
+            df = pd.read_csv(path)
+    except ImportError as exc:
+        raise ValueError(f"cannot read {path.name}: Parquet needs pyarrow ({exc})") from None
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path.name} is not a readable run table: "
+                         f"{' '.join(str(exc).split())}") from None
+    except Exception as exc:  # pyarrow raises its own types on a corrupt file
+        if type(exc).__module__.startswith("pyarrow"):
+            raise ValueError(f"{path.name} is not a readable Parquet file") from None
+        raise
+    return order_columns(validate_table(df, name=path.name))
+
+
+def read_tables(paths) -> pd.DataFrame:
+    """Read several run tables and concatenate them (rows keep their order)."""
+    frames = [read_table(p) for p in paths]
+    if not frames:
+        raise ValueError("no run tables given")
+    return order_columns(pd.concat(frames, ignore_index=True))
+
+
+def write_table(df: pd.DataFrame, path) -> Path:
+    """Write a run table atomically; the suffix picks the format (``.csv``/``.parquet``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    from dem._fileio import atomic_output
+
+    path = Path(path)
+    df = order_columns(validate_table(df))
+    with atomic_output(path) as tmp:
+        if path.suffix.lower() in (".parquet", ".pq"):
+            try:
+                df.to_parquet(tmp, index=False)
+            except ImportError as exc:
+                raise ValueError(f"writing {path.name} needs pyarrow ({exc})") from None
+        else:
+            df.to_csv(tmp, index=False, float_format="%.10g")
+    return path
+
+
+def write_tables(df: pd.DataFrame, stem) -> list[Path]:
+    """Write ``stem.csv``, and ``stem.parquet`` when pyarrow is present; return the paths."""
+    stem = Path(stem)
+    paths = [write_table(df, stem.with_suffix(".csv"))]
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        return paths
+    paths.append(write_table(df, stem.with_suffix(".parquet")))
+    return paths
+
+
+# ----------------------------------------------------------------------------- builders
+
+def _summary_of(obj) -> dict:
+    if isinstance(obj, dict):
+        return dict(obj)
+    if hasattr(obj, "summary"):
+        return dict(obj.summary())
+    raise ValueError(f"expected a summary dict or an object with .summary(), got "
+                     f"{type(obj).__name__}")
+
+
+def _params_of(obj, params) -> dict:
+    if params is None:
+        params = getattr(obj, "params", None)
+    if params is None:
+        return {}
+    if isinstance(params, dict):
+        return dict(params)
+    if hasattr(params, "to_dict"):
+        return dict(params.to_dict())
+    raise ValueError(f"params must be a dict or have .to_dict(), got {type(params).__name__}")
+
+
+def simulation_row(result, *, params=None, label: str | None = None,
+                   sweep: str | None = None) -> dict:
+    """One run-table row from a DEM result (or its ``summary()`` dict).
+
+    Parameters
+    ----------
+    result : dem.Result or dict
+        A result, or its summary with the architecture.md ``simulate`` keys (``M``,
+        ``u``, ``N_u``, ``phi``, ``delta_hat``, ``friction``, ``m``, ``H_eff``, ...).
+    params : dem.Params or dict, optional
+        The run's parameters (``result.params`` by default); recorded as provenance and
+        read for ``disordered`` and ``seed``.
+    label : str, optional
+        Row label; by default built from the parameters.
+    sweep : str, optional
+        Which sweep the row belongs to (``"H_eff"``, ``"Phi"``, ``"delta_hat"``).
+
+    Returns
+    -------
+    dict
+        ``N`` is ``N_u = 12*M**2/u**2`` (model.md §6); ``N_err`` is NaN (one run).
+    """
+    s = _summary_of(result)
+    p = _params_of(result, params)
+    merged = {**p, **s}
+    try:
+        phi = float(merged["phi"])
+        delta_hat = float(merged["delta_hat"])
+        friction = float(merged["friction"])
+    except KeyError as exc:
+        raise ValueError(f"simulation summary lacks {exc.args[0]!r}") from None
+    m = float(merged.get("m", 9 / 4))
+    h_eff = float(merged.get("H_eff", math.inf if friction == 0 else 1.0 / friction))
+    M = int(s["M"]) if "M" in s else np.nan
+    u = float(s["u"]) if "u" in s else np.nan
+    n_u = float(s.get("N_u", 12.0 * M**2 / u**2 if u and u > 0 else np.nan))
+    disordered = bool(merged.get("disordered", False))
+    seed = int(merged.get("seed", 0))
+    if label is None:
+        label = (f"sim Phi={phi:g} dh={delta_hat:g} f={friction:g} M={M}"
+                 f"{' dis s' + str(seed) if disordered else ''}")
+    row = {
+        "source": "simulation", "label": label, "Phi": phi, "delta_hat": delta_hat,
+        "H_eff": h_eff, "m": m, "N": n_u, "N_err": np.nan, "M": M, "u": u, "N_u": n_u,
+        "friction": friction, "disordered": disordered, "seed": seed, "n_seeds": 1,
+    }
+    for key in ("bonds_initial", "bonds_intact", "n_clusters", "mean_cluster_size", "wall_s"):
+        if key in s:
+            row[key] = s[key]
+    if sweep is not None:
+        row["sweep"] = sweep
+    row["params_json"] = json.dumps(p, sort_keys=True, default=_json_default) if p else ""
+    row["version"] = _version()
+    return row
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    return repr(value)
+
+
+# Accepted spellings of the metadata table's columns (first is canonical).
+_META_ALIASES = {
+    "image": ("image", "file", "filename", "path"),
+    "Phi": ("Phi", "phi"),
+    "Phi_err": ("Phi_err", "phi_err"),
+    "delta_wet_um": ("delta_wet_um", "delta_wet"),
+    "delta_wet_um_err": ("delta_wet_um_err", "delta_wet_err"),
+    "R_wet_um": ("R_wet_um", "R_wet"),
+    "R_wet_um_err": ("R_wet_um_err", "R_wet_err"),
+    "H": ("H", "height", "height_monolayers", "H_monolayers"),
+    "H_err": ("H_err", "height_err"),
+    "F_fr": ("F_fr", "friction", "f_fr"),
+    "pixel_size_um": ("pixel_size_um", "pixel_size"),
+    "bead_class": ("bead_class", "class", "bead", "sample_class"),
+}
+
+
+def normalize_metadata(meta) -> pd.DataFrame:
+    """Read the sample metadata table (path or DataFrame) into canonical column names.
+
+    Required columns (any accepted spelling): image file, ``Phi``, ``delta_wet_um``,
+    ``R_wet_um``, height ``H`` [bead monolayers]; optional ``_err`` columns, ``F_fr``
+    (reduced friction, default :data:`EXPERIMENT_FRICTION`), ``pixel_size_um``,
+    ``bead_class``.
+    """
+    if not isinstance(meta, pd.DataFrame):
+        path = Path(meta)
+        if not path.is_file():
+            raise FileNotFoundError(f"no metadata table at {path}")
+        meta = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    out = pd.DataFrame(index=meta.index)
+    for canon, names in _META_ALIASES.items():
+        for name in names:
+            if name in meta.columns:
+                out[canon] = meta[name]
+                break
+    missing = [c for c in ("image", "Phi", "delta_wet_um", "R_wet_um", "H") if c not in out]
+    if missing:
+        raise ValueError(f"sample metadata table lacks column(s) {', '.join(missing)}")
+    for col, default in (("F_fr", EXPERIMENT_FRICTION), ("bead_class", "")):
+        if col not in out:
+            out[col] = default
+    for col in ("Phi_err", "delta_wet_um_err", "R_wet_um_err", "H_err"):
+        if col not in out:
+            out[col] = np.nan
+    out["image_key"] = [Path(str(p)).name for p in out["image"]]
+    return out
+
+
+def experiment_row(summary, meta_row, *, label: str | None = None) -> dict:
+    """One run-table row from a crackvision summary and its metadata row.
+
+    ``delta_hat = delta_wet/R_wet`` and ``H_eff = H/F_fr`` with first-order uncertainty
+    propagation: ``(s_dh/dh)**2 = (s_d/d)**2 + (s_R/R)**2``, ``s_Heff = s_H/F_fr``.
+    ``N`` and ``N_err`` are the image analysis's own (crackvision, model.md §6).
+    """
+    s = _summary_of(summary)
+    g = {k: meta_row[k] for k in meta_row.index} if hasattr(meta_row, "index") else dict(meta_row)
+    d, r = float(g["delta_wet_um"]), float(g["R_wet_um"])
+    sd, sr = float(g.get("delta_wet_um_err", np.nan)), float(g.get("R_wet_um_err", np.nan))
+    f_fr = float(g.get("F_fr", EXPERIMENT_FRICTION))
+    h, sh = float(g["H"]), float(g.get("H_err", np.nan))
+    dh = d / r
+    row = {
+        "source": "experiment",
+        "label": label or f"{g.get('bead_class') or 'exp'} {Path(str(g['image'])).stem}",
+        "Phi": float(g["Phi"]), "delta_hat": dh, "H_eff": h / f_fr, "m": 9 / 4,
+        "N": float(s["N"]), "Phi_err": float(g.get("Phi_err", np.nan)),
+        "delta_hat_err": dh * math.hypot(sd / d, sr / r),
+        "H_eff_err": sh / f_fr, "N_err": float(s.get("N_err", np.nan)),
+        "bead_class": g.get("bead_class", ""), "H": h, "H_err": sh, "F_fr": f_fr,
+        "delta_wet_um": d, "delta_wet_um_err": sd, "R_wet_um": r, "R_wet_um_err": sr,
+        "pixel_size_um": float(s.get("pixel_size_um", g.get("pixel_size_um", np.nan))),
+        "L_c_um": float(s.get("crack_length_um", np.nan)),
+        "n_clusters": s.get("n_clusters", np.nan),
+        "image": str(s.get("image", g["image"])),
+        "version": _version(),
+    }
+    return row
+
+
+def experiment_rows(analyses, metadata_table) -> pd.DataFrame:
+    """Experiment rows from crackvision results and the sample metadata table.
+
+    Parameters
+    ----------
+    analyses : iterable of crackvision results or their ``summary()`` dicts
+        Each has an ``image`` key whose file name matches one metadata row.
+    metadata_table : pandas.DataFrame or path
+        See :func:`normalize_metadata`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per analysis, in the run-table schema.
+    """
+    meta = normalize_metadata(metadata_table).set_index("image_key", drop=False)
+    rows = []
+    for a in analyses:
+        s = _summary_of(a)
+        key = Path(str(s.get("image", ""))).name
+        if key not in meta.index:
+            raise ValueError(f"image {key!r} has no row in the sample metadata table")
+        rows.append(experiment_row(s, meta.loc[key]))
+    if not rows:
+        raise ValueError("no image analyses given")
+    return order_columns(pd.DataFrame(rows))
+
+
+def aggregate_seeds(table: pd.DataFrame, *, by=("Phi", "delta_hat", "H_eff", "M",
+                                                 "disordered")) -> pd.DataFrame:
+    """Average simulation rows that differ only in seed (or sampled inputs).
+
+    ``N`` becomes the mean over the group and ``N_err`` the standard error of that mean
+    (NaN for a single run); ``n_seeds`` counts the runs. Non-simulation rows pass through.
+    """
+    sim = table[table["source"] == "simulation"]
+    other = table[table["source"] != "simulation"]
+    keys = [k for k in by if k in sim.columns]
+    out = []
+    for _, g in sim.groupby(keys, sort=False, dropna=False):
+        row = g.iloc[0].to_dict()
+        n = len(g)
+        row["N"] = float(g["N"].mean())
+        row["N_err"] = float(g["N"].std(ddof=1) / math.sqrt(n)) if n > 1 else np.nan
+        for col in ("u", "N_u", "mean_cluster_size", "wall_s"):
+            if col in g:
+                row[col] = float(g[col].mean())
+        row["n_seeds"] = n
+        if "seed" in g:
+            row["seed"] = int(g["seed"].min())
+        out.append(row)
+    return order_columns(pd.concat([pd.DataFrame(out), other], ignore_index=True))

@@ -1,0 +1,74 @@
+"""``crackscale collapse``: JSON keys, figure output, exit status 2 on bad tables."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from compare.cli import main
+from compare.fit import theory_exponents
+from compare.tables import write_table
+
+
+def law_rows(n, source, seed):
+    rng = np.random.default_rng(seed)
+    th = theory_exponents()
+    t = pd.DataFrame({"source": source, "label": [f"{source}{i}" for i in range(n)],
+                      "Phi": rng.uniform(1.5, 9, n), "delta_hat": rng.uniform(0.01, 0.4, n),
+                      "H_eff": rng.uniform(10, 500, n), "m": 9 / 4})
+    t["N"] = 3.0 * np.exp(sum(th[v] * np.log(t[v]) for v in th) + rng.normal(0, 0.1, n))
+    if source == "experiment":
+        t["N_err"] = 0.2 * t["N"]
+        t["bead_class"] = np.where(t["Phi"] < 5, "G-10M", "G-50F")
+        t["Phi_err"] = 0.1 * t["Phi"]
+    return t
+
+
+@pytest.fixture()
+def tables(tmp_path):
+    a = write_table(law_rows(20, "simulation", 1), tmp_path / "sim.csv")
+    b = write_table(law_rows(6, "experiment", 2), tmp_path / "exp.parquet")
+    return a, b
+
+
+def test_collapse_json_keys_and_figure(tables, tmp_path, capsys):
+    fig = tmp_path / "out" / "collapse.png"
+    assert main(["collapse", *map(str, tables), "--json", "-o", str(fig),
+                 "--bootstrap", "200"]) == 0
+    d = json.loads(capsys.readouterr().out.strip())
+    for key in ("C", "r2", "n_points", "exponents", "theory"):
+        assert key in d
+    assert d["n_points"] == 26
+    assert set(d["exponents"]) == {"delta_hat", "Phi", "H_eff"}
+    assert all(len(e["ci"]) == 2 for e in d["exponents"].values())
+    assert d["C"] == pytest.approx(3.0, rel=0.15)
+    assert fig.is_file() and fig.with_suffix(".pdf").is_file()
+
+
+def test_collapse_text_and_source_filter(tables, capsys):
+    assert main(["collapse", str(tables[0]), str(tables[1]), "--source", "simulation",
+                 "--bootstrap", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "C = " in out and "n = 20" in out
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "compare", "collapse", *args],
+                          capture_output=True, text=True)
+
+
+def test_bad_tables_exit_2_with_one_line(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y\n1,2\n")
+    neg = tmp_path / "neg.csv"
+    t = law_rows(8, "simulation", 3)
+    t.loc[2, "N"] = -1
+    t.to_csv(neg, index=False)
+    for args in ([str(bad)], [str(tmp_path / "missing.csv")], [str(neg)]):
+        proc = run_cli(*args)
+        assert proc.returncode == 2, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error:"), proc.stderr
