@@ -4,6 +4,10 @@ Reduced units throughout: length ``R_wet``, force ``2*pi*gamma*R_wet``, energy
 ``2*pi*gamma*R_wet**2`` (see ``../shared/design/model.md``).
 """
 
+from dem.drying import simulate
 from dem.packing import Packing, lattice_disk, lattice_disk_radius_for_beads
+from dem.params import Params
+from dem.result import Result, load_result
 
-__all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads"]
+__all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads",
+           "Params", "simulate", "Result", "load_result"]

@@ -1,0 +1,359 @@
+"""Numba kernels: pair forces, overlaps, stiffness bound, and the proximal solver loop.
+
+Plain contiguous arrays in, outputs written into arrays the caller allocates (the
+solver loop keeps its own scratch arrays). Reduced units (model.md section 1): length
+``R_wet``, force ``2*pi*gamma*R_wet``, energy ``2*pi*gamma*R_wet**2``. Each kernel has a
+plain-NumPy twin in ``dem._reference`` that the tests compare it with.
+
+Pair law (model.md section 3), positive = repulsive, ``delta = R_i + R_j - d``,
+``R_eff = R_i R_j / (R_i + R_j)``:
+
+- bonded:     ``F = sqrt(R_eff*delta) * (delta/delta_eq - 1)``,
+  ``U = sqrt(R_eff) * (2/5 delta**2.5/delta_eq - 2/3 delta**1.5)``;
+- non-bonded: ``F = sqrt(R_eff*delta) * delta/delta_eq`` (Hertz only),
+  ``U = sqrt(R_eff) * 2/5 delta**2.5/delta_eq``;
+- ``delta <= 0``: no force, no energy (the bridge exerts none beyond contact).
+
+All beads share one modulus ``K(rho)`` (same material, same swelling ratio), so
+``delta_eq`` is the same for every pair, also in polydisperse packings.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# Solver status codes (``info[1]``).
+CONVERGED = 0
+MAX_ITER = 1
+REBUILD = 2  # a bead moved more than half the neighbour-list skin
+DIVERGED = 3
+
+
+@njit(cache=True, inline="always")
+def _pair(dx, dy, ri, rj, bonded, delta_eq):
+    """Normal force magnitude F (positive repulsive), energy U, distance d of one pair."""
+    d = np.sqrt(dx * dx + dy * dy)
+    delta = ri + rj - d
+    if delta <= 0.0 or d <= 0.0:
+        return 0.0, 0.0, d
+    reff = ri * rj / (ri + rj)
+    a = np.sqrt(reff * delta)  # contact radius; bounded although its slope is not
+    if bonded:
+        f = a * (delta / delta_eq - 1.0)
+        u = a * delta * (0.4 * delta / delta_eq - 2.0 / 3.0)
+    else:
+        f = a * delta / delta_eq
+        u = a * delta * (0.4 * delta / delta_eq)
+    return f, u, d
+
+
+@njit(cache=True)
+def pair_forces(pos, radii, pairs, bonded, delta_eq, out_force, out_energy):
+    """Normal force and energy of each listed pair.
+
+    Parameters
+    ----------
+    pos : (M, 2) float64
+        Bead centres [R_wet].
+    radii : (M,) float64
+        Current bead radii [R_wet].
+    pairs : (P, 2) int64
+        Pairs ``(i, j)``.
+    bonded : (P,) bool
+        Whether each pair carries a capillary bond.
+    delta_eq : float
+        Equilibrium compression [R_wet].
+    out_force, out_energy : (P,) float64
+        Written: force (positive repulsive) [force], energy [energy].
+    """
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        f, u, _ = _pair(pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1], radii[i], radii[j],
+                        bonded[p], delta_eq)
+        out_force[p] = f
+        out_energy[p] = u
+
+
+@njit(cache=True)
+def net_forces(pos, radii, pairs, bonded, delta_eq, out):
+    """Net pair force on each bead (bond loop with scatter), ``out (M, 2)`` [force]."""
+    out[:, :] = 0.0
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        dx = pos[i, 0] - pos[j, 0]
+        dy = pos[i, 1] - pos[j, 1]
+        f, _, d = _pair(dx, dy, radii[i], radii[j], bonded[p], delta_eq)
+        if f != 0.0:
+            fx = f * dx / d
+            fy = f * dy / d
+            out[i, 0] += fx
+            out[i, 1] += fy
+            out[j, 0] -= fx
+            out[j, 1] -= fy
+
+
+@njit(cache=True)
+def overlaps(pos, radii, pairs, out):
+    """Overlap ``delta = R_i + R_j - d`` of each pair, ``out (P,)`` [R_wet]."""
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        dx = pos[i, 0] - pos[j, 0]
+        dy = pos[i, 1] - pos[j, 1]
+        out[p] = radii[i] + radii[j] - np.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True, inline="always")
+def _bead_force(i, pos, radii, indptr, nbr, kind, delta_eq):
+    fx = 0.0
+    fy = 0.0
+    xi = pos[i, 0]
+    yi = pos[i, 1]
+    ri = radii[i]
+    for s in range(indptr[i], indptr[i + 1]):
+        j = nbr[s]
+        dx = xi - pos[j, 0]
+        dy = yi - pos[j, 1]
+        f, _, d = _pair(dx, dy, ri, radii[j], kind[s] == 1, delta_eq)
+        if f != 0.0:
+            fx += f * dx / d
+            fy += f * dy / d
+    return fx, fy
+
+
+@njit(cache=True)
+def csr_forces(pos, radii, indptr, nbr, kind, delta_eq, out):
+    """Net pair force on each bead from a CSR neighbour list (gather, no scatter).
+
+    ``indptr (M+1,) int64``, ``nbr (S,) int64``, ``kind (S,) int8`` (1 bonded, 0 not);
+    each pair appears in both beads' rows. ``out (M, 2)`` [force].
+    """
+    for i in range(pos.shape[0]):
+        fx, fy = _bead_force(i, pos, radii, indptr, nbr, kind, delta_eq)
+        out[i, 0] = fx
+        out[i, 1] = fy
+
+
+@njit(cache=True)
+def stiffness_bound(pos, radii, indptr, nbr, kind, delta_eq):
+    """Upper estimate of the Lipschitz constant of the pair-force field [force/R_wet].
+
+    Gershgorin over 2x2 blocks: ``L = max_i 2 * sum_j (k_ij + |F_ij|/d_ij)`` with the
+    normal stiffness ``k_ij = dF/d delta`` taken at the current overlap but never below
+    its value at ``delta_eq``, ``sqrt(R_eff/delta_eq)`` (so the step follows the bond
+    stiffness as it grows during drying). The negative stiffness of the capillary term
+    near ``delta -> 0`` (its slope is infinite there) is left out: descent moves away
+    from a concave region and needs no smaller step for it.
+    """
+    best = 0.0
+    for i in range(pos.shape[0]):
+        row = 0.0
+        ri = radii[i]
+        for s in range(indptr[i], indptr[i + 1]):
+            j = nbr[s]
+            rj = radii[j]
+            reff = ri * rj / (ri + rj)
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            d = np.sqrt(dx * dx + dy * dy)
+            delta = ri + rj - d
+            k_eq = np.sqrt(reff / delta_eq)
+            k = 0.0
+            if delta > 0.0:
+                sq = np.sqrt(delta)
+                if kind[s] == 1:
+                    k = np.sqrt(reff) * (1.5 * sq / delta_eq - 0.5 / sq)
+                    f = np.sqrt(reff) * sq * (delta / delta_eq - 1.0)
+                else:
+                    k = np.sqrt(reff) * 1.5 * sq / delta_eq
+                    f = np.sqrt(reff) * sq * delta / delta_eq
+                if d > 0.0:
+                    k += abs(f) / d
+            elif kind[s] == 0:
+                continue  # a non-bonded pair apart contributes nothing until it touches
+            row += max(k, k_eq)
+        row *= 2.0
+        if row > best:
+            best = row
+    return best
+
+
+@njit(cache=True, inline="always")
+def _prox(yx, yy, fx, fy, x0x, x0y, step, thr):
+    """Gradient step then vector soft-threshold of the displacement from the anchor."""
+    vx = yx + step * fx - x0x
+    vy = yy + step * fy - x0y
+    nv = np.sqrt(vx * vx + vy * vy)
+    if nv <= thr:
+        return x0x, x0y  # stuck: exactly at the anchor, bit for bit
+    scale = 1.0 - thr / nv
+    return x0x + vx * scale, x0y + vy * scale
+
+
+@njit(cache=True)
+def gradient_mapping(pos, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, out):
+    """Proximal gradient mapping ``G_i = (x_i - prox(x_i + t F_i)) / t`` [force], ``out (M,2)``.
+
+    Returns ``max_i |G_i|``. ``G = 0`` exactly characterises the equilibrium with static
+    friction (model.md section 4): stuck beads at their anchor with ``|F_i| <= f_fr``,
+    moving beads with ``F_i = f_fr`` times the unit displacement.
+    """
+    gmax = 0.0
+    thr = step * f_fr
+    for i in range(pos.shape[0]):
+        fx, fy = _bead_force(i, pos, radii, indptr, nbr, kind, delta_eq)
+        px, py = _prox(pos[i, 0], pos[i, 1], fx, fy, x0[i, 0], x0[i, 1], step, thr)
+        gx = (pos[i, 0] - px) / step
+        gy = (pos[i, 1] - py) / step
+        out[i, 0] = gx
+        out[i, 1] = gy
+        g = np.sqrt(gx * gx + gy * gy)
+        if g > gmax or g != g:
+            gmax = g
+    return gmax
+
+
+@njit(cache=True)
+def prox_solve(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, tol, max_iter,
+               accelerate, seeds, ref_pos, half_skin, info):
+    """Minimise ``U(x) + f_fr * sum_i |x_i - x0_i|`` by (accelerated) proximal gradient.
+
+    Parameters
+    ----------
+    x : (M, 2) float64
+        Start on entry, final iterate on exit (in place) [R_wet].
+    x0 : (M, 2) float64
+        Anchor: positions at the start of the load increment [R_wet].
+    radii, indptr, nbr, kind, delta_eq
+        As :func:`csr_forces`.
+    f_fr : float
+        Friction threshold [force].
+    step : float
+        Gradient step ``t`` [R_wet/force], at most ``1/L`` (:func:`stiffness_bound`).
+    tol : float
+        Stop when the max gradient-mapping norm is below this [force]; certified by a
+        full pass over all beads at the final iterate.
+    max_iter : int
+        Iteration cap.
+    accelerate : bool
+        FISTA momentum with gradient-based adaptive restart (O'Donoghue & Candes) if
+        True; plain proximal gradient if False.
+    seeds : (K,) int64
+        Beads whose force may have changed since ``x`` was last in equilibrium (all
+        beads after a radius change; the two ends after a bond breaks).
+    ref_pos : (M, 2) float64
+        Positions when the neighbour list was built; the loop stops with ``REBUILD``
+        when a bead moves farther than ``half_skin`` [R_wet] from them.
+    info : (3,) float64
+        Written: iterations, status code, final gradient-mapping norm [force].
+
+    Notes
+    -----
+    Active set: only beads whose extrapolated position changed in the last iteration,
+    and their neighbours, get their force recomputed and their position updated. A
+    bead outside that set has an unchanged force and position, so its update would be
+    the identity; stuck beads with ``|F| <= f_fr`` whose neighbourhood is at rest thus
+    cost nothing.
+    """
+    m = x.shape[0]
+    y = x.copy()
+    xn = np.empty_like(x)
+    force = np.zeros_like(x)
+    stamp = np.full(m, -1, dtype=np.int64)
+    active = np.empty(m, dtype=np.int64)
+    changed = np.empty(m, dtype=np.int64)
+    n_changed = seeds.shape[0]
+    for k in range(n_changed):
+        changed[k] = seeds[k]
+    thr = step * f_fr
+    theta = 1.0
+    it = 0
+    status = MAX_ITER
+    gm = 0.0
+    while it < max_iter:
+        # Active set: changed beads and their neighbours.
+        n_active = 0
+        for k in range(n_changed):
+            c = changed[k]
+            if stamp[c] != it:
+                stamp[c] = it
+                active[n_active] = c
+                n_active += 1
+            for s in range(indptr[c], indptr[c + 1]):
+                j = nbr[s]
+                if stamp[j] != it:
+                    stamp[j] = it
+                    active[n_active] = j
+                    n_active += 1
+        gm = 0.0
+        restart = 0.0
+        for k in range(n_active):
+            i = active[k]
+            fx, fy = _bead_force(i, y, radii, indptr, nbr, kind, delta_eq)
+            force[i, 0] = fx
+            force[i, 1] = fy
+        for k in range(n_active):
+            i = active[k]
+            px, py = _prox(y[i, 0], y[i, 1], force[i, 0], force[i, 1], x0[i, 0], x0[i, 1],
+                           step, thr)
+            xn[i, 0] = px
+            xn[i, 1] = py
+            gx = y[i, 0] - px
+            gy = y[i, 1] - py
+            g = np.sqrt(gx * gx + gy * gy) / step
+            if g > gm or g != g:
+                gm = g
+            restart += gx * (px - x[i, 0]) + gy * (py - x[i, 1])
+        if accelerate:
+            theta_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * theta * theta))
+            beta = (theta - 1.0) / theta_new
+            if restart > 0.0:  # momentum points uphill: drop it
+                theta_new = 1.0
+                beta = 0.0
+        else:
+            theta_new = 1.0
+            beta = 0.0
+        n_changed = 0
+        rebuild = False
+        for k in range(n_active):
+            i = active[k]
+            yx = xn[i, 0] + beta * (xn[i, 0] - x[i, 0])
+            yy = xn[i, 1] + beta * (xn[i, 1] - x[i, 1])
+            x[i, 0] = xn[i, 0]
+            x[i, 1] = xn[i, 1]
+            if yx != y[i, 0] or yy != y[i, 1]:
+                y[i, 0] = yx
+                y[i, 1] = yy
+                changed[n_changed] = i
+                n_changed += 1
+                ddx = x[i, 0] - ref_pos[i, 0]
+                ddy = x[i, 1] - ref_pos[i, 1]
+                if ddx * ddx + ddy * ddy > half_skin * half_skin:
+                    rebuild = True
+        theta = theta_new
+        it += 1
+        if not (gm < 1e12):  # NaN or runaway: the step was too long
+            status = DIVERGED
+            break
+        if rebuild:
+            status = REBUILD
+            break
+        if gm < tol:
+            # Certify at x itself, over all beads (the active set only ever skips
+            # beads at rest, but the certificate is cheap and makes it a proof).
+            gm = gradient_mapping(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, xn)
+            if gm < tol:
+                status = CONVERGED
+                break
+            theta = 1.0
+            n_changed = m
+            for i in range(m):
+                y[i, 0] = x[i, 0]
+                y[i, 1] = x[i, 1]
+                changed[i] = i
+    info[0] = it
+    info[1] = status
+    info[2] = gm

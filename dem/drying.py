@@ -1,0 +1,272 @@
+"""Quasi-static drying with bond breaking: ``simulate(params) -> Result``.
+
+Beads shrink uniformly, ``R_i = rho * R_wet_i``, from ``rho = 1`` to
+``rho_dry = Phi**(-1/3)`` (model.md section 2). After each increment the packing is
+relaxed to its friction-limited equilibrium (``dem.relax``); overstretched bonds then
+break, one at a time by default (model.md section 5).
+
+Increments follow ``delta_eq(rho) = delta_hat * rho**(3m)`` (model.md section 8): the
+schedule's own increment is capped so that the overlap of a bond held fixed by
+friction shrinks by at most ``max_overlap_step * delta_eq`` per increment. Without the
+cap, late increments at large ``Phi`` pull every bond past contact in one step.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pandas as pd
+
+from dem import _kernels as K
+from dem.packing import Packing, lattice_disk, lattice_disk_radius_for_beads
+from dem.params import Params
+from dem.relax import Contacts, relax
+from dem.result import EVENT_COLUMNS, Result, cluster_labels
+
+__all__ = ["simulate", "build_packing", "drying_schedule"]
+
+# A run whose schedule needs more increments than this is refused up front (clear
+# error instead of an apparent hang); see ``drying_schedule``.
+MAX_INCREMENTS = 5_000_000
+
+
+def build_packing(params: Params) -> Packing:
+    """The initial (wet) packing that ``params`` describe."""
+    if params.disordered:
+        from dem._disordered import disordered_disk
+
+        return disordered_disk(params)
+    radius = params.disk_radius
+    if radius is None:
+        radius = lattice_disk_radius_for_beads(params.beads)
+    return lattice_disk(radius, delta_hat=params.delta_hat)
+
+
+def drying_schedule(params: Params) -> np.ndarray:
+    """Radius ratios ``rho_1 > rho_2 > ... = rho_dry`` of the drying increments.
+
+    The schedule's increment (``rho**3`` or ``rho`` linear, ``n_steps`` increments) is
+    capped at ``d_rho <= max_overlap_step * delta_eq(rho) / 2``: shrinking two touching
+    beads by ``d_rho`` each reduces their overlap by ``2*d_rho``.
+
+    Raises
+    ------
+    ValueError
+        If more than ``MAX_INCREMENTS`` increments would be needed.
+    """
+    rho_dry = params.rho_dry
+    if params.phi == 1.0:
+        return np.empty(0)
+    dv = (1.0 - 1.0 / params.phi) / params.n_steps
+    dr = (1.0 - rho_dry) / params.n_steps
+    c = 0.5 * params.max_overlap_step * params.delta_hat
+    e = 3.0 * params.m
+    out = []
+    rho = 1.0
+    while rho > rho_dry:
+        if params.schedule == "volume":
+            nxt = max(rho ** 3 - dv, 1.0 / params.phi) ** (1.0 / 3.0)
+        else:
+            nxt = rho - dr
+        nxt = max(nxt, rho - c * rho ** e)
+        if nxt <= rho_dry * (1.0 + 1e-13):
+            nxt = rho_dry
+        out.append(nxt)
+        rho = nxt
+        if len(out) > MAX_INCREMENTS:
+            raise ValueError(
+                f"drying needs more than {MAX_INCREMENTS} increments at delta_hat="
+                f"{params.delta_hat:g}, phi={params.phi:g}; raise max_overlap_step")
+    return np.array(out)
+
+
+class _Run:
+    """Mutable state of one run (kept apart from the frozen Params)."""
+
+    def __init__(self, params: Params, packing: Packing, observer):
+        self.p = params
+        self.observer = observer
+        self.wet = np.ascontiguousarray(packing.radii, dtype=np.float64)
+        self.x = np.ascontiguousarray(packing.positions, dtype=np.float64).copy()
+        self.bonds = np.ascontiguousarray(packing.bonds, dtype=np.int64).reshape(-1, 2)
+        self.intact = np.ones(len(self.bonds), dtype=bool)
+        self.rho = 1.0
+        self.radii = self.wet.copy()
+        self.contacts = Contacts(self.bonds, self.intact, self.x, self.radii)
+        self.events = []
+        self.iterations = 0
+        self.relaxations = 0
+        self.unconverged = 0
+        self.max_residual = 0.0
+        self.step_index = 0
+        self.accelerate = params.solver == "fista"
+        self._delta = np.empty(len(self.bonds))
+
+    # -- pieces -----------------------------------------------------------------------
+    def set_radius(self, rho):
+        self.rho = rho
+        np.multiply(self.wet, rho, out=self.radii)
+
+    def relax(self, x, seeds=None):
+        """Relax ``x`` (in place) anchored at its own start, at the current radius."""
+        p = self.p
+        rep = relax(x, x.copy(), self.radii, self.contacts, p.delta_eq(self.rho),
+                    p.friction_at(self.rho), tol=p.tol, max_iter=p.max_iter,
+                    accelerate=self.accelerate, seeds=seeds)
+        self.iterations += rep.iterations
+        self.relaxations += 1
+        if not rep.converged:
+            self.unconverged += 1
+        self.max_residual = max(self.max_residual, rep.residual)
+        return rep
+
+    def overstretched(self, x):
+        """Indices of intact bonds meeting the break criterion, and all bond stretches."""
+        K.overlaps(x, self.radii, self.bonds, self._delta)
+        deq = self.p.delta_eq(self.rho)
+        stretch = 1.0 - self._delta / deq
+        if self.p.criterion == "contact_loss":
+            hit = self._delta <= 0.0
+        else:
+            hit = self._delta < deq / 3.0
+        hit &= self.intact
+        return np.flatnonzero(hit), stretch
+
+    def choose(self, hit, stretch):
+        """Bonds to break now: all of them (batch) or the most overstretched one.
+
+        Ties: every bond within ``tie_tolerance`` of the largest stretch is tied, and
+        the smallest bond index wins (symmetric lattices produce exact ties).
+        """
+        if self.p.events == "batch":
+            return hit
+        s = stretch[hit]
+        tied = hit[s >= s.max() - self.p.tie_tolerance]
+        return tied[:1]  # ``hit`` is sorted, so this is the smallest index
+
+    def break_until_stable(self):
+        """Event loop at the current radius: break, re-relax, repeat until none is due."""
+        while True:
+            hit, stretch = self.overstretched(self.x)
+            if len(hit) == 0:
+                return
+            chosen = self.choose(hit, stretch)
+            for b in chosen:
+                self.contacts.break_bond(b)
+                self.events.append((self.step_index, self.rho, int(b), int(self.bonds[b, 0]),
+                                    int(self.bonds[b, 1]), float(stretch[b])))
+            self.relax(self.x, seeds=np.unique(self.bonds[chosen].ravel()))
+
+    def advance(self, rho_new):
+        """One drying increment to ``rho_new``, with its events."""
+        if self.p.events == "bisection":
+            self._advance_bisection(rho_new)
+        else:
+            self.set_radius(rho_new)
+            self.relax(self.x)
+            self.break_until_stable()
+
+    def _advance_bisection(self, rho_target):
+        # Bracket [rho_b, rho_a]: no break due at rho_a (state x_a), one due at rho_b.
+        while self.rho > rho_target:
+            rho_a, x_a = self.rho, self.x.copy()
+            rho_b = rho_target
+            self.set_radius(rho_b)
+            trial = x_a.copy()
+            self.relax(trial)
+            if len(self.overstretched(trial)[0]) == 0:
+                self.x = trial
+                return
+            width = self.p.bisection_tolerance * self.p.delta_eq(rho_b)
+            while rho_a - rho_b > width:
+                mid = 0.5 * (rho_a + rho_b)
+                self.set_radius(mid)
+                trial = x_a.copy()
+                self.relax(trial)
+                if len(self.overstretched(trial)[0]):
+                    rho_b = mid
+                else:
+                    rho_a, x_a = mid, trial
+            self.set_radius(rho_b)
+            self.x = x_a.copy()
+            self.relax(self.x)
+            self.break_until_stable()
+
+    def frame(self):
+        return {
+            "step": self.step_index, "rho": self.rho, "positions": self.x.copy(),
+            "radii": self.radii.copy(), "bonds": self.bonds, "intact": self.intact.copy(),
+            "u": 3 * len(self.x) - int(np.count_nonzero(self.intact)),
+            "events_so_far": len(self.events),
+        }
+
+
+def simulate(params: Params, *, progress: bool = False, observer=None) -> Result:
+    """Dry the packing of ``params`` from wet to dry, breaking overstretched bonds.
+
+    Parameters
+    ----------
+    params : Params
+        Dimensionless groups and options (reduced units).
+    progress : bool
+        Show a tqdm progress bar (fraction of the drying schedule) on stderr.
+    observer : callable, optional
+        Called as ``observer(frame)`` after every drying increment (and once for the
+        wet state, step 0) with a dict: ``step``, ``rho``, ``positions (M,2)``,
+        ``radii (M,)``, ``bonds (B0,2)``, ``intact (B0,)``, ``u``, ``events_so_far``.
+
+    Returns
+    -------
+    Result
+
+    Examples
+    --------
+    >>> r = simulate(Params(phi=1.0, delta_hat=0.1, friction=0.05, disk_radius=2))
+    >>> r.M, r.bonds_intact, r.u
+    (19, 42, 15)
+    """
+    if not isinstance(params, Params):
+        raise ValueError(f"params must be a dem.Params, got {type(params).__name__}")
+    t0 = time.perf_counter()
+    packing = build_packing(params)
+    schedule = drying_schedule(params)
+    run = _Run(params, packing, observer)
+    initial = run.x.copy()
+    run.relax(run.x)  # the wet packing is force balanced by construction; check it
+    run.break_until_stable()
+    if observer is not None:
+        observer(run.frame())
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(schedule), unit="incr", desc="drying", leave=False)
+    try:
+        for k, rho in enumerate(schedule, start=1):
+            run.step_index = k
+            run.advance(float(rho))
+            if observer is not None:
+                observer(run.frame())
+            if bar is not None:
+                bar.update(1)
+                if k % 64 == 0:
+                    bar.set_postfix(u=3 * len(run.x) - int(run.intact.sum()), refresh=False)
+    finally:
+        if bar is not None:
+            bar.close()
+    if len(schedule):
+        run.set_radius(float(schedule[-1]))
+    events = pd.DataFrame(run.events, columns=list(EVENT_COLUMNS))
+    events = events.astype({"step": np.int64, "rho": np.float64, "bond": np.int64,
+                            "i": np.int64, "j": np.int64, "stretch": np.float64})
+    wall = time.perf_counter() - t0
+    return Result(
+        params=params, positions=run.x, radii=run.radii.copy(), initial_positions=initial,
+        wet_radii=run.wet.copy(), bonds=run.bonds, intact=run.intact.copy(),
+        labels=cluster_labels(len(run.x), run.bonds, run.intact), events=events,
+        iterations=run.iterations, wall_s=wall,
+        stats={"relaxations": run.relaxations, "unconverged": run.unconverged,
+               "increments": int(len(schedule)), "max_residual": run.max_residual},
+    )

@@ -1,0 +1,170 @@
+"""Mechanical equilibrium with static substrate friction (model.md section 4).
+
+Each load increment (a radius change, a broken bond) starts from positions ``x0`` and
+solves the rate-independent problem
+
+    min_x  U(x) + f_fr * sum_i |x_i - x0_i|
+
+by proximal gradient: a gradient step, then a vector soft-threshold of each bead's
+displacement from ``x0``. ``solver="fista"`` adds Nesterov momentum with gradient-based
+adaptive restart; ``solver="proximal"`` is the plain method kept as the reference. The
+step is ``1/L`` with ``L`` a Gershgorin bound on the current pair stiffness
+(``~ sqrt(R_eff/delta_eq)``, which grows steeply as beads dry).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from dem import _kernels as K
+
+__all__ = ["Contacts", "RelaxReport", "relax"]
+
+# Neighbour-list skin [R_wet]: non-bonded pairs closer than R_i + R_j + skin are listed;
+# the list is rebuilt when a bead has moved more than skin/2 since it was built.
+_SKIN = 0.3
+# A diverged relaxation (step too long for a stiffening contact) is retried from its
+# start with the step divided by _STEP_CUT, at most _MAX_RETRIES times.
+_STEP_CUT = 4.0
+_MAX_RETRIES = 12
+
+
+class Contacts:
+    """CSR neighbour list: intact bonds plus nearby non-bonded pairs.
+
+    Parameters
+    ----------
+    bonds : (B0, 2) int64
+        Initial bond list.
+    intact : (B0,) bool
+        Which bonds are intact; the object keeps a reference and :meth:`break_bond`
+        updates it.
+    positions : (M, 2) float64
+        Current centres [R_wet].
+    radii : (M,) float64
+        Current radii [R_wet] (only the largest matters for the cutoff; radii only
+        shrink, so a list built earlier stays a superset).
+    """
+
+    def __init__(self, bonds, intact, positions, radii, *, skin=_SKIN):
+        self.bonds = bonds
+        self.intact = intact
+        self.n = positions.shape[0]
+        self.skin = float(skin)
+        self.build(positions, radii)
+
+    def build(self, positions, radii):
+        """Rebuild the list around ``positions``."""
+        n = self.n
+        live = np.flatnonzero(self.intact)
+        bonded = self.bonds[live]
+        if n > 1:
+            cutoff = 2.0 * float(radii.max()) + self.skin
+            near = cKDTree(positions).query_pairs(cutoff, output_type="ndarray").astype(np.int64)
+            near.sort(axis=1)
+            near_key = near[:, 0] * n + near[:, 1]
+            bond_key = bonded[:, 0] * n + bonded[:, 1]
+            near = near[~np.isin(near_key, bond_key)]
+            near = near[np.argsort(near[:, 0] * n + near[:, 1], kind="stable")]
+        else:
+            near = np.empty((0, 2), dtype=np.int64)
+        pairs = np.concatenate([bonded, near]).astype(np.int64)
+        kind = np.concatenate([np.ones(len(bonded), np.int8), np.zeros(len(near), np.int8)])
+        n_pairs = len(pairs)
+        src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        order = np.argsort(src, kind="stable")
+        self.nbr = np.ascontiguousarray(dst[order])
+        self.kind = np.ascontiguousarray(np.concatenate([kind, kind])[order])
+        self.indptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(src, minlength=n), out=self.indptr[1:])
+        slot_of = np.empty(2 * n_pairs, dtype=np.int64)
+        slot_of[order] = np.arange(2 * n_pairs)
+        self.bond_slots = np.full((len(self.bonds), 2), -1, dtype=np.int64)
+        self.bond_slots[live, 0] = slot_of[: len(live)]
+        self.bond_slots[live, 1] = slot_of[n_pairs: n_pairs + len(live)]
+        self.ref_pos = np.ascontiguousarray(positions, dtype=np.float64).copy()
+
+    def break_bond(self, b):
+        """Mark bond ``b`` broken; its pair stays listed as a non-bonded (Hertz) contact."""
+        self.intact[b] = False
+        slots = self.bond_slots[b]
+        self.kind[slots[slots >= 0]] = 0
+        self.bond_slots[b] = -1
+
+
+@dataclass
+class RelaxReport:
+    """Outcome of one relaxation: iterations, whether it converged, final mapping norm."""
+
+    iterations: int
+    converged: bool
+    residual: float
+    step: float
+
+
+def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
+          accelerate=True, seeds=None) -> RelaxReport:
+    """Relax ``x`` in place to the friction-limited equilibrium anchored at ``x0``.
+
+    Parameters
+    ----------
+    x : (M, 2) float64, C-contiguous
+        Start; overwritten with the result [R_wet].
+    x0 : (M, 2) float64
+        Anchor of the increment [R_wet].
+    radii : (M,) float64
+        Current radii [R_wet].
+    contacts : Contacts
+        Neighbour list (rebuilt here when beads move far).
+    delta_eq : float
+        Current equilibrium compression [R_wet].
+    f_fr : float
+        Friction threshold [force].
+    tol : float
+        Gradient-mapping tolerance [force].
+    max_iter : int
+        Iteration cap for this relaxation (all restarts together).
+    accelerate : bool
+        FISTA with adaptive restart (True) or plain proximal gradient (False).
+    seeds : array of int, optional
+        Beads whose force changed since the last equilibrium; default all.
+
+    Returns
+    -------
+    RelaxReport
+    """
+    n = x.shape[0]
+    all_beads = np.arange(n, dtype=np.int64)
+    seeds = all_beads if seeds is None else np.ascontiguousarray(seeds, dtype=np.int64)
+    start = x.copy()
+    info = np.zeros(3)
+    total = 0
+    cut = 1.0
+    retries = 0
+    while True:
+        lip = K.stiffness_bound(x, radii, contacts.indptr, contacts.nbr, contacts.kind, delta_eq)
+        step = 1.0 / (lip * cut) if lip > 0 else 1.0
+        K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind, delta_eq,
+                     f_fr, step, tol, max(max_iter - total, 1), accelerate, seeds,
+                     contacts.ref_pos, 0.5 * contacts.skin, info)
+        total += int(info[0])
+        status = int(info[1])
+        if status == K.REBUILD and total < max_iter:
+            contacts.build(x, radii)
+            seeds = all_beads
+            continue
+        if status == K.DIVERGED and retries < _MAX_RETRIES:
+            retries += 1
+            cut *= _STEP_CUT
+            x[:] = start
+            contacts.build(x, radii)
+            seeds = all_beads
+            continue
+        if status == K.DIVERGED:
+            x[:] = start  # never hand back a NaN state
+        return RelaxReport(iterations=total, converged=status == K.CONVERGED,
+                           residual=float(info[2]), step=step)

@@ -1,0 +1,248 @@
+"""The outcome of one drying run: final state, bonds, clusters, event log; save and load.
+
+Observables follow model.md section 6: ``u = 3*M - B`` missing bonds per monolayer
+(packing boundary included) and ``N_u = 12*M**2/u**2``, the size of hexagonal
+clusters tiling the packing, next to the directly measured cluster sizes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from dem._fileio import atomic_output
+from dem.params import Params
+
+__all__ = ["Result", "load_result", "cluster_labels"]
+
+EVENT_COLUMNS = ("step", "rho", "bond", "i", "j", "stretch")
+
+
+def cluster_labels(n_beads, bonds, intact):
+    """Connected components of the intact-bond graph, numbered by first bead.
+
+    Parameters
+    ----------
+    n_beads : int
+    bonds : (B0, 2) int64
+    intact : (B0,) bool
+
+    Returns
+    -------
+    (M,) int64
+        Cluster label of each bead; cluster 0 holds bead 0, cluster 1 the lowest bead
+        not in cluster 0, and so on.
+    """
+    live = bonds[np.asarray(intact, bool)]
+    graph = coo_matrix((np.ones(len(live)), (live[:, 0], live[:, 1])), shape=(n_beads, n_beads))
+    _, raw = connected_components(graph, directed=False)
+    # Renumber by first occurrence so the numbering does not depend on scipy's.
+    _, first = np.unique(raw, return_index=True)
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(first))
+    return rank[raw].astype(np.int64)
+
+
+@dataclass
+class Result:
+    """Final state and observables of a drying run (reduced units, model.md section 1).
+
+    Attributes
+    ----------
+    params : Params
+    positions : (M, 2) float64
+        Bead centres at the end of drying [R_wet].
+    radii : (M,) float64
+        Dry bead radii [R_wet].
+    initial_positions : (M, 2) float64
+        Wet centres [R_wet].
+    wet_radii : (M,) float64
+        Wet radii [R_wet].
+    bonds : (B0, 2) int64
+        Initial bond list, ``i < j``.
+    intact : (B0,) bool
+        Bonds intact at the end.
+    labels : (M,) int64
+        Cluster of each bead (clusters numbered by first bead).
+    events : pandas.DataFrame
+        One row per broken bond: ``step`` (drying increment), ``rho`` (radius ratio),
+        ``bond`` (index into ``bonds``), ``i``, ``j``, ``stretch`` (``1 - delta/delta_eq``
+        when it broke; >= 1 for contact loss).
+    iterations : int
+        Solver iterations over the whole run.
+    wall_s : float
+        Wall time of the run [s].
+    stats : dict
+        Solver bookkeeping: ``relaxations``, ``unconverged``, ``increments``,
+        ``max_residual``.
+    """
+
+    params: Params
+    positions: np.ndarray
+    radii: np.ndarray
+    initial_positions: np.ndarray
+    wet_radii: np.ndarray
+    bonds: np.ndarray
+    intact: np.ndarray
+    labels: np.ndarray
+    events: pd.DataFrame
+    iterations: int
+    wall_s: float
+    stats: dict = field(default_factory=dict)
+
+    # -- observables ----------------------------------------------------------------
+    @property
+    def M(self) -> int:
+        """Number of beads."""
+        return int(self.positions.shape[0])
+
+    @property
+    def bonds_initial(self) -> int:
+        return int(len(self.bonds))
+
+    @property
+    def bonds_intact(self) -> int:
+        return int(np.count_nonzero(self.intact))
+
+    @property
+    def u(self) -> int:
+        """Missing bonds per monolayer, ``3*M - B`` (model.md section 6)."""
+        return 3 * self.M - self.bonds_intact
+
+    @property
+    def N_u(self) -> float:
+        """Cluster size from ``u``: ``12*M**2/u**2`` [beads]; inf if ``u <= 0``."""
+        return 12.0 * self.M ** 2 / self.u ** 2 if self.u > 0 else math.inf
+
+    @property
+    def cluster_sizes(self) -> np.ndarray:
+        """Beads per cluster, indexed by cluster label."""
+        return np.bincount(self.labels, minlength=int(self.labels.max()) + 1 if self.M else 0)
+
+    @property
+    def n_clusters(self) -> int:
+        return int(len(self.cluster_sizes))
+
+    @property
+    def mean_cluster_size(self) -> float:
+        """Number-weighted mean cluster size ``M / n_clusters`` [beads]."""
+        return float(self.M / self.n_clusters)
+
+    @property
+    def mass_weighted_cluster_size(self) -> float:
+        """Mass-weighted mean cluster size ``sum s**2 / sum s`` [beads].
+
+        The size of the cluster a randomly chosen bead belongs to (each bead counts as
+        one unit of mass, also in polydisperse packings).
+        """
+        s = self.cluster_sizes.astype(float)
+        return float((s ** 2).sum() / s.sum())
+
+    def summary(self) -> dict:
+        """Plain dict with the architecture.md ``simulate`` keys (and a few more)."""
+        p = self.params
+        return {
+            "M": self.M,
+            "bonds_initial": self.bonds_initial,
+            "bonds_intact": self.bonds_intact,
+            "u": self.u,
+            "N_u": self.N_u,
+            "n_clusters": self.n_clusters,
+            "mean_cluster_size": self.mean_cluster_size,
+            "mass_weighted_cluster_size": self.mass_weighted_cluster_size,
+            "events": int(len(self.events)),
+            "iterations": int(self.iterations),
+            "wall_s": float(self.wall_s),
+            "phi": p.phi,
+            "delta_hat": p.delta_hat,
+            "friction": p.friction,
+            "m": p.m,
+            "H_eff": p.H_eff,
+            "disordered": p.disordered,
+            "converged": bool(self.stats.get("unconverged", 0) == 0),
+            "relaxations": int(self.stats.get("relaxations", 0)),
+            "increments": int(self.stats.get("increments", 0)),
+        }
+
+    # -- files ---------------------------------------------------------------------
+    def save(self, path) -> None:
+        """Write ``state.npz`` atomically (arrays under their attribute names, plus
+        ``params_json``, ``summary_json``, ``stats_json`` and the event columns as
+        ``events_<column>``)."""
+        arrays = {
+            "positions": self.positions, "radii": self.radii,
+            "initial_positions": self.initial_positions, "wet_radii": self.wet_radii,
+            "bonds": self.bonds, "intact": self.intact, "labels": self.labels,
+            "iterations": np.int64(self.iterations), "wall_s": np.float64(self.wall_s),
+            "params_json": np.array(json.dumps(self.params.to_dict())),
+            "summary_json": np.array(json.dumps(_jsonable(self.summary()))),
+            "stats_json": np.array(json.dumps(_jsonable(self.stats))),
+        }
+        for col in EVENT_COLUMNS:
+            arrays[f"events_{col}"] = self.events[col].to_numpy()
+        with atomic_output(path, suffix=".npz") as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+
+    def plot(self, ax=None, *, cmap="tab20"):
+        """Draw the final beads coloured by cluster; returns the axes."""
+        import matplotlib.pyplot as plt
+        from matplotlib.collections import PatchCollection
+        from matplotlib.patches import Circle
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(5, 5))
+        circles = [Circle(tuple(c), r) for c, r in zip(self.positions, self.radii)]
+        coll = PatchCollection(circles, cmap=cmap, linewidths=0)
+        coll.set_array(self.labels % 20)
+        ax.add_collection(coll)
+        ax.set_aspect("equal")
+        ax.autoscale_view()
+        ax.set_title(f"M={self.M}, u={self.u}, N_u=12M²/u²={self.N_u:.3g}, "
+                     f"{self.n_clusters} clusters", fontsize=9)
+        ax.set_xlabel("x [R_wet]")
+        ax.set_ylabel("y [R_wet]")
+        return ax
+
+    def _repr_png_(self):  # pragma: no cover - notebook display
+        import io
+
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(4, 4))
+        self.plot(ax)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png")
+        plt.close(fig)
+        return buf.getvalue()
+
+
+def _jsonable(d):
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, (np.generic,)):
+            v = v.item()
+        if isinstance(v, float) and not math.isfinite(v):
+            v = None
+        out[k] = v
+    return out
+
+
+def load_result(path) -> Result:
+    """Read a ``state.npz`` written by :meth:`Result.save`."""
+    with np.load(path, allow_pickle=False) as z:
+        params = Params.from_dict(json.loads(str(z["params_json"])))
+        events = pd.DataFrame({col: z[f"events_{col}"] for col in EVENT_COLUMNS})
+        stats = json.loads(str(z["stats_json"])) if "stats_json" in z else {}
+        return Result(
+            params=params, positions=z["positions"], radii=z["radii"],
+            initial_positions=z["initial_positions"], wet_radii=z["wet_radii"],
+            bonds=z["bonds"], intact=z["intact"], labels=z["labels"], events=events,
+            iterations=int(z["iterations"]), wall_s=float(z["wall_s"]), stats=stats,
+        )
