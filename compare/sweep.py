@@ -1,0 +1,334 @@
+"""Parameter sweeps: many DEM runs in parallel, on this machine or a Dask cluster, resumable.
+
+>>> from compare.sweep import run_sweep                      # doctest: +SKIP
+>>> summary = run_sweep("examples/sweep_fig2d.toml", "out/fig2d", workers=2)
+>>> summary.ok, summary.table_path                           # doctest: +SKIP
+
+Each run is written to its own directory ``OUT/<key>`` (``key`` a hash of its full
+parameters, :func:`run_key`), atomically; finished runs are skipped when the sweep is
+run again, so a sweep that was killed is completed by running it again. The run table
+``OUT/runs.csv`` (and ``runs.parquet`` with pyarrow) is rebuilt from every finished run
+directory under ``OUT``. Layout: :mod:`compare._catalog`; configuration files:
+:mod:`compare._sweep_config`; back ends: :mod:`compare._executors`.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from compare import _catalog, _executors, _runner
+from compare._catalog import run_key as _key_of_dict
+from compare._sweep_config import expand_config, load_config
+
+__all__ = ["run_sweep", "SweepSummary", "load_config", "expand_config", "run_key",
+           "rebuild_table"]
+
+# How often a broken local pool (a worker killed by the OS, a segfault) is replaced
+# before the remaining runs are given up as failed.
+_MAX_POOL_RESTARTS = 3
+
+
+def run_key(params) -> str:
+    """Directory name of the run with these parameters (``dem.Params`` or its dict)."""
+    d = params.to_dict() if hasattr(params, "to_dict") else dict(params)
+    return _key_of_dict(d)
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """What a sweep did.
+
+    Attributes
+    ----------
+    out : Path
+        The sweep directory.
+    keys : tuple of str
+        Run directories of this sweep, in run order (duplicates removed).
+    done, skipped, failed : int
+        Runs completed now, found finished already, and failed.
+    wall_s : float
+        Wall time of the sweep [s].
+    failures : dict
+        ``key -> one-line error`` of the failed runs (``OUT/<key>/error.json`` has the
+        traceback).
+    tables : tuple of Path
+        The run tables written (``runs.csv``, ``runs.parquet``).
+    backend : str
+        ``"local"`` or ``"dask"``; ``workers`` their number.
+    """
+
+    out: Path
+    keys: tuple
+    done: int
+    skipped: int
+    failed: int
+    wall_s: float
+    failures: dict = field(default_factory=dict)
+    tables: tuple = ()
+    backend: str = "local"
+    workers: int = 1
+
+    @property
+    def total(self) -> int:
+        return len(self.keys)
+
+    @property
+    def ok(self) -> bool:
+        """True when no run failed."""
+        return self.failed == 0
+
+    @property
+    def table_path(self) -> Path:
+        return Path(self.out) / "runs.csv"
+
+    def line(self) -> str:
+        """The closing summary line."""
+        where = f" ({self.backend}, {self.workers} workers)" if self.workers else ""
+        return (f"sweep: {self.total} runs: {self.done} done, {self.skipped} skipped, "
+                f"{self.failed} failed in {self.wall_s:.1f} s{where} -> {self.out}")
+
+    def to_dict(self) -> dict:
+        return {"out": str(self.out), "total": self.total, "done": self.done,
+                "skipped": self.skipped, "failed": self.failed, "wall_s": self.wall_s,
+                "backend": self.backend, "workers": self.workers,
+                "failures": dict(self.failures), "tables": [str(p) for p in self.tables]}
+
+    def table(self):
+        """The run-table rows of this sweep's finished runs (a pandas DataFrame)."""
+        from compare.tables import read_table
+
+        df = read_table(self.table_path)
+        return df[df["run"].isin(self.keys)].reset_index(drop=True)
+
+
+def _as_param_dicts(runs_or_config) -> list[dict]:
+    import dem
+
+    if isinstance(runs_or_config, (str, Path)):
+        runs = load_config(runs_or_config)
+    elif isinstance(runs_or_config, Mapping):
+        runs = expand_config(dict(runs_or_config))
+    elif isinstance(runs_or_config, Iterable):
+        runs = []
+        for i, r in enumerate(runs_or_config):
+            if isinstance(r, dem.Params):
+                runs.append(r)
+            elif isinstance(r, Mapping):
+                try:
+                    runs.append(dem.Params.from_dict(dict(r)))
+                except (TypeError, ValueError) as exc:
+                    raise ValueError(f"run {i}: {exc}") from None
+            else:
+                raise ValueError(f"run {i} is a {type(r).__name__}, not dem.Params or a dict")
+    else:
+        raise ValueError(f"expected a configuration file, a mapping or a list of runs, got "
+                         f"{type(runs_or_config).__name__}")
+    return [p.to_dict() for p in runs]
+
+
+def _row(out: Path, key: str) -> dict:
+    from compare.tables import simulation_row
+
+    params, summary = _catalog.read_run(out, key)
+    row = simulation_row(summary, params=params)
+    row["run"] = key
+    return row
+
+
+def rebuild_table(out) -> tuple[Path, ...]:
+    """Rewrite ``out/runs.csv`` (and ``runs.parquet``) from the finished run directories.
+
+    One row per finished run in the run-table schema (``compare.tables``), plus ``run``
+    (its directory name); rows sorted by parameters. Returns the paths written (none if
+    no run has finished).
+    """
+    import pandas as pd
+
+    from compare.tables import write_tables
+
+    out = Path(out)
+    rows = [_row(out, k) for k in sorted(_catalog.finished_keys(out))]
+    if not rows:
+        return ()
+    df = pd.DataFrame(rows)
+    order = [c for c in ("Phi", "delta_hat", "H_eff", "M", "disordered", "seed", "run")
+             if c in df.columns]
+    df = df.sort_values(order, kind="stable").reset_index(drop=True)
+    return tuple(write_tables(df, out / "runs"))
+
+
+def _progress_bar(total: int, initial: int, enabled):
+    from tqdm.auto import tqdm
+
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    return tqdm(total=total, initial=initial, unit="run", desc="sweep", dynamic_ncols=True,
+                disable=not enabled, file=sys.stderr, smoothing=0.1)
+
+
+def run_sweep(runs_or_config, out, *, workers=None, scheduler=None, progress=None,
+              trajectory_every: int | None = None, run_fn=None) -> SweepSummary:
+    """Run every run not yet finished under ``out``; record each one in its own directory.
+
+    Parameters
+    ----------
+    runs_or_config : str, Path, mapping, or iterable of dem.Params or dicts
+        A TOML configuration file (:func:`load_config`), a parsed configuration
+        (``{"sweep": ..., "fixed": ...}``), or the runs themselves.
+    out : str or Path
+        Sweep directory; created if missing. On a Dask cluster it must be a path every
+        worker can write (a shared filesystem).
+    workers : int, optional
+        Local pool size; all available cores by default. Ignored with ``scheduler``.
+    scheduler : str or distributed.Client, optional
+        Dask scheduler address (``tcp://host:8786``) or a client: the runs go to that
+        cluster's workers instead of a local pool.
+    progress : bool, optional
+        Show a progress bar with ETA on stderr; by default when stderr is a terminal.
+    trajectory_every : int, optional
+        Also write ``OUT/<key>/trajectory.gsd`` with every K-th drying increment.
+    run_fn : callable, optional
+        Replaces ``dem.simulate`` (``run_fn(params, **kwargs) -> result``); must be
+        importable by name in the workers. For tests and benchmarks.
+
+    Returns
+    -------
+    SweepSummary
+        Counts, failures and the tables written. Failed runs do not raise: check
+        ``summary.ok``.
+
+    Raises
+    ------
+    ValueError
+        Bad configuration (before any run starts), or bad ``workers``.
+    OSError
+        ``out`` is not writable, another sweep holds it, or the scheduler is unreachable.
+    """
+    t0 = time.perf_counter()
+    tasks = {}
+    for params in _as_param_dicts(runs_or_config):
+        tasks.setdefault(_key_of_dict(params), params)
+    if trajectory_every is not None and (isinstance(trajectory_every, bool)
+                                         or int(trajectory_every) != trajectory_every
+                                         or trajectory_every < 1):
+        raise ValueError(f"trajectory_every must be a positive integer, got {trajectory_every!r}")
+    out = Path(out).expanduser().resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    with _catalog.sweep_lock(out):
+        _catalog.clean_stale(out)
+        finished = _catalog.finished_keys(out)
+        todo = [k for k in tasks if k not in finished]
+        counts = {"done": 0, "skipped": len(tasks) - len(todo), "failed": 0}
+        failures: dict[str, str] = {}
+        backend_kind = "dask" if scheduler is not None else "local"
+        n_workers = 0
+        if todo:
+            backend = _executors.open_backend(workers, scheduler)
+            backend_kind, n_workers = backend.kind, backend.workers
+            bar = _progress_bar(len(tasks), counts["skipped"], progress)
+            try:
+                _drive(backend, todo, tasks, out, run_fn, trajectory_every, counts,
+                       failures, bar)
+            finally:
+                bar.close()
+        tables = rebuild_table(out)
+    return SweepSummary(out=out, keys=tuple(tasks), done=counts["done"],
+                        skipped=counts["skipped"], failed=counts["failed"],
+                        wall_s=time.perf_counter() - t0, failures=failures, tables=tables,
+                        backend=backend_kind, workers=n_workers)
+
+
+def _drive(backend, todo, tasks, out, run_fn, trajectory_every, counts, failures, bar):
+    """Submit ``todo`` to ``backend`` and account for each outcome as it arrives.
+
+    A local pool whose worker dies (killed by the OS, a crash in compiled code) breaks
+    for every queued run. The runs that were being written then (they have a temporary
+    directory) are suspects: they are run again one at a time at the end, where a crash
+    can only be the crashing run's own; the other runs go to a fresh pool at once.
+    """
+    pending, quarantine, alone = list(todo), [], False
+    restarts = 0
+    while pending:
+        broken = set(_submit_all(backend, pending, tasks, out, run_fn, trajectory_every,
+                                 counts, failures, bar))
+        if broken:
+            suspects = _catalog.temp_dirs_for(out, broken)
+            backend.close(cancel=True)
+            _catalog.clean_stale(out)
+            if alone:
+                # One worker takes runs in order: the first one lost is the one that died.
+                culprit = next(k for k in pending if k in broken)
+                _fail(out, culprit, tasks[culprit], counts, failures, bar)
+                suspects = {culprit}
+            else:
+                restarts += 1
+                if restarts > _MAX_POOL_RESTARTS or not suspects:
+                    suspects = broken
+                quarantine += [k for k in pending if k in suspects]
+            pending = [k for k in pending if k in broken and k not in suspects]
+        else:
+            backend.close()
+            pending = []
+        if not pending and quarantine and not alone:
+            pending, quarantine, alone = quarantine, [], True
+        if pending:
+            backend = _executors.open_backend(1 if alone else backend.workers, None)
+
+
+def _submit_all(backend, keys, tasks, out, run_fn, trajectory_every, counts, failures,
+                bar) -> list:
+    """Run ``keys`` on ``backend``; return the keys lost to a broken pool."""
+    futures = {backend.submit(_runner.execute_run, k, tasks[k], str(out), run_fn,
+                              trajectory_every, name=k): k for k in keys}
+    broken = []
+    try:
+        for fut in backend.as_completed(list(futures)):
+            key = futures[fut]
+            try:
+                outcome = fut.result()
+            except (KeyboardInterrupt, SystemExit):
+                raise
+            except BaseException as exc:  # the task never reported: infrastructure
+                if backend.is_broken(exc):
+                    broken.append(key)
+                    continue
+                _catalog.write_error(out, key, tasks[key], exc)
+                outcome = {"key": key, "status": "failed",
+                           "error": f"{type(exc).__name__}: {' '.join(str(exc).split())}"}
+            _account(outcome, counts, failures, bar)
+    except BaseException:
+        backend.close(cancel=True)
+        raise
+    return broken
+
+
+def _fail(out, key, params, counts, failures, bar) -> None:
+    message = ("the worker process running this run died (killed by the OS, out of "
+               "memory, or a crash in compiled code)")
+    _catalog.write_error(out, key, params, message=message)
+    _account({"key": key, "status": "failed", "error": f"WorkerError: {message}"},
+             counts, failures, bar)
+
+
+def _account(outcome: dict, counts: dict, failures: dict, bar) -> None:
+    status = outcome["status"]
+    if status in ("done", "duplicate"):
+        counts["done"] += 1
+    elif status == "skipped":
+        counts["skipped"] += 1
+    else:
+        counts["failed"] += 1
+        failures[outcome["key"]] = outcome.get("error") or "failed"
+        bar.set_postfix(failed=counts["failed"], refresh=False)
+    bar.update(1)
+
+
+def load_error(out, key) -> dict:
+    """The ``error.json`` record of a failed run."""
+    with open(Path(out) / key / "error.json", encoding="utf-8") as fh:
+        return json.load(fh)
