@@ -1,0 +1,387 @@
+"""Ground truth of a rendered state: packing outline, crack network and their lengths.
+
+Private; :func:`dem.render` calls :func:`crack_geometry`. All lengths here are in the
+state's own units (whatever ``positions`` and ``radii`` are in); the renderer converts.
+
+Definitions (documented for users in ``dem/render.py`` and DEVELOPERS.md)
+------------------------------------------------------------------------
+*Packing outline*: take the regular (power-weighted Delaunay) triangulation of the bead
+centres, keep the triangles whose three edges all have a surface gap
+``d - r_i - r_j <= bridge_gap``, fill holes, and offset the boundary of that region
+outward by each bead's radius: straight tangent segments between successive boundary
+beads, arcs around convex corners. So the outline hugs the outer beads, spans the
+crack mouths narrower than ``bridge_gap`` and the pores between boundary beads.
+
+*Crack network* (interior): the cluster-separating contour of the triangulation. An
+edge is cut when its two beads belong to different clusters; in every triangle with
+two cut edges the crack runs between the middles of the surface gaps of those edges; a
+triangle with three cut edges is a junction (the three middles joined at its
+centroid); a cut edge on the hull of the triangulation sends a ray outward. The
+network is clipped to the inside of the outline. This is the crack's centre line at the
+bead scale: a crack along a lattice row is a straight line, without the zig-zag that
+the exact medial axis of the bead-free gap (the power diagram) has at the bead scale;
+that medial-axis length is reported too, as a diagnostic.
+
+*Total crack length* ``L_c`` = interior + boundary (outline length), the quantity the
+paper measures on its thinned images (crack network including the packing outline).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.path import Path as _MplPath
+from scipy.spatial import ConvexHull, QhullError
+
+ARC_STEP = np.pi / 90.0  # outline arcs sampled every 2 degrees: perimeter error < 1e-4
+
+
+# --------------------------------------------------------------------------- triangulation
+
+def regular_triangulation(centres, radii):
+    """Power-weighted Delaunay triangulation (the dual of the power diagram).
+
+    Returns
+    -------
+    simplices : (T, 3) ndarray of int64
+        Counter-clockwise triangles.
+    neighbours : (T, 3) ndarray of int64
+        ``neighbours[t, k]``: triangle across the edge opposite vertex ``k``; -1 on the hull.
+    """
+    lifted = np.column_stack([centres, np.einsum("ij,ij->i", centres, centres) - radii ** 2])
+    # Centre and scale the lift so that qhull's tolerances are relative to the bead scale.
+    lifted = lifted - lifted.mean(axis=0)
+    lifted[:, 2] /= max(np.abs(lifted[:, 2]).max(), 1e-300) / max(np.ptp(centres), 1e-300)
+    try:
+        hull = ConvexHull(lifted)
+    except QhullError as exc:
+        raise ValueError("cannot triangulate the bead centres (fewer than 3 beads not all "
+                         "on one line are needed)") from exc
+    # Lower facets only; facets over collinear hull points are vertical (normal z = 0)
+    # up to round-off, and flat triangles have no power centre, so both are dropped.
+    lower = hull.equations[:, 2] < -1e-9
+    tri_pts = centres[hull.simplices]
+    area2 = np.abs((tri_pts[:, 1, 0] - tri_pts[:, 0, 0]) * (tri_pts[:, 2, 1] - tri_pts[:, 0, 1])
+                   - (tri_pts[:, 1, 1] - tri_pts[:, 0, 1]) * (tri_pts[:, 2, 0] - tri_pts[:, 0, 0]))
+    lower &= area2 > 1e-12 * np.ptp(centres) ** 2
+    index = -np.ones(len(hull.simplices), dtype=np.int64)
+    index[lower] = np.arange(lower.sum())
+    simplices = hull.simplices[lower].astype(np.int64)
+    neighbours = index[hull.neighbors[lower]]
+    a, b, c = (centres[simplices[:, k]] for k in range(3))
+    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    flip = cross < 0
+    simplices[flip] = simplices[flip][:, [0, 2, 1]]
+    neighbours[flip] = neighbours[flip][:, [0, 2, 1]]
+    return simplices, neighbours
+
+
+def _gap(centres, radii, i, j):
+    return np.linalg.norm(centres[j] - centres[i], axis=-1) - radii[i] - radii[j]
+
+
+def _gap_middle(centres, radii, i, j):
+    """Point halfway across the surface gap on the line of centres of beads i and j."""
+    e = centres[j] - centres[i]
+    d = np.linalg.norm(e, axis=-1, keepdims=True)
+    return centres[i] + e * ((d[:, 0] + radii[i] - radii[j]) / (2.0 * d[:, 0]))[:, None]
+
+
+# --------------------------------------------------------------------------- outline
+
+def _boundary_loops(simplices, keep, n):
+    """Directed boundary loops (vertex lists) of the union of the kept CCW triangles."""
+    tri = simplices[keep]
+    starts = tri.reshape(-1)
+    ends = tri[:, [1, 2, 0]].reshape(-1)
+    key = starts * n + ends
+    boundary = ~np.isin(key, ends * n + starts)
+    nxt = {}
+    for s, e in zip(starts[boundary].tolist(), ends[boundary].tolist()):
+        nxt.setdefault(s, []).append(e)
+    loops = []
+    while nxt:
+        start = next(iter(nxt))
+        loop, v = [], start
+        while True:
+            loop.append(v)
+            outs = nxt[v]
+            w = outs.pop()
+            if not outs:
+                del nxt[v]
+            v = w
+            if v == start or v not in nxt:
+                break
+        loops.append(np.asarray(loop, dtype=np.int64))
+    return loops
+
+
+def _signed_area(poly):
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def _offset_loop(loop, centres, radii, arc_step=ARC_STEP):
+    """Outline polygon of a CCW loop of bead centres offset outward by the bead radii."""
+    c = centres[loop]
+    r = radii[loop]
+    c2, r2 = np.roll(c, -1, axis=0), np.roll(r, -1)
+    e = c2 - c
+    d = np.linalg.norm(e, axis=1)
+    e = e / d[:, None]
+    n0 = np.column_stack([e[:, 1], -e[:, 0]])  # right of a CCW loop: outward
+    sin_b = np.clip((r - r2) / d, -1.0, 1.0)
+    normal = sin_b[:, None] * e + np.sqrt(1.0 - sin_b ** 2)[:, None] * n0
+    points = []
+    k_edges = len(loop)
+    for k in range(k_edges):  # corner at vertex k+1 between edge k and edge k+1
+        v = (k + 1) % k_edges
+        n_in, n_out = normal[k], normal[v]
+        centre, rad = c[v], r[v]
+        turn = np.arctan2(n_in[0] * n_out[1] - n_in[1] * n_out[0], float(n_in @ n_out))
+        if turn >= 0.0:
+            steps = max(int(np.ceil(turn / arc_step)), 1)
+            phi = np.arctan2(n_in[1], n_in[0]) + np.linspace(0.0, turn, steps + 1)
+            points.append(centre + rad * np.column_stack([np.cos(phi), np.sin(phi)]))
+        else:  # reflex corner: the two tangent lines meet
+            p1, t1 = centre + rad * n_in, np.array([-n_in[1], n_in[0]])
+            p2, t2 = centre + rad * n_out, np.array([-n_out[1], n_out[0]])
+            det = t1[0] * (-t2[1]) - t1[1] * (-t2[0])
+            if abs(det) < 1e-12:
+                points.append(p1[None, :])
+            else:
+                rhs = p2 - p1
+                s = (rhs[0] * (-t2[1]) - rhs[1] * (-t2[0])) / det
+                points.append((p1 + s * t1)[None, :])
+    return np.concatenate(points, axis=0)
+
+
+def _disk_hull_outline(centres, radii, arc_step=ARC_STEP):
+    """Convex hull of the bead disks (fallback for tiny or degenerate packings)."""
+    phi = np.arange(0.0, 2 * np.pi, arc_step / 4)
+    ring = np.column_stack([np.cos(phi), np.sin(phi)])
+    pts = (centres[:, None, :] + radii[:, None, None] * ring[None]).reshape(-1, 2)
+    hull = ConvexHull(pts)
+    return pts[hull.vertices]  # counter-clockwise
+
+
+def _kept(centres, radii, simplices, bridge_gap):
+    """Triangles of the outline region: every edge's surface gap at most ``bridge_gap``."""
+    i, j, k = simplices.T
+    return ((_gap(centres, radii, i, j) <= bridge_gap) & (_gap(centres, radii, j, k) <= bridge_gap)
+            & (_gap(centres, radii, k, i) <= bridge_gap))
+
+
+def packing_outlines(centres, radii, simplices, *, bridge_gap):
+    """Outer outline polygons of the packing (holes filled); see the module docstring."""
+    if simplices is None or len(simplices) == 0:
+        return [_disk_hull_outline(centres, radii)]
+    keep = _kept(centres, radii, simplices, bridge_gap)
+    if not keep.any():
+        return [_disk_hull_outline(centres, radii)]
+    outlines = []
+    for loop in _boundary_loops(simplices, keep, len(centres)):
+        if len(loop) >= 3 and _signed_area(centres[loop]) > 0:  # outer loop (holes are CW)
+            outlines.append(_offset_loop(loop, centres, radii))
+    return outlines
+
+
+def polygon_perimeter(poly):
+    return float(np.linalg.norm(np.roll(poly, -1, axis=0) - poly, axis=1).sum())
+
+
+# --------------------------------------------------------------------------- clipping
+
+def inside_lengths(a, b, polygons, *, chunk=2_000_000):
+    """Length of each segment ``a[s] -> b[s]`` that lies inside the union of ``polygons``.
+
+    Parameters
+    ----------
+    a, b : (S, 2) ndarray of float
+    polygons : list of (K, 2) ndarray of float
+        Closed polygons (last vertex joins the first).
+    """
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    out = np.zeros(len(a))
+    if len(a) == 0:
+        return out
+    paths = [_MplPath(p) for p in polygons]
+    p0 = np.concatenate(polygons, axis=0)
+    p1 = np.concatenate([np.roll(p, -1, axis=0) for p in polygons], axis=0)
+
+    def inside(points):
+        hit = np.zeros(len(points), dtype=bool)
+        for path in paths:
+            hit |= path.contains_points(points)
+        return hit
+
+    d = b - a
+    q = p1 - p0
+    crossings = [[] for _ in range(len(a))]
+    step = max(1, chunk // max(len(p0), 1))
+    for s0 in range(0, len(a), step):
+        sl = slice(s0, s0 + step)
+        da, dd = a[sl, None, :], d[sl, None, :]
+        w = p0[None, :, :] - da
+        den = dd[..., 0] * q[None, :, 1] - dd[..., 1] * q[None, :, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (w[..., 0] * q[None, :, 1] - w[..., 1] * q[None, :, 0]) / den
+            u = (w[..., 0] * dd[..., 1] - w[..., 1] * dd[..., 0]) / den
+        hit = (den != 0) & (t > 0) & (t < 1) & (u >= 0) & (u < 1)
+        for s, e in zip(*np.nonzero(hit)):
+            crossings[s0 + s].append(t[s, e])
+    length = np.linalg.norm(d, axis=1)
+    simple = np.array([not c for c in crossings])
+    out[simple] = np.where(inside(0.5 * (a[simple] + b[simple])), length[simple], 0.0)
+    for s in np.nonzero(~simple)[0]:
+        ts = np.concatenate([[0.0], np.sort(crossings[s]), [1.0]])
+        mids = a[s] + 0.5 * (ts[:-1] + ts[1:])[:, None] * d[s]
+        out[s] = length[s] * float(np.sum(np.diff(ts)[inside(mids)]))
+    return out
+
+
+# --------------------------------------------------------------------------- cracks
+
+def _edge_table(simplices, neighbours):
+    """Unique triangulation edges with their one or two triangles and opposite vertices."""
+    tri = np.repeat(np.arange(len(simplices)), 3)
+    opp_k = np.tile(np.arange(3), len(simplices))
+    i = simplices[tri, (opp_k + 1) % 3]
+    j = simplices[tri, (opp_k + 2) % 3]
+    other = neighbours[tri, opp_k]
+    first = (other < 0) | (tri < other)  # count each interior edge once
+    return (i[first], j[first], tri[first], other[first], simplices[tri[first], opp_k[first]])
+
+
+def _outward_rays(centres, i, j, opposite, origin, length):
+    """Segments from ``origin`` outward, perpendicular to hull edge (i, j)."""
+    e = centres[j] - centres[i]
+    n = np.column_stack([e[:, 1], -e[:, 0]])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    away = np.einsum("ij,ij->i", n, 0.5 * (centres[i] + centres[j]) - centres[opposite])
+    n *= np.where(away < 0, -1.0, 1.0)[:, None]
+    return origin, origin + length * n
+
+
+def _power_centres(centres, radii, simplices):
+    a, b, c = (simplices[:, k] for k in range(3))
+    w = np.einsum("ij,ij->i", centres, centres) - radii ** 2
+    m = np.stack([centres[b] - centres[a], centres[c] - centres[a]], axis=1) * 2.0
+    rhs = np.column_stack([w[b] - w[a], w[c] - w[a]])
+    return np.linalg.solve(m, rhs[..., None])[..., 0]
+
+
+def crack_geometry(centres, radii, labels, broken_pairs, *, bridge_gap):
+    """Outline, crack network and lengths, in the units of ``centres``.
+
+    Parameters
+    ----------
+    centres : (M, 2) ndarray of float
+    radii : (M,) ndarray of float
+    labels : (M,) ndarray of int
+        Cluster of each bead.
+    broken_pairs : (K, 2) ndarray of int
+        Broken bonds (for the dangling-crack diagnostic).
+    bridge_gap : float
+        Outline spans surface gaps up to this width (same units).
+
+    Returns
+    -------
+    dict
+        ``outlines`` (list of (K, 2) arrays), ``boundary_length``, ``packing_area``,
+        ``interior_length``, ``medial_interior_length``, ``dangling_length``,
+        ``crack_segments`` ((S, 2, 2) clipped-before segments of the contour),
+        ``crack_gaps`` and ``crack_gap_weights`` (surface gap of each cut edge and the
+        contour length it carries, for width statistics).
+    """
+    centres = np.ascontiguousarray(centres, dtype=float)
+    radii = np.ascontiguousarray(radii, dtype=float)
+    labels = np.asarray(labels)
+    n = len(centres)
+    simplices = neighbours = None
+    if n >= 3:
+        simplices, neighbours = regular_triangulation(centres, radii)
+    outlines = packing_outlines(centres, radii, simplices, bridge_gap=bridge_gap)
+    out = {
+        "outlines": outlines,
+        "boundary_length": sum(polygon_perimeter(p) for p in outlines),
+        "packing_area": sum(_signed_area(p) for p in outlines),
+        "interior_length": 0.0, "medial_interior_length": 0.0, "dangling_length": 0.0,
+        "crack_segments": np.empty((0, 2, 2)), "crack_gaps": np.empty(0),
+        "crack_gap_weights": np.empty(0),
+    }
+    span = 4.0 * (np.ptp(centres, axis=0).max() + 2 * radii.max())
+    if n == 2 and labels[0] != labels[1]:
+        # Two beads: the crack is their power bisector across the whole outline.
+        mid = _gap_middle(centres, radii, np.array([0]), np.array([1]))
+        e = centres[1] - centres[0]
+        t = np.array([-e[1], e[0]]) / np.linalg.norm(e)
+        a, b = mid - span * t, mid + span * t
+        length = inside_lengths(a, b, outlines)
+        out["interior_length"] = out["medial_interior_length"] = float(length.sum())
+        out["crack_segments"] = np.stack([a, b], axis=1)
+        return out
+    if simplices is None:
+        return out
+
+    # Contour of the cluster labels over the triangles inside the outline region; where
+    # it leaves that region it runs straight out (clipped at the outline below).
+    keep = _kept(centres, radii, simplices, bridge_gap)
+    tri = simplices[keep]
+    nb = neighbours[keep]
+    nb = np.where(nb >= 0, keep[np.maximum(nb, 0)], False)  # neighbour also kept?
+    edge_i = tri[:, [1, 2, 0]]  # edge opposite vertex k joins (k+1, k+2)
+    edge_j = tri[:, [2, 0, 1]]
+    cut = labels[edge_i] != labels[edge_j]
+    mids = np.stack([_gap_middle(centres, radii, edge_i[:, k], edge_j[:, k]) for k in range(3)],
+                    axis=1)  # (T, 3, 2)
+    gaps = np.stack([_gap(centres, radii, edge_i[:, k], edge_j[:, k]) for k in range(3)], axis=1)
+    seg_a, seg_b, seg_gap = [], [], []
+    two = cut.sum(axis=1) == 2
+    if two.any():
+        rows = np.nonzero(two)[0]
+        k_pair = np.argsort(~cut[two], axis=1, kind="stable")[:, :2]
+        seg_a.append(mids[rows, k_pair[:, 0]])
+        seg_b.append(mids[rows, k_pair[:, 1]])
+        seg_gap.append(0.5 * (gaps[rows, k_pair[:, 0]] + gaps[rows, k_pair[:, 1]]))
+    three = np.nonzero(cut.sum(axis=1) == 3)[0]
+    if len(three):
+        centroid = centres[tri[three]].mean(axis=1)
+        for k in range(3):
+            seg_a.append(mids[three, k])
+            seg_b.append(centroid)
+            seg_gap.append(gaps[three, k])
+    t_out, k_out = np.nonzero(cut & ~nb)
+    if len(t_out):
+        ra, rb = _outward_rays(centres, edge_i[t_out, k_out], edge_j[t_out, k_out],
+                               tri[t_out, k_out], mids[t_out, k_out], span)
+        seg_a.append(ra)
+        seg_b.append(rb)
+        seg_gap.append(gaps[t_out, k_out])
+    ei, ej, et, eo, eopp = _edge_table(simplices, neighbours)
+    hull = eo < 0
+    if seg_a:
+        a, b = np.concatenate(seg_a), np.concatenate(seg_b)
+        inside = inside_lengths(a, b, outlines)
+        out["interior_length"] = float(inside.sum())
+        out["crack_segments"] = np.stack([a, b], axis=1)
+        out["crack_gaps"] = np.concatenate(seg_gap)
+        out["crack_gap_weights"] = inside
+
+    # Diagnostics on the power diagram: medial-axis crack length, dangling cracks.
+    pc = _power_centres(centres, radii, simplices)
+    da, db = pc[et].copy(), pc[np.maximum(eo, 0)].copy()
+    if hull.any():
+        h = np.nonzero(hull)[0]
+        da[h], db[h] = _outward_rays(centres, ei[h], ej[h], eopp[h], pc[et[h]], span)
+    between = labels[ei] != labels[ej]
+    if between.any():
+        out["medial_interior_length"] = float(inside_lengths(da[between], db[between], outlines).sum())
+    if len(broken_pairs):
+        bp = np.sort(np.asarray(broken_pairs, dtype=np.int64), axis=1)
+        same = labels[bp[:, 0]] == labels[bp[:, 1]]
+        key = np.minimum(ei, ej) * n + np.maximum(ei, ej)
+        want = np.isin(key, bp[same, 0] * n + bp[same, 1])
+        if want.any():
+            out["dangling_length"] = float(inside_lengths(da[want], db[want], outlines).sum())
+    return out

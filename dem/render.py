@@ -1,0 +1,443 @@
+"""Synthetic brightfield micrographs of DEM states, with ground truth beside them.
+
+The renderer draws what crackvision has to cope with in a real image of a dried packing
+(paper Fig. 1c-f), and nothing more: beads as disks with dark rims and textured
+interiors, cracks, pores and the outside as bright bead-free background, optical blur,
+shot and read noise, vignetting and an illumination gradient. It also computes, from
+the state's geometry, the numbers an image analysis should recover (the truth).
+
+Frames (model.md section 6): the image shows the state as it is, i.e. the dried beads
+at their final radii and positions. ``bead_radius_um`` is the mean bead radius *as
+drawn*; ``packing_radius_um`` is ``sqrt(area / pi)`` of the packing *as imaged*.
+
+Truth lengths (see ``dem/_render_truth.py`` for the construction)
+----------------------------------------------------------------
+- ``boundary_length_um``: length of the packing outline, the boundary of the region
+  obtained by joining outer beads whose surface gap is below ``bridge_gap`` (default 2
+  bead radii) and offsetting that polygon outward by the bead radii; holes are filled.
+- ``interior_crack_length_um``: length, inside that outline, of the line separating
+  different clusters (connected components of the intact bonds): through the middles
+  of the surface gaps of the triangulation edges whose two beads lie in different
+  clusters, joined triangle by triangle, with junctions at triangle centroids.
+- ``crack_length_um`` = interior + boundary: the total length of the crack network
+  including the packing outline, the paper's ``L_c`` (what crackvision estimates).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import types
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Rendering", "render", "write_micrograph", "truth_path", "labels_path"]
+
+# Transmission (fraction of the illumination that reaches the camera). Beads scatter
+# light out of the aperture at their edge (dark rim) and focus a little of it at their
+# centre; bead-free areas (outside, cracks, pores) transmit fully.
+_T_BACKGROUND = 1.0
+_T_BEAD = 0.58
+_T_CENTRE = 0.14     # extra transmission at the bead centre, falling off as 1 - s**2
+_T_RIM = 0.38        # depth of the dark rim
+_RIM_WIDTH = 0.13    # rim width [bead radii]
+_FULL_SCALE = 40000.0  # DN of the unvignetted background (16-bit, leaves headroom)
+_OFFSET_DN = 100.0     # camera black level [DN]
+_MAX_PIXELS = 1.2e8
+
+
+@dataclass(frozen=True)
+class Rendering:
+    """A synthetic micrograph and its ground truth.
+
+    Attributes
+    ----------
+    image : (H, W) ndarray of uint16
+        The micrograph; pixel ``(i, j)`` is centred at ``(i, j) * pixel_size_um``.
+    truth : dict
+        Ground truth and provenance (the ``IMAGE.truth.json`` contents; keys in the
+        module docstring and DEVELOPERS.md).
+    labels : (H, W) ndarray of int32 or None
+        True clusters: ``k + 1`` on the pixels of beads in cluster ``k``, 0 elsewhere.
+    """
+
+    image: np.ndarray
+    truth: dict
+    labels: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def pixel_size_um(self) -> float:
+        return float(self.truth["pixel_size_um"])
+
+    def save(self, path, *, labels: bool | None = None) -> Path:
+        """Write the TIFF and its truth file; see :func:`write_micrograph`."""
+        return write_micrograph(self, path, labels=labels)
+
+
+# --------------------------------------------------------------------------- state input
+
+def _load_state(state):
+    """Normalise a Result, a path to state.npz, a mapping or an object with attributes."""
+    if isinstance(state, (str, Path)):
+        path = Path(state)
+        if not path.is_file():
+            raise FileNotFoundError(f"state file not found: {path}")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except (ValueError, OSError) as exc:
+            raise ValueError(f"not a readable state.npz file: {path} ({exc})") from exc
+        for key in ("params_json", "summary_json"):
+            if key in data:
+                data[key[:-5]] = json.loads(str(data[key]))
+        state = data
+    get = (state.get if isinstance(state, dict)
+           else lambda k, d=None: getattr(state, k, d))
+    missing = [k for k in ("positions", "radii", "bonds", "intact") if get(k) is None]
+    if missing:
+        raise ValueError(f"state lacks {', '.join(missing)} (need positions, radii, bonds, intact)")
+    positions = np.asarray(get("positions"), dtype=float)
+    radii = np.asarray(get("radii"), dtype=float)
+    bonds = np.asarray(get("bonds"), dtype=np.int64).reshape(-1, 2)
+    intact = np.asarray(get("intact"), dtype=bool).reshape(-1)
+    m = len(positions)
+    if positions.ndim != 2 or positions.shape[1] != 2 or m == 0:
+        raise ValueError(f"positions must have shape (M, 2) with M >= 1, got {positions.shape}")
+    if radii.shape != (m,) or not np.all(np.isfinite(radii)) or np.any(radii <= 0):
+        raise ValueError("radii must be M finite positive numbers")
+    if not np.all(np.isfinite(positions)):
+        raise ValueError("positions contain NaN or inf")
+    if len(intact) != len(bonds):
+        raise ValueError(f"intact has {len(intact)} entries for {len(bonds)} bonds")
+    if len(bonds) and (bonds.min() < 0 or bonds.max() >= m):
+        raise ValueError("bonds refer to beads that do not exist")
+    labels = get("labels")
+    labels = _cluster_labels(m, bonds[intact]) if labels is None else np.asarray(labels, np.int64)
+    if labels.shape != (m,):
+        raise ValueError(f"labels must have shape ({m},), got {labels.shape}")
+    summary = get("summary") or {}
+    params = get("params")
+    if params is not None and not isinstance(params, dict):
+        params = params.to_dict() if hasattr(params, "to_dict") else None
+    u = get("u", summary.get("u"))
+    u = int(3 * m - intact.sum()) if u is None else int(u)
+    n_u = 12.0 * m * m / (u * u) if u > 0 else math.inf
+    return types.SimpleNamespace(positions=positions, radii=radii, bonds=bonds, intact=intact,
+                                 labels=_first_bead_numbering(labels), u=u, N_u=n_u,
+                                 params=params, M=m)
+
+
+def _cluster_labels(m, pairs):
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(m, m))
+    return connected_components(graph, directed=False)[1].astype(np.int64)
+
+
+def _first_bead_numbering(labels):
+    """Renumber clusters 0..K-1 in order of their first bead (the Result convention)."""
+    _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(first))
+    return rank[inverse]
+
+
+# --------------------------------------------------------------------------- render
+
+def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = None,
+           wet_radius_um: float | None = None, seed: int = 0, shape=None,
+           margin: float = 0.06, photons: float = 2000.0, read_noise: float = 5.0,
+           blur_px: float = 0.8, texture: float = 0.08, bead_contrast_spread: float = 0.04,
+           gradient: float = 0.15, vignetting: float = 0.2, bridge_gap: float = 2.0,
+           labels: bool = False) -> Rendering:
+    """Draw a brightfield-like micrograph of a packing state and compute its truth.
+
+    Parameters
+    ----------
+    state : dem.Result, str or Path, dict, or object
+        Anything with ``positions (M, 2)``, ``radii (M,)`` [R_wet], ``bonds (B, 2)``,
+        ``intact (B,)`` and optionally ``labels (M,)`` (computed from the intact bonds
+        when absent), ``u``, ``params``; or the path of a ``state.npz``.
+    px_per_radius : float
+        Pixels per mean bead radius as drawn [px]. 4-16 is the useful range.
+    bead_radius_um : float, optional
+        Mean bead radius as drawn [um]. Give this or ``wet_radius_um``.
+    wet_radius_um : float, optional
+        ``R_wet`` [um], the state's length unit; the drawn radius is then
+        ``mean(radii) * wet_radius_um`` (the dried radius for a dried state).
+    seed : int
+        Seed of ``numpy.random.default_rng``; same state and seed, same image.
+    shape : (int, int), optional
+        Image size (rows, columns); by default the packing plus ``margin``.
+    margin : float
+        Background border on each side, as a fraction of the packing diameter (at least
+        four bead radii).
+    photons : float
+        Photo-electrons per pixel of unvignetted background; shot noise is
+        ``sqrt(photons)``, so fewer photons means more noise.
+    read_noise : float
+        Camera read noise [electrons, rms].
+    blur_px : float
+        Standard deviation of the Gaussian point-spread function [px].
+    texture : float
+        Relative rms of the smooth texture inside the beads (correlation length a
+        quarter of a bead radius).
+    bead_contrast_spread : float
+        Relative rms of the bead-to-bead variation of bead brightness.
+    gradient, vignetting : float
+        Relative illumination change across the image (random direction) and relative
+        fall-off at the corners.
+    bridge_gap : float
+        The outline spans surface gaps up to this many mean bead radii (crack mouths).
+    labels : bool
+        Also return the label image of the true clusters.
+
+    Returns
+    -------
+    Rendering
+        ``image`` (uint16), ``truth`` (dict), ``labels`` (int32 or None).
+
+    Examples
+    --------
+    >>> import dem
+    >>> p = dem.lattice_disk(5, delta_hat=0.1)
+    >>> state = dict(positions=p.positions, radii=p.radii, bonds=p.bonds,
+    ...              intact=np.ones(len(p.bonds), bool))
+    >>> r = dem.render(state, px_per_radius=6, bead_radius_um=20)
+    >>> r.image.dtype, r.truth["n_clusters"], round(r.truth["interior_crack_length_um"], 6)
+    (dtype('uint16'), 1, 0.0)
+    """
+    import cv2
+
+    from dem._render_kernels import nearest_bead_map
+    from dem._render_truth import crack_geometry
+
+    st = _load_state(state)
+    px_per_radius = _positive("px_per_radius", px_per_radius)
+    mean_r = float(st.radii.mean())
+    if (bead_radius_um is None) == (wet_radius_um is None):
+        raise ValueError("give exactly one of bead_radius_um (as drawn) and wet_radius_um")
+    if bead_radius_um is not None:
+        unit_um = _positive("bead_radius_um", bead_radius_um) / mean_r
+    else:
+        unit_um = _positive("wet_radius_um", wet_radius_um)
+    for name, value in (("photons", photons),):
+        _positive(name, value)
+    for name, value in (("read_noise", read_noise), ("blur_px", blur_px), ("texture", texture),
+                        ("bead_contrast_spread", bead_contrast_spread), ("gradient", gradient),
+                        ("vignetting", vignetting), ("margin", margin), ("bridge_gap", bridge_gap)):
+        if not (np.isfinite(value) and value >= 0):
+            raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    if vignetting >= 1 or gradient >= 1:
+        raise ValueError("gradient and vignetting must be below 1")
+    px_per_unit = px_per_radius / mean_r
+    pixel_um = unit_um / px_per_unit
+
+    # Frame: packing centred; pixel (i, j) centred at (row, col) = (i, j).
+    lo = (st.positions - st.radii[:, None]).min(axis=0)
+    hi = (st.positions + st.radii[:, None]).max(axis=0)
+    centre = 0.5 * (lo + hi)
+    extent = (hi - lo) * px_per_unit
+    if shape is None:
+        pad = max(margin * extent.max(), 4.0 * px_per_radius)
+        shape = (int(math.ceil(extent[1] + 2 * pad)), int(math.ceil(extent[0] + 2 * pad)))
+    shape = (int(shape[0]), int(shape[1]))
+    if shape[0] * shape[1] > _MAX_PIXELS:
+        raise ValueError(f"image of {shape[0]}x{shape[1]} pixels is too large; lower px_per_radius")
+    if extent[0] > shape[1] or extent[1] > shape[0]:
+        raise ValueError(f"packing ({extent[1]:.0f}x{extent[0]:.0f} px) does not fit in {shape}")
+    # Rows grow downward, so y is flipped: the image shows the packing as seen from above.
+    cx = np.ascontiguousarray((st.positions[:, 0] - centre[0]) * px_per_unit + (shape[1] - 1) / 2)
+    cy = np.ascontiguousarray((centre[1] - st.positions[:, 1]) * px_per_unit + (shape[0] - 1) / 2)
+    rad = np.ascontiguousarray(st.radii * px_per_unit)
+
+    reach = 1.0
+    s = np.full(shape, np.float32(3.0 + reach / rad.min()), dtype=np.float32)
+    idx = np.full(shape, -1, dtype=np.int32)
+    nearest_bead_map(cx, cy, rad, reach, s, idx)
+
+    rng = np.random.default_rng(seed)
+    inside = idx >= 0
+    r_pix = np.where(inside, rad.astype(np.float32)[np.maximum(idx, 0)], np.float32(1.0))
+    depth = (1.0 - s) * r_pix                   # px inside the surface (< 0 outside)
+    coverage = np.clip(depth + 0.5, 0.0, 1.0)   # box-filtered edge: anti-aliased disk
+    np.minimum(s, 1.0, out=s)
+    rim = np.exp(-np.square((1.0 - s) / np.float32(_RIM_WIDTH)))
+    t_bead = _T_BEAD + _T_CENTRE * (1.0 - s * s) - _T_RIM * rim
+
+    sigma_tex = max(0.25 * px_per_radius, 0.7)
+    noise = rng.standard_normal(shape, dtype=np.float32)
+    tex = cv2.GaussianBlur(noise, (0, 0), sigma_tex, borderType=cv2.BORDER_REFLECT)
+    tex *= np.float32(2.0 * math.sqrt(math.pi) * sigma_tex)  # unit rms for white input
+    bead_gain = (1.0 + bead_contrast_spread * rng.standard_normal(st.M)).astype(np.float32)
+    t_bead *= bead_gain[np.maximum(idx, 0)] * (1.0 + np.float32(texture) * tex)
+    trans = coverage * t_bead + (1.0 - coverage) * np.float32(_T_BACKGROUND)
+    del s, depth, rim, t_bead, tex, noise
+
+    if blur_px > 0:
+        trans = cv2.GaussianBlur(trans, (0, 0), blur_px, borderType=cv2.BORDER_REFLECT)
+    angle = rng.uniform(0.0, 2 * math.pi)
+    yy = (np.arange(shape[0], dtype=np.float32) - (shape[0] - 1) / 2)[:, None]
+    xx = (np.arange(shape[1], dtype=np.float32) - (shape[1] - 1) / 2)[None, :]
+    half_diag = 0.5 * math.hypot(*shape)
+    illum = (1.0 + np.float32(gradient / (2 * half_diag)) * (np.float32(math.cos(angle)) * xx
+                                                             + np.float32(math.sin(angle)) * yy))
+    illum = illum * (1.0 - np.float32(vignetting / half_diag ** 2) * (xx * xx + yy * yy))
+    electrons = trans * illum * np.float32(photons)
+    # Shot noise (Poisson, Gaussian limit at these counts) and read noise in one draw.
+    electrons += np.sqrt(electrons + np.float32(read_noise ** 2)) * rng.standard_normal(
+        shape, dtype=np.float32)
+    dn = electrons * np.float32(_FULL_SCALE / photons) + np.float32(_OFFSET_DN)
+    image = np.clip(np.rint(dn), 0, 65535).astype(np.uint16)
+
+    label_image = None
+    if labels:
+        lab = np.where(coverage >= 0.5, idx, -1)
+        label_image = np.where(lab >= 0, st.labels[np.maximum(lab, 0)] + 1, 0).astype(np.int32)
+
+    geo = crack_geometry(st.positions, st.radii, st.labels, st.bonds[~st.intact],
+                         bridge_gap=bridge_gap * mean_r)
+    truth = _truth(st, geo, unit_um=unit_um, pixel_um=pixel_um, mean_r=mean_r, shape=shape,
+                   options=dict(px_per_radius=px_per_radius, seed=int(seed), photons=photons,
+                                read_noise=read_noise, blur_px=blur_px, texture=texture,
+                                bead_contrast_spread=bead_contrast_spread, gradient=gradient,
+                                vignetting=vignetting, bridge_gap=bridge_gap, margin=margin))
+    return Rendering(image=image, truth=truth, labels=label_image)
+
+
+def _positive(name, value):
+    value = float(value)
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return value
+
+
+def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options):
+    """The truth dict: lengths in um and px, clusters, DEM counts, provenance."""
+    interior = geo["interior_length"] * unit_um
+    boundary = geo["boundary_length"] * unit_um
+    area = geo["packing_area"] * unit_um ** 2
+    sizes = np.bincount(st.labels)
+    gaps, weights = geo["crack_gaps"] / mean_r, geo["crack_gap_weights"]
+    truth = {
+        "pixel_size_um": pixel_um,
+        "bead_radius_um": mean_r * unit_um,
+        "packing_radius_um": math.sqrt(area / math.pi),
+        "packing_area_um2": area,
+        "crack_length_um": interior + boundary,
+        "interior_crack_length_um": interior,
+        "boundary_length_um": boundary,
+        "medial_interior_crack_length_um": geo["medial_interior_length"] * unit_um,
+        "dangling_crack_length_um": geo["dangling_length"] * unit_um,
+        "n_clusters": int(len(sizes)),
+        "cluster_sizes": sorted(sizes.tolist(), reverse=True),
+        "M": st.M,
+        "u": st.u,
+        "N_u": st.N_u if math.isfinite(st.N_u) else None,
+        "crack_gap_radii_median": _weighted_quantile(gaps, weights, 0.5),
+        "crack_gap_radii_p10": _weighted_quantile(gaps, weights, 0.1),
+        "image_shape": list(shape),
+        "length_unit_um": unit_um,
+        "frame": "imaged: beads drawn at the state's radii and positions",
+        "render": options,
+        "params": st.params,
+    }
+    for key in ("crack_length", "interior_crack_length", "boundary_length", "packing_radius"):
+        truth[f"{key}_px"] = truth[f"{key}_um"] / pixel_um
+    return truth
+
+
+def _weighted_quantile(values, weights, q):
+    if len(values) == 0 or weights.sum() <= 0:
+        return None
+    order = np.argsort(values)
+    cum = np.cumsum(weights[order])
+    return float(values[order][np.searchsorted(cum, q * cum[-1])])
+
+
+# --------------------------------------------------------------------------- output
+
+def _stem(path: Path) -> Path:
+    name = path.name
+    for suffix in (".ome.tiff", ".ome.tif", ".tiff", ".tif"):
+        if name.lower().endswith(suffix):
+            return path.with_name(name[: -len(suffix)])
+    return path.with_suffix("")
+
+
+def truth_path(image_path) -> Path:
+    """``IMAGE.truth.json`` beside ``IMAGE.tif`` (the TIFF suffix is replaced)."""
+    return _stem(Path(image_path)).with_name(_stem(Path(image_path)).name + ".truth.json")
+
+
+def labels_path(image_path) -> Path:
+    """``IMAGE.labels.tif`` beside ``IMAGE.tif``: the true-cluster label image."""
+    return _stem(Path(image_path)).with_name(_stem(Path(image_path)).name + ".labels.tif")
+
+
+def write_micrograph(rendering: Rendering, path, *, labels: bool | None = None,
+                     compress: bool = True) -> Path:
+    """Write a rendering as a 16-bit TIFF with its pixel size, and its truth JSON beside it.
+
+    The pixel size goes into the TIFF twice, both read by ``tifffile``: OME-XML
+    ``PhysicalSizeX/Y`` in um, and the baseline ``XResolution``/``YResolution`` tags in
+    pixels per centimetre with ``ResolutionUnit = CENTIMETER``. Each file is written
+    atomically (temporary sibling, then rename).
+
+    Parameters
+    ----------
+    rendering : Rendering
+    path : str or Path
+        ``IMAGE.tif``; the truth goes to ``IMAGE.truth.json``, the labels (if any) to
+        ``IMAGE.labels.tif``.
+    labels : bool, optional
+        Write the label image; by default when the rendering has one.
+    compress : bool
+        Deflate-compress (lossless) the TIFFs.
+
+    Returns
+    -------
+    Path
+        The image path.
+    """
+    import tifffile
+
+    from dem._fileio import atomic_output
+
+    path = Path(path)
+    if path.suffix.lower() not in (".tif", ".tiff"):
+        raise ValueError(f"image path must end in .tif or .tiff, got {path.name}")
+    px = rendering.pixel_size_um
+    kw = dict(photometric="minisblack", resolution=(1e4 / px, 1e4 / px),
+              resolutionunit="CENTIMETER", compression="zlib" if compress else None,
+              predictor=True if compress else None)
+    ome = {"axes": "YX", "PhysicalSizeX": px, "PhysicalSizeXUnit": "µm",
+           "PhysicalSizeY": px, "PhysicalSizeYUnit": "µm"}
+    with atomic_output(path) as tmp:
+        tifffile.imwrite(tmp, rendering.image, ome=True, metadata=ome, **kw)
+    if labels is None:
+        labels = rendering.labels is not None
+    if labels:
+        if rendering.labels is None:
+            raise ValueError("this rendering has no label image (render with labels=True)")
+        with atomic_output(labels_path(path)) as tmp:
+            tifffile.imwrite(tmp, rendering.labels.astype(np.uint32), ome=True, metadata=ome, **kw)
+    with atomic_output(truth_path(path)) as tmp:
+        tmp.write_text(json.dumps(_jsonable(rendering.truth), indent=1) + "\n", encoding="utf-8")
+    return path
+
+
+def _jsonable(value):
+    """Plain JSON types (dem must not import compare's helper); NaN/inf become null."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
