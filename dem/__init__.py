@@ -7,7 +7,9 @@ Reduced units throughout: length ``R_wet``, force ``2*pi*gamma*R_wet``, energy
 from dem.drying import simulate
 from dem.packing import Packing, lattice_disk, lattice_disk_radius_for_beads
 from dem.params import Params
+from dem.render import Rendering, render, write_micrograph
 from dem.result import Result, load_result
 
 __all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads",
-           "Params", "simulate", "Result", "load_result"]
+           "Params", "simulate", "Result", "load_result",
+           "render", "Rendering", "write_micrograph"]
