@@ -109,11 +109,16 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
         dis = df["disordered"].fillna(False).astype(bool).to_numpy() if "disordered" in df \
             else np.zeros(len(df), bool)
         N = df["N"].to_numpy(float)
-        for mask, face, lab in ((sim & ~dis, COLORS[0], "DEM, ordered"),
-                                (sim & dis, "none", "DEM, disordered")):
+        fitted = df["fitted"].fillna(True).astype(bool).to_numpy() if "fitted" in df \
+            else np.ones(len(df), bool)
+        for mask, face, lab in ((sim & ~dis & fitted, COLORS[0], "DEM, ordered"),
+                                (sim & dis & fitted, "none", "DEM, disordered")):
             if mask.any():
                 ax.plot(x[mask], N[mask], "o", mfc=face, mec=COLORS[0], mew=0.7, ls="none",
                         label=f"{lab} ($N_u$)", zorder=3)
+        if (sim & ~fitted).any():
+            ax.plot(x[sim & ~fitted], N[sim & ~fitted], "x", color="0.55", mew=0.7, ms=3.5,
+                    ls="none", label="DEM, not fitted", zorder=2)
         exp = ~sim
         if exp.any():
             classes = df.loc[exp, "bead_class"].fillna("").astype(str) if "bead_class" in df \
@@ -140,19 +145,24 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
         ax.set_xlabel(r"$\hat\delta_{\rm wet}^{2/3}\,\Phi^{-(2m/3+2/9)}\,\mathcal{H}^{4/3}$"
                       f"   ($m$ = {m:g})")
         ax.set_ylabel(r"cluster size $N$")
-        ax.legend(loc="upper left", handlelength=1.6)
+        ax.legend(loc="upper left", handlelength=1.6, frameon=True, framealpha=0.85,
+                  edgecolor="none", borderpad=0.3)
     return ax
 
 
 def _sweep_rows(table: pd.DataFrame, variable: str) -> pd.DataFrame:
     """Simulation rows belonging to the sweep over ``variable``.
 
-    Uses a ``sweep`` column when present; otherwise every group of rows that shares the
+    Uses a ``sweep`` column when present (tags joined by ``+`` for a run in several
+    sweeps); otherwise every group of rows that shares the
     other two variables and takes at least three values of ``variable``.
     """
     sim = table[table["source"].astype(str) == "simulation"] if "source" in table else table
     if "sweep" in sim and sim["sweep"].notna().any():
-        return sim[sim["sweep"].astype(str) == variable]
+        # a run can belong to several sweeps (the base point): tags joined by "+"
+        member = sim["sweep"].fillna("").astype(str).str.split("+").apply(
+            lambda tags: variable in tags)
+        return sim[member.to_numpy(bool)]
     others = [v for v in VARIABLES if v != variable]
     keep = []
     for _, g in sim.groupby([sim[o].round(12) for o in others]):
@@ -202,6 +212,12 @@ def plot_sweeps(table: pd.DataFrame, *, m: float = 9 / 4, axes=None):
                             else None, fmt="o-", color=color, mfc="none" if dis else color,
                             mew=0.7, lw=0.5, elinewidth=0.5, capsize=1.5,
                             label=lab + (" (dis.)" if dis else ""))
+            if "fitted" in rows:
+                out = rows[~rows["fitted"].astype(bool)]
+                if len(out):
+                    ax.plot(out[var], out["N"], "x", color="0.55", ms=4, mew=0.8, zorder=5,
+                            label="not fitted")
+                rows = rows[rows["fitted"].astype(bool)]
             try:
                 s = sweep_exponent(rows, var)
             except ValueError:
@@ -211,11 +227,11 @@ def plot_sweeps(table: pd.DataFrame, *, m: float = 9 / 4, axes=None):
                 pm = (ci[1] - ci[0]) / 2 if all(map(math.isfinite, ci)) else math.nan
                 ax.set_title(f"slope {s['value']:.2f} $\\pm$ {pm:.2f}  (theory {th[var]:.2f})")
                 # a guide line with the fitted slope through the sweep's geometric centre
-                xv = np.geomspace(rows[var].min(), rows[var].max(), 20)
+                xv = np.geomspace(rows[var].min(), rows[var].max(), 20) if len(rows) else []
                 x0, y0 = np.exp(np.log(rows[var]).mean()), np.exp(np.log(rows["N"]).mean())
                 ax.plot(xv, y0 * (xv / x0) ** s["value"], "-", color="k", lw=1.2, alpha=0.6)
                 ax.plot(xv, y0 * (xv / x0) ** th[var], ":", color="0.4", lw=1.0)
-            _plain_log_ticks(ax, rows[var].unique())
+            _plain_log_ticks(ax, _sweep_rows(table, var)[var].unique())
             ax.legend(loc="best", fontsize=5)
     return fig
 

@@ -39,6 +39,9 @@ VARIABLES = ("delta_hat", "Phi", "H_eff")
 PAPER_C = 3.39
 PAPER_R2 = 0.98
 
+#: Fewest rows for which the free-fit intervals come from the bootstrap.
+MIN_BOOTSTRAP_ROWS = 10
+
 #: How ``C`` is defined here (for reports and figure legends).
 C_DEFINITION = ("N = C * delta_hat^(2/3) * Phi^-(2m/3+2/9) * H_eff^(4/3), with N = N_u = "
                 "12 M^2/u^2 for simulations and N from the crack length for images; "
@@ -279,7 +282,8 @@ def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
         Confidence level of the intervals.
     n_boot : int, default 2000
         Bootstrap resamples (rows with replacement) for the free-fit intervals; 0 gives
-        analytic intervals only.
+        analytic intervals only, as do tables of fewer than :data:`MIN_BOOTSTRAP_ROWS`
+        rows or three rows per free parameter.
     seed : int, default 0
         Seed of the bootstrap's ``numpy.random.default_rng``.
 
@@ -348,8 +352,10 @@ def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
     free = _wls(X, y_free, s_meas)
     tq_free = _t(level, free.dof)
     se_free = np.sqrt(np.clip(np.diag(free.cov), 0.0, None))
-    boot = _bootstrap(X, y_free, free.sigma, n_boot, seed) if n_boot > 0 and free.dof > 0 \
-        else None
+    # Percentile bootstrap needs enough rows to resample meaningfully; below
+    # MIN_BOOTSTRAP_ROWS (or 3 rows per parameter) the analytic interval is reported.
+    use_boot = n_boot > 0 and free.dof > 0 and n >= max(MIN_BOOTSTRAP_ROWS, 3 * p)
+    boot = _bootstrap(X, y_free, free.sigma, n_boot, seed) if use_boot else None
     alpha = (1.0 - level) / 2.0
     exps = {}
     for j, k in enumerate(free_idx, start=1):

@@ -128,8 +128,10 @@ def read_tables(paths) -> pd.DataFrame:
     return order_columns(pd.concat(frames, ignore_index=True))
 
 
-def write_table(df: pd.DataFrame, path) -> Path:
+def write_table(df: pd.DataFrame, path, *, schema: bool = True) -> Path:
     """Write a run table atomically; the suffix picks the format (``.csv``/``.parquet``).
+
+    ``schema=False`` writes any table (no run-table validation, columns as given).
 
     Returns
     -------
@@ -139,7 +141,8 @@ def write_table(df: pd.DataFrame, path) -> Path:
     from dem._fileio import atomic_output
 
     path = Path(path)
-    df = order_columns(validate_table(df))
+    if schema:
+        df = order_columns(validate_table(df))
     with atomic_output(path) as tmp:
         if path.suffix.lower() in (".parquet", ".pq"):
             try:
@@ -151,15 +154,15 @@ def write_table(df: pd.DataFrame, path) -> Path:
     return path
 
 
-def write_tables(df: pd.DataFrame, stem) -> list[Path]:
+def write_tables(df: pd.DataFrame, stem, *, schema: bool = True) -> list[Path]:
     """Write ``stem.csv``, and ``stem.parquet`` when pyarrow is present; return the paths."""
     stem = Path(stem)
-    paths = [write_table(df, stem.with_suffix(".csv"))]
+    paths = [write_table(df, stem.with_suffix(".csv"), schema=schema)]
     try:
         import pyarrow  # noqa: F401
     except ImportError:
         return paths
-    paths.append(write_table(df, stem.with_suffix(".parquet")))
+    paths.append(write_table(df, stem.with_suffix(".parquet"), schema=schema))
     return paths
 
 

@@ -1,0 +1,42 @@
+"""``crackscale reproduce [--quick] [--out DIR] [--workers N]``: the main job."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "run the whole chain on the embedded sample data: images, DEM sweeps, collapse, report"
+DESCRIPTION = """\
+Analyse the micrographs in sample_data/ into an experiment table, simulate the DEM
+parameters that match them, run the one-at-a-time sweeps of the paper's Fig. 2d-f
+(H_eff, Phi, delta_hat; ordered and disordered packings) and a finite-size series,
+collapse everything on the scaling law, and write tables, figures and report.md into
+--out. DEM runs are kept in OUT/runs/, so an interrupted run resumes.
+
+--quick: 613-bead packings, one disordered seed (a few minutes at most on two cores).
+Default (full): ~3300-bead packings, three seeds, sizes up to ~7000 beads (under an
+hour on two cores, every core used).
+"""
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--quick", action="store_true", help="small, fast version (README demo)")
+    p.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)  # test suite
+    p.add_argument("--out", default="reproduce-out", metavar="DIR",
+                   help="output folder (default ./reproduce-out)")
+    p.add_argument("--data", default=None, metavar="DIR",
+                   help="sample-data folder (default: the repository's sample_data/)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="processes for the DEM runs (default: every core)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def run(args) -> int:
+    from compare.reproduce import reproduce
+
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {args.workers}")
+    mode = "tiny" if args.tiny else "quick" if args.quick else "full"
+    res = reproduce(args.out, mode=mode, data=args.data, workers=args.workers,
+                    progress=False if args.no_progress else None)
+    print(f"report: {res.out / 'report.md'}")
+    return 0

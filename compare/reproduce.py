@@ -1,0 +1,650 @@
+"""The main job: images and DEM sweeps through one collapse, figures and a report.
+
+Stages (each shows a progress bar and ends with a one-line summary):
+
+1. ``images``   — analyse the ``sample_data/`` micrographs with crackvision into the
+   experiment table (``experiments.csv``).
+2. ``matched``  — simulate the DEM parameters that match each image (``matching``) and
+   compare ``N`` from the image with ``N_u`` from the DEM (``matched.csv``).
+3. ``sweeps``   — the one-at-a-time sweeps of the paper's Fig. 2d-f around the paper's
+   case (``Phi = 2``, ``delta_hat = 0.1``, ``f_fr = 0.05``), ordered and disordered,
+   plus a finite-size series (``simulations.csv``, ``finite_size.csv``).
+4. ``collapse`` — fit the scaling law to the simulations (as the paper does), to the
+   images, and to both (``collapse_table.csv``, ``collapse.json``).
+5. ``figures``  — collapse, sweeps, gallery (PNG and PDF) and ``report.md``.
+
+All DEM runs go through :func:`compare.sweep.run_sweep` into one catalog
+(``OUT/runs/``), so runs shared between stages are done once and an interrupted
+``reproduce`` resumes where it stopped. The report is written from the tables as read
+back from disk, so its numbers are the tables' numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import compare
+from compare.tables import aggregate_seeds, order_columns, read_table, write_tables
+
+#: Centre of the sweeps (reduced units): the paper's ``Phi = 2``, ``delta_hat = 0.1``,
+#: with ``f_fr = 0.0125`` (``H_eff = 80``) rather than the paper's 0.05. At 0.05 our
+#: engine cracks a 613-bead disk down to ``N_u ~ 3``, so that the ``Phi`` and
+#: ``delta_hat`` sweeps would run into the fully-cracked floor (``N_u = 4/3``); at
+#: 0.0125 they span ``N_u ~ 3 - 100``.
+BASE = {"phi": 2.0, "delta_hat": 0.1, "friction": 0.0125}
+
+#: The paper's Fig. 2a-c friction, used for the gallery.
+PAPER_FRICTION = 0.05
+
+#: Rows with ``N_u > M * MAX_N_FRACTION`` (too few clusters for the packing: finite-size
+#: dominated) or with every bond broken (``N_u = 4/3`` whatever the parameters) are
+#: drawn but not fitted.
+MAX_N_FRACTION = 0.2
+
+
+def fit_mask(table: pd.DataFrame) -> np.ndarray:
+    """Simulation rows usable in the fit (see :data:`MAX_N_FRACTION`); images always."""
+    sim = (table["source"] == "simulation").to_numpy()
+    ok = np.ones(len(table), bool)
+    if "bonds_intact" in table:
+        ok &= ~(sim & (pd.to_numeric(table["bonds_intact"], errors="coerce") <= 0).to_numpy())
+    if "M" in table:
+        M = pd.to_numeric(table["M"], errors="coerce").to_numpy(float)
+        ok &= ~(sim & (table["N"].to_numpy(float) > MAX_N_FRACTION * M))
+    return ok
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What one mode of :func:`reproduce` runs.
+
+    Attributes
+    ----------
+    name : str
+    disk_radius : int
+        Lattice-disk radius of the sweep packings [lattice spacings] (13 -> M = 613).
+    seeds : tuple of int
+        Seeds of the disordered packings at every sweep point (ordered packings are
+        deterministic and run once).
+    frictions, phis, delta_hats : tuple of float
+        Sweep values of ``f_fr`` (``H_eff = 1/f_fr``), ``Phi`` and ``delta_hat``; each
+        sweep varies one and holds the others at :data:`BASE`.
+    finite_size_radii : tuple of int
+        Disk radii of the finite-size series at the base point (ordered + seeds).
+    matched_disk_radius : int
+        Disk radius of the simulations matched to the images.
+    matched_draws : int
+        Draws of the uncertain image inputs per image (0: nominal values only).
+    n_boot : int
+        Bootstrap resamples of the free fits.
+    images : int or None
+        Analyse at most this many images (None: all).
+    """
+
+    name: str
+    disk_radius: int
+    seeds: tuple
+    frictions: tuple
+    phis: tuple
+    delta_hats: tuple
+    finite_size_radii: tuple
+    matched_disk_radius: int
+    matched_draws: int
+    n_boot: int
+    images: int | None = None
+    gallery: bool = True
+
+
+PLANS = {
+    # Test-suite mode (hidden option): the smallest thing that exercises every stage.
+    "tiny": Plan("tiny", disk_radius=6, seeds=(1,), frictions=(0.05, 0.025, 0.0125),
+                 phis=(1.25, 1.5, 2.0), delta_hats=(0.05, 0.1, 0.2),
+                 finite_size_radii=(5, 6), matched_disk_radius=6, matched_draws=0,
+                 n_boot=200, images=3, gallery=True),
+    # The README's first command: < 3 min on two cores.
+    "quick": Plan("quick", disk_radius=13, seeds=(1,),
+                  frictions=(0.05, 0.025, 0.0125, 0.00625),
+                  phis=(1.25, 1.5, 2.0, 3.0, 4.0), delta_hats=(0.025, 0.05, 0.1, 0.2, 0.4),
+                  finite_size_radii=(8, 13, 18), matched_disk_radius=13, matched_draws=0,
+                  n_boot=1000),
+    # Large packings (N << M), repeated seeds, finite-size series; < 1 h on two cores.
+    "full": Plan("full", disk_radius=30, seeds=(1, 2, 3),
+                 frictions=(0.05, 0.025, 0.0125, 0.00625, 0.003125),
+                 phis=(1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 8.5),
+                 delta_hats=(0.0125, 0.025, 0.05, 0.1, 0.2, 0.4),
+                 finite_size_radii=(5, 9, 13, 20, 30, 45), matched_disk_radius=30,
+                 matched_draws=4, n_boot=2000),
+}
+
+
+def default_data_dir() -> Path:
+    """``sample_data/`` next to the ``compare`` package (the repository root)."""
+    return Path(compare.__file__).resolve().parents[1] / "sample_data"
+
+
+@dataclass
+class Stage:
+    """Wall time and one-line summary of a stage."""
+
+    name: str
+    wall_s: float = 0.0
+    line: str = ""
+
+
+@dataclass
+class Outcome:
+    """What :func:`reproduce` wrote and found."""
+
+    out: Path
+    plan: Plan
+    stages: list = field(default_factory=list)
+    files: list = field(default_factory=list)
+    fits: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    def summary_lines(self) -> list[str]:
+        return [f"{s.name:<9} {s.wall_s:7.1f} s  {s.line}" for s in self.stages]
+
+
+def _say(msg: str, quiet: bool) -> None:
+    if not quiet:
+        print(msg, file=sys.stderr, flush=True)
+
+
+def _bar(iterable, *, total, desc, enabled):
+    from tqdm.auto import tqdm
+
+    return tqdm(iterable, total=total, desc=desc, unit="img", file=sys.stderr,
+                disable=not enabled, dynamic_ncols=True)
+
+
+# ----------------------------------------------------------------------------- stage 1
+
+def find_metadata(data_dir: Path) -> Path:
+    """The sample metadata table in ``data_dir`` (``metadata.csv`` or the one CSV there)."""
+    data_dir = Path(data_dir)
+    if not data_dir.is_dir():
+        raise FileNotFoundError(f"no sample data folder at {data_dir}")
+    for name in ("metadata.csv", "metadata.parquet", "samples.csv"):
+        if (data_dir / name).is_file():
+            return data_dir / name
+    csvs = sorted(data_dir.glob("*.csv"))
+    if len(csvs) == 1:
+        return csvs[0]
+    raise FileNotFoundError(f"no metadata table (metadata.csv) in {data_dir}")
+
+
+def _bead_radius_um(meta_row, image_path: Path):
+    """Imaged (dry) bead radius [um]: metadata, else truth file, else R_wet*Phi^(-1/3)."""
+    for key in ("bead_radius_um", "imaged_bead_radius_um", "R_image_um"):
+        if key in meta_row and pd.notna(meta_row[key]):
+            return float(meta_row[key])
+    truth = Path(str(image_path) + ".truth.json")
+    if not truth.is_file():
+        truth = image_path.with_suffix(".truth.json")
+    if truth.is_file():
+        t = json.loads(truth.read_text())
+        if t.get("bead_radius_um"):
+            return float(t["bead_radius_um"])
+    return float(meta_row["R_wet_um"]) * float(meta_row["Phi"]) ** (-1.0 / 3.0)
+
+
+def _truth(image_path: Path) -> dict:
+    for p in (Path(str(image_path) + ".truth.json"), image_path.with_suffix(".truth.json")):
+        if p.is_file():
+            return json.loads(p.read_text())
+    return {}
+
+
+def analyse_images(data_dir: Path, *, limit=None, overlay_dir=None, progress=True):
+    """Experiment table from the micrographs listed in the metadata table.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Run-table rows (``source = experiment``), plus ``truth_N_u`` and
+        ``truth_L_c_um`` when the renderer's ``.truth.json`` is beside the image.
+    """
+    import crackvision
+
+    from compare.tables import experiment_row, normalize_metadata
+
+    meta_path = find_metadata(data_dir)
+    meta = normalize_metadata(meta_path)
+    if limit is not None:
+        # keep the bead classes represented: take rows round-robin over the classes
+        order = meta.groupby("bead_class", sort=False).cumcount().sort_values(kind="stable")
+        meta = meta.loc[order.index[:limit]]
+    rows = []
+    for _, g in _bar(meta.iterrows(), total=len(meta), desc="images", enabled=progress):
+        path = Path(str(g["image"]))
+        if not path.is_absolute():
+            path = meta_path.parent / path
+        if not path.is_file():
+            raise FileNotFoundError(f"sample image {path} listed in {meta_path.name} is missing")
+        kwargs = {"bead_radius": _bead_radius_um(g, path)}
+        if "pixel_size_um" in g and pd.notna(g["pixel_size_um"]):
+            kwargs["spacing"] = float(g["pixel_size_um"])
+        res = crackvision.analyze(path, **kwargs)
+        s = dict(res.summary())
+        s.setdefault("image", str(path))
+        if overlay_dir is not None and hasattr(res, "save_overlay"):
+            res.save_overlay(Path(overlay_dir) / f"{path.stem}_overlay.png")
+        row = experiment_row(s, g)
+        row["image"] = os.path.relpath(path, meta_path.parent)
+        t = _truth(path)
+        for src, dst in (("N_u", "truth_N_u"), ("crack_length_um", "truth_L_c_um")):
+            if src in t:
+                row[dst] = float(t[src])
+        rows.append(row)
+    if not rows:
+        raise ValueError(f"{meta_path} lists no images")
+    return order_columns(pd.DataFrame(rows))
+
+
+# ----------------------------------------------------------------------------- DEM runs
+
+def _params(d: dict) -> dict:
+    """Full ``dem.Params`` dict (defaults filled in) so run keys are canonical."""
+    import dem
+
+    return dem.Params(**d).to_dict()
+
+
+def _run(runs: list[dict], catalog: Path, *, workers, progress) -> tuple[pd.DataFrame, object]:
+    """Run (or find finished) ``runs`` in the sweep catalog; rows indexed by run key."""
+    from compare.sweep import run_key, run_sweep
+
+    runs = [_params(r) for r in runs]
+    summary = run_sweep(runs, catalog, workers=workers, progress=progress)
+    if not summary.ok:
+        first = next(iter(summary.failures.items()))
+        raise RuntimeError(f"{summary.failed} DEM run(s) failed, e.g. {first[0]}: {first[1]}")
+    table = read_table(catalog / "runs.csv").set_index("run", drop=False)
+    keys = [run_key(r) for r in runs]
+    return table.loc[keys], summary
+
+
+def sweep_runs(plan: Plan) -> list[tuple[str, dict]]:
+    """``(sweep, params)`` for Fig. 2d-f: ordered and disordered at each sweep value."""
+    out = []
+    geoms = [{"disordered": False, "seed": 0}] + [{"disordered": True, "seed": s}
+                                                  for s in plan.seeds]
+    for var, key, vals in (("H_eff", "friction", plan.frictions), ("Phi", "phi", plan.phis),
+                           ("delta_hat", "delta_hat", plan.delta_hats)):
+        for v in vals:
+            for g in geoms:
+                out.append((var, {**BASE, key: v, "disk_radius": plan.disk_radius, **g}))
+    return out
+
+
+def finite_size_runs(plan: Plan) -> list[dict]:
+    geoms = [{"disordered": False, "seed": 0}] + [{"disordered": True, "seed": s}
+                                                  for s in plan.seeds]
+    return [{**BASE, "disk_radius": r, **g} for r in plan.finite_size_radii for g in geoms]
+
+
+def _merge_sweep_tags(rows: pd.DataFrame, tags: list[str]) -> pd.DataFrame:
+    """One row per run; ``sweep`` lists every sweep the run belongs to, joined by '+'."""
+    rows = rows.copy()
+    rows["sweep"] = tags
+    agg = rows.groupby("run", sort=False)["sweep"].agg(lambda s: "+".join(dict.fromkeys(s)))
+    uniq = rows.drop_duplicates("run").copy()
+    uniq["sweep"] = agg.loc[uniq["run"]].to_numpy()
+    return uniq.reset_index(drop=True)
+
+
+# ----------------------------------------------------------------------------- reproduce
+
+def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=None,
+              quiet: bool = False) -> Outcome:
+    """Run the whole chain and write tables, figures and ``report.md`` into ``out``.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output folder (created). Re-running into the same folder reuses finished runs.
+    mode : {"quick", "full", "tiny"}
+        See :data:`PLANS`. ``quick`` is the README's first command.
+    data : str or Path, optional
+        Sample-data folder; :func:`default_data_dir` by default.
+    workers : int, optional
+        Processes for the DEM runs; every core by default.
+    progress : bool, optional
+        Progress bars on stderr; by default when stderr is a terminal.
+    quiet : bool
+        No stage lines on stderr.
+
+    Returns
+    -------
+    Outcome
+    """
+    if mode not in PLANS:
+        raise ValueError(f"mode must be one of {sorted(PLANS)}, got {mode!r}")
+    plan = PLANS[mode]
+    progress = sys.stderr.isatty() if progress is None else progress
+    out = Path(out).expanduser().resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "figures").mkdir(exist_ok=True)
+    data_dir = Path(data) if data is not None else default_data_dir()
+    catalog = out / "runs"
+    res = Outcome(out=out, plan=plan)
+    t_all = time.perf_counter()
+
+    def stage(name):
+        st = Stage(name)
+        res.stages.append(st)
+        st._t0 = time.perf_counter()
+        return st
+
+    def done(st, line):
+        st.wall_s = time.perf_counter() - st._t0
+        st.line = line
+        _say(f"[{st.name}] {line} ({st.wall_s:.1f} s)", quiet)
+
+    # 1. images
+    st = stage("images")
+    exp = analyse_images(data_dir, limit=plan.images,
+                         overlay_dir=out / "figures" / "overlays", progress=progress)
+    res.files += write_tables(exp, out / "experiments")
+    done(st, f"{len(exp)} micrographs analysed, N from {exp['N'].min():.3g} to "
+             f"{exp['N'].max():.3g}")
+
+    # 2. matched simulations
+    st = stage("matched")
+    from compare.matching import match_experiment, sample_matches
+
+    mruns, owner = [], []
+    for i, row in exp.iterrows():
+        draws = (sample_matches(row, plan.matched_draws, rng=1000 + i)
+                 if plan.matched_draws else [match_experiment(row)])
+        for d in draws:
+            d = {k: v for k, v in d.items() if k not in ("H_eff", "draw")}
+            mruns.append({**d, "disk_radius": plan.matched_disk_radius})
+            owner.append(i)
+    mrows, msum = _run(mruns, catalog, workers=workers, progress=progress)
+    mrows = mrows.reset_index(drop=True)
+    mrows["owner"] = owner
+    matched = _matched_table(exp, mrows)
+    res.files += write_tables(matched, out / "matched", schema=False)
+    ratio = np.exp(np.mean(np.log(matched["N_image"] / matched["N_dem"])))
+    done(st, f"{len(mruns)} matched DEM runs; N_image/N_dem geometric mean {ratio:.3g}")
+
+    # 3. sweeps + finite size
+    st = stage("sweeps")
+    tagged = sweep_runs(plan)
+    fs = finite_size_runs(plan)
+    rows, ssum = _run([p for _, p in tagged] + fs, catalog, workers=workers,
+                      progress=progress)
+    srows = _merge_sweep_tags(rows.iloc[:len(tagged)].reset_index(drop=True),
+                              [t for t, _ in tagged])
+    srows["fitted"] = fit_mask(srows)
+    res.files += write_tables(srows, out / "simulations")
+    fsize = _finite_size_table(rows.iloc[len(tagged):].reset_index(drop=True))
+    res.files += write_tables(fsize, out / "finite_size", schema=False)
+    n_sim = ssum.total
+    done(st, f"{n_sim} DEM runs ({ssum.done} new, {ssum.skipped} reused), M = "
+             f"{int(srows['M'].min())}-{int(srows['M'].max())}, N_u from "
+             f"{srows['N'].min():.3g} to {srows['N'].max():.3g}")
+
+    # 4. collapse: from the tables as written
+    st = stage("collapse")
+    sims = read_table(out / "simulations.csv")
+    exp_back = read_table(out / "experiments.csv")
+    sim_mean = aggregate_seeds(sims, by=("Phi", "delta_hat", "H_eff", "M", "disordered"))
+    sim_mean["fitted"] = fit_mask(sim_mean)
+    n_out = int((~sim_mean["fitted"]).sum())
+    both = order_columns(pd.concat([sim_mean, exp_back], ignore_index=True))
+    sim_fit_rows = sim_mean[sim_mean["fitted"]]
+    fit_sim = compare.collapse(sim_fit_rows, n_boot=plan.n_boot, seed=0)
+    fits = {"simulations": fit_sim}
+    for name, tab in (("all", pd.concat([sim_fit_rows, exp_back], ignore_index=True)),
+                      ("images", exp_back)):
+        try:
+            fits[name] = compare.collapse(tab, n_boot=plan.n_boot, seed=0)
+        except ValueError as exc:
+            _say(f"[collapse] {name}: not fitted ({exc})", quiet)
+    table = fit_sim.table.copy()
+    table["fit"] = "simulations"
+    excluded = _with_fit(sim_mean[~sim_mean["fitted"]], fit_sim, tag="excluded")
+    ct = order_columns(pd.concat([table, excluded, _with_fit(exp_back, fit_sim)],
+                                 ignore_index=True))
+    res.files += write_tables(ct, out / "collapse_table")
+    sweeps = {}
+    from compare.figures import _sweep_rows
+    from compare.fit import sweep_exponent
+
+    for var in ("H_eff", "Phi", "delta_hat"):
+        try:
+            sweeps[var] = sweep_exponent(_sweep_rows(sims[sims["fitted"]], var), var)
+        except ValueError:
+            sweeps[var] = None
+    res.fits = {k: f.to_dict() for k, f in fits.items()}
+    res.fits["sweeps"] = sweeps
+    from compare._cliutil import to_jsonable, write_text_atomic
+
+    write_text_atomic(out / "collapse.json", json.dumps(to_jsonable(res.fits), indent=1))
+    res.files.append(out / "collapse.json")
+    e = fit_sim.exponents
+    done(st, f"simulations ({fit_sim.n_points} fitted, {n_out} excluded): "
+             f"C = {fit_sim.C:.3g}, r2 = {fit_sim.r2:.3f}; free exponents "
+             f"{e['delta_hat'].value:.2f}, {e['Phi'].value:.2f}, {e['H_eff'].value:.2f} "
+             f"(theory 0.67, -1.72, 1.33)")
+
+    # 5. figures + report
+    st = stage("figures")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from compare.figures import plot_collapse, plot_gallery, plot_sweeps, save_figure
+
+    ax = plot_collapse(both, fit_sim)
+    res.files += save_figure(ax.figure, out / "figures" / "collapse.png")
+    plt.close(ax.figure)
+    fig = plot_sweeps(sims)
+    res.files += save_figure(fig, out / "figures" / "sweeps.png")
+    plt.close(fig)
+    if plan.gallery:
+        fig = _gallery(plan, catalog, workers=workers, progress=progress)
+        res.files += save_figure(fig, out / "figures" / "gallery.png")
+        plt.close(fig)
+    done(st, f"{sum(1 for f in res.files if f.suffix in ('.png', '.pdf'))} figure files")
+
+    res.wall_s = time.perf_counter() - t_all
+    report = render_report(out, res)
+    write_text_atomic(out / "report.md", report)
+    res.files.append(out / "report.md")
+    summary = {"mode": plan.name, "wall_s": res.wall_s,
+               "stages": [{"name": s.name, "wall_s": s.wall_s, "line": s.line}
+                          for s in res.stages],
+               "files": [os.path.relpath(f, out) for f in res.files]}
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=1))
+    _say(f"reproduce ({plan.name}) finished in {res.wall_s:.1f} s -> {out}", quiet)
+    for line in res.summary_lines():
+        _say("  " + line, quiet)
+    return res
+
+
+def _with_fit(rows: pd.DataFrame, fit, *, tag="shown") -> pd.DataFrame:
+    """Rows not fitted, with the collapse variable and residual about the fit."""
+    from compare.fit import collapse_variable
+
+    e = rows.copy()
+    if len(e) == 0:
+        return e
+    e["x"] = collapse_variable(e, m=fit.m)
+    e["residual"] = np.log(e["N"]) - np.log(fit.C * e["x"])
+    e["fit"] = tag
+    return e
+
+
+def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
+    """Per image: N from the image against N_u of the matched DEM runs."""
+    rows = []
+    for i, e in exp.iterrows():
+        g = mrows[mrows["owner"] == i]
+        n = len(g)
+        n_dem = float(g["N"].mean())
+        n_dem_err = float(g["N"].std(ddof=1)) if n > 1 else math.nan
+        ni, ne = float(e["N"]), float(e["N_err"])
+        comb = math.hypot(ne if math.isfinite(ne) else 0.0,
+                          n_dem_err if math.isfinite(n_dem_err) else 0.0)
+        rows.append({
+            "image": e["image"], "bead_class": e.get("bead_class", ""), "Phi": e["Phi"],
+            "delta_hat": e["delta_hat"], "H_eff": e["H_eff"], "N_image": ni,
+            "N_image_err": ne, "N_dem": n_dem, "N_dem_err": n_dem_err, "n_runs": n,
+            "M_dem": int(g["M"].iloc[0]), "ratio": ni / n_dem,
+            "within_error": bool(comb > 0 and abs(ni - n_dem) <= comb),
+            "truth_N_u": float(e.get("truth_N_u", math.nan)),
+        })
+    return pd.DataFrame(rows)
+
+
+def _finite_size_table(rows: pd.DataFrame) -> pd.DataFrame:
+    out = []
+    for (M, dis), g in rows.groupby(["M", "disordered"], sort=True):
+        n = len(g)
+        out.append({"M": int(M), "disordered": bool(dis), "n_runs": n,
+                    "N": float(g["N"].mean()),
+                    "N_err": float(g["N"].std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan,
+                    "N_over_M": float(g["N"].mean() / M),
+                    "mean_cluster_size": float(g["mean_cluster_size"].mean())
+                    if "mean_cluster_size" in g else math.nan})
+    return pd.DataFrame(out)
+
+
+def _gallery(plan: Plan, catalog: Path, *, workers, progress):
+    """Fig. 2a-c: low Phi; high Phi; high Phi with less compression (M as the sweeps)."""
+    import dem
+
+    from compare.figures import plot_gallery
+    from compare.sweep import run_key
+
+    paper = {**BASE, "friction": PAPER_FRICTION}
+    cases = [{**paper, "phi": 2.0}, {**paper, "phi": 8.5},
+             {**paper, "phi": 8.5, "delta_hat": 0.025}]
+    runs = [{**c, "disk_radius": plan.disk_radius} for c in cases]
+    _run(runs, catalog, workers=workers, progress=progress)
+    results = [dem.load_result(catalog / run_key(_params(r)) / "state.npz") for r in runs]
+    return plot_gallery(results, titles=[
+        f"({'abc'[k]}) $\\Phi$={r.params.phi:g}, $\\hat\\delta$={r.params.delta_hat:g}\n"
+        f"$N_u$={r.N_u:.1f}, M={r.M}" for k, r in enumerate(results)])
+
+
+# ----------------------------------------------------------------------------- report
+
+def _f(x, digits=4) -> str:
+    """Format a number as everywhere in the report (the tests parse with the same rule)."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "n/a"
+    return f"{x:.{digits}g}"
+
+
+def _ci(ci) -> str:
+    return f"[{_f(ci[0])}, {_f(ci[1])}]"
+
+
+def render_report(out: Path, res: Outcome) -> str:
+    """``report.md`` from the fits and the tables written in ``out``."""
+    from compare.fit import C_DEFINITION, PAPER_C, PAPER_R2
+
+    fits = res.fits
+    fs = fits["simulations"]
+    matched = read_table_plain(out / "matched.csv")
+    fsize = read_table_plain(out / "finite_size.csv")
+    sims = read_table(out / "simulations.csv")
+    L = [f"# crackscale reproduce — {res.plan.name} mode", "",
+         f"Written by {sims['version'].iloc[0]} on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
+         f"{len(sims)} sweep runs, disk radius {res.plan.disk_radius} "
+         f"(M = {int(sims['M'].max())} ordered), {os.cpu_count()} cores. "
+         "The micrographs in `sample_data/` are synthetic (rendered DEM states), not the "
+         "paper's photographs.", "",
+         "## Scaling law, fitted to the simulations", "",
+         f"`{C_DEFINITION}`.", "",
+         f"- C = **{_f(fs['C'])}**, {int(fs['level'] * 100)}% CI {_ci(fs['C_ci'])} "
+         f"(paper: {PAPER_C}, with its own, unpublished definition of N — not comparable "
+         "in value).",
+         f"- Collapse quality r2 = **{_f(fs['r2'])}** over {fs['n_points']} points "
+         f"(R² of ln N about the collapse line, theory exponents; paper: {PAPER_R2}, own "
+         "definition). Common log-scatter tau = " + _f(fs["tau"]) + ".",
+         f"- Not fitted: {int((~sims_mean_fitted(out)).sum())} simulation point(s) with "
+         f"every bond broken (N_u = 4/3 whatever the parameters) or N_u > "
+         f"{MAX_N_FRACTION:g} M (finite-size dominated); drawn as grey crosses.", "",
+         "| exponent | free fit | CI (bootstrap) | theory |", "|---|---|---|---|"]
+    for name, e in fs["exponents"].items():
+        ci = _ci(e["ci"]) if e["free"] else "held at theory"
+        L.append(f"| {name} | {_f(e['value'])} | {ci} | {_f(e['theory'])} |")
+    mf = fs["m_free"]
+    L.append(f"| m (from the Phi exponent) | {_f(mf['value'])} | {_ci(mf['ci'])} | "
+             f"{_f(fs['m'])} |")
+    L += ["", "One-at-a-time sweeps (paper Fig. 2d–f; common slope, one intercept per "
+          "series, analytic CI):", "", "| sweep | slope | CI | theory |", "|---|---|---|---|"]
+    for var, s in fits["sweeps"].items():
+        th = fs["theory"][var]
+        if s is None:
+            L.append(f"| {var} | n/a | n/a | {_f(th)} |")
+        else:
+            L.append(f"| {var} | {_f(s['value'])} | {_ci(s['ci'])} | {_f(th)} |")
+    for name, title in (("all", "Simulations and images together"), ("images", "Images alone")):
+        f = fits.get(name)
+        L += ["", f"## {title}", ""]
+        if f is None:
+            L.append("Not fitted (too few rows or nothing varies).")
+            continue
+        L.append(f"C = {_f(f['C'])} {_ci(f['C_ci'])}, r2 = {_f(f['r2'])}, "
+                 f"n = {f['n_points']}. Free exponents: " + ", ".join(
+                     f"{k} {_f(e['value'])} {_ci(e['ci'])}" if e["free"] else
+                     f"{k} held" for k, e in f["exponents"].items()) + ".")
+    L += ["", "## Images against matched DEM runs", "",
+          "Each image's (Phi, delta_hat = delta_wet/R_wet, H_eff = H/F_fr) simulated at "
+          f"disk radius {res.plan.matched_disk_radius}"
+          + (f" over {res.plan.matched_draws} draws of the uncertain inputs"
+             if res.plan.matched_draws else " at the nominal values") + ".", "",
+          "| image | class | H_eff | N image | ± | N DEM | ± | ratio | renderer N_u |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    for _, r in matched.iterrows():
+        L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
+                 f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | {_f(r['N_dem'])} | "
+                 f"{_f(r['N_dem_err'])} | {_f(r['ratio'])} | {_f(r['truth_N_u'])} |")
+    gm = float(np.exp(np.mean(np.log(matched["ratio"]))))
+    L += ["", f"Geometric-mean ratio N_image/N_DEM = {_f(gm)}; "
+          f"{int(matched['within_error'].sum())} of {len(matched)} agree within the "
+          "combined error bar.", "",
+          f"## Finite-size check (base point Phi = {BASE['phi']:g}, delta_hat = "
+          f"{BASE['delta_hat']:g}, f_fr = {BASE['friction']:g})", "",
+          "| M | disordered | runs | N_u | ± | N_u/M |", "|---|---|---|---|---|---|"]
+    for _, r in fsize.iterrows():
+        L.append(f"| {int(r['M'])} | {bool(r['disordered'])} | {int(r['n_runs'])} | "
+                 f"{_f(r['N'])} | {_f(r['N_err'])} | {_f(r['N_over_M'])} |")
+    L += ["", "## Wall times", "", "| stage | s | summary |", "|---|---|---|"]
+    for s in res.stages:
+        L.append(f"| {s.name} | {s.wall_s:.1f} | {s.line} |")
+    L.append(f"| total | {res.wall_s:.1f} | |")
+    L += ["", "## Files", "",
+          "`experiments.csv`, `matched.csv`, `simulations.csv`, `finite_size.csv`, "
+          "`collapse_table.csv` (each also `.parquet`), `collapse.json`, "
+          "`figures/{collapse,sweeps,gallery}.{png,pdf}`, `runs/` (the DEM run catalog).",
+          ""]
+    return "\n".join(L)
+
+
+def sims_mean_fitted(out: Path) -> pd.Series:
+    """``fitted`` flags of the simulation points of the collapse table."""
+    ct = read_table(Path(out) / "collapse_table.csv")
+    return ct.loc[ct["source"] == "simulation", "fit"] == "simulations"
+
+
+def read_table_plain(path) -> pd.DataFrame:
+    """Read a CSV that is not a run table (matched, finite-size)."""
+    return pd.read_csv(path)
