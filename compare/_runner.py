@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 import threading
 import time
 import traceback
@@ -34,11 +35,33 @@ def init_worker(threads: int, watch_pid: int) -> None:
         sweep killed with SIGKILL leaves no workers behind (``ProcessPoolExecutor``
         workers would otherwise wait on their queue forever).
     """
+    global _WATCH_PID
+    _WATCH_PID = watch_pid
     for var in _THREAD_VARS:
         os.environ.setdefault(var, str(threads))
+    _die_with_parent()
+    # Portable fallback, and the case where the parent is a forkserver: poll.
     thread = threading.Thread(target=_watch_parent, args=(watch_pid, os.getppid()),
                               name="crackscale-sweep-watchdog", daemon=True)
     thread.start()
+
+
+# The sweep process of this pool worker (None outside a local pool).
+_WATCH_PID = None
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to SIGKILL this process as soon as its parent exits."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def _watch_parent(watch_pid: int, parent: int, interval: float = 0.25) -> None:
@@ -122,6 +145,8 @@ def execute_run(key: str, params: dict, out: str, run_fn=None,
         result.save(tmp / "state.npz")
         # summary.json last: its presence marks the directory complete.
         _catalog.write_json(tmp / "summary.json", result.summary())
+        if _WATCH_PID is not None and not _alive(_WATCH_PID):
+            os._exit(3)  # the sweep was killed: leave the run to the resumed sweep
         status = _catalog.commit_run(tmp, out_dir, key)
         error = None
     except Exception as exc:

@@ -49,6 +49,13 @@ def fake_run(params, **kwargs):
 
 
 def slow_fake_run(params, **kwargs):
-    """Fake run taking 0.25 s, so that a sweep can be killed in the middle."""
+    """Fake run taking 0.25 s, so that a sweep can be killed in the middle.
+
+    With ``SWEEP_TEST_PIDS`` set to a folder, each worker leaves its pid there, so that
+    a test can check that no worker outlives a killed sweep.
+    """
+    pid_dir = os.environ.get("SWEEP_TEST_PIDS")
+    if pid_dir:
+        open(os.path.join(pid_dir, str(os.getpid())), "w").close()
     time.sleep(0.25)
     return fake_run(params, **kwargs)
