@@ -1,0 +1,390 @@
+"""``analyze``: a micrograph in, the crack network, ``L_c``, clusters and ``N`` out."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+from skimage import measure as skmeasure
+
+from . import io as _io
+from .clusters import Clusters, find_clusters
+from .measure import HEX_PACKING_FRACTION, n_from_area, n_from_length
+from .network import Network, build_network, thin
+from .segment import SegmentParams, Segmentation, segment
+
+#: Relative standard uncertainty of the measured ``L_c`` used in ``N_err`` by default:
+#: the accuracy the estimator reaches on the synthetic networks (tests/test_vision_*).
+LENGTH_REL_ERR = 0.02
+
+
+def _um_or_none(px, size, power=1):
+    return None if (size is None or px is None) else float(px) * size ** power
+
+
+@dataclasses.dataclass
+class CrackAnalysis:
+    """Result of :func:`analyze`. Lengths in pixels, with ``_um`` twins.
+
+    Attributes
+    ----------
+    name : str
+        Image file name, or ``"<array>"``.
+    image : (H, W) ndarray of float32
+        The gray image analysed.
+    pixel_size_um : float or None
+        Pixel size [um]; None means results exist in pixels only.
+    pixel_size_source : str
+        ``"argument"``, ``"ome"``, ``"imagej"``, ``"tiff"`` or ``"none"``.
+    segmentation : Segmentation
+        Packing and crack masks, polarity, contrast.
+    network : Network
+        Skeleton, branch table (the graph), node table.
+    clusters : Clusters
+        Cluster labels and areas.
+    boundary_length_px : float
+        Length of the packing outline inside the frame [px] (0 if it fills the frame).
+    outline : (H, W) ndarray of bool
+        Outline pixels (for drawing).
+    N, N_err : float or None
+        Cluster size from ``L_c`` (model.md section 6) and its uncertainty; None
+        without a bead radius.
+    N_area, N_area_err : float or None
+        Cluster size from the mean cluster area.
+    radii : dict
+        Which radii entered ``N``: ``bead`` (``"imaged"`` or ``"wet"``), ``packing``
+        (``"imaged"`` or ``"given"``), and their values [px].
+    """
+
+    name: str
+    image: np.ndarray
+    pixel_size_um: float | None
+    pixel_size_source: str
+    segmentation: Segmentation
+    network: Network
+    clusters: Clusters
+    boundary_length_px: float
+    outline: np.ndarray
+    N: float | None
+    N_err: float | None
+    N_area: float | None
+    N_area_err: float | None
+    radii: dict
+
+    # ---- numbers in pixels -------------------------------------------------------
+    @property
+    def interior_crack_length_px(self) -> float:
+        """Crack length inside the packing, boundary excluded [px]."""
+        return self.network.length_px
+
+    @property
+    def crack_length_px(self) -> float:
+        """``L_c``: interior cracks plus the packing boundary [px]."""
+        return self.network.length_px + self.boundary_length_px
+
+    @property
+    def packing_area_px2(self) -> float:
+        """Area of the packing region [px^2]."""
+        return float(np.count_nonzero(self.segmentation.packing))
+
+    @property
+    def packing_radius_px(self) -> float:
+        """Imaged packing radius ``sqrt(area/pi)`` [px] (equivalent radius if it fills the frame)."""
+        return math.sqrt(self.packing_area_px2 / math.pi)
+
+    @property
+    def n_clusters(self) -> int:
+        """Number of clusters (specks excluded)."""
+        return self.clusters.count
+
+    @property
+    def fills_frame(self) -> bool:
+        """True when the packing fills the frame (no outline in view)."""
+        return self.segmentation.fills_frame
+
+    # ---- masks and tables ----------------------------------------------------------
+    @property
+    def packing_mask(self) -> np.ndarray:
+        """(H, W) bool: the packing region."""
+        return self.segmentation.packing
+
+    @property
+    def crack_mask(self) -> np.ndarray:
+        """(H, W) bool: crack pixels."""
+        return self.segmentation.cracks
+
+    @property
+    def skeleton(self) -> np.ndarray:
+        """(H, W) bool: pruned crack centre lines."""
+        return self.network.skeleton
+
+    @property
+    def graph(self) -> pd.DataFrame:
+        """Branch table of the network, with ``length_um`` when the pixel size is known."""
+        df = self.network.branches.copy()
+        if self.pixel_size_um is not None:
+            df["length_um"] = df["length_px"] * self.pixel_size_um
+        return df
+
+    @property
+    def cluster_table(self) -> pd.DataFrame:
+        """One row per cluster, with ``area_um2`` when the pixel size is known."""
+        df = self.clusters.table.copy()
+        if self.pixel_size_um is not None:
+            df["area_um2"] = df["area_px"] * self.pixel_size_um ** 2
+        return df
+
+    # ---- micrometres -----------------------------------------------------------------
+    def _need_um(self):
+        if self.pixel_size_um is None:
+            raise ValueError(f"{self.name} has no pixel size: results are in pixels only "
+                             "(give spacing=... or --pixel-size UM)")
+        return self.pixel_size_um
+
+    @property
+    def crack_length_um(self) -> float:
+        """``L_c`` [um]; raises ValueError without a pixel size."""
+        return self.crack_length_px * self._need_um()
+
+    @property
+    def interior_crack_length_um(self) -> float:
+        """Interior crack length [um]."""
+        return self.interior_crack_length_px * self._need_um()
+
+    @property
+    def boundary_length_um(self) -> float:
+        """Packing outline length [um]."""
+        return self.boundary_length_px * self._need_um()
+
+    # ---- output -------------------------------------------------------------------
+    def summary(self) -> dict:
+        """The architecture.md ``analyze`` keys (um keys None without a pixel size)."""
+        s = self.pixel_size_um
+        return {
+            "image": self.name,
+            "pixel_size_um": s,
+            "pixel_size_source": self.pixel_size_source,
+            "crack_length_um": _um_or_none(self.crack_length_px, s),
+            "interior_crack_length_um": _um_or_none(self.interior_crack_length_px, s),
+            "boundary_length_um": _um_or_none(self.boundary_length_px, s),
+            "packing_area_um2": _um_or_none(self.packing_area_px2, s, 2),
+            "packing_radius_um": _um_or_none(self.packing_radius_px, s),
+            "n_clusters": self.n_clusters,
+            "N": self.N,
+            "N_err": self.N_err,
+            "N_area": self.N_area,
+            "N_area_err": self.N_area_err,
+            "N_radii": {"bead": self.radii.get("bead"), "packing": self.radii.get("packing")},
+            "crack_length_px": self.crack_length_px,
+            "interior_crack_length_px": self.interior_crack_length_px,
+            "boundary_length_px": self.boundary_length_px,
+            "packing_area_px2": self.packing_area_px2,
+            "packing_radius_px": self.packing_radius_px,
+            "fills_frame": self.fills_frame,
+            "cracks": self.segmentation.polarity,
+            "scale_px": self.segmentation.scale_px,
+            "mean_cluster_area_px2": (float(self.clusters.areas_px.mean())
+                                      if self.n_clusters else None),
+        }
+
+    def overlay(self, *, clusters: bool = True, line_width: int | None = None) -> np.ndarray:
+        """(H, W, 3) uint8 RGB overlay: network and outline red, clusters tinted."""
+        from .overlay import overlay_rgb
+
+        lw = line_width if line_width is not None else max(0, min(self.image.shape) // 800)
+        return overlay_rgb(self.image, self.network.skeleton, outline=self.outline,
+                           cluster_labels=self.clusters.labels if clusters else None,
+                           line_width=lw)
+
+    def save_overlay(self, path, *, clusters: bool = True) -> Path:
+        """Write the overlay as a PNG file (atomically); returns the path."""
+        from .overlay import save_png
+
+        save_png(self.overlay(clusters=clusters), path)
+        return Path(path)
+
+    def plot(self, ax=None, *, clusters: bool = True):
+        """Show the overlay on matplotlib axes (new figure if ``ax`` is None); returns ``ax``."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        ax.imshow(self.overlay(clusters=clusters), interpolation="nearest")
+        unit = "um" if self.pixel_size_um else "px"
+        L = self.crack_length_px * (self.pixel_size_um or 1)
+        title = f"{self.name}: L_c = {L:.4g} {unit}, {self.n_clusters} clusters"
+        if self.N is not None:
+            title += f", N = {self.N:.3g} ± {self.N_err:.2g}"
+        ax.set_title(title, fontsize="small")
+        ax.set_axis_off()
+        return ax
+
+    def _repr_png_(self):
+        from .overlay import png_bytes
+
+        rgb = self.overlay()
+        step = max(1, max(rgb.shape[:2]) // 1024)
+        return png_bytes(rgb[::step, ::step])
+
+
+def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=None,
+            bead_radius_err=0.0, wet_bead_radius=None, wet_bead_radius_err=0.0,
+            packing_radius=None, packing_radius_err=0.0,
+            packing_fraction=HEX_PACKING_FRACTION, packing_fraction_err=0.0,
+            cracks="auto", packing="auto", threshold=0.5, denoise=1.0, spur=2.0,
+            min_cluster_area=3.0, length_rel_err=LENGTH_REL_ERR, name=None) -> CrackAnalysis:
+    """Crack network, ``L_c``, clusters and ``N`` of one micrograph.
+
+    Parameters
+    ----------
+    image_or_path : str, Path or array_like
+        An image file (TIFF, PNG, JPEG) or an array, shape (H, W) or (H, W, 3|4).
+    spacing : float, optional
+        Pixel size [um]; overrides the file's metadata. Without it and without
+        metadata, results are in pixels only.
+    bead_radius : float, optional
+        Imaged bead radius [um] (needs a pixel size). Sets the scales of the method
+        and enters ``N`` unless ``wet_bead_radius`` is given.
+    bead_radius_px : float, optional
+        The same in pixels, for images without a pixel size.
+    bead_radius_err : float
+        Its standard uncertainty [same unit].
+    wet_bead_radius, wet_bead_radius_err : float, optional
+        ``R_wet`` [um]; if given, ``N`` uses it (the paper's frame) instead of the
+        imaged radius; give the initial packing radius as ``packing_radius`` with it.
+    packing_radius, packing_radius_err : float, optional
+        Packing radius [um] used in ``N`` instead of the imaged one.
+    packing_fraction, packing_fraction_err : float
+        Bead area fraction ``eta`` (default close packing, 0.9069) and its uncertainty.
+    cracks : {"auto", "bright", "dark"}
+        Crack polarity relative to the beads.
+    packing : {"auto", "full"}
+        ``"full"``: the packing fills the frame (skip the outline search).
+    threshold : float
+        Crack threshold, fraction of the way from the bead level to the background.
+    denoise : float
+        Gaussian denoising [px].
+    spur : float
+        Spur pruning length, in bead radii.
+    min_cluster_area : float
+        Smallest cluster, in bead areas ``pi R**2`` (with a bead radius) or px^2.
+    length_rel_err : float
+        Relative standard uncertainty of ``L_c`` entering ``N_err``.
+    name : str, optional
+        Name reported for an array input.
+
+    Returns
+    -------
+    CrackAnalysis
+
+    Raises
+    ------
+    FileNotFoundError
+        Missing file.
+    ValueError
+        Unreadable or unusable image, or a length in um asked for without a pixel size.
+
+    Examples
+    --------
+    >>> from crackvision.synthetic import voronoi_packing
+    >>> s = voronoi_packing((400, 400), n_cells=8, bead_radius=4, seed=2)
+    >>> res = analyze(s.image, bead_radius_px=4)
+    >>> abs(res.crack_length_px / s.total_length_px - 1) < 0.03
+    True
+    """
+    if isinstance(image_or_path, (str, Path)):
+        mg = _io.read_image(image_or_path, pixel_size_um=spacing)
+    else:
+        size = _io.check_pixel_size(spacing) if spacing is not None else None
+        mg = _io.Micrograph(pixels=_io.to_gray(image_or_path), pixel_size_um=size,
+                            pixel_size_source="argument" if size else "none",
+                            name=name or "<array>", dtype=str(np.asarray(image_or_path).dtype))
+    px = mg.pixel_size_um
+
+    def to_px(value, what):
+        if value is None:
+            return None
+        v = float(value)
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{what} must be a positive number, got {value!r}")
+        if px is None:
+            raise ValueError(f"{what} was given in um but {mg.name} has no pixel size "
+                             "(give spacing=... / --pixel-size UM)")
+        return v / px
+
+    r_img = to_px(bead_radius, "bead radius")
+    r_img_err = (bead_radius_err / px) if (r_img is not None and bead_radius_err) else 0.0
+    if r_img is None and bead_radius_px is not None:
+        r_img = float(bead_radius_px)
+        r_img_err = float(bead_radius_err or 0.0)
+        if not (math.isfinite(r_img) and r_img > 0):
+            raise ValueError(f"bead radius must be a positive number of pixels, got {bead_radius_px!r}")
+    r_wet = to_px(wet_bead_radius, "wet bead radius")
+    rp_given = to_px(packing_radius, "packing radius")
+
+    params = SegmentParams(threshold=threshold, denoise=denoise, packing=packing)
+    seg = segment(mg.pixels, scale_px=r_img, cracks=cracks, params=params)
+    s = seg.scale_px
+    skel = thin(seg.cracks)
+    net = build_network(skel, crack_mask=seg.cracks, packing=seg.packing, scale_px=s, spur=spur)
+    min_area = min_cluster_area * (math.pi * s * s if r_img is not None else 1.0)
+    clu = find_clusters(seg.packing, net.skeleton, min_area_px=min_area)
+    boundary, outline = _outline(seg.packing) if not seg.fills_frame else (0.0, np.zeros_like(seg.packing))
+
+    res = CrackAnalysis(name=mg.name, image=mg.pixels, pixel_size_um=px,
+                        pixel_size_source=mg.pixel_size_source, segmentation=seg, network=net,
+                        clusters=clu, boundary_length_px=boundary, outline=outline,
+                        N=None, N_err=None, N_area=None, N_area_err=None, radii={})
+    R = r_wet if r_wet is not None else r_img
+    if R is None:
+        return res
+    R_err = (wet_bead_radius_err / px) if r_wet is not None else r_img_err
+    rp_img = res.packing_radius_px
+    Rp = rp_given if rp_given is not None else rp_img
+    # An imaged radius is known to about half a pixel.
+    Rp_err = (packing_radius_err / px) if rp_given is not None else 0.5
+    res.radii = {"bead": "wet" if r_wet is not None else "imaged",
+                 "packing": "given" if rp_given is not None else "imaged",
+                 "bead_radius_px": R, "packing_radius_px": Rp}
+    L = res.crack_length_px
+    if L > 0:
+        res.N, res.N_err = n_from_length(L, packing_radius=Rp, bead_radius=R,
+                                         packing_fraction=packing_fraction,
+                                         crack_length_err=length_rel_err * L, packing_radius_err=Rp_err,
+                                         bead_radius_err=R_err, packing_fraction_err=packing_fraction_err)
+    if clu.count:
+        a = clu.areas_px
+        sem = float(a.std(ddof=1) / math.sqrt(a.size)) if a.size > 1 else float(a.mean())
+        scale = (Rp / rp_img) ** 2
+        res.N_area, res.N_area_err = n_from_area(
+            float(a.mean()), bead_radius=R, packing_fraction=packing_fraction, area_scale=scale,
+            mean_area_err=sem, bead_radius_err=R_err, packing_fraction_err=packing_fraction_err,
+            area_scale_rel_err=2 * Rp_err / Rp)
+    return res
+
+
+def _outline(mask, *, sigma: float = 2.0, chord: int = 8):
+    """Length [px] of the outline of ``mask`` inside the frame, and its pixels.
+
+    The mask is smoothed by a ``sigma``-px Gaussian and contoured at level 0.5
+    (marching squares, sub-pixel); the length is that of the polygon through every
+    ``chord``-th contour vertex, which removes the pixel-scale wiggle of the mask edge
+    (a digital disk of radius 460 px then measures within 0.01 %, where the raw
+    marching-squares polygon of the unsmoothed mask runs 5 % long). Contours end where
+    they meet the frame edge: the frame edge is not packing boundary.
+    """
+    m = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), sigma)
+    total = 0.0
+    pix = np.zeros(mask.shape, bool)
+    for c in skmeasure.find_contours(m, 0.5):
+        if len(c) < 2:
+            continue
+        keep = np.unique(np.r_[np.arange(0, len(c), chord), len(c) - 1])
+        total += float(np.hypot(*np.diff(c[keep], axis=0).T).sum())
+        rc = np.round(c).astype(int)
+        pix[np.clip(rc[:, 0], 0, mask.shape[0] - 1), np.clip(rc[:, 1], 0, mask.shape[1] - 1)] = True
+    return total, pix

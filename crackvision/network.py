@@ -1,0 +1,316 @@
+"""The crack network: thinning, skeleton graph, spur pruning, junction merging, lengths.
+
+Method
+------
+- **Thinning** with ``skimage.morphology.skeletonize(method="lee")``: it keeps
+  lines at every angle, where the default (Zhang) thinning erodes 45-degree lines.
+- **Graph** with ``skan.Skeleton``: paths between junction and tip pixels.
+- **Spurs.** A path from a junction to a free tip is a spur, and is removed, when it
+  is shorter than ``L_spur = max(spur * s, 3 * w_j)`` (``s`` the scale, i.e. the
+  imaged bead radius; ``spur`` default 2; ``w_j`` the crack half width at its
+  junction): bumps from pores along a crack edge and the corners of wide cracks make
+  such spurs. Isolated pieces shorter than ``4 s`` are removed too. A tip is *not*
+  free when it lies within ``2 w + 2`` px of the packing outline (or the frame edge):
+  that is a crack meeting the boundary, kept whatever its length, and extended along
+  its direction up to the outline (thinning retracts line ends by about a half width).
+  Pruning is repeated until nothing changes (at most 4 rounds).
+- **Junction clusters.** Adjacent junction pixels are merged into one node at their
+  centroid; every path that ends in the cluster is measured to that centroid, and the
+  links inside the cluster are dropped.
+- **Length.** Summing pixel steps (1 or sqrt 2) along a digital path overestimates
+  the length of a line at angle ``theta`` by ``cos(theta) + (sqrt(2)-1) sin(theta) - 1``
+  (up to 8 %, about 5 % on average). Instead each path is measured as the polygon
+  through every ``chord``-th pixel (default 8) and its end points: the staircase
+  error then falls as ``1/chord**2`` (well under 1 %), while the chord error on a
+  curve of radius ``R`` is ``chord**2 / (24 R**2)`` (0.1 % at ``R = 30`` px).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import cv2
+import numpy as np
+import pandas as pd
+from scipy import ndimage
+from skimage import draw
+from skimage.morphology import skeletonize
+
+CHORD = 8
+
+
+@dataclasses.dataclass
+class Network:
+    """A crack network in pixel units.
+
+    Attributes
+    ----------
+    skeleton : (H, W) ndarray of bool
+        One-pixel-wide crack centre lines, after pruning, with the boundary
+        extensions drawn in.
+    branches : pandas.DataFrame
+        One row per branch: ``src``, ``dst`` (node ids), ``length_px`` (corrected
+        length), ``raw_length_px`` (pixel-step sum), ``n_pixels``, ``kind``
+        (``"junction-junction"``, ``"junction-tip"``, ``"tip-tip"``, ``"cycle"``),
+        ``extension_px`` (added to reach the outline), ``width_px`` (mean full crack
+        width along the branch), ``component``.
+    nodes : pandas.DataFrame
+        One row per node: ``row``, ``col`` [px], ``degree``, ``kind`` (``"junction"``,
+        ``"tip"``, ``"boundary"``).
+    """
+
+    skeleton: np.ndarray
+    branches: pd.DataFrame
+    nodes: pd.DataFrame
+
+    @property
+    def length_px(self) -> float:
+        """Total corrected length of the interior cracks [px]."""
+        return float(self.branches["length_px"].sum()) if len(self.branches) else 0.0
+
+    @property
+    def raw_length_px(self) -> float:
+        """Uncorrected pixel-step length, for comparison [px]."""
+        return float(self.branches["raw_length_px"].sum()) if len(self.branches) else 0.0
+
+
+def thin(mask) -> np.ndarray:
+    """Lee thinning of a binary mask, (H, W) bool -> (H, W) bool."""
+    return skeletonize(np.asarray(mask, bool), method="lee").astype(bool)
+
+
+def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 3.0,
+                  spur: float = 2.0, chord: int = CHORD, prune: bool = True) -> Network:
+    """Graph, pruning and corrected lengths of a skeleton.
+
+    Parameters
+    ----------
+    skeleton : (H, W) array_like of bool
+        One-pixel-wide lines (e.g. from :func:`thin`).
+    crack_mask : (H, W) array_like of bool, optional
+        The crack pixels the skeleton came from (gives local widths); default the
+        skeleton itself.
+    packing : (H, W) array_like of bool, optional
+        The packing region; its outline (and the frame edge) is where cracks may end.
+        Default: the whole frame.
+    scale_px : float
+        Scale ``s`` (imaged bead radius) [px].
+    spur : float
+        Spur length threshold in units of ``s``.
+    chord : int
+        Pixels between the polygon vertices of the length estimator.
+    prune : bool
+        Whether to remove spurs and small isolated pieces.
+
+    Returns
+    -------
+    Network
+    """
+    import skan
+
+    sk = np.asarray(skeleton, bool).copy()
+    shape = sk.shape
+    crack = sk if crack_mask is None else np.asarray(crack_mask, bool)
+    pack = np.ones(shape, bool) if packing is None else np.asarray(packing, bool)
+    # Half width of the crack at each pixel, and distance to the outline/frame edge.
+    half_w = _edt(crack)
+    to_edge = _edt(np.pad(pack, 1, constant_values=False))[1:-1, 1:-1] - 0.5
+
+    if not sk.any():
+        return _empty(shape)
+    for _ in range(4 if prune else 0):
+        if not sk.any():
+            return _empty(shape)
+        skel = skan.Skeleton(sk)
+        info = _paths(skel, half_w, to_edge)
+        l_spur = np.maximum(spur * scale_px, 3 * info["w_junction"])
+        drop = (info["tips"] == 1) & (info["free_tips"] == 1) & (info["raw"] < l_spur)
+        # Isolated pieces (tip-tip) shorter than 4 s, unless they span the outline.
+        comp_len = np.bincount(info["comp"], weights=info["raw"])
+        drop |= (info["tips"] == 2) & (comp_len[info["comp"]] < 4 * scale_px)
+        if not drop.any():
+            break
+        wipe = np.concatenate([skel.path(i) for i in np.flatnonzero(drop)])
+        wipe = wipe[skel.degrees[wipe] <= 2]  # junction pixels stay
+        rc = np.round(skel.coordinates[wipe]).astype(int)
+        sk[rc[:, 0], rc[:, 1]] = False
+        # A junction pixel left with one neighbour becomes a 1-pixel stub: rethin.
+        sk = thin(sk)
+    if not sk.any():
+        return _empty(shape)
+    skel = skan.Skeleton(sk)
+    return _measure(skel, sk, half_w, to_edge, pack, chord)
+
+
+def _edt(mask):
+    m = np.ascontiguousarray(mask, np.uint8)
+    return cv2.distanceTransform(m, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+
+
+def _paths(skel, half_w, to_edge):
+    """Per-path end-point facts used for pruning."""
+    indptr, idx = skel.paths.indptr, skel.paths.indices
+    src, dst = idx[indptr[:-1]], idx[indptr[1:] - 1]
+    deg = skel.degrees
+    coords = np.round(skel.coordinates).astype(int)
+
+    def at_edge(node):
+        r, c = coords[node, 0], coords[node, 1]
+        return to_edge[r, c] <= 2 * half_w[r, c] + 2
+
+    tip_s, tip_d = deg[src] == 1, deg[dst] == 1
+    free_s, free_d = tip_s & ~at_edge(src), tip_d & ~at_edge(dst)
+    wj = np.where(tip_s, half_w[coords[dst, 0], coords[dst, 1]],
+                  half_w[coords[src, 0], coords[src, 1]])
+    from scipy.sparse import csgraph
+
+    _, comp_of_node = csgraph.connected_components(skel.graph, directed=False)
+    return {
+        "tips": tip_s.astype(int) + tip_d.astype(int),
+        "free_tips": free_s.astype(int) + free_d.astype(int),
+        "w_junction": wj,
+        "raw": skel.path_lengths(),
+        "comp": comp_of_node[src],
+    }
+
+
+def _measure(skel, sk, half_w, to_edge, pack, chord):
+    """Branch and node tables with corrected lengths (see module docstring)."""
+    indptr, idx = skel.paths.indptr, skel.paths.indices
+    n_paths = skel.n_paths
+    n_per = np.diff(indptr)
+    deg = skel.degrees
+    coords = skel.coordinates.astype(float)
+    icoords = np.round(coords).astype(int)
+
+    # Junction clusters: 8-connected groups of junction pixels, one node each.
+    junction_img = np.zeros(sk.shape, bool)
+    jnodes = np.flatnonzero(deg >= 3)
+    jnodes = jnodes[jnodes > 0] if skel.coordinates.shape[0] > 0 else jnodes
+    junction_img[icoords[jnodes, 0], icoords[jnodes, 1]] = True
+    jlab, n_j = ndimage.label(junction_img, structure=np.ones((3, 3), bool))
+    if n_j:
+        cnt = np.bincount(jlab.ravel(), minlength=n_j + 1)[1:]
+        rr, cc = np.nonzero(jlab)
+        lab = jlab[rr, cc]
+        cen = np.column_stack([np.bincount(lab, rr, n_j + 1)[1:], np.bincount(lab, cc, n_j + 1)[1:]])
+        cen /= cnt[:, None]
+    else:
+        cen = np.zeros((0, 2))
+
+    src, dst = idx[indptr[:-1]], idx[indptr[1:] - 1]
+
+    def node_of(node):
+        """Node id: junction cluster (0..n_j-1) or n_j + pixel id for a tip."""
+        r, c = icoords[node, 0], icoords[node, 1]
+        j = jlab[r, c]
+        return np.where(j > 0, j - 1, n_j + node)
+
+    nsrc, ndst = node_of(src), node_of(dst)
+    pts = coords[idx].copy()
+    first, last = indptr[:-1], indptr[1:] - 1
+    js, jd = jlab[icoords[src, 0], icoords[src, 1]], jlab[icoords[dst, 0], icoords[dst, 1]]
+    pts[first[js > 0]] = cen[js[js > 0] - 1]
+    pts[last[jd > 0]] = cen[jd[jd > 0] - 1]
+
+    # Tips at the outline: extend along the local direction up to the outline.
+    ext = np.zeros(n_paths)
+    ext_lines = []
+    for end, other_end, sign in ((src, first, +1), (dst, last, -1)):
+        tip = deg[end] == 1
+        r, c = icoords[end, 0], icoords[end, 1]
+        near = tip & (to_edge[r, c] <= 2 * half_w[r, c] + 2)
+        for p in np.flatnonzero(near):
+            k = min(chord, n_per[p] - 1)
+            if k < 1:
+                continue
+            a = pts[other_end[p]]
+            b = pts[other_end[p] + sign * k]
+            d = a - b
+            nd = np.hypot(*d)
+            if nd == 0:
+                continue
+            d /= nd
+            t_exit = _exit_distance(a, d, pack, max_t=2 * half_w[r[p], c[p]] + 4)
+            if t_exit is not None:
+                ext[p] += t_exit
+                ext_lines.append((a, a + d * (t_exit + 0.5)))
+
+    # Corrected length: polygon through every `chord`-th pixel and the end points.
+    pos = np.arange(idx.size) - np.repeat(indptr[:-1], n_per)
+    keep = (pos % chord == 0) | (pos == np.repeat(n_per - 1, n_per))
+    pid = np.repeat(np.arange(n_paths), n_per)[keep]
+    kp = pts[keep]
+    seg = np.hypot(*np.diff(kp, axis=0).T)
+    same = pid[1:] == pid[:-1]
+    length = np.bincount(pid[1:][same], weights=seg[same], minlength=n_paths) + ext
+    raw = skel.path_lengths()
+    width = np.bincount(np.repeat(np.arange(n_paths), n_per),
+                        weights=2 * half_w[icoords[idx, 0], icoords[idx, 1]],
+                        minlength=n_paths) / np.maximum(n_per, 1)
+
+    kinds = np.full(n_paths, "junction-junction", dtype=object)
+    tip_s, tip_d = deg[src] == 1, deg[dst] == 1
+    kinds[tip_s ^ tip_d] = "junction-tip"
+    kinds[tip_s & tip_d] = "tip-tip"
+    kinds[(nsrc == ndst) & ~(tip_s & tip_d)] = "cycle"
+    # Links inside one junction cluster carry no length of their own.
+    internal = (nsrc == ndst) & (n_per <= 3) & (js > 0)
+    from scipy.sparse import csgraph
+
+    _, comp = csgraph.connected_components(skel.graph, directed=False)
+    branches = pd.DataFrame({
+        "src": nsrc, "dst": ndst, "length_px": length, "raw_length_px": raw,
+        "n_pixels": n_per, "kind": kinds, "extension_px": ext, "width_px": width,
+        "component": comp[src],
+    })[~internal].reset_index(drop=True)
+
+    # Nodes: junction clusters first, then tips.
+    tip_nodes = np.unique(np.concatenate([src[tip_s], dst[tip_d]]))
+    used = set(np.concatenate([branches["src"], branches["dst"]]).tolist()) if len(branches) else set()
+    node_rows = []
+    for j in range(n_j):
+        if j in used:
+            node_rows.append((j, cen[j, 0], cen[j, 1], "junction"))
+    for t in tip_nodes:
+        kind = "boundary" if to_edge[icoords[t, 0], icoords[t, 1]] <= 2 * half_w[icoords[t, 0], icoords[t, 1]] + 2 else "tip"
+        node_rows.append((n_j + t, coords[t, 0], coords[t, 1], kind))
+    nodes = pd.DataFrame(node_rows, columns=["node", "row", "col", "kind"]).set_index("node")
+    if len(branches):
+        deg_n = pd.concat([branches["src"], branches["dst"]]).value_counts()
+        nodes["degree"] = deg_n.reindex(nodes.index).fillna(0).astype(int)
+    else:
+        nodes["degree"] = 0
+
+    out = sk.copy()
+    for a, b in ext_lines:
+        rr, cc = draw.line(int(round(a[0])), int(round(a[1])), int(round(b[0])), int(round(b[1])))
+        ok = (rr >= 0) & (rr < sk.shape[0]) & (cc >= 0) & (cc < sk.shape[1])
+        out[rr[ok], cc[ok]] = True
+    return Network(skeleton=out, branches=branches, nodes=nodes)
+
+
+def _exit_distance(a, d, pack, *, max_t, step=0.25):
+    """Distance from ``a`` along unit ``d`` to the edge of ``pack`` (or the frame)."""
+    t = np.arange(0, max_t + step, step)
+    p = a[None, :] + t[:, None] * d[None, :]
+    h, w = pack.shape
+    r = np.clip(np.round(p[:, 0]).astype(int), 0, h - 1)
+    c = np.clip(np.round(p[:, 1]).astype(int), 0, w - 1)
+    outside = (p[:, 0] < -0.5) | (p[:, 0] > h - 0.5) | (p[:, 1] < -0.5) | (p[:, 1] > w - 0.5)
+    inb = ~outside
+    outside[inb] |= ~pack[r[inb], c[inb]]
+    hit = np.flatnonzero(outside)
+    if hit.size == 0:
+        return None
+    i = hit[0]
+    if i == 0:
+        return 0.0
+    return float(t[i] - step / 2)
+
+
+def _empty(shape) -> Network:
+    b = pd.DataFrame({"src": [], "dst": [], "length_px": [], "raw_length_px": [], "n_pixels": [],
+                      "kind": [], "extension_px": [], "width_px": [], "component": []})
+    n = pd.DataFrame({"row": [], "col": [], "kind": [], "degree": []})
+    return Network(skeleton=np.zeros(shape, bool), branches=b, nodes=n)

@@ -1,0 +1,406 @@
+"""Segmentation: the packing region against the background, and the cracks inside it.
+
+Method (all scales in pixels derive from one *scale* ``s``: the imaged bead radius when
+known, else a default of 3 px):
+
+1. **Packing region.** The packing is textured (bead rims, bead interiors), the
+   bead-free background is smooth. The local standard deviation in a window of side
+   ``2 s + 1`` (after a 1-px Gaussian) is split in two by Otsu's method on its
+   logarithm. The split is accepted as "packing against background" only when the two
+   classes differ by more than a factor ``texture_ratio`` (default 3) in typical local
+   deviation and the smooth class is a sizeable region touching the frame; otherwise
+   the packing fills the frame (boundary length 0). The textured class is closed with
+   a disk of radius ``2 s`` (bridging cracks that open onto the outline), its holes
+   filled, opened with the same disk, and its largest component kept. Its outline is
+   then moved back onto the outermost bead pixels, by the half window the local
+   deviation smears it outward.
+2. **Flattening.** The illumination of the packing is the median gray level of the
+   packing pixels in blocks of side ``block = clip(8 s, 16, min(H, W)/4)``, filled
+   outward, smoothed over one block and interpolated back; the image is divided by
+   it (beads -> about 1). This removes gradients and vignetting slower than a block.
+3. **Polarity** (``cracks="auto"``): cracks show the bead-free background, so they are
+   bright when the outside background is brighter than the packing; when the packing
+   fills the frame, the side of the longer tail of the flattened gray levels.
+4. **Denoising and threshold.** The crack contrast ``d`` (``1 - flat`` for dark,
+   ``flat - 1`` for bright cracks) is smoothed with a Gaussian of ``denoise`` px
+   (default 1) and expressed as a fraction of the background contrast ``d_bg`` (the
+   median contrast of the outside background near the packing, or the 99.5th
+   percentile of ``d`` in a frame-filling packing). Hysteresis thresholding keeps
+   pixels above ``threshold`` (default 0.5: halfway between beads and background) and
+   those above ``0.7 * threshold`` connected to them, so a crack that fades keeps
+   its faint parts without picking up isolated bead rims.
+5. **Pores are not cracks.** Pores between touching beads are isolated specks of
+   background about ``0.3 s`` across; an opened crack, however narrow, is a connected
+   strip running past many beads. Components of the thresholded mask whose bounding
+   box is shorter than ``min_extent = 4 s`` on both sides are dropped, and holes
+   smaller than ``s**2`` px in the remaining cracks are filled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import cv2
+import numpy as np
+from scipy import ndimage
+from skimage import filters, morphology
+
+DEFAULT_SCALE_PX = 3.0
+
+
+@dataclasses.dataclass(frozen=True)
+class SegmentParams:
+    """Segmentation parameters (pixels are derived from the scale ``s``).
+
+    Attributes
+    ----------
+    threshold : float
+        Crack threshold as a fraction of the background contrast (0..1).
+    hysteresis : float
+        Low threshold as a fraction of ``threshold``.
+    denoise : float
+        Gaussian smoothing of the crack contrast [px].
+    min_extent : float
+        Minimum bounding-box side of a crack component, in units of ``s``.
+    texture_ratio : float
+        Minimum ratio of local deviations (packing / background) to accept an outline.
+    packing : {"auto", "full"}
+        ``"full"`` skips the outline search: the packing fills the frame.
+    """
+
+    threshold: float = 0.5
+    hysteresis: float = 0.7
+    denoise: float = 1.0
+    min_extent: float = 4.0
+    texture_ratio: float = 3.0
+    packing: str = "auto"
+
+    def __post_init__(self):
+        if not 0 < self.threshold < 1:
+            raise ValueError(f"threshold must lie between 0 and 1, got {self.threshold}")
+        if not 0 < self.hysteresis <= 1:
+            raise ValueError(f"hysteresis must lie in (0, 1], got {self.hysteresis}")
+        if self.denoise < 0:
+            raise ValueError(f"denoise must be >= 0 px, got {self.denoise}")
+        if self.packing not in ("auto", "full"):
+            raise ValueError(f"packing must be 'auto' or 'full', got {self.packing!r}")
+
+
+@dataclasses.dataclass
+class Segmentation:
+    """Masks and levels found by :func:`segment`.
+
+    Attributes
+    ----------
+    packing : (H, W) ndarray of bool
+        The packing region (cracks inside it included).
+    cracks : (H, W) ndarray of bool
+        Crack pixels, inside the packing.
+    fills_frame : bool
+        True when no outline was found: the packing fills the frame.
+    polarity : str
+        ``"bright"`` or ``"dark"``: the cracks relative to the beads.
+    contrast : (H, W) ndarray of float32
+        Smoothed crack contrast as a fraction of the background contrast.
+    background_contrast : float
+        ``d_bg``, the contrast of the bead-free background in flattened units.
+    scale_px : float
+        The scale ``s`` used [px].
+    """
+
+    packing: np.ndarray
+    cracks: np.ndarray
+    fills_frame: bool
+    polarity: str
+    contrast: np.ndarray
+    background_contrast: float
+    scale_px: float
+
+
+def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
+            params: SegmentParams | None = None) -> Segmentation:
+    """Find the packing and the crack pixels in a gray micrograph.
+
+    Parameters
+    ----------
+    gray : (H, W) ndarray of float
+        Gray levels (any offset-free linear scale).
+    scale_px : float, optional
+        Imaged bead radius [px]; sets every length scale of the method. Default 3 px.
+    cracks : {"auto", "bright", "dark"}
+        Crack polarity relative to the beads.
+    params : SegmentParams, optional
+
+    Returns
+    -------
+    Segmentation
+
+    Raises
+    ------
+    ValueError
+        For a constant image, or one where no crack contrast can be found.
+    """
+    p = params or SegmentParams()
+    if cracks not in ("auto", "bright", "dark"):
+        raise ValueError(f"cracks must be 'auto', 'bright' or 'dark', got {cracks!r}")
+    s = float(scale_px) if scale_px else DEFAULT_SCALE_PX
+    g = np.asarray(gray, np.float32)
+    lo, hi = np.percentile(g[:: max(1, g.shape[0] // 512), :: max(1, g.shape[1] // 512)], [0.1, 99.9])
+    if not hi > lo:
+        raise ValueError("image is constant (no contrast): nothing to analyse")
+    if lo < 0:  # an offset scale: division by the illumination needs a zero dark level
+        g = g - lo
+    g = g / max(float(np.percentile(g, 99.9)), 1e-12)
+
+    if p.packing == "full":
+        packing, fills = np.ones(g.shape, bool), True
+    else:
+        packing, fills = find_packing(g, s, texture_ratio=p.texture_ratio)
+    block = int(np.clip(8 * s, 16, max(16, min(g.shape) // 4)))
+    illum = illumination(g, packing, block=block)
+    flat = g / illum
+    smooth = cv2.GaussianBlur(flat, (0, 0), p.denoise) if p.denoise > 0 else flat
+
+    outside_level = None
+    if not fills:
+        # The outside background near the packing, flattened by the extrapolated light;
+        # skip the half window by which the texture mask may overreach.
+        win = 2 * round(s) + 1
+        near = _dilate(packing, 3 * s + win) & ~_dilate(packing, win)
+        if near.sum() > 50:
+            outside_level = float(np.median(smooth[near]))
+    polarity = cracks if cracks != "auto" else _polarity(smooth[packing], outside_level)
+    d = (1 - smooth) if polarity == "dark" else (smooth - 1)
+    if outside_level is not None:
+        d_bg = (1 - outside_level) if polarity == "dark" else (outside_level - 1)
+    else:
+        d_bg = float(np.percentile(d[packing], 99.5))
+    if not d_bg > 1e-3:
+        raise ValueError(f"no {polarity} cracks against the beads: the background does not "
+                         "differ from the packing (try --cracks bright or dark)")
+    contrast = (d / d_bg).astype(np.float32)
+    if not fills:
+        packing = refine_outline(packing, contrast > p.threshold, s)
+        if not packing.any():
+            raise ValueError("no packing found in the image")
+    # Cracks are looked for a little inside the outline, where partial-volume pixels
+    # of the outside background would otherwise draw a ring along the boundary; the
+    # network extends crack ends onto the outline (network.py).
+    inner = _erode(packing, 2.0) if not fills else packing
+    contrast[~inner] = 0
+    mask = filters.apply_hysteresis_threshold(contrast, p.hysteresis * p.threshold, p.threshold)
+    mask = remove_specks(mask, min_extent=p.min_extent * s)
+    mask = morphology.remove_small_holes(mask, max_size=max(int(s * s), 4))
+    mask &= inner
+    return Segmentation(packing=packing, cracks=mask, fills_frame=fills, polarity=polarity,
+                        contrast=contrast, background_contrast=float(d_bg), scale_px=s)
+
+
+def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float = 1.25):
+    """Packing mask and whether it fills the frame (see the module docstring).
+
+    Two candidates are tried in turn: the textured region (local deviation split by
+    Otsu), then, for images where beads are too small to show texture, the region
+    of the other gray level (smoothed intensity split by Otsu). A candidate is
+    accepted only if the region outside it is a sizeable part of the frame that
+    touches the frame edge and whose median gray level differs from the packing's
+    by more than ``level_ratio`` (texture candidate) or ``2 * level_ratio``
+    (intensity candidate) robust deviations of the packing's levels. Uneven texture
+    or lighting inside a frame-filling sample fails this test: its "outside" is more
+    of the same material.
+
+    Parameters
+    ----------
+    g : (H, W) ndarray of float32
+        Gray levels.
+    s : float
+        Scale (bead radius) [px].
+    texture_ratio : float
+        Minimum ratio of typical local deviations, packing over background.
+    level_ratio : float
+        Minimum level separation, in robust deviations of the packing's gray levels.
+
+    Returns
+    -------
+    mask : (H, W) ndarray of bool
+    fills_frame : bool
+    """
+    step = max(1, min(g.shape) // 512)
+    win = int(2 * round(s) + 1)
+    b = cv2.GaussianBlur(g, (0, 0), 1.0)
+    m1 = cv2.blur(b, (win, win))
+    m2 = cv2.blur(b * b, (win, win))
+    lsd = np.log(np.sqrt(np.maximum(m2 - m1 * m1, 0)) + 1e-6)
+    sub = lsd[::step, ::step]
+    candidates = []
+    try:
+        t = filters.threshold_otsu(sub)
+        hi_cls, lo_cls = sub[sub > t], sub[sub <= t]
+        if (lo_cls.size >= 0.02 * sub.size and hi_cls.size
+                and np.median(hi_cls) - np.median(lo_cls) >= np.log(texture_ratio)):
+            candidates.append((lsd > t, level_ratio))
+    except ValueError:
+        pass
+    sm = cv2.GaussianBlur(g, (0, 0), max(2 * s, 2.0))
+    try:
+        t = filters.threshold_otsu(sm[::step, ::step])
+        hi = sm > t
+        edge_hi = np.concatenate([hi[0], hi[-1], hi[:, 0], hi[:, -1]]).mean()
+        candidates.append((~hi if edge_hi >= 0.5 else hi, 2 * level_ratio))
+    except ValueError:
+        pass
+    for cand, need in candidates:
+        mask = _clean_region(cand, s)
+        if mask is None:
+            continue
+        inside, outside = g[::step, ::step][mask[::step, ::step]], g[::step, ::step][~mask[::step, ::step]]
+        if inside.size < 16 or outside.size < 16:
+            continue
+        med = float(np.median(inside))
+        mad = 1.4826 * float(np.median(np.abs(inside - med))) + 1e-6
+        if abs(float(np.median(outside)) - med) >= need * mad:
+            return mask, False
+    return np.ones(g.shape, bool), True
+
+
+def _clean_region(cand, s):
+    """Close, fill, open and keep the largest component; None if no outside remains."""
+    r = max(2 * s, 4.0)
+    mask = _close(cand, r)
+    mask = ndimage.binary_fill_holes(mask)
+    mask = _open(mask, r)
+    lab, n = ndimage.label(mask)
+    if n == 0:
+        return None
+    mask = lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
+    outside = ~mask
+    border = np.concatenate([outside[0], outside[-1], outside[:, 0], outside[:, -1]])
+    if outside.sum() < 0.02 * outside.size or not border.any():
+        return None
+    return mask
+
+
+def refine_outline(coarse, background_like, s: float):
+    """Move the texture-based outline onto the outermost bead pixels.
+
+    The local deviation smears the packing outward by about half a window. Pixels
+    near the coarse outline that look like background and connect to the outside are
+    removed; a closing with a disk of radius ``2 s`` then bridges the mouths of cracks
+    that open onto the outline (the outline runs straight across them), and holes are
+    filled.
+
+    Parameters
+    ----------
+    coarse : (H, W) ndarray of bool
+        Texture-based packing mask.
+    background_like : (H, W) ndarray of bool
+        Pixels whose gray level is that of the bead-free background.
+    s : float
+        Scale [px].
+
+    Returns
+    -------
+    (H, W) ndarray of bool
+    """
+    win = 2 * round(s) + 1
+    band = coarse & ~_erode(coarse, win + 2)
+    grow = (background_like & band) | ~coarse
+    lab, _ = ndimage.label(grow, structure=np.ones((3, 3), bool))
+    out_labels = np.unique(lab[~coarse])
+    outside = np.isin(lab, out_labels[out_labels > 0])
+    mask = coarse & ~outside
+    mask = _close(mask, max(2 * s, 3.0))
+    mask = ndimage.binary_fill_holes(mask)
+    lab, n = ndimage.label(mask)
+    if n > 1:
+        mask = lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
+    return mask
+
+
+def illumination(g, mask, *, block: int):
+    """Slowly varying illumination of the masked region, shape of ``g``.
+
+    Parameters
+    ----------
+    g : (H, W) ndarray of float32
+    mask : (H, W) ndarray of bool
+        Pixels whose gray level represents the lit packing.
+    block : int
+        Block side [px] for the local medians.
+
+    Returns
+    -------
+    (H, W) ndarray of float32, strictly positive
+    """
+    h, w = g.shape
+    # Subsample inside each block: a median of ~256 pixels per block is plenty.
+    step = max(1, block // 16)
+    gs, ms = g[::step, ::step], mask[::step, ::step]
+    bs = max(1, block // step)
+    nby, nbx = -(-gs.shape[0] // bs), -(-gs.shape[1] // bs)
+    pad = np.full((nby * bs, nbx * bs), np.nan, np.float32)
+    vals = np.where(ms, gs, np.nan)
+    pad[: gs.shape[0], : gs.shape[1]] = vals
+    blocks = pad.reshape(nby, bs, nbx, bs).transpose(0, 2, 1, 3).reshape(nby, nbx, bs * bs)
+    count = np.sum(np.isfinite(blocks), axis=2)
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN blocks are filled below
+        med = np.nanmedian(np.where(count[..., None] >= max(4, bs * bs // 8), blocks, np.nan), axis=2)
+    good = np.isfinite(med)
+    if not good.any():
+        fallback = float(np.median(g[mask])) if mask.any() else float(np.median(g))
+        return np.full(g.shape, max(fallback, 1e-6), np.float32)
+    _, (iy, ix) = ndimage.distance_transform_edt(~good, return_indices=True)
+    med = med[iy, ix]
+    med = ndimage.gaussian_filter(med, 0.7, mode="nearest")
+    light = cv2.resize(med.astype(np.float32), (nbx * block, nby * block),
+                       interpolation=cv2.INTER_LINEAR)[:h, :w]
+    floor = max(float(np.median(med)) * 1e-3, 1e-9)
+    return np.maximum(light, floor).astype(np.float32)
+
+
+def remove_specks(mask, *, min_extent: float):
+    """Drop connected components whose bounding box is shorter than ``min_extent`` px."""
+    lab, n = ndimage.label(mask, structure=np.ones((3, 3), bool))
+    if n == 0:
+        return mask
+    keep = np.zeros(n + 1, bool)
+    for i, sl in enumerate(ndimage.find_objects(lab), start=1):
+        keep[i] = max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) >= min_extent
+    return keep[lab]
+
+
+def _polarity(values, outside_level):
+    if outside_level is not None:
+        return "bright" if outside_level > 1.0 else "dark"
+    sub = values[:: max(1, values.size // 200000)]
+    p1, p50, p99 = np.percentile(sub, [0.5, 50, 99.5])
+    return "dark" if (p50 - p1) >= (p99 - p50) else "bright"
+
+
+def _disk(r):
+    r = max(int(round(r)), 1)
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+
+
+def _dilate(mask, r):
+    return cv2.dilate(mask.view(np.uint8), _disk(r)).astype(bool)
+
+
+def _erode(mask, r):
+    if r < 0.5:
+        return mask
+    return cv2.erode(mask.view(np.uint8), _disk(r), borderValue=1).astype(bool)
+
+
+def _close(mask, r):
+    # Pad so the closing does not glue the mask to the frame edge.
+    k = max(int(round(r)), 1) + 1
+    m = np.pad(mask.view(np.uint8), k)
+    m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, _disk(r))
+    return m[k:-k, k:-k].astype(bool)
+
+
+def _open(mask, r):
+    return cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_OPEN, _disk(r)).astype(bool)
