@@ -100,7 +100,8 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
     """
     m = m if m is not None else (fit.m if fit is not None else 9 / 4)
     with print_style():
-        ax = _new_axes(ax)
+        own_axes = ax is None
+        ax = _new_axes(ax, size=(COLUMN_WIDTH_IN, 3.6))
         df = table.reset_index(drop=True)
         x = collapse_variable(df, m=m)
         src = df["source"].astype(str) if "source" in df else pd.Series("simulation",
@@ -145,8 +146,12 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
         ax.set_xlabel(r"$\hat\delta_{\rm wet}^{2/3}\,\Phi^{-(2m/3+2/9)}\,\mathcal{H}^{4/3}$"
                       f"   ($m$ = {m:g})")
         ax.set_ylabel(r"cluster size $N$")
-        ax.legend(loc="upper left", handlelength=1.6, frameon=True, framealpha=0.85,
-                  edgecolor="none", borderpad=0.3)
+        if own_axes:  # room below the axes: the legend never hides a point
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncols=2,
+                      handlelength=1.6, columnspacing=1.0)
+        else:
+            ax.legend(loc="upper left", handlelength=1.6, frameon=True, framealpha=0.85,
+                      edgecolor="none", borderpad=0.3)
     return ax
 
 
@@ -188,7 +193,7 @@ def plot_sweeps(table: pd.DataFrame, *, m: float = 9 / 4, axes=None):
     th = theory_exponents(m)
     with print_style():
         if axes is None:
-            fig, axes = plt.subplots(1, 3, figsize=(2 * COLUMN_WIDTH_IN, 2.2),
+            fig, axes = plt.subplots(1, 3, figsize=(2 * COLUMN_WIDTH_IN, 2.5),
                                      layout="constrained")
         fig = axes[0].figure
         for ax, var in zip(axes, ("H_eff", "Phi", "delta_hat")):
@@ -225,12 +230,18 @@ def plot_sweeps(table: pd.DataFrame, *, m: float = 9 / 4, axes=None):
             if s is not None:
                 ci = s["ci"]
                 pm = (ci[1] - ci[0]) / 2 if all(map(math.isfinite, ci)) else math.nan
-                ax.set_title(f"slope {s['value']:.2f} $\\pm$ {pm:.2f}  (theory {th[var]:.2f})")
-                # a guide line with the fitted slope through the sweep's geometric centre
-                xv = np.geomspace(rows[var].min(), rows[var].max(), 20) if len(rows) else []
-                x0, y0 = np.exp(np.log(rows[var]).mean()), np.exp(np.log(rows["N"]).mean())
-                ax.plot(xv, y0 * (xv / x0) ** s["value"], "-", color="k", lw=1.2, alpha=0.6)
-                ax.plot(xv, y0 * (xv / x0) ** th[var], ":", color="0.4", lw=1.0)
+                ax.set_title(f"fit slope {s['value']:.2f} $\\pm$ {pm:.2f} (solid)\n"
+                             f"theory {th[var]:.2f} (dotted)")
+                # each series' line with the common fitted slope (solid) and with the
+                # theory slope (dotted), both through the series' geometric centre
+                for key, g in rows.groupby(group_cols, sort=True):
+                    xv = np.geomspace(g[var].min(), g[var].max(), 20)
+                    x0 = np.exp(np.log(g[var]).mean())
+                    y0 = np.exp(np.log(g["N"]).mean())
+                    ax.plot(xv, y0 * (xv / x0) ** s["value"], "-", color="k", lw=0.9,
+                            alpha=0.7, zorder=1)
+                    ax.plot(xv, y0 * (xv / x0) ** th[var], ":", color="0.35", lw=0.9,
+                            zorder=1)
             _plain_log_ticks(ax, _sweep_rows(table, var)[var].unique())
             ax.legend(loc="best", fontsize=5)
     return fig

@@ -39,7 +39,7 @@ def test_collapse_and_sweeps_save_png_and_pdf(tmp_path):
     assert any("3.39" in s for s in labels) and any("G-25M" in s for s in labels)
     fig = plot_sweeps(t)
     titles = [a.get_title() for a in fig.axes[:3]]
-    assert "slope 1.33" in titles[0] and "slope -1.72" in titles[1]
+    assert "slope 1.33" in titles[0] and "slope -1.72" in titles[1] and "theory 0.67" in titles[2]
     save_figure(fig, tmp_path / "sweeps.png")
     plt.close("all")
 
