@@ -73,6 +73,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--out", metavar="DIR",
                    help="write DIR/state.npz (final state) and DIR/summary.json")
     g.add_argument("--json", action="store_true", help="print the summary as one JSON line")
+    g.add_argument("--trajectory", metavar="FILE.gsd",
+                   help="write the drying frames to a HOOMD-schema GSD file (needs gsd; "
+                        "opens in OVITO)")
+    g.add_argument("--trajectory-every", type=int, default=1, metavar="K",
+                   help="keep every K-th drying increment in --trajectory (default 1)")
     g.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
                    help="progress bar on stderr (auto: when stderr is a terminal and the "
                         "run is long)")
@@ -107,7 +112,13 @@ def run(args) -> int:
         progress = sys.stderr.isatty() and _long_run(params)
     else:
         progress = args.progress == "on"
-    result = dem.simulate(params, progress=progress)
+    if args.trajectory:
+        from dem.trajectory import TrajectoryWriter
+
+        with TrajectoryWriter(args.trajectory, every=args.trajectory_every) as traj:
+            result = dem.simulate(params, progress=progress, observer=traj)
+    else:
+        result = dem.simulate(params, progress=progress)
     summary = result.summary()
     if args.out:
         from pathlib import Path
