@@ -172,17 +172,24 @@ def _kept(centres, radii, simplices, bridge_gap):
 
 
 def packing_outlines(centres, radii, simplices, *, bridge_gap):
-    """Outer outline polygons of the packing (holes filled); see the module docstring."""
+    """Outer outline polygons of the packing (holes filled); see the module docstring.
+
+    Returns
+    -------
+    outlines : list of (K, 2) ndarray
+        Offset outlines, counter-clockwise.
+    loops : list of (L,) ndarray of int
+        The outer boundary loops of bead indices that the outlines offset (empty for the
+        convex-hull fallback of tiny packings).
+    """
     if simplices is None or len(simplices) == 0:
-        return [_disk_hull_outline(centres, radii)]
+        return [_disk_hull_outline(centres, radii)], []
     keep = _kept(centres, radii, simplices, bridge_gap)
     if not keep.any():
-        return [_disk_hull_outline(centres, radii)]
-    outlines = []
-    for loop in _boundary_loops(simplices, keep, len(centres)):
-        if len(loop) >= 3 and _signed_area(centres[loop]) > 0:  # outer loop (holes are CW)
-            outlines.append(_offset_loop(loop, centres, radii))
-    return outlines
+        return [_disk_hull_outline(centres, radii)], []
+    loops = [loop for loop in _boundary_loops(simplices, keep, len(centres))
+             if len(loop) >= 3 and _signed_area(centres[loop]) > 0]  # outer (holes are CW)
+    return [_offset_loop(loop, centres, radii) for loop in loops], loops
 
 
 def polygon_perimeter(poly):
@@ -271,6 +278,53 @@ def _power_centres(centres, radii, simplices):
     return np.linalg.solve(m, rhs[..., None])[..., 0]
 
 
+def _contour(centres, radii, simplices, cut):
+    """Crack centre line over the triangles: segments, and the surface gap they cross.
+
+    ``cut[t, k]`` says whether the edge opposite vertex ``k`` of triangle ``t`` is cracked.
+    Two cut edges: join their gap middles. Three: a junction at the centroid. One: a
+    crack tip inside the triangle (it ends at that edge).
+    """
+    edge_i = simplices[:, [1, 2, 0]]
+    edge_j = simplices[:, [2, 0, 1]]
+    mids = np.stack([_gap_middle(centres, radii, edge_i[:, k], edge_j[:, k]) for k in range(3)], 1)
+    gaps = np.stack([_gap(centres, radii, edge_i[:, k], edge_j[:, k]) for k in range(3)], 1)
+    n_cut = cut.sum(axis=1)
+    seg_a, seg_b, seg_gap = [np.empty((0, 2))], [np.empty((0, 2))], [np.empty(0)]
+    rows = np.nonzero(n_cut == 2)[0]
+    if len(rows):
+        kk = np.argsort(~cut[rows], axis=1, kind="stable")[:, :2]
+        seg_a.append(mids[rows, kk[:, 0]])
+        seg_b.append(mids[rows, kk[:, 1]])
+        seg_gap.append(0.5 * (gaps[rows, kk[:, 0]] + gaps[rows, kk[:, 1]]))
+    rows = np.nonzero(n_cut == 3)[0]
+    if len(rows):
+        centroid = centres[simplices[rows]].mean(axis=1)
+        for k in range(3):
+            seg_a.append(mids[rows, k])
+            seg_b.append(centroid)
+            seg_gap.append(gaps[rows, k])
+    return np.concatenate(seg_a), np.concatenate(seg_b), np.concatenate(seg_gap)
+
+
+def _loop_rays(centres, radii, loops, is_cut, span):
+    """Crack mouths: from each cracked edge of an outer loop straight out to the outline."""
+    a, b, g = [np.empty((0, 2))], [np.empty((0, 2))], [np.empty(0)]
+    for loop in loops:
+        i, j = loop, np.roll(loop, -1)
+        sel = is_cut(i, j)
+        if not sel.any():
+            continue
+        i, j = i[sel], j[sel]
+        e = centres[j] - centres[i]
+        n = np.column_stack([e[:, 1], -e[:, 0]]) / np.linalg.norm(e, axis=1, keepdims=True)
+        origin = _gap_middle(centres, radii, i, j)  # outward = right of a CCW loop
+        a.append(origin)
+        b.append(origin + span * n)
+        g.append(_gap(centres, radii, i, j))
+    return np.concatenate(a), np.concatenate(b), np.concatenate(g)
+
+
 def crack_geometry(centres, radii, labels, broken_pairs, *, bridge_gap):
     """Outline, crack network and lengths, in the units of ``centres``.
 
@@ -281,18 +335,19 @@ def crack_geometry(centres, radii, labels, broken_pairs, *, bridge_gap):
     labels : (M,) ndarray of int
         Cluster of each bead.
     broken_pairs : (K, 2) ndarray of int
-        Broken bonds (for the dangling-crack diagnostic).
+        Broken bonds.
     bridge_gap : float
-        Outline spans surface gaps up to this width (same units).
+        The outline spans surface gaps up to this width (same units).
 
     Returns
     -------
     dict
         ``outlines`` (list of (K, 2) arrays), ``boundary_length``, ``packing_area``,
-        ``interior_length``, ``medial_interior_length``, ``dangling_length``,
-        ``crack_segments`` ((S, 2, 2) clipped-before segments of the contour),
-        ``crack_gaps`` and ``crack_gap_weights`` (surface gap of each cut edge and the
-        contour length it carries, for width statistics).
+        ``interior_length`` (every crack), ``separating_length`` (only the cracks
+        between different clusters), ``medial_interior_length`` (power-diagram
+        version of ``interior_length``), ``crack_segments`` ((S, 2, 2), before
+        clipping), ``crack_gaps`` and ``crack_gap_weights`` (surface gap under each
+        segment and its clipped length, for width statistics).
     """
     centres = np.ascontiguousarray(centres, dtype=float)
     radii = np.ascontiguousarray(radii, dtype=float)
@@ -301,12 +356,12 @@ def crack_geometry(centres, radii, labels, broken_pairs, *, bridge_gap):
     simplices = neighbours = None
     if n >= 3:
         simplices, neighbours = regular_triangulation(centres, radii)
-    outlines = packing_outlines(centres, radii, simplices, bridge_gap=bridge_gap)
+    outlines, loops = packing_outlines(centres, radii, simplices, bridge_gap=bridge_gap)
     out = {
         "outlines": outlines,
         "boundary_length": sum(polygon_perimeter(p) for p in outlines),
         "packing_area": sum(_signed_area(p) for p in outlines),
-        "interior_length": 0.0, "medial_interior_length": 0.0, "dangling_length": 0.0,
+        "interior_length": 0.0, "separating_length": 0.0, "medial_interior_length": 0.0,
         "crack_segments": np.empty((0, 2, 2)), "crack_gaps": np.empty(0),
         "crack_gap_weights": np.empty(0),
     }
@@ -317,71 +372,43 @@ def crack_geometry(centres, radii, labels, broken_pairs, *, bridge_gap):
         e = centres[1] - centres[0]
         t = np.array([-e[1], e[0]]) / np.linalg.norm(e)
         a, b = mid - span * t, mid + span * t
-        length = inside_lengths(a, b, outlines)
-        out["interior_length"] = out["medial_interior_length"] = float(length.sum())
-        out["crack_segments"] = np.stack([a, b], axis=1)
+        length = float(inside_lengths(a, b, outlines).sum())
+        out.update(interior_length=length, separating_length=length,
+                   medial_interior_length=length, crack_segments=np.stack([a, b], axis=1))
         return out
-    if simplices is None:
+    if simplices is None or not loops:
         return out
 
-    # Contour of the cluster labels over the triangles inside the outline region; where
-    # it leaves that region it runs straight out (clipped at the outline below).
-    keep = _kept(centres, radii, simplices, bridge_gap)
-    tri = simplices[keep]
-    nb = neighbours[keep]
-    nb = np.where(nb >= 0, keep[np.maximum(nb, 0)], False)  # neighbour also kept?
-    edge_i = tri[:, [1, 2, 0]]  # edge opposite vertex k joins (k+1, k+2)
-    edge_j = tri[:, [2, 0, 1]]
-    cut = labels[edge_i] != labels[edge_j]
-    mids = np.stack([_gap_middle(centres, radii, edge_i[:, k], edge_j[:, k]) for k in range(3)],
-                    axis=1)  # (T, 3, 2)
-    gaps = np.stack([_gap(centres, radii, edge_i[:, k], edge_j[:, k]) for k in range(3)], axis=1)
-    seg_a, seg_b, seg_gap = [], [], []
-    two = cut.sum(axis=1) == 2
-    if two.any():
-        rows = np.nonzero(two)[0]
-        k_pair = np.argsort(~cut[two], axis=1, kind="stable")[:, :2]
-        seg_a.append(mids[rows, k_pair[:, 0]])
-        seg_b.append(mids[rows, k_pair[:, 1]])
-        seg_gap.append(0.5 * (gaps[rows, k_pair[:, 0]] + gaps[rows, k_pair[:, 1]]))
-    three = np.nonzero(cut.sum(axis=1) == 3)[0]
-    if len(three):
-        centroid = centres[tri[three]].mean(axis=1)
-        for k in range(3):
-            seg_a.append(mids[three, k])
-            seg_b.append(centroid)
-            seg_gap.append(gaps[three, k])
-    t_out, k_out = np.nonzero(cut & ~nb)
-    if len(t_out):
-        ra, rb = _outward_rays(centres, edge_i[t_out, k_out], edge_j[t_out, k_out],
-                               tri[t_out, k_out], mids[t_out, k_out], span)
-        seg_a.append(ra)
-        seg_b.append(rb)
-        seg_gap.append(gaps[t_out, k_out])
+    broken = np.sort(np.asarray(broken_pairs, dtype=np.int64).reshape(-1, 2), axis=1)
+    broken_keys = np.unique(broken[:, 0] * n + broken[:, 1])
+
+    def cracked(i, j, separating_only=False):
+        between = labels[i] != labels[j]
+        if separating_only:
+            return between
+        return between | np.isin(np.minimum(i, j) * n + np.maximum(i, j), broken_keys)
+
+    centre_loops = [centres[loop] for loop in loops]
+    edge_i, edge_j = simplices[:, [1, 2, 0]], simplices[:, [2, 0, 1]]
+    for key, only in (("separating_length", True), ("interior_length", False)):
+        ca, cb, cg = _contour(centres, radii, simplices, cracked(edge_i, edge_j, only))
+        ra, rb, rg = _loop_rays(centres, radii, loops, lambda i, j: cracked(i, j, only), span)
+        inner = inside_lengths(ca, cb, centre_loops)
+        mouth = inside_lengths(ra, rb, outlines)
+        out[key] = float(inner.sum() + mouth.sum())
+    out["crack_segments"] = np.stack([np.concatenate([ca, ra]), np.concatenate([cb, rb])], axis=1)
+    out["crack_gaps"] = np.concatenate([cg, rg])
+    out["crack_gap_weights"] = np.concatenate([inner, mouth])
+
+    # Diagnostic: the exact medial axis of the gaps (power-diagram edges of cracked pairs).
     ei, ej, et, eo, eopp = _edge_table(simplices, neighbours)
-    hull = eo < 0
-    if seg_a:
-        a, b = np.concatenate(seg_a), np.concatenate(seg_b)
-        inside = inside_lengths(a, b, outlines)
-        out["interior_length"] = float(inside.sum())
-        out["crack_segments"] = np.stack([a, b], axis=1)
-        out["crack_gaps"] = np.concatenate(seg_gap)
-        out["crack_gap_weights"] = inside
-
-    # Diagnostics on the power diagram: medial-axis crack length, dangling cracks.
     pc = _power_centres(centres, radii, simplices)
     da, db = pc[et].copy(), pc[np.maximum(eo, 0)].copy()
-    if hull.any():
-        h = np.nonzero(hull)[0]
-        da[h], db[h] = _outward_rays(centres, ei[h], ej[h], eopp[h], pc[et[h]], span)
-    between = labels[ei] != labels[ej]
-    if between.any():
-        out["medial_interior_length"] = float(inside_lengths(da[between], db[between], outlines).sum())
-    if len(broken_pairs):
-        bp = np.sort(np.asarray(broken_pairs, dtype=np.int64), axis=1)
-        same = labels[bp[:, 0]] == labels[bp[:, 1]]
-        key = np.minimum(ei, ej) * n + np.maximum(ei, ej)
-        want = np.isin(key, bp[same, 0] * n + bp[same, 1])
-        if want.any():
-            out["dangling_length"] = float(inside_lengths(da[want], db[want], outlines).sum())
+    hull = np.nonzero(eo < 0)[0]
+    if len(hull):
+        da[hull], db[hull] = _outward_rays(centres, ei[hull], ej[hull], eopp[hull], pc[et[hull]],
+                                           span)
+    sel = cracked(ei, ej)
+    if sel.any():
+        out["medial_interior_length"] = float(inside_lengths(da[sel], db[sel], outlines).sum())
     return out

@@ -117,7 +117,8 @@ def _load_state(state):
     labels = _cluster_labels(m, bonds[intact]) if labels is None else np.asarray(labels, np.int64)
     if labels.shape != (m,):
         raise ValueError(f"labels must have shape ({m},), got {labels.shape}")
-    summary = get("summary") or {}
+    summary = get("summary")
+    summary = summary if isinstance(summary, dict) else {}  # Result.summary is a method
     params = get("params")
     if params is not None and not isinstance(params, dict):
         params = params.to_dict() if hasattr(params, "to_dict") else None
@@ -331,7 +332,7 @@ def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options):
         "interior_crack_length_um": interior,
         "boundary_length_um": boundary,
         "medial_interior_crack_length_um": geo["medial_interior_length"] * unit_um,
-        "dangling_crack_length_um": geo["dangling_length"] * unit_um,
+        "separating_crack_length_um": geo["separating_length"] * unit_um,
         "n_clusters": int(len(sizes)),
         "cluster_sizes": sorted(sizes.tolist(), reverse=True),
         "M": st.M,
@@ -417,17 +418,30 @@ def write_micrograph(rendering: Rendering, path, *, labels: bool | None = None,
     ome = {"axes": "YX", "PhysicalSizeX": px, "PhysicalSizeXUnit": "µm",
            "PhysicalSizeY": px, "PhysicalSizeYUnit": "µm"}
     with atomic_output(path) as tmp:
-        tifffile.imwrite(tmp, rendering.image, ome=True, metadata=ome, **kw)
+        tifffile.imwrite(tmp, rendering.image, ome=True,
+                         metadata={**ome, "UUID": _content_uuid(rendering.image, px)}, **kw)
     if labels is None:
         labels = rendering.labels is not None
     if labels:
         if rendering.labels is None:
             raise ValueError("this rendering has no label image (render with labels=True)")
         with atomic_output(labels_path(path)) as tmp:
-            tifffile.imwrite(tmp, rendering.labels.astype(np.uint32), ome=True, metadata=ome, **kw)
+            lab = rendering.labels.astype(np.uint32)
+            tifffile.imwrite(tmp, lab, ome=True, metadata={**ome, "UUID": _content_uuid(lab, px)},
+                             **kw)
     with atomic_output(truth_path(path)) as tmp:
         tmp.write_text(json.dumps(_jsonable(rendering.truth), indent=1) + "\n", encoding="utf-8")
     return path
+
+
+def _content_uuid(array, pixel_um):
+    """OME UUID derived from the pixels (tifffile would draw a random one): same image,
+    same file bytes."""
+    import hashlib
+    import uuid
+
+    digest = hashlib.sha256(np.ascontiguousarray(array).tobytes() + repr(pixel_um).encode())
+    return str(uuid.UUID(bytes=digest.digest()[:16], version=5))
 
 
 def _jsonable(value):

@@ -1,0 +1,145 @@
+"""Truth geometry of dem.render on hand-made states, checked against answers worked out by hand."""
+
+import math
+
+import numpy as np
+import pytest
+
+import dem
+from dem._render_truth import crack_geometry, inside_lengths
+from dem.render import _load_state, render
+
+SPACING = 2.0 - 0.05  # lattice_disk(delta_hat=0.05): neighbour distance [R_wet]
+
+
+def intact_disk(radius=8):
+    p = dem.lattice_disk(radius, delta_hat=0.05)
+    return dict(positions=p.positions, radii=p.radii, bonds=p.bonds,
+                intact=np.ones(len(p.bonds), bool))
+
+
+def split_disk(radius=10, *, rho=0.6, gap=0.3):
+    """Dried lattice disk cut between the rows y = 0 and y = h; halves pulled apart by ``gap``."""
+    p = dem.lattice_disk(radius, delta_hat=0.05)
+    shrink = (2 * rho - 0.001) / SPACING
+    pos = p.positions * shrink
+    row = SPACING * math.sqrt(3) / 2 * shrink
+    up = pos[:, 1] > row / 2
+    i, j = p.bonds.T
+    pos[up, 1] += gap / 2
+    pos[~up, 1] -= gap / 2
+    y_crack = (row + gap / 2 - gap / 2) / 2  # midway between the row surfaces
+    return dict(positions=pos, radii=np.full(len(pos), rho), bonds=p.bonds,
+                intact=up[i] == up[j]), y_crack
+
+
+def chord(polygon, y):
+    """Length of the horizontal line at height y inside a convex polygon."""
+    a, b = polygon, np.roll(polygon, -1, axis=0)
+    cross = (a[:, 1] - y) * (b[:, 1] - y) <= 0
+    t = (y - a[cross, 1]) / (b[cross, 1] - a[cross, 1])
+    x = a[cross, 0] + t * (b[cross, 0] - a[cross, 0])
+    return x.max() - x.min()
+
+
+def test_intact_disk_has_no_interior_crack_and_a_round_outline():
+    r = render(intact_disk(10), px_per_radius=6, bead_radius_um=20)
+    t = r.truth
+    assert t["interior_crack_length_um"] == 0 and t["n_clusters"] == 1
+    assert t["crack_length_um"] == t["boundary_length_um"]
+    # Nearly circular: the perimeter of a lattice disk's outline (a jagged, roughly
+    # 12-sided shape) is within 4% of 2 pi R_imaged, and never below it (isoperimetry).
+    ratio = t["boundary_length_um"] / (2 * math.pi * t["packing_radius_um"])
+    assert 1.0 <= ratio < 1.04
+    # The outline hugs the outer beads: R_imaged between the outer centres and the outer rims.
+    r_out = np.hypot(*intact_disk(10)["positions"].T).max() * 20
+    assert r_out - 20 < t["packing_radius_um"] < r_out + 20
+    assert t["u"] == 3 * t["M"] - len(intact_disk(10)["bonds"])
+    assert t["N_u"] == pytest.approx(12 * t["M"] ** 2 / t["u"] ** 2)
+
+
+def test_single_bead_outline_is_its_circle():
+    state = dict(positions=np.zeros((1, 2)), radii=np.ones(1), bonds=np.empty((0, 2), int),
+                 intact=np.empty(0, bool))
+    t = render(state, px_per_radius=8, bead_radius_um=10).truth
+    assert t["boundary_length_um"] == pytest.approx(2 * math.pi * 10, rel=1e-3)
+    assert t["packing_radius_um"] == pytest.approx(10, rel=1e-3)
+    assert t["interior_crack_length_um"] == 0 and t["u"] == 3
+
+
+def test_two_separated_beads_crack_is_the_bisector_inside_their_hull():
+    # Beads of radius 1 at x = -1.5, 1.5: hull of the two disks; bisector x = 0 spans 2.
+    state = dict(positions=np.array([[-1.5, 0.0], [1.5, 0.0]]), radii=np.ones(2),
+                 bonds=np.array([[0, 1]]), intact=np.array([False]))
+    t = render(state, px_per_radius=8, bead_radius_um=1.0).truth
+    assert t["n_clusters"] == 2
+    assert t["interior_crack_length_um"] == pytest.approx(2.0, rel=1e-3)
+    assert t["boundary_length_um"] == pytest.approx(2 * 3.0 + 2 * math.pi, rel=1e-3)
+
+
+def test_straight_crack_length_is_the_chord():
+    state, y_crack = split_disk()
+    labels = _load_state(state).labels
+    geo = crack_geometry(state["positions"], state["radii"], labels,
+                         state["bonds"][~state["intact"]], bridge_gap=1.2)
+    assert len(geo["outlines"]) == 1
+    expected = chord(geo["outlines"][0], y_crack)
+    assert geo["interior_length"] == pytest.approx(expected, rel=0.01)
+    # The exact medial axis of the gap zig-zags at the bead scale: longer, never shorter.
+    assert geo["medial_interior_length"] > geo["interior_length"]
+    t = render(state, px_per_radius=8, bead_radius_um=20).truth
+    assert t["n_clusters"] == 2
+    assert t["interior_crack_length_um"] == pytest.approx(expected * 20 / 0.6, rel=0.01)
+    assert t["crack_length_um"] == pytest.approx(
+        t["interior_crack_length_um"] + t["boundary_length_um"])
+
+
+def test_lengths_scale_with_bead_radius_and_not_with_pixels():
+    state, _ = split_disk(radius=6)
+    a = render(state, px_per_radius=4, bead_radius_um=10).truth
+    b = render(state, px_per_radius=12, bead_radius_um=30).truth
+    for key in ("crack_length_um", "interior_crack_length_um", "boundary_length_um",
+                "packing_radius_um"):
+        assert b[key] == pytest.approx(3 * a[key], rel=1e-9)
+    assert b["crack_length_px"] == pytest.approx(3 * a["crack_length_px"], rel=1e-9)
+    assert a["pixel_size_um"] == pytest.approx(2.5) and a["bead_radius_um"] == pytest.approx(10)
+
+
+def test_wet_radius_frame():
+    state, _ = split_disk(radius=4, rho=0.5)
+    t = render(state, px_per_radius=8, wet_radius_um=60).truth
+    assert t["bead_radius_um"] == pytest.approx(30)  # drawn radius = dry radius
+    assert t["length_unit_um"] == 60
+
+
+def test_translation_and_permutation_invariance():
+    state, _ = split_disk(radius=5)
+    base = render(state, px_per_radius=6, bead_radius_um=20).truth
+    perm = np.random.default_rng(1).permutation(len(state["positions"]))
+    inv = np.argsort(perm)
+    moved = dict(positions=state["positions"][perm] + [123.4, -56.7], radii=state["radii"][perm],
+                 bonds=np.sort(inv[state["bonds"]], axis=1), intact=state["intact"])
+    t = render(moved, px_per_radius=6, bead_radius_um=20).truth
+    for key in ("interior_crack_length_um", "boundary_length_um", "n_clusters", "u"):
+        assert t[key] == pytest.approx(base[key], rel=1e-9)
+
+
+def test_inside_lengths_of_segments_against_a_square():
+    square = [np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])]
+    a = np.array([[0.5, 0.5], [-1.0, 0.5], [-1.0, -1.0], [0.2, 0.2]])
+    b = np.array([[0.7, 0.5], [2.0, 0.5], [-0.5, -1.0], [2.2, 0.2]])
+    np.testing.assert_allclose(inside_lengths(a, b, square), [0.2, 1.0, 0.0, 0.8])
+
+
+def test_three_clusters_meet_at_a_junction():
+    # A lattice disk cut into three 120-degree sectors: three cracks of about the outline
+    # radius each, meeting near the centre.
+    p = dem.lattice_disk(10, delta_hat=0.05)
+    ang = np.mod(np.arctan2(p.positions[:, 1] - 0.3, p.positions[:, 0] - 0.2), 2 * np.pi)
+    sector = (ang // (2 * np.pi / 3)).astype(int)
+    i, j = p.bonds.T
+    state = dict(positions=p.positions, radii=p.radii, bonds=p.bonds,
+                 intact=sector[i] == sector[j])
+    t = render(state, px_per_radius=4, bead_radius_um=1.0).truth
+    assert t["n_clusters"] == 3
+    assert t["interior_crack_length_um"] == pytest.approx(3 * t["packing_radius_um"], rel=0.05)
