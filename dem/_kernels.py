@@ -31,21 +31,22 @@ DIVERGED = 3
 
 
 @njit(cache=True, inline="always")
-def _pair(dx, dy, ri, rj, bonded, delta_eq):
-    """Normal force magnitude F (positive repulsive), energy U, distance d of one pair."""
-    d = np.sqrt(dx * dx + dy * dy)
-    delta = ri + rj - d
-    if delta <= 0.0 or d <= 0.0:
-        return 0.0, 0.0, d
-    reff = ri * rj / (ri + rj)
-    a = np.sqrt(reff * delta)  # contact radius; bounded although its slope is not
-    if bonded:
-        f = a * (delta / delta_eq - 1.0)
-        u = a * delta * (0.4 * delta / delta_eq - 2.0 / 3.0)
-    else:
-        f = a * delta / delta_eq
-        u = a * delta * (0.4 * delta / delta_eq)
-    return f, u, d
+def _pair(dx, dy, ri, rj, bond_term, inv_deq):
+    """One pair: force F (positive repulsive), energy U and ``F/d``.
+
+    ``bond_term`` is 1.0 for a bonded pair (capillary term on), 0.0 otherwise;
+    ``inv_deq = 1/delta_eq``. Pairs apart are rejected on ``d**2`` before any sqrt.
+    """
+    d2 = dx * dx + dy * dy
+    rsum = ri + rj
+    if d2 >= rsum * rsum or d2 <= 0.0:
+        return 0.0, 0.0, 0.0
+    d = np.sqrt(d2)
+    delta = rsum - d
+    a = np.sqrt(ri * rj / rsum * delta)  # contact radius; bounded although its slope is not
+    f = a * (delta * inv_deq - bond_term)
+    u = a * delta * (0.4 * delta * inv_deq - (2.0 / 3.0) * bond_term)
+    return f, u, f / d
 
 
 @njit(cache=True)
@@ -67,11 +68,12 @@ def pair_forces(pos, radii, pairs, bonded, delta_eq, out_force, out_energy):
     out_force, out_energy : (P,) float64
         Written: force (positive repulsive) [force], energy [energy].
     """
+    inv_deq = 1.0 / delta_eq
     for p in range(pairs.shape[0]):
         i = pairs[p, 0]
         j = pairs[p, 1]
         f, u, _ = _pair(pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1], radii[i], radii[j],
-                        bonded[p], delta_eq)
+                        1.0 if bonded[p] else 0.0, inv_deq)
         out_force[p] = f
         out_energy[p] = u
 
@@ -80,19 +82,36 @@ def pair_forces(pos, radii, pairs, bonded, delta_eq, out_force, out_energy):
 def net_forces(pos, radii, pairs, bonded, delta_eq, out):
     """Net pair force on each bead (bond loop with scatter), ``out (M, 2)`` [force]."""
     out[:, :] = 0.0
+    inv_deq = 1.0 / delta_eq
     for p in range(pairs.shape[0]):
         i = pairs[p, 0]
         j = pairs[p, 1]
         dx = pos[i, 0] - pos[j, 0]
         dy = pos[i, 1] - pos[j, 1]
-        f, _, d = _pair(dx, dy, radii[i], radii[j], bonded[p], delta_eq)
-        if f != 0.0:
-            fx = f * dx / d
-            fy = f * dy / d
+        _, _, g = _pair(dx, dy, radii[i], radii[j], 1.0 if bonded[p] else 0.0, inv_deq)
+        if g != 0.0:
+            fx = g * dx
+            fy = g * dy
             out[i, 0] += fx
             out[i, 1] += fy
             out[j, 0] -= fx
             out[j, 1] -= fy
+
+
+@njit(cache=True, inline="always")
+def _scatter_forces(pos, radii, pairs, pair_kind, inv_deq, out):
+    out[:, :] = 0.0
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        dx = pos[i, 0] - pos[j, 0]
+        dy = pos[i, 1] - pos[j, 1]
+        _, _, g = _pair(dx, dy, radii[i], radii[j], float(pair_kind[p]), inv_deq)
+        if g != 0.0:
+            out[i, 0] += g * dx
+            out[i, 1] += g * dy
+            out[j, 0] -= g * dx
+            out[j, 1] -= g * dy
 
 
 @njit(cache=True)
@@ -107,7 +126,7 @@ def overlaps(pos, radii, pairs, out):
 
 
 @njit(cache=True, inline="always")
-def _bead_force(i, pos, radii, indptr, nbr, kind, delta_eq):
+def _bead_force(i, pos, radii, indptr, nbr, kind, inv_deq):
     fx = 0.0
     fy = 0.0
     xi = pos[i, 0]
@@ -117,10 +136,9 @@ def _bead_force(i, pos, radii, indptr, nbr, kind, delta_eq):
         j = nbr[s]
         dx = xi - pos[j, 0]
         dy = yi - pos[j, 1]
-        f, _, d = _pair(dx, dy, ri, radii[j], kind[s] == 1, delta_eq)
-        if f != 0.0:
-            fx += f * dx / d
-            fy += f * dy / d
+        _, _, g = _pair(dx, dy, ri, radii[j], float(kind[s]), inv_deq)
+        fx += g * dx
+        fy += g * dy
     return fx, fy
 
 
@@ -131,8 +149,9 @@ def csr_forces(pos, radii, indptr, nbr, kind, delta_eq, out):
     ``indptr (M+1,) int64``, ``nbr (S,) int64``, ``kind (S,) int8`` (1 bonded, 0 not);
     each pair appears in both beads' rows. ``out (M, 2)`` [force].
     """
+    inv_deq = 1.0 / delta_eq
     for i in range(pos.shape[0]):
-        fx, fy = _bead_force(i, pos, radii, indptr, nbr, kind, delta_eq)
+        fx, fy = _bead_force(i, pos, radii, indptr, nbr, kind, inv_deq)
         out[i, 0] = fx
         out[i, 1] = fy
 
@@ -203,8 +222,9 @@ def gradient_mapping(pos, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, ou
     """
     gmax = 0.0
     thr = step * f_fr
+    inv_deq = 1.0 / delta_eq
     for i in range(pos.shape[0]):
-        fx, fy = _bead_force(i, pos, radii, indptr, nbr, kind, delta_eq)
+        fx, fy = _bead_force(i, pos, radii, indptr, nbr, kind, inv_deq)
         px, py = _prox(pos[i, 0], pos[i, 1], fx, fy, x0[i, 0], x0[i, 1], step, thr)
         gx = (pos[i, 0] - px) / step
         gy = (pos[i, 1] - py) / step
@@ -217,8 +237,8 @@ def gradient_mapping(pos, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, ou
 
 
 @njit(cache=True)
-def prox_solve(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, tol, max_iter,
-               accelerate, seeds, ref_pos, half_skin, info):
+def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr, step,
+               tol, max_iter, accelerate, seeds, ref_pos, half_skin, info):
     """Minimise ``U(x) + f_fr * sum_i |x_i - x0_i|`` by (accelerated) proximal gradient.
 
     Parameters
@@ -229,6 +249,8 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, tol, max_i
         Anchor: positions at the start of the load increment [R_wet].
     radii, indptr, nbr, kind, delta_eq
         As :func:`csr_forces`.
+    pairs : (P, 2) int64, pair_kind : (P,) int8
+        The same neighbour list as unique pairs (for dense iterations).
     f_fr : float
         Friction threshold [force].
     step : float
@@ -247,8 +269,9 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, tol, max_i
     ref_pos : (M, 2) float64
         Positions when the neighbour list was built; the loop stops with ``REBUILD``
         when a bead moves farther than ``half_skin`` [R_wet] from them.
-    info : (3,) float64
-        Written: iterations, status code, final gradient-mapping norm [force].
+    info : (4,) float64
+        Written: iterations, status code, final gradient-mapping norm [force], and the
+        number of bead updates (active-set sizes summed over iterations).
 
     Notes
     -----
@@ -269,36 +292,48 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, tol, max_i
     for k in range(n_changed):
         changed[k] = seeds[k]
     thr = step * f_fr
+    inv_deq = 1.0 / delta_eq
     theta = 1.0
     it = 0
     status = MAX_ITER
     gm = 0.0
+    work = 0
     while it < max_iter:
-        # Active set: changed beads and their neighbours.
+        # Dense iteration (most beads changed): one scatter pass over the pair list
+        # evaluates each pair once. Sparse iteration: gather forces for the active set
+        # (changed beads and their neighbours) only.
+        dense = 2 * n_changed > m
         n_active = 0
-        for k in range(n_changed):
-            c = changed[k]
-            if stamp[c] != it:
-                stamp[c] = it
-                active[n_active] = c
-                n_active += 1
-            for s in range(indptr[c], indptr[c + 1]):
-                j = nbr[s]
-                if stamp[j] != it:
-                    stamp[j] = it
-                    active[n_active] = j
+        if dense:
+            n_active = m
+            for i in range(m):
+                active[i] = i
+            _scatter_forces(y, radii, pairs, pair_kind, inv_deq, force)
+        else:
+            for k in range(n_changed):
+                c = changed[k]
+                if stamp[c] != it:
+                    stamp[c] = it
+                    active[n_active] = c
                     n_active += 1
+                for s in range(indptr[c], indptr[c + 1]):
+                    j = nbr[s]
+                    if stamp[j] != it:
+                        stamp[j] = it
+                        active[n_active] = j
+                        n_active += 1
         gm = 0.0
         restart = 0.0
+        work += n_active
         for k in range(n_active):
+            # y is not written until the next loop, so forces and prox can share one.
             i = active[k]
-            fx, fy = _bead_force(i, y, radii, indptr, nbr, kind, delta_eq)
-            force[i, 0] = fx
-            force[i, 1] = fy
-        for k in range(n_active):
-            i = active[k]
-            px, py = _prox(y[i, 0], y[i, 1], force[i, 0], force[i, 1], x0[i, 0], x0[i, 1],
-                           step, thr)
+            if dense:
+                fx = force[i, 0]
+                fy = force[i, 1]
+            else:
+                fx, fy = _bead_force(i, y, radii, indptr, nbr, kind, inv_deq)
+            px, py = _prox(y[i, 0], y[i, 1], fx, fy, x0[i, 0], x0[i, 1], step, thr)
             xn[i, 0] = px
             xn[i, 1] = py
             gx = y[i, 0] - px
@@ -357,3 +392,4 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, tol, max_i
     info[0] = it
     info[1] = status
     info[2] = gm
+    info[3] = work

@@ -97,12 +97,15 @@ class _Run:
         self.contacts = Contacts(self.bonds, self.intact, self.x, self.radii)
         self.events = []
         self.iterations = 0
+        self.work = 0
         self.relaxations = 0
         self.unconverged = 0
         self.max_residual = 0.0
         self.step_index = 0
         self.accelerate = params.solver == "fista"
         self._delta = np.empty(len(self.bonds))
+        self._last_disp = None
+        self._last_drho = 1.0
 
     # -- pieces -----------------------------------------------------------------------
     def set_radius(self, rho):
@@ -115,12 +118,16 @@ class _Run:
         rep = relax(x, x.copy(), self.radii, self.contacts, p.delta_eq(self.rho),
                     p.friction_at(self.rho), tol=p.tol, max_iter=p.max_iter,
                     accelerate=self.accelerate, seeds=seeds)
+        self._count(rep)
+        return rep
+
+    def _count(self, rep):
         self.iterations += rep.iterations
+        self.work += rep.work
         self.relaxations += 1
         if not rep.converged:
             self.unconverged += 1
         self.max_residual = max(self.max_residual, rep.residual)
-        return rep
 
     def overstretched(self, x):
         """Indices of intact bonds meeting the break criterion, and all bond stretches."""
@@ -164,9 +171,29 @@ class _Run:
         if self.p.events == "bisection":
             self._advance_bisection(rho_new)
         else:
+            drho = self.rho - rho_new
             self.set_radius(rho_new)
-            self.relax(self.x)
+            self.relax_increment(drho)
             self.break_until_stable()
+
+    def relax_increment(self, drho):
+        """Relax after a radius change, anchored at the current state.
+
+        With ``predictor="secant"`` the solver starts from the anchor plus the previous
+        increment's relaxation displacement scaled by the ratio of radius steps (beads
+        that slid keep sliding); the anchor, and so the problem solved, is unchanged.
+        """
+        x0 = self.x.copy()
+        if self.p.predictor == "secant" and self._last_disp is not None and drho > 0:
+            self.x += self._last_disp * (drho / self._last_drho)
+        p = self.p
+        rep = relax(self.x, x0, self.radii, self.contacts, p.delta_eq(self.rho),
+                    p.friction_at(self.rho), tol=p.tol, max_iter=p.max_iter,
+                    accelerate=self.accelerate, seeds=None)
+        self._count(rep)
+        self._last_disp = self.x - x0
+        self._last_drho = drho
+        return rep
 
     def _advance_bisection(self, rho_target):
         # Bracket [rho_b, rho_a]: no break due at rho_a (state x_a), one due at rho_b.
@@ -268,5 +295,6 @@ def simulate(params: Params, *, progress: bool = False, observer=None) -> Result
         labels=cluster_labels(len(run.x), run.bonds, run.intact), events=events,
         iterations=run.iterations, wall_s=wall,
         stats={"relaxations": run.relaxations, "unconverged": run.unconverged,
-               "increments": int(len(schedule)), "max_residual": run.max_residual},
+               "increments": int(len(schedule)), "max_residual": run.max_residual,
+               "bead_updates": run.work},
     )

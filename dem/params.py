@@ -104,6 +104,11 @@ class Params:
     tol : float
         Convergence: max over beads of the proximal gradient-mapping norm [force]
         (default 1e-8).
+    predictor : {"none", "secant"}
+        Start of each drying increment's relaxation: the anchor itself (default), or
+        the anchor plus the previous increment's displacement scaled to the new step
+        (only the start changes, not the problem; being non-convex, it may pick a
+        different local minimum, so events differ).
     max_iter : int
         Iteration cap per relaxation (default 200000); a capped relaxation is reported,
         never looped on.
@@ -131,6 +136,7 @@ class Params:
     bisection_tolerance: float = 1e-3
     solver: str = "fista"
     tol: float = 1e-8
+    predictor: str = "none"
     max_iter: int = 200_000
     rebond: bool = False
     friction_scaling: str = "constant"
@@ -164,6 +170,7 @@ class Params:
                                                self.bisection_tolerance, low=0.0,
                                                low_open=True))
         _choice("solver", self.solver, _SOLVERS)
+        _choice("predictor", self.predictor, ("secant", "none"))
         s(self, "tol", _finite("tol", self.tol, low=0.0, low_open=True))
         s(self, "max_iter", _integer("max_iter", self.max_iter, low=1))
         if not isinstance(self.rebond, bool):

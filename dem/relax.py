@@ -86,6 +86,10 @@ class Contacts:
         self.bond_slots = np.full((len(self.bonds), 2), -1, dtype=np.int64)
         self.bond_slots[live, 0] = slot_of[: len(live)]
         self.bond_slots[live, 1] = slot_of[n_pairs: n_pairs + len(live)]
+        self.pairs = np.ascontiguousarray(pairs)
+        self.pair_kind = kind
+        self.bond_pair = np.full(len(self.bonds), -1, dtype=np.int64)
+        self.bond_pair[live] = np.arange(len(live))
         self.ref_pos = np.ascontiguousarray(positions, dtype=np.float64).copy()
 
     def break_bond(self, b):
@@ -94,6 +98,9 @@ class Contacts:
         slots = self.bond_slots[b]
         self.kind[slots[slots >= 0]] = 0
         self.bond_slots[b] = -1
+        if self.bond_pair[b] >= 0:
+            self.pair_kind[self.bond_pair[b]] = 0
+            self.bond_pair[b] = -1
 
 
 @dataclass
@@ -104,6 +111,7 @@ class RelaxReport:
     converged: bool
     residual: float
     step: float
+    work: int = 0  # bead updates (active-set sizes summed over iterations)
 
 
 def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
@@ -141,17 +149,19 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
     all_beads = np.arange(n, dtype=np.int64)
     seeds = all_beads if seeds is None else np.ascontiguousarray(seeds, dtype=np.int64)
     start = x.copy()
-    info = np.zeros(3)
+    info = np.zeros(4)
+    work = 0
     total = 0
     cut = 1.0
     retries = 0
     while True:
         lip = K.stiffness_bound(x, radii, contacts.indptr, contacts.nbr, contacts.kind, delta_eq)
         step = 1.0 / (lip * cut) if lip > 0 else 1.0
-        K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind, delta_eq,
-                     f_fr, step, tol, max(max_iter - total, 1), accelerate, seeds,
+        K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind,
+                     contacts.pairs, contacts.pair_kind, delta_eq, f_fr, step, tol, max(max_iter - total, 1), accelerate, seeds,
                      contacts.ref_pos, 0.5 * contacts.skin, info)
         total += int(info[0])
+        work += int(info[3])
         status = int(info[1])
         if status == K.REBUILD and total < max_iter:
             contacts.build(x, radii)
@@ -167,4 +177,4 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
         if status == K.DIVERGED:
             x[:] = start  # never hand back a NaN state
         return RelaxReport(iterations=total, converged=status == K.CONVERGED,
-                           residual=float(info[2]), step=step)
+                           residual=float(info[2]), step=step, work=work)

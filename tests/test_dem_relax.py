@@ -1,0 +1,119 @@
+"""Friction-limited equilibrium: two-bead fixed points, stuck beads, FISTA vs plain."""
+
+import numpy as np
+import pytest
+
+from dem import _reference as R
+from dem import lattice_disk
+from dem.relax import Contacts, relax
+
+
+def _two_beads(rho, gap_overlap):
+    radii = np.array([rho, rho])
+    x = np.array([[0.0, 0.0], [2 * rho - gap_overlap, 0.0]])
+    bonds = np.array([[0, 1]], dtype=np.int64)
+    return x, radii, bonds
+
+
+@pytest.mark.parametrize("accelerate", [True, False])
+@pytest.mark.parametrize("rho", [1.0, 0.8, 0.5])
+@pytest.mark.parametrize("start", [0.05, 0.5, 1.0, 1.7, 3.0])
+def test_two_free_beads_converge_to_delta_eq(rho, start, accelerate):
+    dh, m = 0.1, 2.25
+    deq = dh * rho ** (3 * m)                       # model.md section 2
+    x, radii, bonds = _two_beads(rho, start * deq)  # start overlap: multiples of delta_eq
+    c = Contacts(bonds, np.ones(1, bool), x, radii)
+    rep = relax(x, x.copy(), radii, c, deq, 0.0, tol=1e-13, max_iter=100_000,
+                accelerate=accelerate)
+    assert rep.converged
+    delta = 2 * rho - np.linalg.norm(x[1] - x[0])
+    assert delta == pytest.approx(deq, rel=1e-10)
+    assert np.allclose(x.mean(axis=0), [rho - start * deq / 2, 0.0], atol=1e-12)
+
+
+def test_bead_below_threshold_does_not_move_at_all():
+    # Bead 1 is pulled with |F| = sqrt(R_eff d)(1 - d/deq) < f_fr at d = deq/2.
+    deq, f_fr = 0.1, 0.2
+    x, radii, bonds = _two_beads(1.0, deq / 2)
+    assert np.sqrt(0.5 * deq / 2) * 0.5 < f_fr
+    start = x.copy()
+    c = Contacts(bonds, np.ones(1, bool), x, radii)
+    rep = relax(x, x.copy(), radii, c, deq, f_fr)
+    assert rep.converged
+    np.testing.assert_array_equal(x, start)  # bit for bit
+
+
+def test_bead_above_threshold_moves_until_force_equals_friction():
+    deq, f_fr = 0.1, 0.02
+    x, radii, bonds = _two_beads(1.0, deq / 2)
+    x0 = x.copy()
+    c = Contacts(bonds, np.ones(1, bool), x, radii)
+    relax(x, x0, radii, c, deq, f_fr, tol=1e-12)
+    delta = 2 - np.linalg.norm(x[1] - x[0])
+    # Symmetric: each bead slides until the bond force equals f_fr exactly.
+    f = np.sqrt(0.5 * delta) * (delta / deq - 1)
+    assert f == pytest.approx(-f_fr, rel=1e-9)
+    assert np.linalg.norm(x - x0, axis=1) == pytest.approx(np.full(2, (delta - deq / 2) / 2),
+                                                           rel=1e-6)
+
+
+def _sheared_packing():
+    # A 19-bead hexagon, shrunk to rho=0.97 without moving (as after a drying increment),
+    # plus a small deterministic perturbation so that the solution is not symmetric.
+    p = lattice_disk(2, delta_hat=0.1)
+    rho = 0.97
+    radii = p.radii * rho
+    x = p.positions + 1e-3 * np.sin(np.arange(p.positions.size)).reshape(-1, 2)
+    return x, radii, p.bonds, 0.1 * rho ** 6.75
+
+
+@pytest.mark.parametrize("f_fr", [0.0, 0.003, 0.02])
+def test_fista_reaches_the_same_state_as_plain_proximal(f_fr):
+    x, radii, bonds, deq = _sheared_packing()
+    out = {}
+    for acc in (True, False):
+        xx = x.copy()
+        c = Contacts(bonds, np.ones(len(bonds), bool), xx, radii)
+        rep = relax(xx, x.copy(), radii, c, deq, f_fr, tol=1e-11, max_iter=2_000_000,
+                    accelerate=acc)
+        assert rep.converged
+        out[acc] = (xx, rep.iterations)
+    a, b = out[True][0], out[False][0]
+    if f_fr == 0.0:  # free packing: rigid motions are free, so compare all distances
+        dist = lambda z: np.linalg.norm(z[:, None] - z[None], axis=2)  # noqa: E731
+        np.testing.assert_allclose(dist(a), dist(b), atol=1e-8)
+    else:
+        np.testing.assert_allclose(a, b, atol=1e-8)
+    i, j = bonds.T
+    da = radii[i] + radii[j] - np.linalg.norm(a[i] - a[j], axis=1)
+    db = radii[i] + radii[j] - np.linalg.norm(b[i] - b[j], axis=1)
+    assert np.array_equal(da > 0, db > 0)
+    assert out[True][1] < out[False][1]  # acceleration pays
+
+
+def test_solver_matches_numpy_reference_descent():
+    x, radii, bonds, deq = _sheared_packing()
+    f_fr = 0.01
+    xx = x.copy()
+    c = Contacts(bonds, np.ones(len(bonds), bool), xx, radii)
+    rep = relax(xx, x.copy(), radii, c, deq, f_fr, tol=1e-10, accelerate=False)
+    x_ref, _, ok = R.proximal_descent(x, x.copy(), radii, bonds, np.ones(len(bonds), bool),
+                                      deq, f_fr, rep.step, tol=1e-10)
+    assert ok and rep.converged
+    np.testing.assert_allclose(xx, x_ref, atol=1e-9)
+    # The equilibrium conditions of model.md section 4, checked directly.
+    force = R.net_forces(xx, radii, bonds, np.ones(len(bonds), bool), deq)
+    disp = np.linalg.norm(xx - x, axis=1)
+    fn = np.linalg.norm(force, axis=1)
+    stuck = disp == 0
+    assert np.all(fn[stuck] <= f_fr + 1e-9)
+    np.testing.assert_allclose(fn[~stuck], f_fr, rtol=1e-6)
+    assert stuck.any() and (~stuck).any()
+
+
+def test_relaxation_never_loops_forever_and_reports():
+    x, radii, bonds, deq = _sheared_packing()
+    c = Contacts(bonds, np.ones(len(bonds), bool), x, radii)
+    rep = relax(x, x.copy(), radii, c, deq, 1e-4, tol=1e-14, max_iter=50)
+    assert rep.iterations == 50 and not rep.converged
+    assert np.all(np.isfinite(x))
