@@ -36,8 +36,8 @@ def _mp_context():
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
     if ctx.get_start_method() == "forkserver":
-        # Import the heavy modules once in the server; each worker forks from it.
-        ctx.set_forkserver_preload(["compare._runner", "numpy", "dem"])
+        # Import (and warm) the heavy modules once in the server; workers fork from it.
+        ctx.set_forkserver_preload(["__main__", "compare._runner", "compare._pool_preload"])
     return ctx
 
 
