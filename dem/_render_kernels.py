@@ -80,3 +80,97 @@ def nearest_bead_map_reference(cx, cy, rad, reach, shape):
         s[hit] = sb[hit]
         idx[hit] = b
     return s, idx
+
+
+@numba.njit(cache=True)
+def shade(s, idx, rad, gain, tex, texture, t_bead, t_centre, t_rim, rim_width, t_bg,
+          out):  # pragma: no cover - jitted
+    """Transmission of every pixel from the nearest-bead map (one fused pass).
+
+    Parameters
+    ----------
+    s, idx : (H, W) ndarray of float32, int32
+        From :func:`nearest_bead_map`.
+    rad, gain : (M,) ndarray of float32
+        Bead radii [px] and relative bead brightness.
+    tex : (H, W) ndarray of float32
+        Smooth texture field of unit rms.
+    texture : float
+        Texture amplitude.
+    t_bead, t_centre, t_rim, rim_width, t_bg : float
+        Profile: ``t_bead + t_centre (1 - s^2) - t_rim exp(-((1 - s)/rim_width)^2)``
+        inside a bead, ``t_bg`` outside, with an anti-aliased (1-px box) edge.
+    out : (H, W) ndarray of float32
+        Output transmission.
+    """
+    height, width = s.shape
+    for i in range(height):
+        for j in range(width):
+            b = idx[i, j]
+            if b < 0:
+                out[i, j] = t_bg
+                continue
+            sij = s[i, j]
+            cov = (1.0 - sij) * rad[b] + 0.5
+            cov = min(max(cov, 0.0), 1.0)
+            sc = min(sij, 1.0)
+            q = (1.0 - sc) / rim_width
+            tb = t_bead + t_centre * (1.0 - sc * sc) - t_rim * math.exp(-q * q)
+            tb *= gain[b] * (1.0 + texture * tex[i, j])
+            out[i, j] = cov * tb + (1.0 - cov) * t_bg
+
+
+def shade_reference(s, idx, rad, gain, tex, texture, t_bead, t_centre, t_rim, rim_width, t_bg):
+    """Plain-NumPy reference of :func:`shade`; returns the transmission."""
+    inside = idx >= 0
+    b = np.maximum(idx, 0)
+    cov = np.clip((1.0 - s) * rad[b] + 0.5, 0.0, 1.0)
+    sc = np.minimum(s, 1.0)
+    tb = t_bead + t_centre * (1.0 - sc * sc) - t_rim * np.exp(-np.square((1.0 - sc) / rim_width))
+    tb = tb * gain[b] * (1.0 + texture * tex)
+    return np.where(inside, cov * tb + (1.0 - cov) * t_bg, t_bg).astype(np.float32)
+
+
+@numba.njit(cache=True)
+def expose(trans, noise, gx, gy, vig, photons, read_noise, dn_per_e, offset,
+           out):  # pragma: no cover - jitted
+    """Camera: illumination, shot and read noise, gain and offset, 16-bit clipping.
+
+    Parameters
+    ----------
+    trans : (H, W) ndarray of float32
+        Transmission (after blur).
+    noise : (H, W) ndarray of float32
+        Standard normal draws, one per pixel.
+    gx, gy, vig : float
+        Illumination ``(1 + gx x + gy y)(1 - vig (x^2 + y^2))``, ``x, y`` [px] from the
+        image centre.
+    photons, read_noise, dn_per_e, offset : float
+        Electrons at unit illumination, read noise [e rms], gain [DN/e], black level [DN].
+    out : (H, W) ndarray of uint16
+    """
+    height, width = trans.shape
+    yc = 0.5 * (height - 1)
+    xc = 0.5 * (width - 1)
+    rn2 = read_noise * read_noise
+    for i in range(height):
+        y = i - yc
+        for j in range(width):
+            x = j - xc
+            illum = (1.0 + gx * x + gy * y) * (1.0 - vig * (x * x + y * y))
+            e = trans[i, j] * illum * photons
+            # Shot noise in its Gaussian limit (counts >> 10 here) plus read noise.
+            e += math.sqrt(max(e, 0.0) + rn2) * noise[i, j]
+            dn = math.floor(e * dn_per_e + offset + 0.5)
+            out[i, j] = min(max(dn, 0.0), 65535.0)
+
+
+def expose_reference(trans, noise, gx, gy, vig, photons, read_noise, dn_per_e, offset):
+    """Plain-NumPy reference of :func:`expose`; returns the uint16 image."""
+    height, width = trans.shape
+    y = (np.arange(height) - 0.5 * (height - 1))[:, None]
+    x = (np.arange(width) - 0.5 * (width - 1))[None, :]
+    illum = (1.0 + gx * x + gy * y) * (1.0 - vig * (x * x + y * y))
+    e = trans.astype(float) * illum * photons
+    e = e + np.sqrt(np.maximum(e, 0.0) + read_noise ** 2) * noise
+    return np.clip(np.floor(e * dn_per_e + offset + 0.5), 0, 65535).astype(np.uint16)

@@ -213,7 +213,7 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
     """
     import cv2
 
-    from dem._render_kernels import nearest_bead_map
+    from dem._render_kernels import expose, nearest_bead_map, shade
     from dem._render_truth import crack_geometry
 
     st = _load_state(state)
@@ -261,42 +261,24 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
     nearest_bead_map(cx, cy, rad, reach, s, idx)
 
     rng = np.random.default_rng(seed)
-    inside = idx >= 0
-    r_pix = np.where(inside, rad.astype(np.float32)[np.maximum(idx, 0)], np.float32(1.0))
-    depth = (1.0 - s) * r_pix                   # px inside the surface (< 0 outside)
-    coverage = np.clip(depth + 0.5, 0.0, 1.0)   # box-filtered edge: anti-aliased disk
-    np.minimum(s, 1.0, out=s)
-    rim = np.exp(-np.square((1.0 - s) / np.float32(_RIM_WIDTH)))
-    t_bead = _T_BEAD + _T_CENTRE * (1.0 - s * s) - _T_RIM * rim
-
-    sigma_tex = max(0.25 * px_per_radius, 0.7)
-    noise = rng.standard_normal(shape, dtype=np.float32)
-    tex = cv2.GaussianBlur(noise, (0, 0), sigma_tex, borderType=cv2.BORDER_REFLECT)
-    tex *= np.float32(2.0 * math.sqrt(math.pi) * sigma_tex)  # unit rms for white input
+    tex = _texture(rng, shape, max(0.25 * px_per_radius, 0.7))
     bead_gain = (1.0 + bead_contrast_spread * rng.standard_normal(st.M)).astype(np.float32)
-    t_bead *= bead_gain[np.maximum(idx, 0)] * (1.0 + np.float32(texture) * tex)
-    trans = coverage * t_bead + (1.0 - coverage) * np.float32(_T_BACKGROUND)
-    del s, depth, rim, t_bead, tex, noise
-
+    trans = np.empty(shape, dtype=np.float32)
+    shade(s, idx, rad.astype(np.float32), bead_gain, tex, texture, _T_BEAD, _T_CENTRE, _T_RIM,
+          _RIM_WIDTH, _T_BACKGROUND, trans)
     if blur_px > 0:
-        trans = cv2.GaussianBlur(trans, (0, 0), blur_px, borderType=cv2.BORDER_REFLECT)
+        cv2.GaussianBlur(trans, (0, 0), blur_px, dst=trans, borderType=cv2.BORDER_REFLECT)
     angle = rng.uniform(0.0, 2 * math.pi)
-    yy = (np.arange(shape[0], dtype=np.float32) - (shape[0] - 1) / 2)[:, None]
-    xx = (np.arange(shape[1], dtype=np.float32) - (shape[1] - 1) / 2)[None, :]
     half_diag = 0.5 * math.hypot(*shape)
-    illum = (1.0 + np.float32(gradient / (2 * half_diag)) * (np.float32(math.cos(angle)) * xx
-                                                             + np.float32(math.sin(angle)) * yy))
-    illum = illum * (1.0 - np.float32(vignetting / half_diag ** 2) * (xx * xx + yy * yy))
-    electrons = trans * illum * np.float32(photons)
-    # Shot noise (Poisson, Gaussian limit at these counts) and read noise in one draw.
-    electrons += np.sqrt(electrons + np.float32(read_noise ** 2)) * rng.standard_normal(
-        shape, dtype=np.float32)
-    dn = electrons * np.float32(_FULL_SCALE / photons) + np.float32(_OFFSET_DN)
-    image = np.clip(np.rint(dn), 0, 65535).astype(np.uint16)
+    noise = rng.standard_normal(shape, dtype=np.float32)
+    image = np.empty(shape, dtype=np.uint16)
+    expose(trans, noise, gradient / (2 * half_diag) * math.cos(angle),
+           gradient / (2 * half_diag) * math.sin(angle), vignetting / half_diag ** 2,
+           float(photons), float(read_noise), _FULL_SCALE / photons, _OFFSET_DN, image)
 
     label_image = None
-    if labels:
-        lab = np.where(coverage >= 0.5, idx, -1)
+    if labels:  # a pixel belongs to a bead when its centre lies inside the disk
+        lab = np.where(s <= 1.0, idx, -1)
         label_image = np.where(lab >= 0, st.labels[np.maximum(lab, 0)] + 1, 0).astype(np.int32)
 
     geo = crack_geometry(st.positions, st.radii, st.labels, st.bonds[~st.intact],
@@ -307,6 +289,25 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
                                 bead_contrast_spread=bead_contrast_spread, gradient=gradient,
                                 vignetting=vignetting, bridge_gap=bridge_gap, margin=margin))
     return Rendering(image=image, truth=truth, labels=label_image)
+
+
+def _texture(rng, shape, sigma):
+    """Smooth Gaussian random field of about unit rms, correlation length ``sigma`` [px].
+
+    Drawn on a grid coarser by ``k ~ sigma / 2`` and interpolated up: the same field
+    statistics at a fraction of the cost of blurring full-resolution white noise.
+    """
+    import cv2
+
+    k = max(1, int(sigma // 2))
+    coarse = rng.standard_normal((shape[0] // k + 2, shape[1] // k + 2), dtype=np.float32)
+    cv2.GaussianBlur(coarse, (0, 0), sigma / k, dst=coarse, borderType=cv2.BORDER_REFLECT)
+    coarse *= np.float32(2.0 * math.sqrt(math.pi) * sigma / k)  # unit rms for white input
+    if k == 1:
+        return np.ascontiguousarray(coarse[: shape[0], : shape[1]])
+    fine = cv2.resize(coarse, ((shape[1] // k + 2) * k, (shape[0] // k + 2) * k),
+                      interpolation=cv2.INTER_LINEAR)
+    return np.ascontiguousarray(fine[: shape[0], : shape[1]])
 
 
 def _positive(name, value):
