@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/bench_sweep.py [--runs 8] [--repeat 2] [--out benchmarks/results/sweep.md]
+    python benchmarks/bench_sweep.py [--runs 8] [--repeat 3] [--out benchmarks/results/sweep.md]
 
 What it measures, on a sweep of identical-cost 613-bead runs (ordered lattice disk of
 radius 13, the paper's Fig. 2a-c size; the runs differ only in ``seed``, which an ordered
@@ -16,13 +16,15 @@ tasks):
 - per-run overhead of the machinery alone: the same sweeps with an instant stand-in for
   ``dem.simulate`` (still writing each run directory and the table).
 
-Each figure is the best of ``--repeat`` tries (the machine may be shared). Prints a
-Markdown report and writes it to ``--out``.
+The configurations are timed in round robin, ``--repeat`` rounds, and each figure is
+the best of its rounds (the machine may be shared: load drifts). Prints a Markdown
+report and writes it to ``--out``.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import platform
 import shutil
@@ -79,16 +81,13 @@ def _timed_sweep(runs, *, workers=None, scheduler=None, run_fn=None):
         shutil.rmtree(out, ignore_errors=True)
 
 
-def _best(fn, repeat):
-    return min(fn() for _ in range(repeat))
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=8, help="613-bead runs per sweep (default 8)")
     ap.add_argument("--instant-runs", type=int, default=40,
                     help="stand-in runs for the overhead measurement (default 40)")
-    ap.add_argument("--repeat", type=int, default=2, help="best of this many (default 2)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="rounds; each figure is the best of them (default 3)")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "sweep.md"))
     args = ap.parse_args(argv)
 
@@ -105,32 +104,44 @@ def main(argv=None):
             dem.simulate(p)
         return time.perf_counter() - t0
 
-    t_serial = _best(serial, args.repeat)
-    per_run = t_serial / n
-    rows, overhead = [], []
-    for workers in (1, 2):
-        wall = _best(lambda: _timed_sweep(_runs(n), workers=workers), args.repeat)
-        inst = _best(lambda: _timed_sweep(_runs(ni), workers=workers, run_fn=instant_run),
-                     args.repeat)
-        rows.append(("local pool", workers, wall))
-        overhead.append(("local pool", workers, inst))
+    # Start-up costs paid once per process (fork server) or per cluster, kept apart.
+    t0 = time.perf_counter()
+    _timed_sweep(_runs(1, offset=10_000), workers=1, run_fn=instant_run)
+    t_forkserver = time.perf_counter() - t0
+    clusters, t_cluster = {}, {}
     for workers in (1, 2):
         t0 = time.perf_counter()
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                          dashboard_address=None) as cluster:
-            t_start = time.perf_counter() - t0
-            addr = cluster.scheduler_address
-            _timed_sweep(_runs(1, offset=10_000), scheduler=addr)  # warm the workers
-            wall = _best(lambda: _timed_sweep(_runs(n), scheduler=addr), args.repeat)
-            inst = _best(lambda: _timed_sweep(_runs(ni), scheduler=addr, run_fn=instant_run),
-                         args.repeat)
-        rows.append((f"Dask LocalCluster (start {t_start:.1f} s, not counted)", workers, wall))
-        overhead.append(("Dask LocalCluster", workers, inst))
+        clusters[workers] = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                         processes=True, dashboard_address=None,
+                                         silence_logs=logging.ERROR)
+        t_cluster[workers] = time.perf_counter() - t0
+        # Warm every worker (imports, numba cache) with one run each.
+        _timed_sweep(_runs(workers, offset=20_000), scheduler=clusters[workers].scheduler_address)
+    configs = {("local pool", 1): {"workers": 1}, ("local pool", 2): {"workers": 2},
+               ("Dask LocalCluster", 1): {"scheduler": clusters[1].scheduler_address},
+               ("Dask LocalCluster", 2): {"scheduler": clusters[2].scheduler_address}}
+    # Round robin over the configurations, best of the rounds: load from other users of
+    # the machine drifts, and this spreads it over all configurations alike.
+    best = {"serial": np.inf, **{c: np.inf for c in configs}}
+    best_inst = {c: np.inf for c in configs}
+    try:
+        for _ in range(args.repeat):
+            best["serial"] = min(best["serial"], serial())
+            for c, kw in configs.items():
+                best[c] = min(best[c], _timed_sweep(_runs(n), **kw))
+                best_inst[c] = min(best_inst[c],
+                                   _timed_sweep(_runs(ni), run_fn=instant_run, **kw))
+    finally:
+        for cluster in clusters.values():
+            cluster.close()
+    t_serial = best["serial"]
+    per_run = t_serial / n
+    rows = [(name, w, best[(name, w)]) for name, w in configs]
+    overhead = [(name, w, best_inst[(name, w)]) for name, w in configs]
     load1 = os.getloadavg()
 
     def speedup(kind):
-        w = {k: v for name, k, v in rows if name.startswith(kind)}
-        return w[1] / w[2]
+        return best[(kind, 1)] / best[(kind, 2)]
 
     lines = [
         "# Sweep benchmark (`benchmarks/bench_sweep.py`)",
@@ -143,7 +154,10 @@ def main(argv=None):
         "",
         f"Sweep: {n} runs of 613 beads (lattice disk radius 13, Phi=2, delta_hat=0.1, "
         f"friction=0.05). Serial `dem.simulate` in one process: {t_serial:.2f} s, "
-        f"{per_run:.2f} s per run ({60 / per_run:.1f} runs/min).",
+        f"{per_run:.2f} s per run ({60 / per_run:.1f} runs/min). Start-up, not in the "
+        f"timings below: local fork server {t_forkserver:.1f} s (once per process: imports "
+        f"and warm kernels), Dask LocalCluster {t_cluster[1]:.1f} s / {t_cluster[2]:.1f} s "
+        "(1 / 2 workers).",
         "",
         "| back end | workers | wall [s] | runs/min | overhead per run [s] |",
         "|---|---:|---:|---:|---:|",
@@ -154,8 +168,8 @@ def main(argv=None):
         lines.append(f"| {name} | {workers} | {wall:.2f} | {60 * n / wall:.1f} | {ovh:+.3f} |")
     lines += [
         "",
-        f"Speed-up from 1 to 2 workers: local pool {speedup('local'):.2f}x, "
-        f"Dask {speedup('Dask'):.2f}x.",
+        f"Speed-up from 1 to 2 workers: local pool {speedup('local pool'):.2f}x, "
+        f"Dask {speedup('Dask LocalCluster'):.2f}x.",
         "",
         f"Machinery alone ({ni} instant stand-in runs: submit, write the run directory, "
         "rebuild the table):",
@@ -169,10 +183,11 @@ def main(argv=None):
     lines += [
         "",
         "Overhead per run in the first table is `(wall - serial/workers) * workers / runs`: "
-        "pool start (worker processes importing numpy, numba, dem), pickling, writing "
+        "pool start, pickling, writing "
         "`params.json`, `state.npz`, `summary.json`, the rename, and the table rebuild, "
-        "spread over the runs; negative values are timing noise. The local pool's start "
-        "is inside its wall time, the Dask cluster's is not.",
+        "spread over the runs; negative values are timing noise. Each local sweep starts "
+        "its own pool (workers forked from the warm fork server) inside its wall time; the "
+        "Dask workers already run.",
     ]
     report = "\n".join(lines) + "\n"
     print(report)
