@@ -188,21 +188,18 @@ def _bead_radius_um(meta_row, image_path: Path):
     for key in ("bead_radius_um", "imaged_bead_radius_um", "R_image_um"):
         if key in meta_row and pd.notna(meta_row[key]):
             return float(meta_row[key])
-    truth = Path(str(image_path) + ".truth.json")
-    if not truth.is_file():
-        truth = image_path.with_suffix(".truth.json")
-    if truth.is_file():
-        t = json.loads(truth.read_text())
-        if t.get("bead_radius_um"):
-            return float(t["bead_radius_um"])
+    t = _truth(image_path)
+    if t.get("bead_radius_um"):
+        return float(t["bead_radius_um"])
     return float(meta_row["R_wet_um"]) * float(meta_row["Phi"]) ** (-1.0 / 3.0)
 
 
 def _truth(image_path: Path) -> dict:
-    for p in (Path(str(image_path) + ".truth.json"), image_path.with_suffix(".truth.json")):
-        if p.is_file():
-            return json.loads(p.read_text())
-    return {}
+    """The renderer's ground truth beside a synthetic image (``IMAGE.truth.json``)."""
+    from dem.render import truth_path
+
+    p = truth_path(image_path)
+    return json.loads(p.read_text()) if p.is_file() else {}
 
 
 def analyse_images(data_dir: Path, *, limit=None, overlay_dir=None, progress=True):
