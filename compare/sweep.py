@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +32,8 @@ __all__ = ["run_sweep", "SweepSummary", "load_config", "expand_config", "run_key
 # How often a broken local pool (a worker killed by the OS, a segfault) is replaced
 # before the remaining runs are given up as failed.
 _MAX_POOL_RESTARTS = 3
+# Seconds between rebuilds of the run table while a sweep runs (it is rebuilt at the end).
+_TABLE_EVERY_S = 60.0
 
 
 def run_key(params) -> str:
@@ -152,7 +155,14 @@ def rebuild_table(out) -> tuple[Path, ...]:
     from compare.tables import write_tables
 
     out = Path(out)
-    rows = [_row(out, k) for k in sorted(_catalog.finished_keys(out))]
+    rows = []
+    for key in sorted(_catalog.finished_keys(out)):
+        try:
+            rows.append(_row(out, key))
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            # One odd directory (hand-edited, another schema) must not hide the others.
+            warnings.warn(f"run table: skipping {out / key}: {exc}", RuntimeWarning,
+                          stacklevel=2)
     if not rows:
         return ()
     df = pd.DataFrame(rows)
@@ -223,27 +233,25 @@ def run_sweep(runs_or_config, out, *, workers=None, scheduler=None, progress=Non
         _catalog.clean_stale(out)
         finished = _catalog.finished_keys(out)
         todo = [k for k in tasks if k not in finished]
-        counts = {"done": 0, "skipped": len(tasks) - len(todo), "failed": 0}
-        failures: dict[str, str] = {}
+        tally = _Tally(out, skipped=len(tasks) - len(todo))
         backend_kind = "dask" if scheduler is not None else "local"
         n_workers = 0
         if todo:
             backend = _executors.open_backend(workers, scheduler)
             backend_kind, n_workers = backend.kind, backend.workers
-            bar = _progress_bar(len(tasks), counts["skipped"], progress)
+            tally.bar = _progress_bar(len(tasks), tally.skipped, progress)
             try:
-                _drive(backend, todo, tasks, out, run_fn, trajectory_every, counts,
-                       failures, bar)
+                _drive(backend, todo, tasks, out, run_fn, trajectory_every, tally)
             finally:
-                bar.close()
+                tally.bar.close()
         tables = rebuild_table(out)
-    return SweepSummary(out=out, keys=tuple(tasks), done=counts["done"],
-                        skipped=counts["skipped"], failed=counts["failed"],
-                        wall_s=time.perf_counter() - t0, failures=failures, tables=tables,
-                        backend=backend_kind, workers=n_workers)
+    return SweepSummary(out=out, keys=tuple(tasks), done=tally.done, skipped=tally.skipped,
+                        failed=tally.failed, wall_s=time.perf_counter() - t0,
+                        failures=tally.failures, tables=tables, backend=backend_kind,
+                        workers=n_workers)
 
 
-def _drive(backend, todo, tasks, out, run_fn, trajectory_every, counts, failures, bar):
+def _drive(backend, todo, tasks, out, run_fn, trajectory_every, tally):
     """Submit ``todo`` to ``backend`` and account for each outcome as it arrives.
 
     A local pool whose worker dies (killed by the OS, a crash in compiled code) breaks
@@ -255,7 +263,7 @@ def _drive(backend, todo, tasks, out, run_fn, trajectory_every, counts, failures
     restarts = 0
     while pending:
         broken = set(_submit_all(backend, pending, tasks, out, run_fn, trajectory_every,
-                                 counts, failures, bar))
+                                 tally))
         if broken:
             suspects = _catalog.temp_dirs_for(out, broken)
             backend.close(cancel=True)
@@ -263,7 +271,7 @@ def _drive(backend, todo, tasks, out, run_fn, trajectory_every, counts, failures
             if alone:
                 # One worker takes runs in order: the first one lost is the one that died.
                 culprit = next(k for k in pending if k in broken)
-                _fail(out, culprit, tasks[culprit], counts, failures, bar)
+                _fail(out, culprit, tasks[culprit], tally)
                 suspects = {culprit}
             else:
                 restarts += 1
@@ -280,8 +288,7 @@ def _drive(backend, todo, tasks, out, run_fn, trajectory_every, counts, failures
             backend = _executors.open_backend(1 if alone else backend.workers, None)
 
 
-def _submit_all(backend, keys, tasks, out, run_fn, trajectory_every, counts, failures,
-                bar) -> list:
+def _submit_all(backend, keys, tasks, out, run_fn, trajectory_every, tally) -> list:
     """Run ``keys`` on ``backend``; return the keys lost to a broken pool."""
     futures = {backend.submit(_runner.execute_run, k, tasks[k], str(out), run_fn,
                               trajectory_every, name=k): k for k in keys}
@@ -300,32 +307,59 @@ def _submit_all(backend, keys, tasks, out, run_fn, trajectory_every, counts, fai
                 _catalog.write_error(out, key, tasks[key], exc)
                 outcome = {"key": key, "status": "failed",
                            "error": f"{type(exc).__name__}: {' '.join(str(exc).split())}"}
-            _account(outcome, counts, failures, bar)
+            if backend.kind != "local" and outcome["status"] in ("done", "duplicate"):
+                outcome = _check_visible(out, key, tasks[key], outcome)
+            tally.account(outcome)
     except BaseException:
         backend.close(cancel=True)
         raise
     return broken
 
 
-def _fail(out, key, params, counts, failures, bar) -> None:
+def _check_visible(out: Path, key: str, params: dict, outcome: dict) -> dict:
+    """A remote worker finished ``key``: make sure its directory is visible here."""
+    deadline = time.monotonic() + 10.0  # network filesystems may lag a little
+    while not _catalog.is_finished(out, key):
+        if time.monotonic() > deadline:
+            message = (f"the run finished on a worker but {out / key} is not visible here; "
+                       "is the sweep directory on a filesystem all workers share?")
+            _catalog.write_error(out, key, params, message=message)
+            return {"key": key, "status": "failed", "error": f"WorkerError: {message}"}
+        time.sleep(0.2)
+    return outcome
+
+
+def _fail(out, key, params, tally) -> None:
     message = ("the worker process running this run died (killed by the OS, out of "
                "memory, or a crash in compiled code)")
     _catalog.write_error(out, key, params, message=message)
-    _account({"key": key, "status": "failed", "error": f"WorkerError: {message}"},
-             counts, failures, bar)
+    tally.account({"key": key, "status": "failed", "error": f"WorkerError: {message}"})
 
 
-def _account(outcome: dict, counts: dict, failures: dict, bar) -> None:
-    status = outcome["status"]
-    if status in ("done", "duplicate"):
-        counts["done"] += 1
-    elif status == "skipped":
-        counts["skipped"] += 1
-    else:
-        counts["failed"] += 1
-        failures[outcome["key"]] = outcome.get("error") or "failed"
-        bar.set_postfix(failed=counts["failed"], refresh=False)
-    bar.update(1)
+class _Tally:
+    """Counts of a running sweep, its progress bar, and a table kept roughly current."""
+
+    def __init__(self, out: Path, *, skipped: int):
+        self.out, self.done, self.skipped, self.failed = out, 0, skipped, 0
+        self.failures: dict[str, str] = {}
+        self.bar = None
+        self._table_at = time.monotonic()
+
+    def account(self, outcome: dict) -> None:
+        status = outcome["status"]
+        if status in ("done", "duplicate"):
+            self.done += 1
+        elif status == "skipped":
+            self.skipped += 1
+        else:
+            self.failed += 1
+            self.failures[outcome["key"]] = outcome.get("error") or "failed"
+            self.bar.set_postfix(failed=self.failed, refresh=False)
+        self.bar.update(1)
+        if time.monotonic() - self._table_at > _TABLE_EVERY_S:
+            # A long sweep keeps runs.csv current enough to look at while it runs.
+            rebuild_table(self.out)
+            self._table_at = time.monotonic()
 
 
 def load_error(out, key) -> dict:

@@ -150,3 +150,19 @@ def test_commit_never_replaces_a_finished_run(tmp_path):
     _catalog.write_error(out, key, {}, ValueError("late failure"))
     assert not (out / key / "error.json").exists()
     assert sorted(os.listdir(out)) == [key]
+
+
+def test_table_is_kept_current_during_a_sweep_and_odd_directories_are_skipped(
+        tmp_path, monkeypatch):
+    import compare.sweep
+
+    monkeypatch.setattr(compare.sweep, "_TABLE_EVERY_S", -1.0)  # rebuild after every run
+    out = tmp_path / "out"
+    s = run_sweep(config([0, 1]), out, workers=1, run_fn=fake_run, progress=False)
+    odd = out / "abcdefabcdef"
+    odd.mkdir()
+    (odd / "summary.json").write_text("{}")
+    (odd / "params.json").write_text("{}")
+    with pytest.warns(RuntimeWarning, match="abcdefabcdef"):
+        compare.sweep.rebuild_table(out)
+    assert sorted(read_table(out / "runs.csv")["run"]) == sorted(s.keys)
