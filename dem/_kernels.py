@@ -157,15 +157,18 @@ def csr_forces(pos, radii, indptr, nbr, kind, delta_eq, out):
 
 
 @njit(cache=True)
-def stiffness_bound(pos, radii, indptr, nbr, kind, delta_eq):
-    """Upper estimate of the Lipschitz constant of the pair-force field [force/R_wet].
+def stiffness_bound(pos, radii, indptr, nbr, kind, delta_eq, out_rows):
+    """Per-bead curvature bounds ``out_rows (M,)`` [force/R_wet]; returns their maximum.
 
-    Gershgorin over 2x2 blocks: ``L = max_i 2 * sum_j (k_ij + |F_ij|/d_ij)`` with the
-    normal stiffness ``k_ij = dF/d delta`` taken at the current overlap but never below
-    its value at ``delta_eq``, ``sqrt(R_eff/delta_eq)`` (so the step follows the bond
-    stiffness as it grows during drying). The negative stiffness of the capillary term
-    near ``delta -> 0`` (its slope is infinite there) is left out: descent moves away
-    from a concave region and needs no smaller step for it.
+    ``D_i = 2 * sum_j (k_ij + |F_ij|/d_ij)``, with the normal stiffness
+    ``k_ij = dF/d delta`` taken at the current overlap but never below its value at
+    ``delta_eq``, ``sqrt(R_eff/delta_eq)`` (so the step follows the bond stiffness as it
+    grows during drying). Since ``(e_i - e_j)(e_i - e_j)^T <= 2 (e_i e_i^T + e_j e_j^T)``,
+    ``diag(D)`` majorises the pair Hessian, so per-bead steps ``1/D_i`` are safe
+    (a diagonally scaled proximal gradient); ``max D_i`` is the Gershgorin bound on its
+    largest eigenvalue. The negative stiffness of the capillary term near
+    ``delta -> 0`` (its slope is infinite there) is left out: descent moves away from a
+    concave region and needs no smaller step for it.
     """
     best = 0.0
     for i in range(pos.shape[0]):
@@ -195,6 +198,7 @@ def stiffness_bound(pos, radii, indptr, nbr, kind, delta_eq):
                 continue  # a non-bonded pair apart contributes nothing until it touches
             row += max(k, k_eq)
         row *= 2.0
+        out_rows[i] = row
         if row > best:
             best = row
     return best
@@ -214,20 +218,21 @@ def _prox(yx, yy, fx, fy, x0x, x0y, step, thr):
 
 @njit(cache=True)
 def gradient_mapping(pos, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, out):
-    """Proximal gradient mapping ``G_i = (x_i - prox(x_i + t F_i)) / t`` [force], ``out (M,2)``.
+    """Proximal gradient mapping ``G_i = (x_i - prox(x_i + t_i F_i)) / t_i`` [force].
 
-    Returns ``max_i |G_i|``. ``G = 0`` exactly characterises the equilibrium with static
-    friction (model.md section 4): stuck beads at their anchor with ``|F_i| <= f_fr``,
+    ``step (M,)`` per-bead steps ``t_i``; ``out (M, 2)``. Returns ``max_i |G_i|``.
+    ``G = 0`` exactly characterises the equilibrium with static friction (model.md
+    section 4), whatever the steps: stuck beads at their anchor with ``|F_i| <= f_fr``,
     moving beads with ``F_i = f_fr`` times the unit displacement.
     """
     gmax = 0.0
-    thr = step * f_fr
     inv_deq = 1.0 / delta_eq
     for i in range(pos.shape[0]):
         fx, fy = _bead_force(i, pos, radii, indptr, nbr, kind, inv_deq)
-        px, py = _prox(pos[i, 0], pos[i, 1], fx, fy, x0[i, 0], x0[i, 1], step, thr)
-        gx = (pos[i, 0] - px) / step
-        gy = (pos[i, 1] - py) / step
+        t = step[i]
+        px, py = _prox(pos[i, 0], pos[i, 1], fx, fy, x0[i, 0], x0[i, 1], t, t * f_fr)
+        gx = (pos[i, 0] - px) / t
+        gy = (pos[i, 1] - py) / t
         out[i, 0] = gx
         out[i, 1] = gy
         g = np.sqrt(gx * gx + gy * gy)
@@ -253,8 +258,8 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
         The same neighbour list as unique pairs (for dense iterations).
     f_fr : float
         Friction threshold [force].
-    step : float
-        Gradient step ``t`` [R_wet/force], at most ``1/L`` (:func:`stiffness_bound`).
+    step : (M,) float64
+        Per-bead gradient steps ``t_i = 1/D_i`` [R_wet/force] (:func:`stiffness_bound`).
     tol : float
         Stop when the max gradient-mapping norm is below this [force]; certified by a
         full pass over all beads at the final iterate.
@@ -291,7 +296,6 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
     n_changed = seeds.shape[0]
     for k in range(n_changed):
         changed[k] = seeds[k]
-    thr = step * f_fr
     inv_deq = 1.0 / delta_eq
     theta = 1.0
     it = 0
@@ -333,12 +337,13 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
                 fy = force[i, 1]
             else:
                 fx, fy = _bead_force(i, y, radii, indptr, nbr, kind, inv_deq)
-            px, py = _prox(y[i, 0], y[i, 1], fx, fy, x0[i, 0], x0[i, 1], step, thr)
+            t = step[i]
+            px, py = _prox(y[i, 0], y[i, 1], fx, fy, x0[i, 0], x0[i, 1], t, t * f_fr)
             xn[i, 0] = px
             xn[i, 1] = py
             gx = y[i, 0] - px
             gy = y[i, 1] - py
-            g = np.sqrt(gx * gx + gy * gy) / step
+            g = np.sqrt(gx * gx + gy * gy) / t
             if g > gm or g != g:
                 gm = g
             restart += gx * (px - x[i, 0]) + gy * (py - x[i, 1])

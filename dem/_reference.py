@@ -50,7 +50,7 @@ def overlaps(pos, radii, pairs):
 
 
 def stiffness_bound(pos, radii, pairs, bonded, delta_eq):
-    """Same bound as ``dem._kernels.stiffness_bound`` (see there), from the pair list."""
+    """Per-bead bounds ``D_i`` of ``dem._kernels.stiffness_bound`` (see there), ``(M,)``."""
     i, j, _, d, delta, reff = _geometry(pos, radii, pairs)
     dp = np.clip(delta, 1e-300, None)
     k_b = np.sqrt(reff) * (1.5 * np.sqrt(dp) / delta_eq - 0.5 / np.sqrt(dp))
@@ -63,11 +63,15 @@ def stiffness_bound(pos, radii, pairs, bonded, delta_eq):
     rows = np.zeros(len(pos))
     np.add.at(rows, i, k)
     np.add.at(rows, j, k)
-    return 2.0 * rows.max() if len(pos) else 0.0
+    return 2.0 * rows
 
 
 def prox_step(y, x0, force, step, f_fr):
-    """Gradient step then vector soft-threshold of the displacement from ``x0``."""
+    """Gradient step then vector soft-threshold of the displacement from ``x0``.
+
+    ``step``: scalar or ``(M,)`` per-bead steps.
+    """
+    step = np.broadcast_to(np.asarray(step, dtype=float), (len(y),))[:, None]
     v = y + step * force - x0
     nv = np.linalg.norm(v, axis=1, keepdims=True)
     thr = step * f_fr
@@ -78,7 +82,8 @@ def prox_step(y, x0, force, step, f_fr):
 def gradient_mapping(pos, x0, radii, pairs, bonded, delta_eq, f_fr, step):
     """``(x - prox(x + t F)) / t`` per bead, ``(M, 2)``."""
     force = net_forces(pos, radii, pairs, bonded, delta_eq)
-    return (pos - prox_step(pos, x0, force, step, f_fr)) / step
+    step = np.broadcast_to(np.asarray(step, dtype=float), (len(pos),))[:, None]
+    return (pos - prox_step(pos, x0, force, step[:, 0], f_fr)) / step
 
 
 def proximal_descent(x, x0, radii, pairs, bonded, delta_eq, f_fr, step, *, tol=1e-8,
@@ -88,7 +93,7 @@ def proximal_descent(x, x0, radii, pairs, bonded, delta_eq, f_fr, step, *, tol=1
     for it in range(1, max_iter + 1):
         force = net_forces(x, radii, pairs, bonded, delta_eq)
         xn = prox_step(x, x0, force, step, f_fr)
-        g = np.linalg.norm(x - xn, axis=1).max() / step if len(x) else 0.0
+        g = (np.linalg.norm(x - xn, axis=1) / step).max() if len(x) else 0.0
         x = xn
         if g < tol:
             return x, it, True

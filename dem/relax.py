@@ -8,8 +8,9 @@ solves the rate-independent problem
 by proximal gradient: a gradient step, then a vector soft-threshold of each bead's
 displacement from ``x0``. ``solver="fista"`` adds Nesterov momentum with gradient-based
 adaptive restart; ``solver="proximal"`` is the plain method kept as the reference. The
-step is ``1/L`` with ``L`` a Gershgorin bound on the current pair stiffness
-(``~ sqrt(R_eff/delta_eq)``, which grows steeply as beads dry).
+step of bead i is ``1/D_i``, with ``D_i`` twice the summed stiffness of its contacts
+(``~ sqrt(R_eff/delta_eq)`` each, which grows steeply as beads dry), a diagonal
+majoriser of the pair Hessian.
 """
 
 from __future__ import annotations
@@ -110,12 +111,12 @@ class RelaxReport:
     iterations: int
     converged: bool
     residual: float
-    step: float
+    step: np.ndarray  # (M,) per-bead steps of the last attempt [R_wet/force]
     work: int = 0  # bead updates (active-set sizes summed over iterations)
 
 
 def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
-          accelerate=True, seeds=None) -> RelaxReport:
+          accelerate=True, seeds=None, per_bead_steps=True) -> RelaxReport:
     """Relax ``x`` in place to the friction-limited equilibrium anchored at ``x0``.
 
     Parameters
@@ -140,6 +141,8 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
         FISTA with adaptive restart (True) or plain proximal gradient (False).
     seeds : array of int, optional
         Beads whose force changed since the last equilibrium; default all.
+    per_bead_steps : bool
+        Step ``1/D_i`` per bead (diagonal majoriser, default) or ``1/max D_i`` for all.
 
     Returns
     -------
@@ -155,8 +158,16 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
     cut = 1.0
     retries = 0
     while True:
-        lip = K.stiffness_bound(x, radii, contacts.indptr, contacts.nbr, contacts.kind, delta_eq)
-        step = 1.0 / (lip * cut) if lip > 0 else 1.0
+        rows = np.empty(n)
+        lip = K.stiffness_bound(x, radii, contacts.indptr, contacts.nbr, contacts.kind,
+                                delta_eq, rows)
+        if lip <= 0:  # no contacts at all: nothing moves, any step will do
+            rows[:] = 1.0
+        elif not per_bead_steps:
+            rows[:] = lip
+        # Beads without contacts feel no force; give them the stiffest step anyway.
+        rows[rows <= 0] = max(lip, 1.0)
+        step = 1.0 / (rows * cut)
         K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind,
                      contacts.pairs, contacts.pair_kind, delta_eq, f_fr, step, tol, max(max_iter - total, 1), accelerate, seeds,
                      contacts.ref_pos, 0.5 * contacts.skin, info)

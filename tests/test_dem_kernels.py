@@ -102,12 +102,16 @@ def test_kernels_match_numpy_references(seed):
     csr = np.zeros_like(pos)
     K.csr_forces(pos, radii, c.indptr, c.nbr, c.kind, deq, csr)
     np.testing.assert_allclose(csr, net_ref, rtol=1e-11, atol=1e-13)
-    assert K.stiffness_bound(pos, radii, c.indptr, c.nbr, c.kind, deq) == pytest.approx(
-        R.stiffness_bound(pos, radii, pairs, bonded, deq), rel=1e-12)
+    rows = np.zeros(len(pos))
+    rows_ref = R.stiffness_bound(pos, radii, pairs, bonded, deq)
+    lip = K.stiffness_bound(pos, radii, c.indptr, c.nbr, c.kind, deq, rows)
+    np.testing.assert_allclose(rows, rows_ref, rtol=1e-12)
+    assert lip == pytest.approx(rows_ref.max(), rel=1e-12)
     x0 = pos + rng_shift(seed, pos.shape)
     g = np.zeros_like(pos)
-    gmax = K.gradient_mapping(pos, x0, radii, c.indptr, c.nbr, c.kind, deq, 0.03, 0.01, g)
-    g_ref = R.gradient_mapping(pos, x0, radii, pairs, bonded, deq, 0.03, 0.01)
+    steps = 1.0 / rows
+    gmax = K.gradient_mapping(pos, x0, radii, c.indptr, c.nbr, c.kind, deq, 0.03, steps, g)
+    g_ref = R.gradient_mapping(pos, x0, radii, pairs, bonded, deq, 0.03, steps)
     np.testing.assert_allclose(g, g_ref, rtol=1e-9, atol=1e-11)
     assert gmax == pytest.approx(np.linalg.norm(g_ref, axis=1).max(), rel=1e-9)
 
