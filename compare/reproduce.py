@@ -42,8 +42,9 @@ from compare.tables import aggregate_seeds, order_columns, read_table, write_tab
 #: 0.0125 they span ``N_u ~ 3 - 100``.
 BASE = {"phi": 2.0, "delta_hat": 0.1, "friction": 0.0125}
 
-#: The paper's Fig. 2a-c friction, used for the gallery.
+#: The paper's Fig. 2a-c friction and packing (M = 613), used for the gallery.
 PAPER_FRICTION = 0.05
+GALLERY_DISK_RADIUS = 13
 
 #: Rows with ``N_u > M * MAX_N_FRACTION`` (too few clusters for the packing: finite-size
 #: dominated) or with every bond broken (``N_u = 4/3`` whatever the parameters) are
@@ -119,10 +120,10 @@ PLANS = {
     # Large packings (N << M), repeated seeds, finite-size series; < 1 h on two cores.
     "full": Plan("full", disk_radius=30, seeds=(1, 2, 3),
                  frictions=(0.05, 0.025, 0.0125, 0.00625, 0.003125),
-                 phis=(1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 8.5),
+                 phis=(1.25, 1.5, 2.0, 3.0, 4.0, 6.0),
                  delta_hats=(0.0125, 0.025, 0.05, 0.1, 0.2, 0.4),
                  finite_size_radii=(5, 9, 13, 20, 30, 45), matched_disk_radius=30,
-                 matched_draws=4, n_boot=2000),
+                 matched_draws=3, n_boot=2000),
 }
 
 
@@ -522,7 +523,7 @@ def _finite_size_table(rows: pd.DataFrame) -> pd.DataFrame:
 
 
 def _gallery(plan: Plan, catalog: Path, *, workers, progress):
-    """Fig. 2a-c: low Phi; high Phi; high Phi with less compression (M as the sweeps)."""
+    """Fig. 2a-c: low Phi; high Phi; high Phi with less compression (f_fr = 0.05, M <= 613)."""
     import dem
 
     from compare.figures import plot_gallery
@@ -531,7 +532,7 @@ def _gallery(plan: Plan, catalog: Path, *, workers, progress):
     paper = {**BASE, "friction": PAPER_FRICTION}
     cases = [{**paper, "phi": 2.0}, {**paper, "phi": 8.5},
              {**paper, "phi": 8.5, "delta_hat": 0.025}]
-    runs = [{**c, "disk_radius": plan.disk_radius} for c in cases]
+    runs = [{**c, "disk_radius": min(plan.disk_radius, GALLERY_DISK_RADIUS)} for c in cases]
     _run(runs, catalog, workers=workers, progress=progress)
     results = [dem.load_result(catalog / run_key(_params(r)) / "state.npz") for r in runs]
     return plot_gallery(results, titles=[
