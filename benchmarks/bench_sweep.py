@@ -94,6 +94,8 @@ def main(argv=None):
     import dem
     from distributed import LocalCluster
 
+    logging.getLogger("distributed").setLevel(logging.WARNING)
+
     n, ni = args.runs, args.instant_runs
     load0 = os.getloadavg()
     dem.simulate(_runs(1)[0])  # compile / load the numba cache outside the timings
