@@ -235,8 +235,9 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
             bead_radius_err=0.0, wet_bead_radius=None, wet_bead_radius_err=0.0,
             packing_radius=None, packing_radius_err=0.0,
             packing_fraction=HEX_PACKING_FRACTION, packing_fraction_err=0.0,
-            cracks="auto", packing="auto", threshold=0.5, denoise=1.0, spur=2.0,
-            min_cluster_area=3.0, length_rel_err=LENGTH_REL_ERR, name=None) -> CrackAnalysis:
+            cracks="auto", packing="auto", threshold=0.5, hysteresis=0.5, denoise=1.0, spur=2.0,
+            min_cluster_area=3.0, bridge=6.0, dead_ends=True, length_rel_err=LENGTH_REL_ERR,
+            name=None) -> CrackAnalysis:
     """Crack network, ``L_c``, clusters and ``N`` of one micrograph.
 
     Parameters
@@ -326,13 +327,14 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     r_wet = to_px(wet_bead_radius, "wet bead radius")
     rp_given = to_px(packing_radius, "packing radius")
 
-    params = SegmentParams(threshold=threshold, denoise=denoise, packing=packing)
+    params = SegmentParams(threshold=threshold, denoise=denoise, packing=packing, hysteresis=hysteresis)
     seg = segment(mg.pixels, scale_px=r_img, cracks=cracks, params=params)
     s = seg.scale_px
     skel = thin(seg.cracks)
-    net = build_network(skel, crack_mask=seg.cracks, packing=seg.packing, scale_px=s, spur=spur)
+    net = build_network(skel, crack_mask=seg.cracks, packing=seg.packing, scale_px=s, spur=spur,
+                        bridge=bridge, dead_ends=dead_ends)
     min_area = min_cluster_area * (math.pi * s * s if r_img is not None else 1.0)
-    clu = find_clusters(seg.packing, net.skeleton, min_area_px=min_area)
+    clu = find_clusters(seg.packing, _separator(seg, net), min_area_px=min_area)
     boundary, outline = _outline(seg.packing) if not seg.fills_frame else (0.0, np.zeros_like(seg.packing))
 
     res = CrackAnalysis(name=mg.name, image=mg.pixels, pixel_size_um=px,
@@ -365,6 +367,22 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
             mean_area_err=sem, bead_radius_err=R_err, packing_fraction_err=packing_fraction_err,
             area_scale_rel_err=2 * Rp_err / Rp)
     return res
+
+
+def _separator(seg, net):
+    """Pixels that separate clusters: the centre lines, and near the outline the
+    crack pixels themselves, so that a crack mouth closes its clusters even where
+    its centre line stops short of the outline."""
+    sep = net.skeleton.copy()
+    if seg.cracks.any():
+        half = cv2.distanceTransform(seg.cracks.view(np.uint8), cv2.DIST_L2, 3)
+        reach = 2 * float(half.max()) + 5
+        to_edge = cv2.distanceTransform(np.pad(seg.packing, 1).view(np.uint8), cv2.DIST_L2, 3)
+        mouth = seg.cracks & (to_edge[1:-1, 1:-1] <= reach)
+        # cracks are looked for 2 px inside the outline (segment.py): span that ring
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
+        sep |= cv2.dilate(mouth.view(np.uint8), k).astype(bool) & seg.packing
+    return sep
 
 
 def _outline(mask, *, sigma: float = 2.0, chord: int = 8):

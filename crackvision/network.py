@@ -14,6 +14,10 @@ Method
   that is a crack meeting the boundary, kept whatever its length, and extended along
   its direction up to the outline (thinning retracts line ends by about a half width).
   Pruning is repeated until nothing changes (at most 4 rounds).
+- **Gaps.** A crack that fades leaves a free end pointing at the crack it joins: each
+  free end is continued straight ahead (direction of its last ``chord`` pixels) and,
+  if within ``bridge * s`` px (default 6 s) it meets the network or the outline, the
+  gap is drawn in as crack.
 - **Junction clusters.** Adjacent junction pixels are merged into one node at their
   centroid; every path that ends in the cluster is measured to that centroid, and the
   links inside the cluster are dropped.
@@ -80,7 +84,8 @@ def thin(mask) -> np.ndarray:
 
 
 def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 3.0,
-                  spur: float = 2.0, chord: int = CHORD, prune: bool = True) -> Network:
+                  spur: float = 2.0, bridge: float = 6.0, chord: int = CHORD,
+                  prune: bool = True, dead_ends: bool = True) -> Network:
     """Graph, pruning and corrected lengths of a skeleton.
 
     Parameters
@@ -99,6 +104,13 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
         Spur length threshold in units of ``s``.
     chord : int
         Pixels between the polygon vertices of the length estimator.
+    bridge : float
+        Longest gap bridged ahead of a free crack end, in units of ``s`` (0: none).
+    dead_ends : bool
+        Keep cracks that end freely inside the packing (default). False removes them
+        after gap bridging, keeping only lines that separate clusters (with the
+        outline): the definition of the renderer's truth, and less sensitive to faint,
+        partly detected cracks.
     prune : bool
         Whether to remove spurs and small isolated pieces.
 
@@ -116,35 +128,114 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     half_w = _edt(crack)
     to_edge = _edt(np.pad(pack, 1, constant_values=False))[1:-1, 1:-1] - 0.5
 
-    if not sk.any():
-        return _empty(shape)
-    for _ in range(4 if prune else 0):
-        if not sk.any():
-            return _empty(shape)
-        skel = skan.Skeleton(sk)
-        info = _paths(skel, half_w, to_edge)
-        l_spur = np.maximum(spur * scale_px, 3 * info["w_junction"])
-        drop = (info["tips"] == 1) & (info["free_tips"] == 1) & (info["raw"] < l_spur)
-        # Isolated pieces (tip-tip) shorter than 4 s, unless they span the outline.
-        comp_len = np.bincount(info["comp"], weights=info["raw"])
-        drop |= (info["tips"] == 2) & (comp_len[info["comp"]] < 4 * scale_px)
-        if not drop.any():
-            break
-        wipe = np.concatenate([skel.path(i) for i in np.flatnonzero(drop)])
-        wipe = wipe[skel.degrees[wipe] <= 2]  # junction pixels stay
-        rc = np.round(skel.coordinates[wipe]).astype(int)
-        sk[rc[:, 0], rc[:, 1]] = False
-        # A junction pixel left with one neighbour becomes a 1-pixel stub: rethin.
-        sk = thin(sk)
+    sk = _prune(sk, half_w, to_edge, spur_px=spur * scale_px, piece_px=4 * scale_px,
+                rounds=4 if prune else 0)
+    if bridge > 0 and sk.any():
+        sk = _bridge_gaps(skan.Skeleton(sk), sk, half_w, to_edge, pack,
+                          max_gap=bridge * scale_px, chord=chord)
+    if not dead_ends and sk.any():
+        sk = _prune(sk, half_w, to_edge, spur_px=np.inf, piece_px=np.inf, rounds=50)
     if not sk.any():
         return _empty(shape)
     skel = skan.Skeleton(sk)
     return _measure(skel, sk, half_w, to_edge, pack, chord)
 
 
+def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds):
+    """Remove free-ended branches shorter than ``max(spur_px, 3 w_j)`` and isolated
+    pieces with a free end shorter than ``piece_px``, repeating up to ``rounds`` times."""
+    import skan
+
+    for _ in range(rounds):
+        if not sk.any():
+            break
+        skel = skan.Skeleton(sk)
+        info = _paths(skel, half_w, to_edge)
+        l_spur = np.maximum(spur_px, 3 * info["w_junction"])
+        drop = (info["tips"] == 1) & (info["free_tips"] == 1) & (info["raw"] < l_spur)
+        comp_len = np.bincount(info["comp"], weights=info["raw"])
+        drop |= ((info["tips"] == 2) & (info["free_tips"] >= 1)
+                 & (comp_len[info["comp"]] < piece_px))
+        if not drop.any():
+            break
+        wipe = np.concatenate([skel.path(i) for i in np.flatnonzero(drop)])
+        wipe = wipe[skel.degrees[wipe] <= 2]  # junction pixels stay
+        rc = np.round(skel.coordinates[wipe]).astype(int)
+        sk = sk.copy()
+        sk[rc[:, 0], rc[:, 1]] = False
+        # A junction pixel left with one neighbour becomes a 1-pixel stub: rethin.
+        sk = thin(sk)
+    return sk
+
+
+def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord):
+    """Continue each free crack end straight ahead until it meets the network.
+
+    A crack that fades (thin, faint, or broken by noise) leaves a free end pointing
+    at the crack it would join. The end's direction is that of its last ``chord``
+    pixels; if, within ``max_gap`` px along it, the ray meets another part of the
+    network or leaves the packing, the gap is drawn in as crack. Ends that meet
+    nothing stay free.
+    """
+    indptr, idx = skel.paths.indptr, skel.paths.indices
+    deg = skel.degrees
+    coords = skel.coordinates.astype(float)
+    ic = np.round(coords).astype(int)
+    reach = _reach(_path_max(skel, half_w))
+    # Thicken the targets by one pixel so a ray cannot slip between diagonal pixels.
+    target = cv2.dilate(sk.view(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    out = sk.copy()
+    h, w = sk.shape
+    t = np.arange(0.5, max_gap + 0.5, 0.5)
+    for p in range(skel.n_paths):
+        path = idx[indptr[p]:indptr[p + 1]]
+        if path.size < 3:
+            continue
+        for tip, back in ((path[0], path[min(chord, path.size - 1)]),
+                          (path[-1], path[-1 - min(chord, path.size - 1)])):
+            if deg[tip] != 1 or to_edge[ic[tip, 0], ic[tip, 1]] <= reach[p]:
+                continue
+            d = coords[tip] - coords[back]
+            nd = np.hypot(*d)
+            if nd == 0:
+                continue
+            d /= nd
+            q = coords[tip][None, :] + t[:, None] * d[None, :]
+            r = np.round(q[:, 0]).astype(int)
+            c = np.round(q[:, 1]).astype(int)
+            inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+            r, c = r[inside], c[inside]
+            own = np.hypot(r - coords[tip, 0], c - coords[tip, 1]) < 2.5
+            hit = (target[r, c] & ~own) | ~pack[r, c]
+            k = np.flatnonzero(hit)
+            if k.size == 0:
+                continue
+            rr, cc = draw.line(ic[tip, 0], ic[tip, 1], r[k[0]], c[k[0]])
+            ok = pack[rr, cc]
+            out[rr[ok], cc[ok]] = True
+    return thin(out) if out is not sk else out
+
+
 def _edt(mask):
     m = np.ascontiguousarray(mask, np.uint8)
     return cv2.distanceTransform(m, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+
+
+def _path_max(skel, values):
+    """Maximum of ``values`` over the pixels of each path, shape (n_paths,)."""
+    indptr, idx = skel.paths.indptr, skel.paths.indices
+    ic = np.round(skel.coordinates[idx]).astype(int)
+    v = values[ic[:, 0], ic[:, 1]]
+    return np.maximum.reduceat(v, indptr[:-1]) if v.size else np.zeros(skel.n_paths)
+
+
+def _reach(half_width):
+    """How far a crack end may stop short of the outline and still meet it [px].
+
+    Thinning retracts an end by about the crack half width, and cracks are looked
+    for 2 px inside the outline (segment.py); 3 px more allow for blur.
+    """
+    return 2 * half_width + 5
 
 
 def _paths(skel, half_w, to_edge):
@@ -154,9 +245,10 @@ def _paths(skel, half_w, to_edge):
     deg = skel.degrees
     coords = np.round(skel.coordinates).astype(int)
 
+    hw = _path_max(skel, half_w)
+
     def at_edge(node):
-        r, c = coords[node, 0], coords[node, 1]
-        return to_edge[r, c] <= 2 * half_w[r, c] + 2
+        return to_edge[coords[node, 0], coords[node, 1]] <= _reach(hw)
 
     tip_s, tip_d = deg[src] == 1, deg[dst] == 1
     free_s, free_d = tip_s & ~at_edge(src), tip_d & ~at_edge(dst)
@@ -216,10 +308,11 @@ def _measure(skel, sk, half_w, to_edge, pack, chord):
     # Tips at the outline: extend along the local direction up to the outline.
     ext = np.zeros(n_paths)
     ext_lines = []
+    reach = _reach(_path_max(skel, half_w))
     for end, other_end, sign in ((src, first, +1), (dst, last, -1)):
         tip = deg[end] == 1
         r, c = icoords[end, 0], icoords[end, 1]
-        near = tip & (to_edge[r, c] <= 2 * half_w[r, c] + 2)
+        near = tip & (to_edge[r, c] <= reach)
         for p in np.flatnonzero(near):
             k = min(chord, n_per[p] - 1)
             if k < 1:
@@ -231,7 +324,7 @@ def _measure(skel, sk, half_w, to_edge, pack, chord):
             if nd == 0:
                 continue
             d /= nd
-            t_exit = _exit_distance(a, d, pack, max_t=2 * half_w[r[p], c[p]] + 4)
+            t_exit = _exit_distance(a, d, pack, max_t=reach[p] + 2)
             if t_exit is not None:
                 ext[p] += t_exit
                 ext_lines.append((a, a + d * (t_exit + 0.5)))
@@ -272,8 +365,12 @@ def _measure(skel, sk, half_w, to_edge, pack, chord):
     for j in range(n_j):
         if j in used:
             node_rows.append((j, cen[j, 0], cen[j, 1], "junction"))
+    boundary_tips = set()
+    for end in (src, dst):
+        on = (deg[end] == 1) & (to_edge[icoords[end, 0], icoords[end, 1]] <= reach)
+        boundary_tips.update(end[on].tolist())
     for t in tip_nodes:
-        kind = "boundary" if to_edge[icoords[t, 0], icoords[t, 1]] <= 2 * half_w[icoords[t, 0], icoords[t, 1]] + 2 else "tip"
+        kind = "boundary" if t in boundary_tips else "tip"
         node_rows.append((n_j + t, coords[t, 0], coords[t, 1], kind))
     nodes = pd.DataFrame(node_rows, columns=["node", "row", "col", "kind"]).set_index("node")
     if len(branches):

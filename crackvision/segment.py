@@ -27,7 +27,7 @@ known, else a default of 3 px):
    median contrast of the outside background near the packing, or the 99.5th
    percentile of ``d`` in a frame-filling packing). Hysteresis thresholding keeps
    pixels above ``threshold`` (default 0.5: halfway between beads and background) and
-   those above ``0.7 * threshold`` connected to them, so a crack that fades keeps
+   those above ``hysteresis * threshold`` (default 0.5 * 0.5) connected to them, so a crack that fades keeps
    its faint parts without picking up isolated bead rims.
 5. **Pores are not cracks.** Pores between touching beads are isolated specks of
    background about ``0.3 s`` across; an opened crack, however narrow, is a connected
@@ -70,7 +70,7 @@ class SegmentParams:
     """
 
     threshold: float = 0.5
-    hysteresis: float = 0.7
+    hysteresis: float = 0.5
     denoise: float = 1.0
     min_extent: float = 4.0
     texture_ratio: float = 3.0
