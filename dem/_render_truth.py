@@ -12,15 +12,20 @@ outward by each bead's radius: straight tangent segments between successive boun
 beads, arcs around convex corners. So the outline hugs the outer beads, spans the
 crack mouths narrower than ``bridge_gap`` and the pores between boundary beads.
 
-*Crack network* (interior): the cluster-separating contour of the triangulation. An
-edge is cut when its two beads belong to different clusters; in every triangle with
-two cut edges the crack runs between the middles of the surface gaps of those edges; a
-triangle with three cut edges is a junction (the three middles joined at its
-centroid); a cut edge on the hull of the triangulation sends a ray outward. The
-network is clipped to the inside of the outline. This is the crack's centre line at the
-bead scale: a crack along a lattice row is a straight line, without the zig-zag that
-the exact medial axis of the bead-free gap (the power diagram) has at the bead scale;
-that medial-axis length is reported too, as a diagnostic.
+*Cracked pairs*: an edge of the triangulation is cracked when its two beads lie in
+different clusters, or are more than ``crack_hops`` intact bonds apart with a broken
+bond between them (see :func:`crack_geometry`).
+
+*Crack network* (interior, the truth): the power-diagram edges dual to cracked edges,
+clipped to the outline (hull edges send rays outward). For equal beads this is the
+exact medial axis of the bead-free gap between the crack faces, which a thinned
+binary image approximates; it zig-zags at the bead scale.
+
+*Centre line* (diagnostic): in every triangle with two cracked edges the crack runs
+between the middles of the surface gaps of those edges; a triangle with three is a
+junction (the middles joined at its centroid); one cracked edge is a crack tip. Where it
+meets the outer boundary loop it runs straight out to the outline. A crack along a
+lattice row is a straight line here.
 
 *Total crack length* ``L_c`` = interior + boundary (outline length), the quantity the
 paper measures on its thinned images (crack network including the packing outline).
@@ -325,7 +330,53 @@ def _loop_rays(centres, radii, loops, is_cut, span):
     return np.concatenate(a), np.concatenate(b), np.concatenate(g)
 
 
-def crack_geometry(centres, radii, labels, broken_pairs, *, bridge_gap):
+def _within_hops(n, pairs, hops):
+    """Sparse boolean matrix: beads at most ``hops`` intact bonds apart (self included)."""
+    from scipy.sparse import coo_matrix, identity
+
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    a = coo_matrix((np.ones(2 * len(pairs), dtype=np.int8),
+                    (np.r_[pairs[:, 0], pairs[:, 1]], np.r_[pairs[:, 1], pairs[:, 0]])),
+                   shape=(n, n)).tocsr() + identity(n, dtype=np.int8, format="csr")
+    a.data[:] = 1
+    out = a.copy()
+    for _ in range(hops - 1):
+        out = out @ a
+        out.data[:] = 1  # keep it boolean (and the int8 counts from overflowing)
+    return out.tocsr()
+
+
+def _crosses_broken(centres, i, j, broken):
+    """Whether segment i-j is a broken bond or crosses one (so a crack lies between)."""
+    out = np.zeros(len(i), dtype=bool)
+    if len(i) == 0 or len(broken) == 0:
+        return out
+    from scipy.spatial import cKDTree
+
+    bi, bj = broken[:, 0], broken[:, 1]
+    mid_b = 0.5 * (centres[bi] + centres[bj])
+    half_b = 0.5 * np.linalg.norm(centres[bj] - centres[bi], axis=1).max()
+    mid_e = 0.5 * (centres[i] + centres[j])
+    half_e = 0.5 * np.linalg.norm(centres[j] - centres[i], axis=1)
+    tree = cKDTree(mid_b)
+    for e, near in enumerate(tree.query_ball_point(mid_e, half_e + half_b + 1e-9)):
+        if not near:
+            continue
+        near = np.asarray(near)
+        p, q = centres[i[e]], centres[j[e]]
+        a, b = centres[bi[near]], centres[bj[near]]
+        same = ((bi[near] == i[e]) & (bj[near] == j[e])) | ((bi[near] == j[e]) & (bj[near] == i[e]))
+
+        def side(u, v, w):
+            return np.sign((v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1])
+                           - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0]))
+        proper = (side(p, q, a) * side(p, q, b) < 0) & (side(a, b, p) * side(a, b, q) < 0)
+        out[e] = bool(np.any(same | proper))
+    return out
+
+
+def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bridge_gap,
+                   crack_hops=3):
     """Outline, crack network and lengths, in the units of ``centres``.
 
     Parameters
@@ -334,19 +385,28 @@ def crack_geometry(centres, radii, labels, broken_pairs, *, bridge_gap):
     radii : (M,) ndarray of float
     labels : (M,) ndarray of int
         Cluster of each bead.
-    broken_pairs : (K, 2) ndarray of int
-        Broken bonds.
+    intact_pairs, broken_pairs : (K, 2) ndarray of int
+        Intact and broken bonds.
     bridge_gap : float
         The outline spans surface gaps up to this width (same units).
+    crack_hops : int
+        Two neighbouring beads (a triangulation edge) have a crack between them when they
+        lie in different clusters, or when more than ``crack_hops`` intact bonds separate
+        them along the bond network *and* a broken bond lies between them (their edge is
+        a broken bond or crosses one): cracks are where beads near in space are far
+        apart in the network because bonds broke. A lone broken bond, a pore, or the
+        notch of a jagged outline is no crack; a dead-end crack counts up to about
+        ``crack_hops / 2`` beads short of its tip.
 
     Returns
     -------
     dict
         ``outlines`` (list of (K, 2) arrays), ``boundary_length``, ``packing_area``,
-        ``interior_length`` (every crack), ``separating_length`` (only the cracks
-        between different clusters), ``medial_interior_length`` (power-diagram
-        version of ``interior_length``), ``crack_segments`` ((S, 2, 2), before
-        clipping), ``crack_gaps`` and ``crack_gap_weights`` (surface gap under each
+        ``medial_interior_length`` (the truth: power-diagram edges of cracked pairs),
+        ``interior_length`` (centre line of the same cracks), ``separating_length``
+        (centre line of the cracks between different clusters only),
+        ``crack_segments`` ((S, 2, 2) centre-line segments, before clipping),
+        ``crack_gaps`` and ``crack_gap_weights`` (surface gap under each centre-line
         segment and its clipped length, for width statistics).
     """
     centres = np.ascontiguousarray(centres, dtype=float)
@@ -379,14 +439,18 @@ def crack_geometry(centres, radii, labels, broken_pairs, *, bridge_gap):
     if simplices is None or not loops:
         return out
 
-    broken = np.sort(np.asarray(broken_pairs, dtype=np.int64).reshape(-1, 2), axis=1)
-    broken_keys = np.unique(broken[:, 0] * n + broken[:, 1])
+    reach = _within_hops(n, intact_pairs, crack_hops)
+    broken = np.asarray(broken_pairs, dtype=np.int64).reshape(-1, 2)
 
     def cracked(i, j, separating_only=False):
+        shape = i.shape
+        i, j = i.reshape(-1), j.reshape(-1)
         between = labels[i] != labels[j]
-        if separating_only:
-            return between
-        return between | np.isin(np.minimum(i, j) * n + np.maximum(i, j), broken_keys)
+        if not separating_only:
+            far = ~np.asarray(reach[i, j]).reshape(-1).astype(bool) & ~between
+            far[far] = _crosses_broken(centres, i[far], j[far], broken)
+            between |= far
+        return between.reshape(shape)
 
     centre_loops = [centres[loop] for loop in loops]
     edge_i, edge_j = simplices[:, [1, 2, 0]], simplices[:, [2, 0, 1]]

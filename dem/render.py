@@ -15,10 +15,22 @@ Truth lengths (see ``dem/_render_truth.py`` for the construction)
 - ``boundary_length_um``: length of the packing outline, the boundary of the region
   obtained by joining outer beads whose surface gap is below ``bridge_gap`` (default 2
   bead radii) and offsetting that polygon outward by the bead radii; holes are filled.
-- ``interior_crack_length_um``: length, inside that outline, of the line separating
-  different clusters (connected components of the intact bonds): through the middles
-  of the surface gaps of the triangulation edges whose two beads lie in different
-  clusters, joined triangle by triangle, with junctions at triangle centroids.
+- Cracked pairs: two neighbouring beads (an edge of the power-weighted Delaunay
+  triangulation) have a crack between them when they lie in different clusters, or
+  when they are more than ``crack_hops`` (default 3) intact bonds apart in the bond
+  network with a broken bond between them (the two faces of a dead-end crack); a lone
+  broken bond, a pore or a notch of the outline is no crack.
+- ``interior_crack_length_um``: length, inside the outline, of the power-diagram
+  (Voronoi, for equal beads) edges that separate cracked pairs. For equal beads this is
+  exactly the medial axis of the bead-free gap between the crack's two faces, i.e. what
+  thinning a binarised crack converges to; it zig-zags at the bead scale (a crack along
+  a lattice row is longer than its chord by ``sqrt(1 + (a/h)**2)``, ``a`` half the
+  centre spacing along the row, about ``R``, and ``h`` the distance between the two
+  rows' centre lines: 15% for a closed crack, 6% for a gap of one bead radius).
+- ``centre_line_crack_length_um`` (diagnostic): the same cracks' smooth centre line,
+  through the middles of the gaps of cracked edges, triangle by triangle; a straight
+  crack has its chord's length. ``separating_crack_length_um``: that centre line for
+  the cluster-separating cracks only.
 - ``crack_length_um`` = interior + boundary: the total length of the crack network
   including the packing outline, the paper's ``L_c`` (what crackvision estimates).
 """
@@ -153,7 +165,7 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
            margin: float = 0.06, photons: float = 2000.0, read_noise: float = 5.0,
            blur_px: float = 0.8, texture: float = 0.08, bead_contrast_spread: float = 0.04,
            gradient: float = 0.15, vignetting: float = 0.2, bridge_gap: float = 2.0,
-           labels: bool = False) -> Rendering:
+           crack_hops: int = 3, labels: bool = False) -> Rendering:
     """Draw a brightfield-like micrograph of a packing state and compute its truth.
 
     Parameters
@@ -193,6 +205,9 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
         fall-off at the corners.
     bridge_gap : float
         The outline spans surface gaps up to this many mean bead radii (crack mouths).
+    crack_hops : int
+        Neighbouring beads more than this many intact bonds apart have a crack between
+        them (see the module docstring).
     labels : bool
         Also return the label image of the true clusters.
 
@@ -281,13 +296,14 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
         lab = np.where(s <= 1.0, idx, -1)
         label_image = np.where(lab >= 0, st.labels[np.maximum(lab, 0)] + 1, 0).astype(np.int32)
 
-    geo = crack_geometry(st.positions, st.radii, st.labels, st.bonds[~st.intact],
-                         bridge_gap=bridge_gap * mean_r)
+    geo = crack_geometry(st.positions, st.radii, st.labels, st.bonds[st.intact],
+                         st.bonds[~st.intact], bridge_gap=bridge_gap * mean_r, crack_hops=crack_hops)
     truth = _truth(st, geo, unit_um=unit_um, pixel_um=pixel_um, mean_r=mean_r, shape=shape,
                    options=dict(px_per_radius=px_per_radius, seed=int(seed), photons=photons,
                                 read_noise=read_noise, blur_px=blur_px, texture=texture,
                                 bead_contrast_spread=bead_contrast_spread, gradient=gradient,
-                                vignetting=vignetting, bridge_gap=bridge_gap, margin=margin))
+                                vignetting=vignetting, bridge_gap=bridge_gap, margin=margin,
+                                crack_hops=int(crack_hops)))
     return Rendering(image=image, truth=truth, labels=label_image)
 
 
@@ -319,7 +335,7 @@ def _positive(name, value):
 
 def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options):
     """The truth dict: lengths in um and px, clusters, DEM counts, provenance."""
-    interior = geo["interior_length"] * unit_um
+    interior = geo["medial_interior_length"] * unit_um
     boundary = geo["boundary_length"] * unit_um
     area = geo["packing_area"] * unit_um ** 2
     sizes = np.bincount(st.labels)
@@ -332,7 +348,7 @@ def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options):
         "crack_length_um": interior + boundary,
         "interior_crack_length_um": interior,
         "boundary_length_um": boundary,
-        "medial_interior_crack_length_um": geo["medial_interior_length"] * unit_um,
+        "centre_line_crack_length_um": geo["interior_length"] * unit_um,
         "separating_crack_length_um": geo["separating_length"] * unit_um,
         "n_clusters": int(len(sizes)),
         "cluster_sizes": sorted(sizes.tolist(), reverse=True),

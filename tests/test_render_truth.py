@@ -78,20 +78,48 @@ def test_two_separated_beads_crack_is_the_bisector_inside_their_hull():
 
 
 def test_straight_crack_length_is_the_chord():
-    state, y_crack = split_disk()
+    state, y_crack = split_disk(gap=0.3)
     labels = _load_state(state).labels
     geo = crack_geometry(state["positions"], state["radii"], labels,
-                         state["bonds"][~state["intact"]], bridge_gap=1.2)
+                         state["bonds"][state["intact"]], state["bonds"][~state["intact"]],
+                         bridge_gap=1.2)
     assert len(geo["outlines"]) == 1
     expected = chord(geo["outlines"][0], y_crack)
+    # The smooth centre line is the chord.
     assert geo["interior_length"] == pytest.approx(expected, rel=0.01)
-    # The exact medial axis of the gap zig-zags at the bead scale: longer, never shorter.
-    assert geo["medial_interior_length"] > geo["interior_length"]
+    # The medial axis of the gap (the truth) zig-zags between the two rows of beads:
+    # segments of horizontal run a and rise a**2/h, a half the bead spacing along the
+    # row, h the distance between the two rows' centre lines.
+    a = 0.5 * (2 * 0.6 - 0.001)
+    h = (2 * 0.6 - 0.001) * math.sqrt(3) / 2 + 0.3
+    zigzag = math.sqrt(1 + (a / h) ** 2)
+    assert geo["medial_interior_length"] == pytest.approx(expected * zigzag, rel=0.015)
     t = render(state, px_per_radius=8, bead_radius_um=20).truth
     assert t["n_clusters"] == 2
-    assert t["interior_crack_length_um"] == pytest.approx(expected * 20 / 0.6, rel=0.01)
+    assert t["interior_crack_length_um"] == pytest.approx(geo["medial_interior_length"] * 20 / 0.6)
+    assert t["centre_line_crack_length_um"] == pytest.approx(expected * 20 / 0.6, rel=0.01)
     assert t["crack_length_um"] == pytest.approx(
         t["interior_crack_length_um"] + t["boundary_length_um"])
+
+
+def test_lone_broken_bond_is_no_crack_but_a_dead_end_crack_is():
+    p = dem.lattice_disk(8, delta_hat=0.05)
+    i, j = p.bonds.T
+    x, y = p.positions.T
+    lone = np.zeros(len(p.bonds), bool)
+    lone[0] = True
+    state = dict(positions=p.positions, radii=p.radii, bonds=p.bonds, intact=~lone)
+    t = render(state, px_per_radius=4, bead_radius_um=1.0).truth
+    assert t["interior_crack_length_um"] == 0 and t["n_clusters"] == 1
+    # A cut from the left edge to the centre along the row gap y = h/2: one cluster, but
+    # the crack's faces are far apart in the bond network, so it counts.
+    h = SPACING * math.sqrt(3) / 2
+    crossing = ((y[i] - h / 2) * (y[j] - h / 2) < 0) & (np.minimum(x[i], x[j]) < 0)
+    state = dict(positions=p.positions, radii=p.radii, bonds=p.bonds, intact=~crossing)
+    t = render(state, px_per_radius=4, bead_radius_um=1.0).truth
+    assert t["n_clusters"] == 1
+    r_out = t["packing_radius_um"]
+    assert 0.6 * r_out < t["interior_crack_length_um"] < 1.2 * r_out
 
 
 def test_lengths_scale_with_bead_radius_and_not_with_pixels():
@@ -142,4 +170,7 @@ def test_three_clusters_meet_at_a_junction():
                  intact=sector[i] == sector[j])
     t = render(state, px_per_radius=4, bead_radius_um=1.0).truth
     assert t["n_clusters"] == 3
-    assert t["interior_crack_length_um"] == pytest.approx(3 * t["packing_radius_um"], rel=0.05)
+    assert t["centre_line_crack_length_um"] == pytest.approx(3 * t["packing_radius_um"], rel=0.05)
+    # Closed cracks: the medial axis runs along hexagonal-cell edges, up to 2/sqrt(3) longer.
+    ratio = t["interior_crack_length_um"] / t["centre_line_crack_length_um"]
+    assert 1.0 < ratio < 2 / math.sqrt(3) + 0.01
