@@ -151,6 +151,7 @@ class Outcome:
     files: list = field(default_factory=list)
     fits: dict = field(default_factory=dict)
     wall_s: float = 0.0
+    failed: int = 0
 
     def summary_lines(self) -> list[str]:
         return [f"{s.name:<9} {s.wall_s:7.1f} s  {s.line}" for s in self.stages]
@@ -264,12 +265,17 @@ def _run(runs: list[dict], catalog: Path, *, workers, progress) -> tuple[pd.Data
 
     runs = [_params(r) for r in runs]
     summary = run_sweep(runs, catalog, workers=workers, progress=progress)
-    if not summary.ok:
-        first = next(iter(summary.failures.items()))
-        raise RuntimeError(f"{summary.failed} DEM run(s) failed, e.g. {first[0]}: {first[1]}")
-    table = read_table(catalog / "runs.csv").set_index("run", drop=False)
+    if not summary.ok:  # carry on without them; the report lists them
+        for key, msg in summary.failures.items():
+            print(f"warning: DEM run {key} failed: {msg} (see {catalog / key}/error.json)",
+                  file=sys.stderr)
     keys = [run_key(r) for r in runs]
-    return table.loc[keys], summary
+    path = catalog / "runs.csv"
+    if not path.is_file():
+        raise RuntimeError(f"every DEM run failed, e.g. {next(iter(summary.failures.values()))}")
+    table = read_table(path).set_index("run", drop=False)
+    # failed runs give all-NaN rows, in place, so positions still match ``runs``
+    return table.reindex(keys), summary
 
 
 def sweep_runs(plan: Plan) -> list[tuple[str, dict]]:
@@ -370,11 +376,13 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
             mruns.append({**d, "disk_radius": plan.matched_disk_radius})
             owner.append(i)
     mrows, msum = _run(mruns, catalog, workers=workers, progress=progress)
+    res.failed += msum.failed
     mrows = mrows.reset_index(drop=True)
     mrows["owner"] = owner
+    mrows = mrows[mrows["N"].notna()]
     matched = _matched_table(exp, mrows)
     res.files += write_tables(matched, out / "matched", schema=False)
-    ratio = np.exp(np.mean(np.log(matched["N_image"] / matched["N_dem"])))
+    ratio = np.exp(np.nanmean(np.log(matched["N_image"] / matched["N_dem"])))
     done(st, f"{len(mruns)} matched DEM runs; N_image/N_dem geometric mean {ratio:.3g}")
 
     # 3. sweeps + finite size
@@ -383,11 +391,14 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     fs = finite_size_runs(plan)
     rows, ssum = _run([p for _, p in tagged] + fs, catalog, workers=workers,
                       progress=progress)
-    srows = _merge_sweep_tags(rows.iloc[:len(tagged)].reset_index(drop=True),
-                              [t for t, _ in tagged])
+    res.failed += ssum.failed
+    head = rows.iloc[:len(tagged)].reset_index(drop=True)
+    ok = head["N"].notna().to_numpy()
+    srows = _merge_sweep_tags(head[ok], [t for (t, _), k in zip(tagged, ok) if k])
     srows["fitted"] = fit_mask(srows)
     res.files += write_tables(srows, out / "simulations")
-    fsize = _finite_size_table(rows.iloc[len(tagged):].reset_index(drop=True))
+    tail = rows.iloc[len(tagged):].reset_index(drop=True)
+    fsize = _finite_size_table(tail[tail["N"].notna()])
     res.files += write_tables(fsize, out / "finite_size", schema=False)
     n_sim = ssum.total
     done(st, f"{n_sim} DEM runs ({ssum.done} new, {ssum.skipped} reused), M = "
@@ -493,7 +504,7 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
     for i, e in exp.iterrows():
         g = mrows[mrows["owner"] == i]
         n = len(g)
-        n_dem = float(g["N"].mean())
+        n_dem = float(g["N"].mean()) if n else math.nan
         n_dem_err = float(g["N"].std(ddof=1)) if n > 1 else math.nan
         ni, ne = float(e["N"]), float(e["N_err"])
         comb = math.hypot(ne if math.isfinite(ne) else 0.0,
@@ -502,7 +513,7 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
             "image": e["image"], "bead_class": e.get("bead_class", ""), "Phi": e["Phi"],
             "delta_hat": e["delta_hat"], "H_eff": e["H_eff"], "N_image": ni,
             "N_image_err": ne, "N_dem": n_dem, "N_dem_err": n_dem_err, "n_runs": n,
-            "M_dem": int(g["M"].iloc[0]), "ratio": ni / n_dem,
+            "M_dem": int(g["M"].iloc[0]) if n else 0, "ratio": ni / n_dem,
             "within_error": bool(comb > 0 and abs(ni - n_dem) <= comb),
             "truth_N_u": float(e.get("truth_N_u", math.nan)),
         })
@@ -534,7 +545,8 @@ def _gallery(plan: Plan, catalog: Path, *, workers, progress):
              {**paper, "phi": 8.5, "delta_hat": 0.025}]
     runs = [{**c, "disk_radius": min(plan.disk_radius, GALLERY_DISK_RADIUS)} for c in cases]
     _run(runs, catalog, workers=workers, progress=progress)
-    results = [dem.load_result(catalog / run_key(_params(r)) / "state.npz") for r in runs]
+    states = [catalog / run_key(_params(r)) / "state.npz" for r in runs]
+    results = [dem.load_result(p) for p in states if p.is_file()]
     return plot_gallery(results, titles=[
         f"({'abc'[k]}) $\\Phi$={r.params.phi:g}, $\\hat\\delta$={r.params.delta_hat:g}\n"
         f"$N_u$={r.N_u:.1f}, M={r.M}" for k, r in enumerate(results)])
@@ -612,10 +624,16 @@ def render_report(out: Path, res: Outcome) -> str:
           "| image | class | H_eff | N image | ± | N DEM | ± | ratio | renderer N_u |",
           "|---|---|---|---|---|---|---|---|---|"]
     for _, r in matched.iterrows():
+        if not math.isfinite(r["N_dem"]):
+            L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
+                     f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | n/a (run failed) | | | |")
+            continue
         L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
                  f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | {_f(r['N_dem'])} | "
                  f"{_f(r['N_dem_err'])} | {_f(r['ratio'])} | {_f(r['truth_N_u'])} |")
-    gm = float(np.exp(np.mean(np.log(matched["ratio"]))))
+    fin = matched["ratio"].to_numpy(float)
+    gm = float(np.exp(np.mean(np.log(fin[np.isfinite(fin)])))) if np.isfinite(fin).any() \
+        else math.nan
     L += ["", f"Geometric-mean ratio N_image/N_DEM = {_f(gm)}; "
           f"{int(matched['within_error'].sum())} of {len(matched)} agree within the "
           "combined error bar.", "",
@@ -625,6 +643,9 @@ def render_report(out: Path, res: Outcome) -> str:
     for _, r in fsize.iterrows():
         L.append(f"| {int(r['M'])} | {bool(r['disordered'])} | {int(r['n_runs'])} | "
                  f"{_f(r['N'])} | {_f(r['N_err'])} | {_f(r['N_over_M'])} |")
+    if res.failed:
+        L += ["", f"**{res.failed} DEM run(s) failed** and are left out; their errors are "
+              "in `runs/<key>/error.json`."]
     L += ["", "## Wall times", "", "| stage | s | summary |", "|---|---|---|"]
     for s in res.stages:
         L.append(f"| {s.name} | {s.wall_s:.1f} | {s.line} |")
