@@ -471,6 +471,8 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     done(st, f"{sum(1 for f in res.files if f.suffix in ('.png', '.pdf'))} figure files")
 
     res.wall_s = time.perf_counter() - t_all
+    from compare._report import render_report
+
     report = render_report(out, res)
     write_text_atomic(out / "report.md", report)
     res.files.append(out / "report.md")
@@ -550,120 +552,3 @@ def _gallery(plan: Plan, catalog: Path, *, workers, progress):
     return plot_gallery(results, titles=[
         f"({'abc'[k]}) $\\Phi$={r.params.phi:g}, $\\hat\\delta$={r.params.delta_hat:g}\n"
         f"$N_u$={r.N_u:.1f}, M={r.M}" for k, r in enumerate(results)])
-
-
-# ----------------------------------------------------------------------------- report
-
-def _f(x, digits=4) -> str:
-    """Format a number as everywhere in the report (the tests parse with the same rule)."""
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "n/a"
-    return f"{x:.{digits}g}"
-
-
-def _ci(ci) -> str:
-    return f"[{_f(ci[0])}, {_f(ci[1])}]"
-
-
-def render_report(out: Path, res: Outcome) -> str:
-    """``report.md`` from the fits and the tables written in ``out``."""
-    from compare.fit import C_DEFINITION, PAPER_C, PAPER_R2
-
-    fits = res.fits
-    fs = fits["simulations"]
-    matched = read_table_plain(out / "matched.csv")
-    fsize = read_table_plain(out / "finite_size.csv")
-    sims = read_table(out / "simulations.csv")
-    L = [f"# crackscale reproduce — {res.plan.name} mode", "",
-         f"Written by {sims['version'].iloc[0]} on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
-         f"{len(sims)} sweep runs, disk radius {res.plan.disk_radius} "
-         f"(M = {int(sims['M'].max())} ordered), {os.cpu_count()} cores. "
-         "The micrographs in `sample_data/` are synthetic (rendered DEM states), not the "
-         "paper's photographs.", "",
-         "## Scaling law, fitted to the simulations", "",
-         f"`{C_DEFINITION}`.", "",
-         f"- C = **{_f(fs['C'])}**, {int(fs['level'] * 100)}% CI {_ci(fs['C_ci'])} "
-         f"(paper: {PAPER_C}, with its own, unpublished definition of N — not comparable "
-         "in value).",
-         f"- Collapse quality r2 = **{_f(fs['r2'])}** over {fs['n_points']} points "
-         f"(R² of ln N about the collapse line, theory exponents; paper: {PAPER_R2}, own "
-         "definition). Common log-scatter tau = " + _f(fs["tau"]) + ".",
-         f"- Not fitted: {int((~sims_mean_fitted(out)).sum())} simulation point(s) with "
-         f"every bond broken (N_u = 4/3 whatever the parameters) or N_u > "
-         f"{MAX_N_FRACTION:g} M (finite-size dominated); drawn as grey crosses.", "",
-         "| exponent | free fit | CI (bootstrap) | theory |", "|---|---|---|---|"]
-    for name, e in fs["exponents"].items():
-        ci = _ci(e["ci"]) if e["free"] else "held at theory"
-        L.append(f"| {name} | {_f(e['value'])} | {ci} | {_f(e['theory'])} |")
-    mf = fs["m_free"]
-    L.append(f"| m (from the Phi exponent) | {_f(mf['value'])} | {_ci(mf['ci'])} | "
-             f"{_f(fs['m'])} |")
-    L += ["", "One-at-a-time sweeps (paper Fig. 2d–f; common slope, one intercept per "
-          "series, analytic CI):", "", "| sweep | slope | CI | theory |", "|---|---|---|---|"]
-    for var, s in fits["sweeps"].items():
-        th = fs["theory"][var]
-        if s is None:
-            L.append(f"| {var} | n/a | n/a | {_f(th)} |")
-        else:
-            L.append(f"| {var} | {_f(s['value'])} | {_ci(s['ci'])} | {_f(th)} |")
-    for name, title in (("all", "Simulations and images together"), ("images", "Images alone")):
-        f = fits.get(name)
-        L += ["", f"## {title}", ""]
-        if f is None:
-            L.append("Not fitted (too few rows or nothing varies).")
-            continue
-        L.append(f"C = {_f(f['C'])} {_ci(f['C_ci'])}, r2 = {_f(f['r2'])}, "
-                 f"n = {f['n_points']}. Free exponents: " + ", ".join(
-                     f"{k} {_f(e['value'])} {_ci(e['ci'])}" if e["free"] else
-                     f"{k} held" for k, e in f["exponents"].items()) + ".")
-    L += ["", "## Images against matched DEM runs", "",
-          "Each image's (Phi, delta_hat = delta_wet/R_wet, H_eff = H/F_fr) simulated at "
-          f"disk radius {res.plan.matched_disk_radius}"
-          + (f" over {res.plan.matched_draws} draws of the uncertain inputs"
-             if res.plan.matched_draws else " at the nominal values") + ".", "",
-          "| image | class | H_eff | N image | ± | N DEM | ± | ratio | renderer N_u |",
-          "|---|---|---|---|---|---|---|---|---|"]
-    for _, r in matched.iterrows():
-        if not math.isfinite(r["N_dem"]):
-            L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
-                     f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | n/a (run failed) | | | |")
-            continue
-        L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
-                 f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | {_f(r['N_dem'])} | "
-                 f"{_f(r['N_dem_err'])} | {_f(r['ratio'])} | {_f(r['truth_N_u'])} |")
-    fin = matched["ratio"].to_numpy(float)
-    gm = float(np.exp(np.mean(np.log(fin[np.isfinite(fin)])))) if np.isfinite(fin).any() \
-        else math.nan
-    L += ["", f"Geometric-mean ratio N_image/N_DEM = {_f(gm)}; "
-          f"{int(matched['within_error'].sum())} of {len(matched)} agree within the "
-          "combined error bar.", "",
-          f"## Finite-size check (base point Phi = {BASE['phi']:g}, delta_hat = "
-          f"{BASE['delta_hat']:g}, f_fr = {BASE['friction']:g})", "",
-          "| M | disordered | runs | N_u | ± | N_u/M |", "|---|---|---|---|---|---|"]
-    for _, r in fsize.iterrows():
-        L.append(f"| {int(r['M'])} | {bool(r['disordered'])} | {int(r['n_runs'])} | "
-                 f"{_f(r['N'])} | {_f(r['N_err'])} | {_f(r['N_over_M'])} |")
-    if res.failed:
-        L += ["", f"**{res.failed} DEM run(s) failed** and are left out; their errors are "
-              "in `runs/<key>/error.json`."]
-    L += ["", "## Wall times", "", "| stage | s | summary |", "|---|---|---|"]
-    for s in res.stages:
-        L.append(f"| {s.name} | {s.wall_s:.1f} | {s.line} |")
-    L.append(f"| total | {res.wall_s:.1f} | |")
-    L += ["", "## Files", "",
-          "`experiments.csv`, `matched.csv`, `simulations.csv`, `finite_size.csv`, "
-          "`collapse_table.csv` (each also `.parquet`), `collapse.json`, "
-          "`figures/{collapse,sweeps,gallery}.{png,pdf}`, `runs/` (the DEM run catalog).",
-          ""]
-    return "\n".join(L)
-
-
-def sims_mean_fitted(out: Path) -> pd.Series:
-    """``fitted`` flags of the simulation points of the collapse table."""
-    ct = read_table(Path(out) / "collapse_table.csv")
-    return ct.loc[ct["source"] == "simulation", "fit"] == "simulations"
-
-
-def read_table_plain(path) -> pd.DataFrame:
-    """Read a CSV that is not a run table (matched, finite-size)."""
-    return pd.read_csv(path)

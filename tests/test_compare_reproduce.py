@@ -17,7 +17,8 @@ import pandas as pd
 import pytest
 
 import compare
-from compare.reproduce import PLANS, _f, aggregate_seeds, default_data_dir, find_metadata
+from compare._report import _f
+from compare.reproduce import PLANS, aggregate_seeds, default_data_dir, find_metadata
 from compare.tables import read_table
 
 DATA = Path(os.environ.get("CRACKSCALE_SAMPLE_DATA", default_data_dir()))
