@@ -11,6 +11,7 @@ collapse line), and a free fit of the three exponents with bootstrap intervals.
 
 With --json, one JSON object on stdout (keys C, r2, n_points, exponents, theory, ...);
 otherwise a short text summary. -o FIGURE writes the collapse plot (PNG and PDF).
+Rows with a false 'fitted' column are drawn but not fitted unless --all-rows.
 """
 
 
@@ -22,6 +23,9 @@ def add_arguments(p) -> None:
     p.add_argument("--m", type=float, default=9 / 4, help="stiffening exponent (default 9/4)")
     p.add_argument("--source", choices=("all", "simulation", "experiment"), default="all",
                    help="fit only these rows (all rows are drawn; default all)")
+    p.add_argument("--all-rows", action="store_true",
+                   help="also fit rows whose 'fitted' column is false (reproduce marks "
+                        "fully cracked and finite-size dominated runs so)")
     p.add_argument("--bootstrap", type=int, default=2000, metavar="N",
                    help="bootstrap resamples for the free-fit intervals (default 2000)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
@@ -50,6 +54,8 @@ def run(args) -> int:
 
     table = read_tables(args.tables)
     rows = table if args.source == "all" else table[table["source"] == args.source]
+    if "fitted" in rows and not args.all_rows:
+        rows = rows[rows["fitted"].fillna(True).astype(bool).to_numpy()]
     if len(rows) == 0:
         raise ValueError(f"the tables have no {args.source} rows")
     fit = collapse(rows, m=args.m, n_boot=args.bootstrap, seed=args.seed)
