@@ -197,18 +197,20 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
                         contrast=contrast, background_contrast=float(d_bg), scale_px=s)
 
 
-def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float = 1.25):
+def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float = 0.6,
+                 min_step: float = 0.15):
     """Packing mask and whether it fills the frame (see the module docstring).
 
     Two candidates are tried in turn: the textured region (local deviation split by
     Otsu), then, for images where beads are too small to show texture, the region
     of the other gray level (smoothed intensity split by Otsu). A candidate is
     accepted only if the region outside it is a sizeable part of the frame that
-    touches the frame edge and whose median gray level differs from the packing's
-    by more than ``level_ratio`` (texture candidate) or ``2 * level_ratio``
-    (intensity candidate) robust deviations of the packing's levels. Uneven texture
-    or lighting inside a frame-filling sample fails this test: its "outside" is more
-    of the same material.
+    touches the frame edge, and whose median gray level is that of bead-free
+    background: it lies at the far end of the packing's own gray levels (at least
+    ``level_ratio`` of the way from the packing's median to its 2nd or 98th
+    percentile, where its pores and cracks are) and differs from the packing's median
+    by at least ``min_step`` of full scale. Uneven texture or lighting inside a
+    frame-filling sample fails this test: its "outside" is more of the same material.
 
     Parameters
     ----------
@@ -219,7 +221,9 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
     texture_ratio : float
         Minimum ratio of typical local deviations, packing over background.
     level_ratio : float
-        Minimum level separation, in robust deviations of the packing's gray levels.
+        How far towards the packing's extreme gray levels the outside must lie.
+    min_step : float
+        Least gray-level difference between outside and packing (full scale 1).
 
     Returns
     -------
@@ -239,7 +243,7 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
         hi_cls, lo_cls = sub[sub > t], sub[sub <= t]
         if (lo_cls.size >= 0.02 * sub.size and hi_cls.size
                 and np.median(hi_cls) - np.median(lo_cls) >= np.log(texture_ratio)):
-            candidates.append((lsd > t, level_ratio))
+            candidates.append(lsd > t)
     except ValueError:
         pass
     sm = cv2.GaussianBlur(g, (0, 0), max(2 * s, 2.0))
@@ -247,19 +251,24 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
         t = filters.threshold_otsu(sm[::step, ::step])
         hi = sm > t
         edge_hi = np.concatenate([hi[0], hi[-1], hi[:, 0], hi[:, -1]]).mean()
-        candidates.append((~hi if edge_hi >= 0.5 else hi, 2 * level_ratio))
+        candidates.append(~hi if edge_hi >= 0.5 else hi)
     except ValueError:
         pass
-    for cand, need in candidates:
+    gs = g[::step, ::step]
+    for cand in candidates:
         mask = _clean_region(cand, s)
         if mask is None:
             continue
-        inside, outside = g[::step, ::step][mask[::step, ::step]], g[::step, ::step][~mask[::step, ::step]]
+        ms = mask[::step, ::step]
+        inside, outside = gs[ms], gs[~ms]
         if inside.size < 16 or outside.size < 16:
             continue
-        med = float(np.median(inside))
-        mad = 1.4826 * float(np.median(np.abs(inside - med))) + 1e-6
-        if abs(float(np.median(outside)) - med) >= need * mad:
+        med, out = float(np.median(inside)), float(np.median(outside))
+        # The bead-free outside shows the level of the pores and cracks inside, at
+        # the far end of the packing's gray levels: compare with the 2nd percentile
+        # on that side.
+        q = float(np.percentile(inside, 98 if out > med else 2))
+        if abs(out - med) >= min_step and abs(out - med) >= level_ratio * abs(q - med):
             return mask, False
     return np.ones(g.shape, bool), True
 
