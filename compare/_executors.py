@@ -66,7 +66,25 @@ class LocalPool:
         return isinstance(exc, cf.process.BrokenProcessPool)
 
     def close(self, *, cancel: bool = False):
-        self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
+        """Shut the pool down; ``cancel=True`` also stops the runs in progress at once.
+
+        Their temporary directories stay behind and are removed by the next sweep.
+        """
+        if not cancel:
+            self._pool.shutdown(wait=True)
+            return
+        if hasattr(self._pool, "terminate_workers"):  # Python >= 3.14
+            self._pool.terminate_workers()
+            return
+        # No public way to stop running workers before 3.14; shutdown() alone would wait
+        # for the runs already handed to them (minutes, for large packings).
+        procs = list((getattr(self._pool, "_processes", None) or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+        for proc in procs:
+            proc.join(timeout=10)
 
 
 class DaskCluster:

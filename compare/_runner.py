@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import sys
 import threading
 import time
@@ -37,6 +38,9 @@ def init_worker(threads: int, watch_pid: int) -> None:
     """
     global _WATCH_PID
     _WATCH_PID = watch_pid
+    # Ctrl-C reaches the whole process group: let the sweep alone handle it (it stops
+    # the workers), rather than each worker turning it into a failed run.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     for var in _THREAD_VARS:
         os.environ.setdefault(var, str(threads))
     _die_with_parent()
@@ -56,7 +60,6 @@ def _die_with_parent() -> None:
         return
     try:
         import ctypes
-        import signal
 
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG

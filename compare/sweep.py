@@ -242,6 +242,10 @@ def run_sweep(runs_or_config, out, *, workers=None, scheduler=None, progress=Non
             tally.bar = _progress_bar(len(tasks), tally.skipped, progress)
             try:
                 _drive(backend, todo, tasks, out, run_fn, trajectory_every, tally)
+            except KeyboardInterrupt:
+                tally.bar.close()
+                rebuild_table(out)  # an interrupted sweep still leaves a current table
+                raise
             finally:
                 tally.bar.close()
         tables = rebuild_table(out)

@@ -124,3 +124,46 @@ def test_killed_cli_sweep_of_real_dem_runs_resumes(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert f"{total - len(done)} done, {len(done)} skipped, 0 failed" in proc.stdout
     _check_catalog(out, total)
+
+
+def test_ctrl_c_stops_the_workers_at_once_and_the_sweep_resumes(tmp_path):
+    out, pids = tmp_path / "out", tmp_path / "pids"
+    pids.mkdir()
+    total = 12
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(TESTS)!r})
+        from _sweep_helpers import slow_fake_run
+        from compare.sweep import run_sweep
+        config = {{"sweep": {{"seed": list(range({total}))}},
+                  "fixed": {{**{FIXED!r}, "friction": 0.05}}}}
+        try:
+            run_sweep(config, {str(out)!r}, workers=2, run_fn=slow_fake_run, progress=False)
+        except KeyboardInterrupt:
+            sys.exit(130)
+    """)
+    env = {**os.environ, "SWEEP_TEST_PIDS": str(pids)}
+    # A shell may start us with SIGINT ignored; the sweep must see it as a user would.
+    proc = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, env=env,
+                            start_new_session=True, stderr=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        assert _wait_for(lambda: out.is_dir() and len(_finished(out)) >= 2, 60)
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole process group
+        t0 = time.monotonic()
+        proc.wait(timeout=30)
+        assert time.monotonic() - t0 < 5, "the sweep waited for queued runs"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stderr.close()
+    assert proc.returncode == 130
+    assert all(_dead(int(p.name)) for p in pids.iterdir())
+    done = _finished(out)
+    assert len(done) < total and (out / "runs.csv").is_file()
+    assert len(read_table(out / "runs.csv")) == len(done)
+    s = run_sweep({"sweep": {"seed": list(range(total))}, "fixed": {**FIXED, "friction": 0.05}},
+                  out, workers=2, run_fn=fake_run, progress=False)
+    assert (s.done, s.skipped) == (total - len(done), len(done))
+    _check_catalog(out, total)
