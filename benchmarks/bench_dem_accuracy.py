@@ -48,12 +48,12 @@ def _params(base, res=1, **kw):
 
 
 def _runs(packings, base, **kw):
-    us, t0 = [], time.perf_counter()
+    us, t0 = [], time.process_time()
     for extra in packings:
         r = dem.simulate(_params({**base, **extra}, **kw))
         us.append(r.u)
         m = r.M
-    return np.array(us, float), (time.perf_counter() - t0) / len(packings), m
+    return np.array(us, float), (time.process_time() - t0) / len(packings), m
 
 
 def case(label, base, packings):
@@ -67,7 +67,7 @@ def case(label, base, packings):
                      100 * (nu(u.mean()) / nu(ref_u.mean()) - 1),
                      100 * np.mean(np.abs(u / ref_u - 1))))
         print(label, rows[-1], flush=True)
-    return (f"## {label}\n\n" + table(("variant", "wall [s/run]", "mean u", "err mean u [%]",
+    return (f"## {label}\n\n" + table(("variant", "CPU [s/run]", "mean u", "err mean u [%]",
                                        "err N_u [%]", "mean per-run |du|/u [%]"), rows))
 
 

@@ -26,22 +26,25 @@ def main(repeats=5):
         t0 = time.perf_counter()
         dem.simulate(p)  # JIT warm-up (numba cache) and, for disordered, packing warm-up
         first = time.perf_counter() - t0
-        times, r = [], None
+        times, cpu, r = [], [], None
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             r = dem.simulate(p)
             times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
         s = r.summary()
         rows.append((label, s["M"], s["bonds_initial"], s["bonds_intact"], s["u"], s["N_u"],
                      s["events"], s["increments"], s["relaxations"], s["iterations"],
-                     first, min(times), statistics.median(times)))
+                     first, min(times), statistics.median(times), min(cpu)))
     body = table(("case", "M", "B0", "B", "u", "N_u=12M²/u²", "events", "increments",
-                  "relaxations", "iterations", "first run [s]", "best [s]", "median [s]"),
+                  "relaxations", "iterations", "first run [s]", "best wall [s]", "median wall [s]",
+                  "best CPU [s]"),
                  rows)
     body += ("\n\nDefaults: volume-linear schedule, n_steps=100, max_overlap_step=0.1, "
              "events='one', criterion='contact_loss', FISTA with restart, tol=1e-8. "
              "'first run' includes numba cache loading (and, for the disordered case, "
-             "building the packing, which the later runs also do).")
+             "building the packing, which the later runs also do). The machine is shared "
+             "(2 cores, other jobs running), so CPU time is the fairer figure.")
     write("dem_paper", "DEM benchmark 1: the paper's case", body)
 
 

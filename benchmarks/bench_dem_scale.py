@@ -37,13 +37,14 @@ def kernel_costs(disk_radius=180):
     rows = []
 
     def timeit(fn, n=30):
+        # Best of 5 CPU-time repeats: the machine is shared, CPU time is the fair figure.
         fn()
         best = np.inf
-        for _ in range(3):
-            t0 = time.perf_counter()
+        for _ in range(5):
+            t0 = time.process_time()
             for _ in range(n):
                 fn()
-            best = min(best, (time.perf_counter() - t0) / n)
+            best = min(best, (time.process_time() - t0) / n)
         return best
 
     t = timeit(lambda: K.net_forces(x, radii, pk.bonds, bonded, deq, out))
@@ -70,16 +71,18 @@ def big_run():
     for kw in [dict(beads=10_000)]:
         p = dem.Params(phi=2.0, delta_hat=0.1, friction=0.01, **kw)
         dem.simulate(dem.Params(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=2))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = dem.simulate(p)
         wall = time.perf_counter() - t0
+        cpu = time.process_time() - c0
         s = r.summary()
         rows.append((s["M"], s["bonds_initial"], s["u"], s["N_u"], s["n_clusters"],
                      s["events"], s["relaxations"], s["iterations"],
-                     r.stats["bead_updates"] / max(s["iterations"], 1), wall,
-                     wall / max(r.stats["bead_updates"], 1) * 1e9))
+                     r.stats["bead_updates"] / max(s["iterations"], 1), wall, cpu,
+                     cpu / max(r.stats["bead_updates"], 1) * 1e9))
     return table(("M", "B0", "u", "N_u", "clusters", "events", "relaxations", "iterations",
-                  "mean active beads / iteration", "wall [s]", "ns / bead update"), rows)
+                  "mean active beads / iteration", "wall [s]", "CPU [s]",
+                  "CPU ns / bead update"), rows)
 
 
 def main():

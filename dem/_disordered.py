@@ -29,30 +29,40 @@ from dem.packing import Packing
 __all__ = ["disordered_disk"]
 
 _PHI_GEN = 0.87       # generation area fraction (random polydisperse jamming ~0.84)
-_SOFT_ITERS = 600     # gradient-descent iterations of the soft-disk relaxation
+_SOFT_ITERS = 400     # gradient-descent iterations of the soft-disk relaxation
 _SOFT_STEP = 0.1      # their step (harmonic stiffness 1)
+_MAX_MOVE = 0.05      # largest move of one bead in one iteration [R_wet]
+_LIST_EVERY = 5       # pair-list rebuild interval [iterations]
 
 
 def _soft_relax(pos, radii, box):
-    """Gradient descent on ``sum (r_i + r_j - d)**2 / 2`` in a periodic box."""
-    cutoff = 2.0 * radii.max()
-    for _ in range(_SOFT_ITERS):
-        pairs = cKDTree(pos, boxsize=box).query_pairs(cutoff, output_type="ndarray")
-        if len(pairs) == 0:
-            break
-        i, j = pairs[:, 0], pairs[:, 1]
+    """Gradient descent on ``sum (r_i + r_j - d)**2 / 2`` in a periodic box.
+
+    The pair list is rebuilt every ``_LIST_EVERY`` iterations with a margin larger than
+    the distance any bead can move meanwhile (steps are capped at ``_MAX_MOVE``).
+    """
+    n = len(pos)
+    cutoff = 2.0 * radii.max() + 2.0 * _LIST_EVERY * _MAX_MOVE
+    for it in range(_SOFT_ITERS):
+        if it % _LIST_EVERY == 0:
+            pairs = cKDTree(pos, boxsize=box).query_pairs(cutoff, output_type="ndarray")
+            i, j = pairs[:, 0], pairs[:, 1]
+            rsum = radii[i] + radii[j]
         dvec = pos[i] - pos[j]
         dvec -= box * np.round(dvec / box)
         d = np.sqrt((dvec ** 2).sum(1))
-        ov = radii[i] + radii[j] - d
-        keep = ov > 0
-        if not keep.any():
+        ov = np.clip(rsum - d, 0.0, None)
+        if not ov.any():
             break
-        f = (ov[keep] / np.maximum(d[keep], 1e-12))[:, None] * dvec[keep]
-        force = np.zeros_like(pos)
-        np.add.at(force, i[keep], f)
-        np.add.at(force, j[keep], -f)
-        pos = np.mod(pos + _SOFT_STEP * force, box)
+        f = (ov / np.maximum(d, 1e-12))[:, None] * dvec
+        force = np.empty_like(pos)
+        for c in range(2):
+            force[:, c] = (np.bincount(i, f[:, c], minlength=n)
+                           - np.bincount(j, f[:, c], minlength=n))
+        move = _SOFT_STEP * force
+        norm = np.sqrt((move ** 2).sum(1))
+        move *= np.minimum(1.0, _MAX_MOVE / np.maximum(norm, 1e-300))[:, None]
+        pos = np.mod(pos + move, box)
     return pos
 
 
@@ -144,8 +154,10 @@ def disordered_disk(params) -> Packing:
     x = np.ascontiguousarray(x - x.mean(axis=0))
     intact = np.ones(len(bonds), dtype=bool)
     if len(bonds):
-        contacts = Contacts(bonds, intact, x, r)
-        relax(x, x.copy(), r, contacts, params.delta_hat, 0.0, tol=1e-10, max_iter=500_000)
+        contacts = Contacts(bonds, intact, x, r, skin=1.5)  # the packing rescales: few rebuilds
+        # Loose tolerance: residual forces far below any friction threshold of interest; a
+        # frictionless run finishes the job in its own first relaxation.
+        relax(x, x.copy(), r, contacts, params.delta_hat, 0.0, tol=1e-6, max_iter=100_000)
         i, j = bonds[:, 0], bonds[:, 1]
         touching = r[i] + r[j] - np.hypot(*(x[i] - x[j]).T) > 0
         bonds = np.ascontiguousarray(bonds[touching])
