@@ -44,6 +44,7 @@ def test_sweep_writes_one_complete_directory_per_run_and_the_table(tmp_path):
     assert (out / "runs.parquet").is_file()
     assert len(read_table(out / "runs.parquet")) == 3
     assert "3 done, 0 skipped, 0 failed" in s.line()
+    assert sorted(s.table()["run"]) == sorted(s.keys)
 
 
 def test_rerun_skips_finished_runs_and_runs_only_new_ones(tmp_path):
