@@ -37,6 +37,12 @@ def _param_fields() -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(dem.Params))
 
 
+def _bool_fields() -> set[str]:
+    import dem
+
+    return {f.name for f in dataclasses.fields(dem.Params) if "bool" in str(f.type)}
+
+
 def read_config(path) -> dict:
     """Parse the TOML file ``path``.
 
@@ -105,6 +111,15 @@ def _check_tables(config: dict) -> tuple[dict, dict]:
             raise ValueError(f"[fixed] {key}: expected a single value, got a list "
                              f"(swept values go in [sweep])")
         _check_scalar("fixed", key, value)
+    # TOML true/false would pass as 1/0 for a numeric field: say so instead.
+    flags = _bool_fields()
+    for name, table in (("sweep", sweep), ("fixed", fixed)):
+        for key, value in table.items():
+            values = value if isinstance(value, list) else [value]
+            if key not in flags and any(isinstance(v, bool) for v in values):
+                raise ValueError(f"[{name}] {key}: expected a number or string, got a boolean")
+            if key in flags and not all(isinstance(v, bool) for v in values):
+                raise ValueError(f"[{name}] {key}: expected true or false, got {value!r}")
     both = sorted(set(sweep) & set(fixed))
     if both:
         raise ValueError(f"{both[0]} is in both [sweep] and [fixed]")

@@ -41,6 +41,8 @@ def test_example_config_is_valid():
     ({"sweep": {"phi": [[2.0]]}, "fixed": BASE}, ["[sweep] phi", "number"]),
     ({"sweep": {"phi": [2.0]}, "fixed": BASE, "runs": {}}, ["runs"]),
     ({"fixed": BASE}, ["[sweep]"]),
+    ({"sweep": {"phi": [True]}, "fixed": BASE}, ["[sweep] phi", "boolean"]),
+    ({"sweep": {"disordered": [0, 1]}, "fixed": {**BASE, "phi": 2}}, ["disordered", "true"]),
 ])
 def test_bad_config_is_rejected_naming_the_key(config, words):
     with pytest.raises(ValueError) as info:
