@@ -139,6 +139,10 @@ def _row(out: Path, key: str) -> dict:
 
     params, summary = _catalog.read_run(out, key)
     row = simulation_row(summary, params=params)
+    # Solver diagnostics, so that a table reader can filter runs the solver capped.
+    for name in ("converged", "events", "iterations"):
+        if name in summary:
+            row[name] = summary[name]
     row["run"] = key
     return row
 
