@@ -107,8 +107,9 @@ class Params:
     predictor : {"none", "secant"}
         Start of each drying increment's relaxation: the anchor itself (default), or
         the anchor plus the previous increment's displacement scaled to the new step
-        (only the start changes, not the problem; being non-convex, it may pick a
-        different local minimum, so events differ).
+        (only the start changes, not the problem; but the problem is non-convex and
+        the predictor may land in a minimum that descent from the anchor would not
+        reach, so events differ; the default is the physical path).
     max_iter : int
         Iteration cap per relaxation (default 200000); a capped relaxation is reported,
         never looped on.

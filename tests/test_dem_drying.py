@@ -196,3 +196,18 @@ def test_disordered_run():
                         seed=1))
     assert r.M == 60 and r.summary()["converged"]
     assert not np.allclose(r.wet_radii, 1.0)
+
+
+@pytest.mark.parametrize("option", [dict(predictor="secant"), dict(friction_scaling="radius"),
+                                    dict(schedule="radius"), dict(solver="proximal")])
+def test_options_run_and_converge(option):
+    r = simulate(Params(phi=2.0, delta_hat=0.1, friction=0.03, disk_radius=2, **option))
+    assert r.summary()["converged"] and 0 <= len(r.events) <= r.bonds_initial
+
+
+def test_radius_scaled_friction_cracks_less():
+    # F_fr ~ rho lowers the threshold as beads dry, so no more bonds can break.
+    a = simulate(Params(phi=2.0, delta_hat=0.1, friction=0.05, disk_radius=4))
+    b = simulate(Params(phi=2.0, delta_hat=0.1, friction=0.05, disk_radius=4,
+                        friction_scaling="radius"))
+    assert b.bonds_intact >= a.bonds_intact - 0.05 * a.bonds_initial

@@ -117,3 +117,26 @@ def test_relaxation_never_loops_forever_and_reports():
     rep = relax(x, x.copy(), radii, c, deq, 1e-4, tol=1e-14, max_iter=50)
     assert rep.iterations == 50 and not rep.converged
     assert np.all(np.isfinite(x))
+
+
+def test_stuck_beads_cost_nothing():
+    # 613-bead disk slightly shrunk (rho = 0.999): every bond pulls with
+    # |F| = sqrt(R_eff d)(1 - d/deq) ~ 3e-3, no bead has a net force near f_fr = 0.05.
+    # Nudging one interior bead by 1e-4 changes its bonds' forces by ~ k * 1e-4 ~ 2e-4
+    # (k = sqrt(R_eff/deq) ~ 2.2): everything stays stuck, and only the nudged bead and
+    # its six neighbours are ever looked at.
+    p = lattice_disk(13, delta_hat=0.1)
+    rho = 0.999
+    radii = p.radii * rho
+    deq = 0.1 * rho ** 6.75
+    x = p.positions.copy()
+    c = Contacts(p.bonds, np.ones(len(p.bonds), bool), x, radii)
+    relax(x, x.copy(), radii, c, deq, 0.05)
+    np.testing.assert_array_equal(x, p.positions)
+    centre = int(np.argmin(np.linalg.norm(x, axis=1)))
+    x[centre, 0] += 1e-4
+    start = x.copy()
+    rep = relax(x, x.copy(), radii, c, deq, 0.05, seeds=[centre])
+    assert rep.converged and rep.iterations == 1
+    assert rep.work == 7
+    np.testing.assert_array_equal(x, start)
