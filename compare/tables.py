@@ -289,6 +289,11 @@ def normalize_metadata(meta) -> pd.DataFrame:
             if name in meta.columns:
                 out[canon] = meta[name]
                 break
+    # keep the table's other columns (bead_radius_um, truth_*, ...) for callers
+    taken = {n for names in _META_ALIASES.values() for n in names}
+    for col in meta.columns:
+        if col not in taken and col not in out:
+            out[col] = meta[col]
     missing = [c for c in ("image", "Phi", "delta_wet_um", "R_wet_um", "H") if c not in out]
     if missing:
         raise ValueError(f"sample metadata table lacks column(s) {', '.join(missing)}")
