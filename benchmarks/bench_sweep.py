@@ -67,6 +67,9 @@ def _runs(n, offset=0):
 
 
 def _timed_sweep(runs, *, workers=None, scheduler=None, run_fn=None):
+    """Wall time of one sweep into a fresh catalog, and the mean in-run time [s]."""
+    import json
+
     from compare.sweep import run_sweep
 
     out = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
@@ -76,7 +79,8 @@ def _timed_sweep(runs, *, workers=None, scheduler=None, run_fn=None):
                       progress=False)
         wall = time.perf_counter() - t0
         assert s.ok and s.done == len(runs), s.line()
-        return wall
+        in_run = [json.loads((out / k / "summary.json").read_text())["wall_s"] for k in s.keys]
+        return wall, float(np.mean(in_run))
     finally:
         shutil.rmtree(out, ignore_errors=True)
 
@@ -124,13 +128,13 @@ def main(argv=None):
                ("Dask LocalCluster", 2): {"scheduler": clusters[2].scheduler_address}}
     # Round robin over the configurations, best of the rounds: load from other users of
     # the machine drifts, and this spreads it over all configurations alike.
-    best = {"serial": np.inf, **{c: np.inf for c in configs}}
-    best_inst = {c: np.inf for c in configs}
+    best = {"serial": np.inf, **{c: (np.inf, np.nan) for c in configs}}
+    best_inst = {c: (np.inf, np.nan) for c in configs}
     try:
         for _ in range(args.repeat):
             best["serial"] = min(best["serial"], serial())
             for c, kw in configs.items():
-                best[c] = min(best[c], _timed_sweep(_runs(n), **kw))
+                best[c] = min(best[c], _timed_sweep(_runs(n), **kw))  # by wall time
                 best_inst[c] = min(best_inst[c],
                                    _timed_sweep(_runs(ni), run_fn=instant_run, **kw))
     finally:
@@ -138,12 +142,12 @@ def main(argv=None):
             cluster.close()
     t_serial = best["serial"]
     per_run = t_serial / n
-    rows = [(name, w, best[(name, w)]) for name, w in configs]
-    overhead = [(name, w, best_inst[(name, w)]) for name, w in configs]
+    rows = [(name, w, *best[(name, w)]) for name, w in configs]
+    overhead = [(name, w, best_inst[(name, w)][0]) for name, w in configs]
     load1 = os.getloadavg()
 
     def speedup(kind):
-        return best[(kind, 1)] / best[(kind, 2)]
+        return best[(kind, 1)][0] / best[(kind, 2)][0]
 
     lines = [
         "# Sweep benchmark (`benchmarks/bench_sweep.py`)",
@@ -161,13 +165,14 @@ def main(argv=None):
         f"and warm kernels), Dask LocalCluster {t_cluster[1]:.1f} s / {t_cluster[2]:.1f} s "
         "(1 / 2 workers).",
         "",
-        "| back end | workers | wall [s] | runs/min | overhead per run [s] |",
-        "|---|---:|---:|---:|---:|",
+        "| back end | workers | wall [s] | runs/min | overhead per run [s] | time in one run [s] |",
+        "|---|---:|---:|---:|---:|---:|",
     ]
-    for name, workers, wall in rows:
+    for name, workers, wall, in_run in rows:
         # Overhead: wall time beyond the ideal share of the serial compute time.
         ovh = (wall - t_serial / workers) / n * workers
-        lines.append(f"| {name} | {workers} | {wall:.2f} | {60 * n / wall:.1f} | {ovh:+.3f} |")
+        lines.append(f"| {name} | {workers} | {wall:.2f} | {60 * n / wall:.1f} | {ovh:+.3f} "
+                     f"| {in_run:.2f} |")
     lines += [
         "",
         f"Speed-up from 1 to 2 workers: local pool {speedup('local pool'):.2f}x, "
@@ -187,7 +192,11 @@ def main(argv=None):
         "Overhead per run in the first table is `(wall - serial/workers) * workers / runs`: "
         "pool start, pickling, writing "
         "`params.json`, `state.npz`, `summary.json`, the rename, and the table rebuild, "
-        "spread over the runs; negative values are timing noise. Each local sweep starts "
+        "spread over the runs; negative values are timing noise. \"Time in one run\" is "
+        "the mean `wall_s` the runs report themselves: when it grows with the worker "
+        "count, the workers compete for cores (other load on the machine, or memory "
+        "bandwidth), which caps the speed-up whatever the sweep machinery does. Each local "
+        "sweep starts "
         "its own pool (workers forked from the warm fork server) inside its wall time; the "
         "Dask workers already run.",
     ]

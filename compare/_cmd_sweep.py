@@ -37,8 +37,9 @@ def add_arguments(p) -> None:
     p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
                    help="local worker processes (default: all available cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="Dask scheduler address (tcp://host:8786): run on that cluster; "
-                        "OUT must then be on a filesystem the workers share")
+                   help="Dask scheduler address (tcp://host:8786): run on that cluster "
+                        "(its workers need crackscale installed, and OUT must be on a "
+                        "filesystem they share)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="sweep directory (default: ./<config name>)")
     p.add_argument("--trajectory-every", type=_positive_int, default=None, metavar="K",
