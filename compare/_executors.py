@@ -137,8 +137,15 @@ def open_backend(workers=None, scheduler=None):
     """The back end for ``--workers``/``--scheduler``: Dask if a scheduler is named."""
     if scheduler is not None:
         return DaskCluster(scheduler)
-    if workers is None:
-        workers = available_cores()
-    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
+    return LocalPool(available_cores() if workers is None else check_workers(workers))
+
+
+def check_workers(workers) -> int:
+    """``workers`` as an int; ``ValueError`` unless it is a positive integer."""
+    try:
+        ok = not isinstance(workers, bool) and int(workers) == workers and workers >= 1
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
-    return LocalPool(int(workers))
+    return int(workers)

@@ -231,6 +231,12 @@ def run_sweep(runs_or_config, out, *, workers=None, scheduler=None, progress=Non
                                          or int(trajectory_every) != trajectory_every
                                          or trajectory_every < 1):
         raise ValueError(f"trajectory_every must be a positive integer, got {trajectory_every!r}")
+    if trajectory_every:
+        from dem.trajectory import _import_gsd_hoomd
+
+        _import_gsd_hoomd()  # a missing gsd stops the sweep here, not in every run
+    if scheduler is None and workers is not None:
+        _executors.check_workers(workers)
     out = Path(out).expanduser().resolve()
     out.mkdir(parents=True, exist_ok=True)
     with _catalog.sweep_lock(out):

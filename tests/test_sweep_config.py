@@ -89,3 +89,11 @@ def test_run_key_is_stable_and_spelling_independent():
     assert len(run_key(a)) == 12 and int(run_key(a), 16) >= 0
     assert run_key(a.replace(seed=1)) != run_key(a)
     assert run_key(a) == run_key(dict(reversed(list(a.to_dict().items()))))  # key order
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, "two", True])
+def test_bad_worker_count_is_rejected(tmp_path, workers):
+    from compare.sweep import run_sweep
+
+    with pytest.raises(ValueError, match="workers"):
+        run_sweep({"sweep": {"phi": [2.0]}, "fixed": BASE}, tmp_path / "o", workers=workers)
