@@ -194,6 +194,12 @@ def packing_outlines(centres, radii, simplices, *, bridge_gap):
         return [_disk_hull_outline(centres, radii)], []
     loops = [loop for loop in _boundary_loops(simplices, keep, len(centres))
              if len(loop) >= 3 and _signed_area(centres[loop]) > 0]  # outer (holes are CW)
+    # Holes are filled, so an island inside another loop's hole (a cluster cut off by a
+    # crack wider than bridge_gap) is interior, not a second outline.
+    paths = [_MplPath(centres[loop]) for loop in loops]
+    loops = [loop for k, loop in enumerate(loops)
+             if not any(paths[m].contains_point(centres[loop[0]]) for m in range(len(loops))
+                        if m != k)]
     return [_offset_loop(loop, centres, radii) for loop in loops], loops
 
 
@@ -376,7 +382,7 @@ def _crosses_broken(centres, i, j, broken):
 
 
 def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bridge_gap,
-                   crack_hops=3):
+                   crack_hops=3, min_gap=0.0):
     """Outline, crack network and lengths, in the units of ``centres``.
 
     Parameters
@@ -397,6 +403,9 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
         apart in the network because bonds broke. A lone broken bond, a pore, or the
         notch of a jagged outline is no crack; a dead-end crack counts up to about
         ``crack_hops / 2`` beads short of its tip.
+    min_gap : float
+        Only pairs whose surface gap exceeds this (same units) are cracked: a closed
+        crack shows no bead-free gap in an image.
 
     Returns
     -------
@@ -446,8 +455,12 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
         shape = i.shape
         i, j = i.reshape(-1), j.reshape(-1)
         between = labels[i] != labels[j]
+        if min_gap > 0:  # a closed crack is no crack in an image
+            between &= _gap(centres, radii, i, j) > min_gap
         if not separating_only:
-            far = ~np.asarray(reach[i, j]).reshape(-1).astype(bool) & ~between
+            far = ~np.asarray(reach[i, j]).reshape(-1).astype(bool) & (labels[i] == labels[j])
+            if min_gap > 0:
+                far &= _gap(centres, radii, i, j) > min_gap
             far[far] = _crosses_broken(centres, i[far], j[far], broken)
             between |= far
         return between.reshape(shape)

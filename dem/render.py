@@ -19,7 +19,9 @@ Truth lengths (see ``dem/_render_truth.py`` for the construction)
   triangulation) have a crack between them when they lie in different clusters, or
   when they are more than ``crack_hops`` (default 3) intact bonds apart in the bond
   network with a broken bond between them (the two faces of a dead-end crack); a lone
-  broken bond, a pore or a notch of the outline is no crack.
+  broken bond, a pore or a notch of the outline is no crack; nor is a pair whose surface
+  gap is below ``min_crack_gap`` (default 0.05) bead radii (a closed crack shows no
+  bead-free gap).
 - ``interior_crack_length_um``: length, inside the outline, of the power-diagram
   (Voronoi, for equal beads) edges that separate cracked pairs. For equal beads this is
   exactly the medial axis of the bead-free gap between the crack's two faces, i.e. what
@@ -165,7 +167,7 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
            margin: float = 0.06, photons: float = 2000.0, read_noise: float = 5.0,
            blur_px: float = 0.8, texture: float = 0.08, bead_contrast_spread: float = 0.04,
            gradient: float = 0.15, vignetting: float = 0.2, bridge_gap: float = 2.0,
-           crack_hops: int = 3, labels: bool = False) -> Rendering:
+           crack_hops: int = 3, min_crack_gap: float = 0.05, labels: bool = False) -> Rendering:
     """Draw a brightfield-like micrograph of a packing state and compute its truth.
 
     Parameters
@@ -208,6 +210,9 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
     crack_hops : int
         Neighbouring beads more than this many intact bonds apart have a crack between
         them (see the module docstring).
+    min_crack_gap : float
+        Pairs whose surface gap is below this many mean bead radii are not cracked:
+        closed cracks show no bead-free gap in an image.
     labels : bool
         Also return the label image of the true clusters.
 
@@ -297,13 +302,14 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
         label_image = np.where(lab >= 0, st.labels[np.maximum(lab, 0)] + 1, 0).astype(np.int32)
 
     geo = crack_geometry(st.positions, st.radii, st.labels, st.bonds[st.intact],
-                         st.bonds[~st.intact], bridge_gap=bridge_gap * mean_r, crack_hops=crack_hops)
+                         st.bonds[~st.intact], bridge_gap=bridge_gap * mean_r, crack_hops=crack_hops,
+                         min_gap=min_crack_gap * mean_r)
     truth = _truth(st, geo, unit_um=unit_um, pixel_um=pixel_um, mean_r=mean_r, shape=shape,
                    options=dict(px_per_radius=px_per_radius, seed=int(seed), photons=photons,
                                 read_noise=read_noise, blur_px=blur_px, texture=texture,
                                 bead_contrast_spread=bead_contrast_spread, gradient=gradient,
                                 vignetting=vignetting, bridge_gap=bridge_gap, margin=margin,
-                                crack_hops=int(crack_hops)))
+                                crack_hops=int(crack_hops), min_crack_gap=min_crack_gap))
     return Rendering(image=image, truth=truth, labels=label_image)
 
 

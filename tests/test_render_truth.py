@@ -116,10 +116,12 @@ def test_lone_broken_bond_is_no_crack_but_a_dead_end_crack_is():
     h = SPACING * math.sqrt(3) / 2
     crossing = ((y[i] - h / 2) * (y[j] - h / 2) < 0) & (np.minimum(x[i], x[j]) < 0)
     state = dict(positions=p.positions, radii=p.radii, bonds=p.bonds, intact=~crossing)
-    t = render(state, px_per_radius=4, bead_radius_um=1.0).truth
+    t = render(state, px_per_radius=4, bead_radius_um=1.0, min_crack_gap=0).truth
     assert t["n_clusters"] == 1
     r_out = t["packing_radius_um"]
     assert 0.6 * r_out < t["interior_crack_length_um"] < 1.2 * r_out
+    # Closed (zero gap), it shows nothing in an image: by default it is no crack.
+    assert render(state, px_per_radius=4, bead_radius_um=1.0).truth["interior_crack_length_um"] == 0
 
 
 def test_lengths_scale_with_bead_radius_and_not_with_pixels():
@@ -168,7 +170,7 @@ def test_three_clusters_meet_at_a_junction():
     i, j = p.bonds.T
     state = dict(positions=p.positions, radii=p.radii, bonds=p.bonds,
                  intact=sector[i] == sector[j])
-    t = render(state, px_per_radius=4, bead_radius_um=1.0).truth
+    t = render(state, px_per_radius=4, bead_radius_um=1.0, min_crack_gap=0).truth
     assert t["n_clusters"] == 3
     assert t["centre_line_crack_length_um"] == pytest.approx(3 * t["packing_radius_um"], rel=0.05)
     # Closed cracks: the medial axis runs along hexagonal-cell edges, up to 2/sqrt(3) longer.

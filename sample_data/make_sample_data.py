@@ -1,0 +1,112 @@
+"""Regenerate the embedded sample data: synthetic micrographs of simulated packings.
+
+    python sample_data/make_sample_data.py [--out sample_data] [--check]
+
+For each of the paper's three Fig. 1 bead classes and each height ``H`` below, this
+runs the DEM (``dem.simulate``) for a 2D cross-section with friction ``f_fr = 0.02/H``
+(``F_fr = 0.02`` in reduced units, paper Fig. 3, so ``H_eff = 50 H``), renders the dried
+state with ``dem.render`` at the class's ``R_wet`` in micrometres, and writes
+``<name>.tif`` (16-bit, pixel size in the metadata), ``<name>.truth.json`` and a row of
+``metadata.csv``. Everything is seeded, so the files come out the same bit for bit on
+the same software versions. ``--check`` regenerates into a temporary folder and
+compares byte for byte with the committed files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import filecmp
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+import dem  # noqa: E402
+
+# Paper, Fig. 1 caption (d-f): measured class properties with their uncertainties.
+CLASSES = [
+    # name, Phi, Phi_err, delta_wet_um, delta_wet_um_err, R_wet_um, R_wet_um_err
+    ("fig1d", 2.0, 0.1, 1.0, 1.0, 34.0, 9.0),
+    ("fig1e", 8.5, 1.1, 21.0, 6.0, 59.0, 14.0),
+    ("fig1f", 8.5, 1.1, 15.0, 8.0, 86.0, 18.0),
+]
+HEIGHTS = (2, 4, 8)          # packing height H [bead monolayers]
+F_FR = 0.02                  # reduced substrate friction of the experiments (paper)
+DISK_RADIUS = 16             # lattice disk radius [spacings]: M = 931 beads
+PX_PER_RADIUS = 6.0          # pixels per drawn (dry) bead radius
+DISORDERED = False           # ordered lattice disks (see README: why)
+
+COLUMNS = ["image", "bead_class", "Phi", "Phi_err", "delta_wet_um", "delta_wet_um_err",
+           "R_wet_um", "R_wet_um_err", "H", "H_err", "F_fr", "pixel_size_um",
+           "bead_radius_um", "packing_radius_um", "delta_hat", "dem_friction", "H_eff", "M",
+           "disordered", "seed", "truth_L_c_um", "truth_N_u", "truth_n_clusters"]
+
+
+def make(out: Path, *, verbose: bool = True) -> list[dict]:
+    """Simulate, render and write every sample into ``out``; returns the table rows."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for k, (name, phi, phi_err, d_wet, d_err, r_wet, r_err) in enumerate(CLASSES):
+        for h in HEIGHTS:
+            t0 = time.perf_counter()
+            params = dem.Params(phi=phi, delta_hat=d_wet / r_wet, friction=F_FR / h,
+                                disk_radius=DISK_RADIUS, disordered=DISORDERED, seed=0)
+            result = dem.simulate(params)
+            seed = 1000 * k + h
+            rendering = dem.render(result, px_per_radius=PX_PER_RADIUS, wet_radius_um=r_wet,
+                                   seed=seed)
+            image = f"{name}_H{h}.tif"
+            rendering.save(out / image)
+            t = rendering.truth
+            rows.append({
+                "image": image, "bead_class": name, "Phi": phi, "Phi_err": phi_err,
+                "delta_wet_um": d_wet, "delta_wet_um_err": d_err, "R_wet_um": r_wet,
+                "R_wet_um_err": r_err, "H": h, "H_err": "", "F_fr": F_FR,
+                "pixel_size_um": round(t["pixel_size_um"], 9),
+                "bead_radius_um": round(t["bead_radius_um"], 9),
+                "packing_radius_um": round(t["packing_radius_um"], 6),
+                "delta_hat": round(d_wet / r_wet, 9), "dem_friction": F_FR / h,
+                "H_eff": h / F_FR, "M": t["M"], "disordered": DISORDERED, "seed": seed,
+                "truth_L_c_um": round(t["crack_length_um"], 6),
+                "truth_N_u": "" if t["N_u"] is None else round(t["N_u"], 6),
+                "truth_n_clusters": t["n_clusters"],
+            })
+            if verbose:
+                print(f"{image}: {t['image_shape'][1]}x{t['image_shape'][0]} px, "
+                      f"{t['pixel_size_um']:.3f} um/px, u = {t['u']}, N_u = {t['N_u']:.1f}, "
+                      f"{t['n_clusters']} clusters ({time.perf_counter() - t0:.1f} s)",
+                      flush=True)
+    with open(out / "metadata.csv", "w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(HERE), help="output folder (default: this folder)")
+    ap.add_argument("--check", action="store_true",
+                    help="regenerate into a temporary folder and compare with --out")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    if not args.check:
+        make(Path(args.out))
+        print(f"done in {time.perf_counter() - t0:.0f} s")
+        return 0
+    with tempfile.TemporaryDirectory() as tmp:
+        make(Path(tmp), verbose=False)
+        names = sorted(p.name for p in Path(tmp).iterdir())
+        match, mismatch, errors = filecmp.cmpfiles(tmp, args.out, names, shallow=False)
+    for name in mismatch + errors:
+        print(f"differs or missing: {name}")
+    print(f"{len(match)} of {len(names)} files identical ({time.perf_counter() - t0:.0f} s)")
+    return 0 if not (mismatch or errors) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
