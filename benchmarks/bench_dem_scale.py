@@ -51,7 +51,9 @@ def kernel_costs(disk_radius=180):
     rows.append(("bond loop, scatter (net_forces)", m, b, t * 1e3, t / b * 1e9))
     t = timeit(lambda: K.csr_forces(x, radii, c.indptr, c.nbr, c.kind, deq, out))
     rows.append(("CSR gather, both ends (csr_forces)", m, b, t * 1e3, t / b * 1e9))
-    lip = K.stiffness_bound(x, radii, c.indptr, c.nbr, c.kind, deq)
+    rows_d = np.empty(m)
+    K.stiffness_bound(x, radii, c.indptr, c.nbr, c.kind, deq, rows_d)
+    steps = 1.0 / rows_d
     seeds = np.arange(m, dtype=np.int64)
     info = np.zeros(4)
     iters = 50
@@ -59,7 +61,7 @@ def kernel_costs(disk_radius=180):
     def solve():
         xx = x.copy()
         K.prox_solve(xx, x, radii, c.indptr, c.nbr, c.kind, c.pairs, c.pair_kind, deq,
-                     0.0, 1.0 / lip, 1e-300, iters, True, seeds, c.ref_pos, 1e9, info)
+                     0.0, steps, 1e-300, iters, True, seeds, c.ref_pos, 1e9, info)
 
     t = timeit(solve, n=1) / iters
     rows.append(("solver iteration, dense (prox_solve)", m, b, t * 1e3, t / b * 1e9))
@@ -86,10 +88,11 @@ def big_run():
 
 
 def main():
-    body = "## 10^4 beads, Phi=2, delta_hat=0.1, f_fr=0.01 (ordered lattice)\n\n"
-    body += big_run()
-    body += "\n\n## Kernel cost at ~10^5 beads (lattice disk radius 180)\n\n"
+    body = "## Kernel cost at ~10^5 beads (lattice disk radius 180)\n\n"
     body += kernel_costs()
+    print(body, flush=True)
+    body += "\n\n## 10^4 beads, Phi=2, delta_hat=0.1, f_fr=0.01 (ordered lattice)\n\n"
+    body += big_run()
     write("dem_scale", "DEM benchmark 2: large packings and kernel cost", body)
 
 

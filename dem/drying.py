@@ -9,6 +9,15 @@ Increments follow ``delta_eq(rho) = delta_hat * rho**(3m)`` (model.md section 8)
 schedule's own increment is capped so that the overlap of a bond held fixed by
 friction shrinks by at most ``max_overlap_step * delta_eq`` per increment. Without the
 cap, late increments at large ``Phi`` pull every bond past contact in one step.
+
+Notes on the event modes. Under ``contact_loss`` a bond past contact already exerts no
+force during the relaxation (the bridge force vanishes continuously at ``delta = 0``),
+so breaking it changes no force: ``one`` and ``batch`` then give the same final state
+(``one`` still logs the events in order of stretch). They differ under
+``max_tension``, where a broken bond that is still compressed loses its capillary pull
+and keeps only its Hertz repulsion, and the other bonds can recover after one break.
+``bisection`` moves the load of each first break to within ``bisection_tolerance``
+times ``delta_eq``; it changes the path, not the physics, at ~10x the cost.
 """
 
 from __future__ import annotations

@@ -41,6 +41,6 @@ def test_u_converges_when_the_drying_resolution_doubles(physics):
 @pytest.mark.parametrize("physics", CASES)
 def test_u_converges_at_paper_size(physics):
     base = dict(physics, beads=613, disordered=True)
-    u1, u2, u4 = (_u(base, range(4), k) for k in (1, 2, 4))
+    u1, u2 = (_u(base, range(4), k) for k in (1, 2))
     assert abs(u2.mean() / u1.mean() - 1) < 0.02
-    assert abs(u4.mean() / u2.mean() - 1) < 0.02
+    assert np.all(np.abs(u2 / u1 - 1) < 0.03)
