@@ -75,7 +75,10 @@ class Params:
     seed : int
         Seed of ``numpy.random.default_rng`` for the disordered packing.
     polydispersity : float
-        Disordered packings: wet radii uniform in ``[1-p, 1+p]`` (then scaled to mean 1).
+        Disordered packings: wet radii uniform in ``[1-p, 1+p]`` (then scaled to mean 1),
+        at most 0.5. Every bead shrinks by the same ratio ``rho`` and all share one
+        modulus ``K(rho) = K_wet * rho**(-3m)``, so ``delta_eq`` is common to all pairs;
+        pair forces use ``R_eff = R_i R_j/(R_i + R_j)`` (model.md sections 2-3).
     schedule : {"volume", "radius"}
         Drying schedule (**choice**): ``rho**3`` linear in the step count (constant
         evaporation rate; default) or ``rho`` linear.
