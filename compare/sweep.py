@@ -361,10 +361,11 @@ class _Tally:
 
     def account(self, outcome: dict) -> None:
         status = outcome["status"]
-        if status in ("done", "duplicate"):
+        # "skipped" from a worker: the run was unfinished when this sweep started and
+        # got finished meanwhile (a run lost with a broken pool after it was written, or
+        # a worker of an earlier, killed sweep): done during this sweep, all the same.
+        if status in ("done", "duplicate", "skipped"):
             self.done += 1
-        elif status == "skipped":
-            self.skipped += 1
         else:
             self.failed += 1
             self.failures[outcome["key"]] = outcome.get("error") or "failed"
