@@ -399,8 +399,8 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
         Two neighbouring beads (a triangulation edge) have a crack between them when they
         lie in different clusters, or when more than ``crack_hops`` intact bonds separate
         them along the bond network *and* a broken bond lies between them (their edge is
-        a broken bond or crosses one): cracks are where beads near in space are far
-        apart in the network because bonds broke. A lone broken bond, a pore, or the
+        a broken bond or crosses one) or they were never bonded and are not both outline
+        beads: cracks are where beads near in space are far apart in the network. A lone broken bond, a pore, or the
         notch of a jagged outline is no crack; a dead-end crack counts up to about
         ``crack_hops / 2`` beads short of its tip.
     min_gap : float
@@ -450,6 +450,12 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
 
     reach = _within_hops(n, intact_pairs, crack_hops)
     broken = np.asarray(broken_pairs, dtype=np.int64).reshape(-1, 2)
+    all_bonds = np.sort(np.concatenate([np.asarray(intact_pairs, np.int64).reshape(-1, 2),
+                                        broken]), axis=1)
+    bonded_keys = np.unique(all_bonds[:, 0] * n + all_bonds[:, 1])
+    on_rim = np.zeros(n, dtype=bool)
+    for loop in loops:
+        on_rim[loop] = True
 
     def cracked(i, j, separating_only=False):
         shape = i.shape
@@ -461,7 +467,13 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
             far = ~np.asarray(reach[i, j]).reshape(-1).astype(bool) & (labels[i] == labels[j])
             if min_gap > 0:
                 far &= _gap(centres, radii, i, j) > min_gap
-            far[far] = _crosses_broken(centres, i[far], j[far], broken)
+            # Far apart in the network, and either a broken bond lies between them, or
+            # they never had a bond (a disordered packing's neighbours that were not in
+            # contact, which dry apart as a crack would) and are not both on the
+            # outline, where such pairs only span a notch of the rim.
+            never = ~np.isin(np.minimum(i, j) * n + np.maximum(i, j), bonded_keys)
+            never &= ~(on_rim[i] & on_rim[j])
+            far[far] = never[far] | _crosses_broken(centres, i[far], j[far], broken)
             between |= far
         return between.reshape(shape)
 

@@ -13,13 +13,15 @@ drawn*; ``packing_radius_um`` is ``sqrt(area / pi)`` of the packing *as imaged*.
 Truth lengths (see ``dem/_render_truth.py`` for the construction)
 ----------------------------------------------------------------
 - ``boundary_length_um``: length of the packing outline, the boundary of the region
-  obtained by joining outer beads whose surface gap is below ``bridge_gap`` (default 2
+  obtained by joining outer beads whose surface gap is below ``bridge_gap`` (default 4
   bead radii) and offsetting that polygon outward by the bead radii; holes are filled.
 - Cracked pairs: two neighbouring beads (an edge of the power-weighted Delaunay
   triangulation) have a crack between them when they lie in different clusters, or
   when they are more than ``crack_hops`` (default 3) intact bonds apart in the bond
-  network with a broken bond between them (the two faces of a dead-end crack); a lone
-  broken bond, a pore or a notch of the outline is no crack; nor is a pair whose surface
+  network with a broken bond between them (the two faces of a dead-end crack) or with
+  no bond ever (neighbours of a disordered packing that were not in contact and dried
+  apart, which an image shows as a crack), unless both are outline beads (a notch of
+  the rim). A lone broken bond or a pore is no crack; nor is a pair whose surface
   gap is below ``min_crack_gap`` (default 0.05) bead radii (a closed crack shows no
   bead-free gap).
 - ``interior_crack_length_um``: length, inside the outline, of the power-diagram
@@ -166,7 +168,7 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
            wet_radius_um: float | None = None, seed: int = 0, shape=None,
            margin: float = 0.06, photons: float = 2000.0, read_noise: float = 5.0,
            blur_px: float = 0.8, texture: float = 0.08, bead_contrast_spread: float = 0.04,
-           gradient: float = 0.15, vignetting: float = 0.2, bridge_gap: float = 2.0,
+           gradient: float = 0.15, vignetting: float = 0.2, bridge_gap: float = 4.0,
            crack_hops: int = 3, min_crack_gap: float = 0.05, labels: bool = False) -> Rendering:
     """Draw a brightfield-like micrograph of a packing state and compute its truth.
 

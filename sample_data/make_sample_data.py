@@ -34,7 +34,7 @@ CLASSES = [
     ("fig1e", 8.5, 1.1, 21.0, 6.0, 59.0, 14.0),
     ("fig1f", 8.5, 1.1, 15.0, 8.0, 86.0, 18.0),
 ]
-HEIGHTS = (2, 4, 8)          # packing height H [bead monolayers]
+HEIGHTS = (4, 8, 16)         # packing height H [bead monolayers]
 F_FR = 0.02                  # reduced substrate friction of the experiments (paper)
 DISK_RADIUS = 16             # lattice disk radius [spacings]: M = 931 beads
 PX_PER_RADIUS = 6.0          # pixels per drawn (dry) bead radius

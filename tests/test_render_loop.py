@@ -39,11 +39,17 @@ def simulate(params):
     return _cache[key]
 
 
+_analysed = {}
+
+
 def analyse(state, **kwargs):
-    r = render(state, bead_radius_um=BEAD_UM, **kwargs)
-    a = crackvision.analyze(r.image, spacing=r.truth["pixel_size_um"],
-                            bead_radius=r.truth["bead_radius_um"])
-    return r.truth, a.summary()
+    key = (id(state), tuple(sorted(kwargs.items())))
+    if key not in _analysed:
+        r = render(state, bead_radius_um=BEAD_UM, **kwargs)
+        a = crackvision.analyze(r.image, spacing=r.truth["pixel_size_um"],
+                                bead_radius=r.truth["bead_radius_um"])
+        _analysed[key] = (r.truth, a.summary())
+    return _analysed[key]
 
 
 def check(truth, measured):
@@ -73,10 +79,11 @@ def test_loop_length(params):
     assert abs(l_err) <= L_TOL, msg
 
 
-@pytest.mark.xfail(reason="crackvision's N from L_c counts the packing outline at full "
-                          "weight, u (and so N_u) at half weight: N falls short of N_u "
-                          "wherever the outline is a sizeable part of L_c (see the report)",
-                   strict=False)
+@pytest.mark.xfail(reason="N from L_c and N_u = 12 M^2/u^2 count different things: "
+                          "crackvision's N weighs the packing outline fully where u weighs "
+                          "it half (N low when the outline is much of L_c), and u counts "
+                          "every broken bond, also lone or closed ones no image shows "
+                          "(N_u low); see benchmarks/results/loop.md", strict=False)
 @pytest.mark.parametrize("params", QUICK, ids=lambda p: f"phi{p['phi']}-f{p['friction']}")
 def test_loop_cluster_size(params):
     truth, measured = analyse(simulate(params), px_per_radius=8)
