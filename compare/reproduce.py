@@ -4,18 +4,18 @@ Stages (each shows a progress bar and ends with a one-line summary):
 
 1. ``images``   — analyse the ``sample_data/`` micrographs with crackvision into the
    experiment table (``experiments.csv``).
-2. ``matched``  — simulate the DEM parameters that match each image (``matching``) and
-   compare ``N`` from the image with ``N_u`` from the DEM (``matched.csv``).
-3. ``sweeps``   — the one-at-a-time sweeps of the paper's Fig. 2d-f around the paper's
-   case (``Phi = 2``, ``delta_hat = 0.1``, ``f_fr = 0.05``), ordered and disordered,
-   plus a finite-size series (``simulations.csv``, ``finite_size.csv``).
-4. ``collapse`` — fit the scaling law to the simulations (as the paper does), to the
+2. ``dem``      — every DEM run, in one process pool: the parameters that match each
+   image (``matching``; ``N`` from the image against ``N_u`` from the DEM,
+   ``matched.csv``); the one-at-a-time sweeps of the paper's Fig. 2d-f around
+   :data:`BASE`, ordered and disordered (``simulations.csv``); a finite-size series
+   (``finite_size.csv``); the gallery packings.
+3. ``collapse`` — fit the scaling law to the simulations (as the paper does), to the
    images, and to both (``collapse_table.csv``, ``collapse.json``).
-5. ``figures``  — collapse, sweeps, gallery (PNG and PDF) and ``report.md``.
+4. ``figures``  — collapse, sweeps, gallery (PNG and PDF) and ``report.md``.
 
 All DEM runs go through :func:`compare.sweep.run_sweep` into one catalog
-(``OUT/runs/``), so runs shared between stages are done once and an interrupted
-``reproduce`` resumes where it stopped. The report is written from the tables as read
+(``OUT/runs/``), costliest first, so the pool stays busy, runs shared between parts are
+done once, and an interrupted ``reproduce`` resumes where it stopped. The report is written from the tables as read
 back from disk, so its numbers are the tables' numbers.
 """
 
@@ -265,7 +265,10 @@ def _run(runs: list[dict], catalog: Path, *, workers, progress) -> tuple[pd.Data
     from compare.sweep import run_key, run_sweep
 
     runs = [_params(r) for r in runs]
-    summary = run_sweep(runs, catalog, workers=workers, progress=progress)
+    # submit the costliest first (cost grows with bead count and with Phi, which sets
+    # how many bonds break); results are returned in the caller's order
+    order = sorted(runs, key=lambda r: -_cost(r))
+    summary = run_sweep(order, catalog, workers=workers, progress=progress)
     if not summary.ok:  # carry on without them; the report lists them
         for key, msg in summary.failures.items():
             print(f"warning: DEM run {key} failed: {msg} (see {catalog / key}/error.json)",
@@ -277,6 +280,12 @@ def _run(runs: list[dict], catalog: Path, *, workers, progress) -> tuple[pd.Data
     table = read_table(path).set_index("run", drop=False)
     # failed runs give all-NaN rows, in place, so positions still match ``runs``
     return table.reindex(keys), summary
+
+
+def _cost(p: dict) -> float:
+    """Rough relative cost of a DEM run, for scheduling only."""
+    r = p.get("disk_radius") or math.sqrt(p.get("beads") or 1)
+    return r * r * (1.0 + p["phi"]) * (1.0 + 0.01 / p["delta_hat"])
 
 
 def sweep_runs(plan: Plan) -> list[tuple[str, dict]]:
@@ -364,8 +373,9 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     done(st, f"{len(exp)} micrographs analysed, N from {exp['N'].min():.3g} to "
              f"{exp['N'].max():.3g}")
 
-    # 2. matched simulations
-    st = stage("matched")
+    # 2. every DEM run in one pool (matched, sweeps, finite size, gallery), the
+    #    costliest first so that no core idles at the end of a stage
+    st = stage("dem")
     from compare.matching import match_experiment, sample_matches
 
     mruns, owner = [], []
@@ -376,35 +386,35 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
             d = {k: v for k, v in d.items() if k not in ("H_eff", "draw")}
             mruns.append({**d, "disk_radius": plan.matched_disk_radius})
             owner.append(i)
-    mrows, msum = _run(mruns, catalog, workers=workers, progress=progress)
-    res.failed += msum.failed
-    mrows = mrows.reset_index(drop=True)
-    mrows["owner"] = owner
-    mrows = mrows[mrows["N"].notna()]
-    matched = _matched_table(exp, mrows)
-    res.files += write_tables(matched, out / "matched", schema=False)
-    ratio = np.exp(np.nanmean(np.log(matched["N_image"] / matched["N_dem"])))
-    done(st, f"{len(mruns)} matched DEM runs; N_image/N_dem geometric mean {ratio:.3g}")
-
-    # 3. sweeps + finite size
-    st = stage("sweeps")
     tagged = sweep_runs(plan)
     fs = finite_size_runs(plan)
-    rows, ssum = _run([p for _, p in tagged] + fs, catalog, workers=workers,
+    gallery = gallery_runs(plan) if plan.gallery else []
+    groups = [mruns, [p for _, p in tagged], fs, gallery]
+    rows, dsum = _run([r for g in groups for r in g], catalog, workers=workers,
                       progress=progress)
-    res.failed += ssum.failed
-    head = rows.iloc[:len(tagged)].reset_index(drop=True)
+    res.failed += dsum.failed
+    parts, at = [], 0
+    for g in groups:
+        parts.append(rows.iloc[at:at + len(g)].reset_index(drop=True))
+        at += len(g)
+    mrows, head, tail, _ = parts
+
+    mrows["owner"] = owner
+    matched = _matched_table(exp, mrows[mrows["N"].notna()])
+    res.files += write_tables(matched, out / "matched", schema=False)
+    ratio = np.exp(np.nanmean(np.log(matched["N_image"] / matched["N_dem"])))
+
     ok = head["N"].notna().to_numpy()
     srows = _merge_sweep_tags(head[ok], [t for (t, _), k in zip(tagged, ok) if k])
     srows["fitted"] = fit_mask(srows)
     res.files += write_tables(srows, out / "simulations")
-    tail = rows.iloc[len(tagged):].reset_index(drop=True)
     fsize = _finite_size_table(tail[tail["N"].notna()])
     res.files += write_tables(fsize, out / "finite_size", schema=False)
-    n_sim = ssum.total
-    done(st, f"{n_sim} DEM runs ({ssum.done} new, {ssum.skipped} reused), M = "
-             f"{int(srows['M'].min())}-{int(srows['M'].max())}, N_u from "
-             f"{srows['N'].min():.3g} to {srows['N'].max():.3g}")
+    done(st, f"{dsum.total} DEM runs ({dsum.done} new, {dsum.skipped} reused, "
+             f"{dsum.failed} failed): {len(mruns)} matched to the images (N_image/N_DEM "
+             f"geometric mean {ratio:.3g}), {len(srows)} in the sweeps (M = "
+             f"{int(srows['M'].min())}-{int(srows['M'].max())}, N_u "
+             f"{srows['N'].min():.3g}-{srows['N'].max():.3g}), {len(fs)} finite-size")
 
     # 4. collapse: from the tables as written
     st = stage("collapse")
@@ -466,7 +476,7 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     res.files += save_figure(fig, out / "figures" / "sweeps.png")
     plt.close(fig)
     if plan.gallery:
-        fig = _gallery(plan, catalog, workers=workers, progress=progress)
+        fig = _gallery(plan, catalog)
         res.files += save_figure(fig, out / "figures" / "gallery.png")
         plt.close(fig)
     done(st, f"{sum(1 for f in res.files if f.suffix in ('.png', '.pdf'))} figure files")
@@ -536,18 +546,22 @@ def _finite_size_table(rows: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def _gallery(plan: Plan, catalog: Path, *, workers, progress):
+def gallery_runs(plan: Plan) -> list[dict]:
     """Fig. 2a-c: low Phi; high Phi; high Phi with less compression (f_fr = 0.05, M <= 613)."""
+    paper = {**BASE, "friction": PAPER_FRICTION}
+    cases = [{**paper, "phi": 2.0}, {**paper, "phi": 8.5},
+             {**paper, "phi": 8.5, "delta_hat": 0.025}]
+    return [{**c, "disk_radius": min(plan.disk_radius, GALLERY_DISK_RADIUS)} for c in cases]
+
+
+def _gallery(plan: Plan, catalog: Path):
+    """The gallery figure from the (finished) gallery runs in the catalog."""
     import dem
 
     from compare.figures import plot_gallery
     from compare.sweep import run_key
 
-    paper = {**BASE, "friction": PAPER_FRICTION}
-    cases = [{**paper, "phi": 2.0}, {**paper, "phi": 8.5},
-             {**paper, "phi": 8.5, "delta_hat": 0.025}]
-    runs = [{**c, "disk_radius": min(plan.disk_radius, GALLERY_DISK_RADIUS)} for c in cases]
-    _run(runs, catalog, workers=workers, progress=progress)
+    runs = gallery_runs(plan)
     states = [catalog / run_key(_params(r)) / "state.npz" for r in runs]
     results = [dem.load_result(p) for p in states if p.is_file()]
     return plot_gallery(results, titles=[

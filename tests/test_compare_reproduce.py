@@ -58,11 +58,11 @@ def test_quick_leaves_the_promised_files(quick):
     out, proc = quick
     for name in PROMISED:
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
-    for stage in ("images", "matched", "sweeps", "collapse", "figures"):
+    for stage in ("images", "dem", "collapse", "figures"):
         assert f"[{stage}]" in proc.stderr  # one summary line per stage
     summary = json.loads((out / "summary.json").read_text())
-    assert [s["name"] for s in summary["stages"]] == ["images", "matched", "sweeps",
-                                                       "collapse", "figures"]
+    assert [s["name"] for s in summary["stages"]] == ["images", "dem", "collapse",
+                                                       "figures"]
 
 
 def test_report_numbers_match_the_tables(quick):
