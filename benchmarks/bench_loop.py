@@ -32,11 +32,13 @@ LOOP_SETS = [
     ("ord-b", dict(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=13)),
     ("ord-c", dict(phi=2.0, delta_hat=0.1, friction=0.007, disk_radius=16)),
     ("ord-d", dict(phi=8.5, delta_hat=0.3, friction=0.003, disk_radius=13)),
+    ("ord-e", dict(phi=2.0, delta_hat=1 / 34, friction=0.0025, disk_radius=16)),
+    ("ord-f", dict(phi=2.0, delta_hat=0.1, friction=0.006, disk_radius=16)),
     ("dis-a", dict(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=13, disordered=True)),
     ("dis-b", dict(phi=4.0, delta_hat=0.1, friction=0.005, disk_radius=13, disordered=True)),
-    ("dis-c", dict(phi=2.0, delta_hat=0.1, friction=0.006, disk_radius=16, disordered=True)),
+    ("dis-c", dict(phi=2.0, delta_hat=0.1, friction=0.003, disk_radius=16, disordered=True)),
 ]
-QUICK_SETS = ("ord-a", "dis-a")
+QUICK_SETS = ("ord-a", "ord-d")  # the default tests' subset
 PX_PER_RADIUS = 8.0
 BEAD_RADIUS_UM = 25.0
 L_TOL, N_TOL = 0.05, 0.15

@@ -38,6 +38,9 @@ from matplotlib.path import Path as _MplPath
 from scipy.spatial import ConvexHull, QhullError
 
 ARC_STEP = np.pi / 90.0  # outline arcs sampled every 2 degrees: perimeter error < 1e-4
+# Largest perimeter / (2 pi sqrt(area/pi)) accepted for the outline before its bridge is
+# widened (a lattice disk's outline is about 1.03; a hexagon's 1.05).
+MAX_ROUNDNESS = 1.2
 
 
 # --------------------------------------------------------------------------- triangulation
@@ -394,7 +397,9 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     intact_pairs, broken_pairs : (K, 2) ndarray of int
         Intact and broken bonds.
     bridge_gap : float
-        The outline spans surface gaps up to this width (same units).
+        The outline spans surface gaps up to this width (same units); widened by factors
+        of 1.5 (up to 8 times) while no single outline holds 90% of the beads or the
+        outline is over :data:`MAX_ROUNDNESS` times the perimeter of a circle of its area.
     crack_hops : int
         Two neighbouring beads (a triangulation edge) have a crack between them when they
         lie in different clusters, or when more than ``crack_hops`` intact bonds separate
@@ -422,12 +427,27 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     radii = np.ascontiguousarray(radii, dtype=float)
     labels = np.asarray(labels)
     n = len(centres)
+    bridge_gap_start = bridge_gap
     simplices = neighbours = None
     if n >= 3:
         simplices, neighbours = regular_triangulation(centres, radii)
-    outlines, loops = packing_outlines(centres, radii, simplices, bridge_gap=bridge_gap)
+    # A packing torn apart by cracks wider than bridge_gap is still one (disk-shaped)
+    # packing with one outline: widen the bridge until one outline holds nearly all
+    # beads and is not much longer than a circle of its area (it would otherwise run
+    # down into the wide cracks).
+    while True:
+        outlines, loops = packing_outlines(centres, radii, simplices, bridge_gap=bridge_gap)
+        if not loops or bridge_gap >= 8 * bridge_gap_start:
+            break
+        big = int(np.argmax([_signed_area(p) for p in outlines]))
+        held = _MplPath(centres[loops[big]]).contains_points(centres).sum() + len(loops[big])
+        roundness = polygon_perimeter(outlines[big]) / (
+            2 * np.sqrt(np.pi * _signed_area(outlines[big])))
+        if held >= 0.9 * n and roundness <= MAX_ROUNDNESS:
+            break
+        bridge_gap *= 1.5
     out = {
-        "outlines": outlines,
+        "outlines": outlines, "bridge_gap": bridge_gap,
         "boundary_length": sum(polygon_perimeter(p) for p in outlines),
         "packing_area": sum(_signed_area(p) for p in outlines),
         "interior_length": 0.0, "separating_length": 0.0, "medial_interior_length": 0.0,

@@ -14,7 +14,8 @@ Truth lengths (see ``dem/_render_truth.py`` for the construction)
 ----------------------------------------------------------------
 - ``boundary_length_um``: length of the packing outline, the boundary of the region
   obtained by joining outer beads whose surface gap is below ``bridge_gap`` (default 4
-  bead radii) and offsetting that polygon outward by the bead radii; holes are filled.
+  bead radii; widened while no single outline holds 90% of the beads or the outline is
+  over 1.2 times as long as a circle of its area, for packings torn apart by wide cracks) and offsetting that polygon outward by the bead radii; holes are filled.
 - Cracked pairs: two neighbouring beads (an edge of the power-weighted Delaunay
   triangulation) have a crack between them when they lie in different clusters, or
   when they are more than ``crack_hops`` (default 3) intact bonds apart in the bond
@@ -367,6 +368,7 @@ def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options):
         "crack_gap_radii_p10": _weighted_quantile(gaps, weights, 0.1),
         "image_shape": list(shape),
         "length_unit_um": unit_um,
+        "outline_bridge_gap_radii": geo["bridge_gap"] / mean_r,
         "frame": "imaged: beads drawn at the state's radii and positions",
         "render": options,
         "params": st.params,
