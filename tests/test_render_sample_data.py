@@ -1,0 +1,61 @@
+"""The embedded sample data: complete, consistent with its metadata table, and small."""
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import tifffile
+
+from dem.render import truth_path
+
+DATA = Path(__file__).resolve().parents[1] / "sample_data"
+META = DATA / "metadata.csv"
+
+pytestmark = pytest.mark.skipif(not META.is_file(), reason="sample data not generated")
+
+# Paper, Fig. 1 caption: Phi, delta_wet [um], R_wet [um] with uncertainties.
+PAPER = {"fig1d": (2.0, 0.1, 1, 1, 34, 9), "fig1e": (8.5, 1.1, 21, 6, 59, 14),
+         "fig1f": (8.5, 1.1, 15, 8, 86, 18)}
+
+
+def test_under_ten_megabytes():
+    assert sum(p.stat().st_size for p in DATA.iterdir() if p.is_file()) < 10e6
+
+
+def test_metadata_covers_the_three_classes_at_several_heights():
+    meta = pd.read_csv(META)
+    assert set(meta["bead_class"]) == set(PAPER)
+    for cls, g in meta.groupby("bead_class"):
+        phi, sphi, d, sd, r, sr = PAPER[cls]
+        assert (g["Phi"] == phi).all() and (g["Phi_err"] == sphi).all()
+        assert (g["delta_wet_um"] == d).all() and (g["delta_wet_um_err"] == sd).all()
+        assert (g["R_wet_um"] == r).all() and (g["R_wet_um_err"] == sr).all()
+        assert g["H"].nunique() >= 3
+    assert (meta["F_fr"] == 0.02).all()
+    assert meta["dem_friction"].to_numpy() == pytest.approx((0.02 / meta["H"]).to_numpy())
+    assert meta["H_eff"].to_numpy() == pytest.approx((meta["H"] / 0.02).to_numpy())
+
+
+def test_each_image_carries_its_pixel_size_and_truth():
+    meta = pd.read_csv(META)
+    for _, row in meta.iterrows():
+        path = DATA / row["image"]
+        with tifffile.TiffFile(path) as tif:
+            page = tif.pages[0]
+            assert page.dtype.name == "uint16"
+            num, den = page.tags["XResolution"].value
+            assert 1e4 * den / num == pytest.approx(row["pixel_size_um"], rel=1e-6)
+        truth = json.loads(truth_path(path).read_text())
+        assert truth["pixel_size_um"] == pytest.approx(row["pixel_size_um"], rel=1e-6)
+        assert truth["crack_length_um"] == pytest.approx(row["truth_L_c_um"], rel=1e-6)
+        # Drawn at the dry radius R_wet Phi^(-1/3).
+        assert truth["bead_radius_um"] == pytest.approx(
+            row["R_wet_um"] * row["Phi"] ** (-1 / 3), rel=1e-6)
+
+
+def test_compare_reads_the_table():
+    tables = pytest.importorskip("compare.tables")
+    meta = tables.normalize_metadata(META)
+    assert len(meta) == len(pd.read_csv(META))
+    assert (meta["F_fr"] == 0.02).all()
