@@ -235,7 +235,7 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
             bead_radius_err=0.0, wet_bead_radius=None, wet_bead_radius_err=0.0,
             packing_radius=None, packing_radius_err=0.0,
             packing_fraction=HEX_PACKING_FRACTION, packing_fraction_err=0.0,
-            cracks="auto", packing="auto", threshold=0.5, hysteresis=0.5, denoise=1.0, spur=2.0,
+            cracks="auto", packing="auto", threshold=0.5, hysteresis=None, denoise=1.0, spur=3.0,
             min_cluster_area=3.0, bridge=6.0, dead_ends=True, length_rel_err=LENGTH_REL_ERR,
             name=None) -> CrackAnalysis:
     """Crack network, ``L_c``, clusters and ``N`` of one micrograph.
@@ -267,10 +267,18 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
         ``"full"``: the packing fills the frame (skip the outline search).
     threshold : float
         Crack threshold, fraction of the way from the bead level to the background.
+    hysteresis : float, optional
+        Low threshold as a fraction of ``threshold``; default 0.7 with a bead radius
+        (pores between beads must stay apart) and 0.5 without (faint cracks join).
     denoise : float
         Gaussian denoising [px].
     spur : float
-        Spur pruning length, in bead radii.
+        Spur pruning length, in bead radii (default 3: a bead rim glued to a crack
+        makes a spur about one bead diameter long).
+    bridge : float
+        Longest gap bridged ahead of a free crack end, in bead radii.
+    dead_ends : bool
+        Keep cracks that end freely inside the packing (default True).
     min_cluster_area : float
         Smallest cluster, in bead areas ``pi R**2`` (with a bead radius) or px^2.
     length_rel_err : float
@@ -327,6 +335,10 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     r_wet = to_px(wet_bead_radius, "wet bead radius")
     rp_given = to_px(packing_radius, "packing radius")
 
+    if hysteresis is None:
+        # Between touching beads, rows of pores can line up into faint dotted lines;
+        # a higher low threshold keeps hysteresis from joining them into cracks.
+        hysteresis = 0.7 if r_img is not None else 0.5
     params = SegmentParams(threshold=threshold, denoise=denoise, packing=packing, hysteresis=hysteresis)
     seg = segment(mg.pixels, scale_px=r_img, cracks=cracks, params=params)
     s = seg.scale_px

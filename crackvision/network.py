@@ -5,15 +5,20 @@ Method
 - **Thinning** with ``skimage.morphology.skeletonize(method="lee")``: it keeps
   lines at every angle, where the default (Zhang) thinning erodes 45-degree lines.
 - **Graph** with ``skan.Skeleton``: paths between junction and tip pixels.
+- **Breaks.** Before pruning, line ends are continued straight ahead by up to
+  ``max(3, s/2)`` px to meet the network (a thin crack dipping below the threshold
+  for a few pixels), so that pruning cannot eat the loose ends.
 - **Spurs.** A path from a junction to a free tip is a spur, and is removed, when it
   is shorter than ``L_spur = max(spur * s, 3 * w_j)`` (``s`` the scale, i.e. the
-  imaged bead radius; ``spur`` default 2; ``w_j`` the crack half width at its
+  imaged bead radius; ``spur`` default 3; ``w_j`` the crack half width at its
   junction): bumps from pores along a crack edge and the corners of wide cracks make
   such spurs. Isolated pieces shorter than ``4 s`` are removed too. A tip is *not*
   free when it lies within ``2 w + 2`` px of the packing outline (or the frame edge):
   that is a crack meeting the boundary, kept whatever its length, and extended along
   its direction up to the outline (thinning retracts line ends by about a half width).
-  Pruning is repeated until nothing changes (at most 4 rounds).
+  A junction keeps at least two branches (its longest tip branch is spared), so a
+  crack that ends freely is not eaten back spur by spur. Pruning is repeated until
+  nothing changes (at most 4 rounds).
 - **Gaps.** A crack that fades leaves a free end pointing at the crack it joins: each
   free end is continued straight ahead (direction of its last ``chord`` pixels) and,
   if within ``bridge * s`` px (default 6 s) it meets the network or the outline, the
@@ -84,7 +89,7 @@ def thin(mask) -> np.ndarray:
 
 
 def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 3.0,
-                  spur: float = 2.0, bridge: float = 6.0, chord: int = CHORD,
+                  spur: float = 3.0, bridge: float = 6.0, chord: int = CHORD,
                   prune: bool = True, dead_ends: bool = True) -> Network:
     """Graph, pruning and corrected lengths of a skeleton.
 
@@ -128,6 +133,10 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     half_w = _edt(crack)
     to_edge = _edt(np.pad(pack, 1, constant_values=False))[1:-1, 1:-1] - 0.5
 
+    if prune and sk.any():
+        # Short breaks first, before pruning can eat the loose ends.
+        sk = _bridge_gaps(skan.Skeleton(sk), sk, half_w, to_edge, pack,
+                          max_gap=max(3.0, 0.5 * scale_px), chord=chord)
     sk = _prune(sk, half_w, to_edge, spur_px=spur * scale_px, piece_px=4 * scale_px,
                 rounds=4 if prune else 0)
     if bridge > 0 and sk.any():
@@ -153,6 +162,7 @@ def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds):
         info = _paths(skel, half_w, to_edge)
         l_spur = np.maximum(spur_px, 3 * info["w_junction"])
         drop = (info["tips"] == 1) & (info["free_tips"] == 1) & (info["raw"] < l_spur)
+        drop = _keep_continuation(skel, drop, info["raw"])
         comp_len = np.bincount(info["comp"], weights=info["raw"])
         drop |= ((info["tips"] == 2) & (info["free_tips"] >= 1)
                  & (comp_len[info["comp"]] < piece_px))
@@ -166,6 +176,42 @@ def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds):
         # A junction pixel left with one neighbour becomes a 1-pixel stub: rethin.
         sk = thin(sk)
     return sk
+
+
+def _keep_continuation(skel, drop, length):
+    """Never strip a junction of all but one branch: keep its longest tip branch.
+
+    A junction whose short tip branches are all spurs would otherwise become a tip,
+    and a crack that ends freely would be eaten back, spur by spur, round after
+    round. At most ``branches - 2`` branches are removed at one junction (a cluster of
+    adjacent junction pixels counts as one), the longest tip branch being kept.
+    """
+    cand = np.flatnonzero(drop)
+    if cand.size == 0:
+        return drop
+    indptr, idx = skel.paths.indptr, skel.paths.indices
+    src, dst = idx[indptr[:-1]], idx[indptr[1:] - 1]
+    deg = skel.degrees
+    ic = np.round(skel.coordinates).astype(int)
+    jimg = np.zeros(skel.skeleton_shape, bool)
+    jn = np.flatnonzero(deg >= 3)
+    jimg[ic[jn, 0], ic[jn, 1]] = True
+    jlab, _ = ndimage.label(jimg, structure=np.ones((3, 3), bool))
+    cs, cd = jlab[ic[src, 0], ic[src, 1]], jlab[ic[dst, 0], ic[dst, 1]]
+    n_per = np.diff(indptr)
+    internal = (cs == cd) & (cs > 0) & (n_per <= 3)
+    ends = np.concatenate([cs[~internal], cd[~internal]])
+    branches = np.bincount(ends[ends > 0], minlength=int(jlab.max()) + 1)
+    junction = np.where(deg[src[cand]] == 1, cd[cand], cs[cand])
+    out = drop.copy()
+    order = np.lexsort((-length[cand], junction))
+    cand, junction = cand[order], junction[order]
+    starts = np.flatnonzero(np.r_[True, junction[1:] != junction[:-1]])
+    for a, b in zip(starts, np.r_[starts[1:], cand.size]):
+        j = junction[a]
+        if j > 0 and branches[j] - (b - a) < 2:
+            out[cand[a]] = False  # the longest: the end of a real crack
+    return out
 
 
 def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord):

@@ -28,7 +28,8 @@ known, else a default of 3 px):
    percentile of ``d`` in a frame-filling packing). Hysteresis thresholding keeps
    pixels above ``threshold`` (default 0.5: halfway between beads and background) and
    those above ``hysteresis * threshold`` (default 0.5 * 0.5) connected to them, so a crack that fades keeps
-   its faint parts without picking up isolated bead rims.
+   its faint parts without picking up isolated bead rims. A 3 x 3 closing then joins
+   pieces of a thin crack that the threshold left one pixel apart.
 5. **Pores are not cracks.** Pores between touching beads are isolated specks of
    background about ``0.3 s`` across; an opened crack, however narrow, is a connected
    strip running past many beads. Components of the thresholded mask whose bounding
@@ -190,6 +191,9 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     inner = _erode(packing, 2.0) if not fills else packing
     contrast[~inner] = 0
     mask = filters.apply_hysteresis_threshold(contrast, p.hysteresis * p.threshold, p.threshold)
+    # A thin crack at threshold breaks into pieces a pixel apart; thinning would keep
+    # the break. Closing with a 3 x 3 square joins them.
+    mask = cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)).astype(bool)
     mask = remove_specks(mask, min_extent=p.min_extent * s)
     mask = morphology.remove_small_holes(mask, max_size=max(int(s * s), 4))
     mask &= inner
