@@ -135,6 +135,14 @@ def main(argv=None) -> int:
               f"2048 x 2048, {len(st['radii'])} beads at 20 px per radius, truth included: "
               f"best {min(times):.3f} s, median {np.median(times):.3f} s of 5 (target < 1 s)."]
     print(lines[-1])
+    lines += ["", "## Reading the table", "",
+              "- `L_c true`: the renderer's geometric truth (`dem/render.py`): outline length "
+              "plus the medial axis of the gaps between cracked neighbours; `centre line / "
+              "medial`: the smooth centre line of the same cracks (diagnostic) and the "
+              "medial-axis length (the truth's interior part).",
+              "- `N (from L_c)`: crackvision's `N = 2 sqrt(3) pi eta Rp^4 / (L_c^2 R^2)`; "
+              "`N_area`: its mean-cluster-area estimate; `N_u = 12 M^2/u^2` from the DEM.",
+              "- Stage times are wall times on this shared 2-core machine, after JIT warm-up."]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")
