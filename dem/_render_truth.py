@@ -419,7 +419,8 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
         ``medial_interior_length`` (the truth: power-diagram edges of cracked pairs),
         ``interior_length`` (centre line of the same cracks), ``separating_length``
         (centre line of the cracks between different clusters only),
-        ``crack_segments`` ((S, 2, 2) centre-line segments, before clipping),
+        ``crack_segments`` and ``medial_segments`` ((S, 2, 2) centre-line and
+        medial-axis segments, before clipping),
         ``crack_gaps`` and ``crack_gap_weights`` (surface gap under each centre-line
         segment and its clipped length, for width statistics).
     """
@@ -451,7 +452,8 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
         "boundary_length": sum(polygon_perimeter(p) for p in outlines),
         "packing_area": sum(_signed_area(p) for p in outlines),
         "interior_length": 0.0, "separating_length": 0.0, "medial_interior_length": 0.0,
-        "crack_segments": np.empty((0, 2, 2)), "crack_gaps": np.empty(0),
+        "crack_segments": np.empty((0, 2, 2)), "medial_segments": np.empty((0, 2, 2)),
+        "crack_gaps": np.empty(0),
         "crack_gap_weights": np.empty(0),
     }
     span = 4.0 * (np.ptp(centres, axis=0).max() + 2 * radii.max())
@@ -520,4 +522,5 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     sel = cracked(ei, ej)
     if sel.any():
         out["medial_interior_length"] = float(inside_lengths(da[sel], db[sel], outlines).sum())
+        out["medial_segments"] = np.stack([da[sel], db[sel]], axis=1)
     return out
