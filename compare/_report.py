@@ -69,9 +69,14 @@ def render_report(out: Path, res) -> str:
             L.append(f"| {var} | n/a | n/a | {_f(th)} |")
         else:
             L.append(f"| {var} | {_f(s['value'])} | {_ci(s['ci'])} | {_f(th)} |")
+    ct = read_table(out / "collapse_table.csv")
+    n_img_out = int((ct["fit"] == "images-excluded").sum())
     for name, title in (("all", "Simulations and images together"), ("images", "Images alone")):
         f = fits.get(name)
         L += ["", f"## {title}", ""]
+        if n_img_out:
+            L.append(f"{n_img_out} image(s) with N > {MAX_N_FRACTION:g} M (M: beads in the "
+                     "imaged packing) are drawn but not fitted.")
         if f is None:
             L.append("Not fitted (too few rows or nothing varies).")
             continue

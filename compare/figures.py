@@ -127,13 +127,18 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
             for k, cls in enumerate(pd.unique(classes)):
                 sel = np.zeros(len(df), bool)
                 sel[classes.index[classes == cls]] = True
-                nerr = df["N_err"].to_numpy(float)[sel] if "N_err" in df else None
-                xs = _x_log_sigma(df[sel], m) * x[sel]
-                ax.errorbar(x[sel], N[sel], yerr=None if nerr is None else np.nan_to_num(nerr),
-                            xerr=xs, fmt=EXPERIMENT_MARKERS[k % len(EXPERIMENT_MARKERS)],
-                            color=COLORS[1 + k % (len(COLORS) - 1)], mfc="white", mew=0.8,
-                            elinewidth=0.5, capsize=1.5, ms=4.5, zorder=4,
-                            label=f"images{': ' + cls if cls else ''}")
+                for use, alpha in ((sel & fitted, 1.0), (sel & ~fitted, 0.35)):
+                    if not use.any():
+                        continue
+                    nerr = df["N_err"].to_numpy(float)[use] if "N_err" in df else None
+                    xs = _x_log_sigma(df[use], m) * x[use]
+                    ax.errorbar(x[use], N[use],
+                                yerr=None if nerr is None else np.nan_to_num(nerr), xerr=xs,
+                                fmt=EXPERIMENT_MARKERS[k % len(EXPERIMENT_MARKERS)],
+                                color=COLORS[1 + k % (len(COLORS) - 1)], mfc="white", mew=0.8,
+                                elinewidth=0.5, capsize=1.5, ms=4.5, zorder=4, alpha=alpha,
+                                label=f"images{': ' + cls if cls else ''}"
+                                      + ("" if alpha == 1.0 else " (not fitted)"))
         xs = np.geomspace(x.min() / 1.5, x.max() * 1.5, 50)
         if fit is not None:
             ax.plot(xs, fit.C * xs, "-", color="k", lw=0.9, zorder=2,

@@ -46,21 +46,26 @@ BASE = {"phi": 2.0, "delta_hat": 0.1, "friction": 0.0125}
 PAPER_FRICTION = 0.05
 GALLERY_DISK_RADIUS = 13
 
-#: Rows with ``N_u > M * MAX_N_FRACTION`` (too few clusters for the packing: finite-size
-#: dominated) or with every bond broken (``N_u = 4/3`` whatever the parameters) are
-#: drawn but not fitted.
+#: Rows with ``N > M * MAX_N_FRACTION`` (too few clusters for the packing: finite-size
+#: dominated; for images ``M`` is the imaged packing's bead count) or simulations with
+#: every bond broken (``N_u = 4/3`` whatever the parameters) are drawn but not fitted.
 MAX_N_FRACTION = 0.2
 
 
 def fit_mask(table: pd.DataFrame) -> np.ndarray:
-    """Simulation rows usable in the fit (see :data:`MAX_N_FRACTION`); images always."""
+    """Rows usable in the fit (see :data:`MAX_N_FRACTION`).
+
+    Image rows use the imaged packing's bead count as ``M``
+    (``compare.tables.experiment_row``); rows without ``M`` are kept.
+    """
     sim = (table["source"] == "simulation").to_numpy()
     ok = np.ones(len(table), bool)
     if "bonds_intact" in table:
         ok &= ~(sim & (pd.to_numeric(table["bonds_intact"], errors="coerce") <= 0).to_numpy())
     if "M" in table:
         M = pd.to_numeric(table["M"], errors="coerce").to_numpy(float)
-        ok &= ~(sim & (table["N"].to_numpy(float) > MAX_N_FRACTION * M))
+        with np.errstate(invalid="ignore"):
+            ok &= ~(table["N"].to_numpy(float) > MAX_N_FRACTION * M)
     return ok
 
 
@@ -420,6 +425,7 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     st = stage("collapse")
     sims = read_table(out / "simulations.csv")
     exp_back = read_table(out / "experiments.csv")
+    exp_back["fitted"] = fit_mask(exp_back)
     sim_mean = aggregate_seeds(sims, by=("Phi", "delta_hat", "H_eff", "M", "disordered"))
     sim_mean["fitted"] = fit_mask(sim_mean)
     n_out = int((~sim_mean["fitted"]).sum())
@@ -427,8 +433,9 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     sim_fit_rows = sim_mean[sim_mean["fitted"]]
     fit_sim = compare.collapse(sim_fit_rows, n_boot=plan.n_boot, seed=0)
     fits = {"simulations": fit_sim}
-    for name, tab in (("all", pd.concat([sim_fit_rows, exp_back], ignore_index=True)),
-                      ("images", exp_back)):
+    exp_fit_rows = exp_back[exp_back["fitted"]]
+    for name, tab in (("all", pd.concat([sim_fit_rows, exp_fit_rows], ignore_index=True)),
+                      ("images", exp_fit_rows)):
         try:
             fits[name] = compare.collapse(tab, n_boot=plan.n_boot, seed=0)
         except ValueError as exc:
@@ -436,8 +443,10 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     table = fit_sim.table.copy()
     table["fit"] = "simulations"
     excluded = _with_fit(sim_mean[~sim_mean["fitted"]], fit_sim, tag="excluded")
-    ct = order_columns(pd.concat([table, excluded, _with_fit(exp_back, fit_sim)],
-                                 ignore_index=True))
+    images = pd.concat([_with_fit(exp_fit_rows, fit_sim, tag="images"),
+                        _with_fit(exp_back[~exp_back["fitted"]], fit_sim,
+                                  tag="images-excluded")], ignore_index=True)
+    ct = order_columns(pd.concat([table, excluded, images], ignore_index=True))
     res.files += write_tables(ct, out / "collapse_table")
     sweeps = {}
     from compare.figures import _sweep_rows

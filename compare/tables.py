@@ -39,6 +39,9 @@ OPTIONAL_COLUMNS = (
 
 SOURCES = ("experiment", "simulation")
 
+#: Area fraction of close-packed disks, pi/(2 sqrt 3).
+HEX_PACKING_FRACTION = math.pi / (2.0 * math.sqrt(3.0))
+
 #: Reduced substrate friction of the experiments, ``F_fr / (2*pi*gamma*R_wet)`` (paper).
 EXPERIMENT_FRICTION = 0.02
 
@@ -312,7 +315,9 @@ def experiment_row(summary, meta_row, *, label: str | None = None) -> dict:
 
     ``delta_hat = delta_wet/R_wet`` and ``H_eff = H/F_fr`` with first-order uncertainty
     propagation: ``(s_dh/dh)**2 = (s_d/d)**2 + (s_R/R)**2``, ``s_Heff = s_H/F_fr``.
-    ``N`` and ``N_err`` are the image analysis's own (crackvision, model.md §6).
+    ``N`` and ``N_err`` are the image analysis's own (crackvision, model.md §6). ``M`` is
+    the imaged packing's bead count ``eta*(R_p/R)**2`` (close packing, imaged radii),
+    when the packing and bead radii are known (summary or metadata).
     """
     s = _summary_of(summary)
     g = {k: meta_row[k] for k in meta_row.index} if hasattr(meta_row, "index") else dict(meta_row)
@@ -321,6 +326,11 @@ def experiment_row(summary, meta_row, *, label: str | None = None) -> dict:
     f_fr = float(g.get("F_fr", EXPERIMENT_FRICTION))
     h, sh = float(g["H"]), float(g.get("H_err", np.nan))
     dh = d / r
+    # bead count of the imaged packing, eta*(R_p/R)**2 in the image's own frame, so that
+    # image rows can be checked for N << M like simulation rows
+    rp = float(s.get("packing_radius_um", g.get("packing_radius_um", np.nan)))
+    rb = float(s.get("bead_radius_um", g.get("bead_radius_um", np.nan)))
+    m_img = HEX_PACKING_FRACTION * (rp / rb) ** 2 if rp > 0 and rb > 0 else np.nan
     row = {
         "source": "experiment",
         "label": label or f"{g.get('bead_class') or 'exp'} {Path(str(g['image'])).stem}",
@@ -333,6 +343,7 @@ def experiment_row(summary, meta_row, *, label: str | None = None) -> dict:
         "pixel_size_um": float(s.get("pixel_size_um", g.get("pixel_size_um", np.nan))),
         "L_c_um": float(s.get("crack_length_um", np.nan)),
         "n_clusters": s.get("n_clusters", np.nan),
+        "packing_radius_um": rp, "bead_radius_um": rb, "M": m_img,
         "image": str(s.get("image", g["image"])),
         "version": _version(),
     }
