@@ -236,7 +236,7 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
             packing_radius=None, packing_radius_err=0.0,
             packing_fraction=HEX_PACKING_FRACTION, packing_fraction_err=0.0,
             cracks="auto", packing="auto", threshold=0.5, hysteresis=None, denoise=1.0, spur=3.0,
-            min_cluster_area=3.0, bridge=6.0, dead_ends=True, length_rel_err=LENGTH_REL_ERR,
+            min_cluster_area=3.0, bridge=8.0, dead_ends=True, length_rel_err=LENGTH_REL_ERR,
             name=None) -> CrackAnalysis:
     """Crack network, ``L_c``, clusters and ``N`` of one micrograph.
 

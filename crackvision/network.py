@@ -21,7 +21,7 @@ Method
   nothing changes (at most 4 rounds).
 - **Gaps.** A crack that fades leaves a free end pointing at the crack it joins: each
   free end is continued straight ahead (direction of its last ``chord`` pixels) and,
-  if within ``bridge * s`` px (default 6 s) it meets the network or the outline, the
+  if within ``bridge * s`` px (default 8 s) it meets the network or the outline, the
   gap is drawn in as crack.
 - **Junction clusters.** Adjacent junction pixels are merged into one node at their
   centroid; every path that ends in the cluster is measured to that centroid, and the
@@ -89,7 +89,7 @@ def thin(mask) -> np.ndarray:
 
 
 def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 3.0,
-                  spur: float = 3.0, bridge: float = 6.0, chord: int = CHORD,
+                  spur: float = 3.0, bridge: float = 8.0, chord: int = CHORD,
                   prune: bool = True, dead_ends: bool = True) -> Network:
     """Graph, pruning and corrected lengths of a skeleton.
 
