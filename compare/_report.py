@@ -71,10 +71,16 @@ def render_report(out: Path, res) -> str:
             L.append(f"| {var} | {_f(s['value'])} | {_ci(s['ci'])} | {_f(th)} |")
     ct = read_table(out / "collapse_table.csv")
     n_img_out = int((ct["fit"] == "images-excluded").sum())
-    for name, title in (("all", "Simulations and images together"), ("images", "Images alone")):
+    for name, title in (("ordered", "Ordered packings alone"),
+                        ("disordered", "Disordered packings alone"),
+                        ("all", "Simulations and images together"), ("images", "Images alone")):
         f = fits.get(name)
         L += ["", f"## {title}", ""]
-        if n_img_out:
+        if name == "disordered":
+            L.append("Caution: `u = 3M - B` counts missing bonds against six neighbours, and "
+                     "a disordered packing starts with far fewer (`3M - B` is about M before "
+                     "any crack), so its `N_u` is capped near 12 whatever the cracking.")
+        if n_img_out and name in ("all", "images"):
             L.append(f"{n_img_out} image(s) with N > {MAX_N_FRACTION:g} M (M: beads in the "
                      "imaged packing) are drawn but not fitted.")
         if f is None:

@@ -434,8 +434,10 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     fit_sim = compare.collapse(sim_fit_rows, n_boot=plan.n_boot, seed=0)
     fits = {"simulations": fit_sim}
     exp_fit_rows = exp_back[exp_back["fitted"]]
+    dis = sim_fit_rows["disordered"].astype(bool)
     for name, tab in (("all", pd.concat([sim_fit_rows, exp_fit_rows], ignore_index=True)),
-                      ("images", exp_fit_rows)):
+                      ("images", exp_fit_rows), ("ordered", sim_fit_rows[~dis]),
+                      ("disordered", sim_fit_rows[dis])):
         try:
             fits[name] = compare.collapse(tab, n_boot=plan.n_boot, seed=0)
         except ValueError as exc:
