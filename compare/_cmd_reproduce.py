@@ -21,8 +21,8 @@ hour on two cores, every core used).
 def add_arguments(p) -> None:
     p.add_argument("--quick", action="store_true", help="small, fast version (README demo)")
     p.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)  # test suite
-    p.add_argument("--out", default="reproduce-out", metavar="DIR",
-                   help="output folder (default ./reproduce-out)")
+    p.add_argument("--out", default="crackscale-out/reproduce", metavar="DIR",
+                   help="output folder (default ./crackscale-out/reproduce)")
     p.add_argument("--data", default=None, metavar="DIR",
                    help="sample-data folder (default: the repository's sample_data/)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
