@@ -61,7 +61,7 @@ def kernel_costs(disk_radius=180):
     def solve():
         xx = x.copy()
         K.prox_solve(xx, x, radii, c.indptr, c.nbr, c.kind, c.pairs, c.pair_kind, deq,
-                     0.0, steps, 1e-300, iters, True, seeds, c.ref_pos, 1e9, info)
+                     0.0, steps, 1e-300, iters, True, seeds, c.ref_pos, 1e9, 1e9, info)
 
     t = timeit(solve, n=1) / iters
     rows.append(("solver iteration, dense (prox_solve)", m, b, t * 1e3, t / b * 1e9))

@@ -243,7 +243,7 @@ def gradient_mapping(pos, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, ou
 
 @njit(cache=True)
 def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr, step,
-               tol, max_iter, accelerate, seeds, ref_pos, half_skin, info):
+               tol, max_iter, accelerate, seeds, ref_pos, half_skin, max_move, info):
     """Minimise ``U(x) + f_fr * sum_i |x_i - x0_i|`` by (accelerated) proximal gradient.
 
     Parameters
@@ -274,6 +274,10 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
     ref_pos : (M, 2) float64
         Positions when the neighbour list was built; the loop stops with ``REBUILD``
         when a bead moves farther than ``half_skin`` [R_wet] from them.
+    max_move : float
+        A gradient step ``t_i |F_i|`` longer than this [R_wet] means the step is too
+        long for the current stiffness (a legitimate one is a fraction of an overlap):
+        the loop stops with ``DIVERGED`` so the caller can retry with shorter steps.
     info : (4,) float64
         Written: iterations, status code, final gradient-mapping norm [force], and the
         number of bead updates (active-set sizes summed over iterations).
@@ -328,6 +332,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
                         n_active += 1
         gm = 0.0
         restart = 0.0
+        too_long = False
         work += n_active
         for k in range(n_active):
             # y is not written until the next loop, so forces and prox can share one.
@@ -338,6 +343,8 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
             else:
                 fx, fy = _bead_force(i, y, radii, indptr, nbr, kind, inv_deq)
             t = step[i]
+            if (fx * fx + fy * fy) * t * t > max_move * max_move:
+                too_long = True
             px, py = _prox(y[i, 0], y[i, 1], fx, fy, x0[i, 0], x0[i, 1], t, t * f_fr)
             xn[i, 0] = px
             xn[i, 1] = py
@@ -375,7 +382,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
                     rebuild = True
         theta = theta_new
         it += 1
-        if not (gm < 1e12):  # NaN or runaway: the step was too long
+        if too_long or not (gm < 1e12):  # NaN or runaway: the step was too long
             status = DIVERGED
             break
         if rebuild:

@@ -152,6 +152,9 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
     all_beads = np.arange(n, dtype=np.int64)
     seeds = all_beads if seeds is None else np.ascontiguousarray(seeds, dtype=np.int64)
     start = x.copy()
+    # A legitimate gradient step moves a bead by a fraction of an overlap; a quarter of
+    # the smallest radius is far beyond that (see ``prox_solve``).
+    max_move = 0.25 * float(radii.min()) if n else 1.0
     info = np.zeros(4)
     work = 0
     total = 0
@@ -170,7 +173,7 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
         step = 1.0 / (rows * cut)
         K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind,
                      contacts.pairs, contacts.pair_kind, delta_eq, f_fr, step, tol, max(max_iter - total, 1), accelerate, seeds,
-                     contacts.ref_pos, 0.5 * contacts.skin, info)
+                     contacts.ref_pos, 0.5 * contacts.skin, max_move, info)
         total += int(info[0])
         work += int(info[3])
         status = int(info[1])

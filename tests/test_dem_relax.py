@@ -140,3 +140,24 @@ def test_stuck_beads_cost_nothing():
     assert rep.converged and rep.iterations == 1
     assert rep.work == 7
     np.testing.assert_array_equal(x, start)
+
+
+def test_a_too_long_step_is_detected_and_cut(monkeypatch):
+    # Pretend the contacts are 1e4 times softer than they are: the first attempts blow
+    # up, are detected (never a NaN state handed back), and retried with shorter steps.
+    import dem.relax as relax_module
+
+    real = relax_module.K.stiffness_bound
+
+    def too_soft(pos, radii, indptr, nbr, kind, delta_eq, out):
+        lip = real(pos, radii, indptr, nbr, kind, delta_eq, out)
+        out *= 1e-4
+        return lip * 1e-4
+
+    monkeypatch.setattr(relax_module.K, "stiffness_bound", too_soft)
+    x, radii, bonds, deq = _sheared_packing()
+    c = Contacts(bonds, np.ones(len(bonds), bool), x, radii)
+    rep = relax(x, x.copy(), radii, c, deq, 0.01, tol=1e-8)
+    assert rep.converged and np.all(np.isfinite(x))
+    i, j = bonds.T
+    assert np.all(radii[i] + radii[j] - np.linalg.norm(x[i] - x[j], axis=1) < 0.2)
