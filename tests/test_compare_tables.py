@@ -129,3 +129,20 @@ def test_sample_matches_is_seeded_and_in_range():
     assert np.all((dh >= 1e-3) & (dh <= 0.5)) and np.all(phi >= 1)
     assert dh.std() > 0 and phi.std() > 0
     assert all(d["friction"] == pytest.approx(0.005) for d in a)  # H has no error
+
+
+def test_experiment_row_counts_imaged_beads():
+    meta = META.assign(bead_radius_um=[20.0, 25.0])
+    t = experiment_rows([{"image": "g10_H4.tif", "N": 5.0, "packing_radius_um": 400.0}], meta)
+    assert t["M"].iloc[0] == pytest.approx(math.pi / (2 * math.sqrt(3)) * (400 / 20) ** 2)
+
+
+def test_fit_mask_drops_fully_cracked_and_finite_size_rows():
+    from compare.reproduce import MAX_N_FRACTION, fit_mask
+
+    t = pd.DataFrame({"source": ["simulation"] * 3 + ["experiment"] * 2,
+                      "N": [10.0, 4 / 3, 200.0, 10.0, 300.0],
+                      "M": [613, 613, 613, 900, 900], "bonds_intact": [900, 0, 1700, np.nan,
+                                                                       np.nan]})
+    assert MAX_N_FRACTION * 613 < 200
+    assert list(fit_mask(t)) == [True, False, False, True, False]
