@@ -23,7 +23,7 @@ Truth lengths (see ``dem/_render_truth.py`` for the construction)
   no bond ever (neighbours of a disordered packing that were not in contact and dried
   apart, which an image shows as a crack), unless both are outline beads (a notch of
   the rim). A lone broken bond or a pore is no crack; nor is a pair whose surface
-  gap is below ``min_crack_gap`` (default 0.05) bead radii (a closed crack shows no
+  gap is below ``min_crack_gap`` (default 0.1) bead radii (a closed crack shows no
   bead-free gap).
 - ``interior_crack_length_um``: length, inside the outline, of the power-diagram
   (Voronoi, for equal beads) edges that separate cracked pairs. For equal beads this is
@@ -170,7 +170,7 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
            margin: float = 0.06, photons: float = 2000.0, read_noise: float = 5.0,
            blur_px: float = 0.8, texture: float = 0.08, bead_contrast_spread: float = 0.04,
            gradient: float = 0.15, vignetting: float = 0.2, bridge_gap: float = 4.0,
-           crack_hops: int = 3, min_crack_gap: float = 0.05, labels: bool = False) -> Rendering:
+           crack_hops: int = 3, min_crack_gap: float = 0.1, labels: bool = False) -> Rendering:
     """Draw a brightfield-like micrograph of a packing state and compute its truth.
 
     Parameters

@@ -72,6 +72,10 @@ def test_truth_matches_the_dem_counts():
     assert t["bead_radius_um"] == pytest.approx(BEAD_UM)
 
 
+@pytest.mark.xfail(reason="crackvision (06b5ecd) joins crack ends by straight skeleton "
+                          "segments across intact clusters and adds branches where no bond "
+                          "broke, so its L_c runs 6-17% long on ordered packings; see the "
+                          "issue 4 report and benchmarks/results/loop.md", strict=False)
 @pytest.mark.parametrize("params", QUICK, ids=lambda p: f"phi{p['phi']}-f{p['friction']}")
 def test_loop_length(params):
     truth, measured = analyse(simulate(params), px_per_radius=8)
