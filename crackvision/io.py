@@ -102,7 +102,10 @@ def to_gray(array) -> np.ndarray:
         a = a.astype(np.uint8)
     if not (np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating)):
         raise ValueError(f"image pixels of type {a.dtype} are not supported")
-    a = np.squeeze(a)
+    while a.ndim > 2 and a.shape[0] == 1:  # (1, H, W) pages
+        a = a[0]
+    if a.ndim == 3 and a.shape[-1] == 1:
+        a = a[..., 0]
     if a.ndim == 3 and a.shape[-1] in (3, 4):
         a = a[..., :3].astype(np.float32) @ np.array([0.2126, 0.7152, 0.0722], np.float32)
     elif a.ndim == 3 and a.shape[0] in (3, 4) and a.shape[-1] > 4:

@@ -1,0 +1,124 @@
+"""``crackscale analyze``: JSON contract, --out files, and bad input (exit 2, one line)."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+import tifffile
+from PIL import Image
+
+from crackvision.synthetic import voronoi_packing
+
+KEYS = ("image", "pixel_size_um", "crack_length_um", "interior_crack_length_um",
+        "boundary_length_um", "packing_area_um2", "packing_radius_um", "n_clusters", "N",
+        "N_err", "crack_length_px", "interior_crack_length_px", "boundary_length_px")
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "compare", "analyze", *map(str, args)],
+                          capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def tiff(tmp_path_factory):
+    s = voronoi_packing((384, 384), n_cells=6, bead_radius=4, seed=7)
+    p = tmp_path_factory.mktemp("img") / "packing.tif"
+    # ImageJ metadata: 2 um per pixel
+    tifffile.imwrite(p, s.image, imagej=True, resolution=(0.5, 0.5), metadata={"unit": "um"})
+    return p, s
+
+
+def test_json_has_the_contract_keys(tiff):
+    p, s = tiff
+    proc = _cli(p, "--bead-radius", 8, "--json")
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    assert len(lines) == 1
+    d = json.loads(lines[0])
+    assert all(k in d for k in KEYS)
+    assert d["pixel_size_um"] == pytest.approx(2.0)
+    assert d["crack_length_um"] == pytest.approx(2.0 * d["crack_length_px"])
+    assert d["crack_length_um"] == pytest.approx(
+        d["interior_crack_length_um"] + d["boundary_length_um"])
+    assert d["crack_length_px"] == pytest.approx(s.total_length_px, rel=0.03)
+    assert d["N"] > 0 and d["N_err"] > 0
+
+
+def test_out_writes_overlay_and_run_table(tiff, tmp_path):
+    p, _ = tiff
+    out = tmp_path / "res"
+    proc = _cli(p, p, "--bead-radius", 8, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "packing_overlay.png").is_file()
+    with Image.open(out / "packing_overlay.png") as im:
+        assert im.size == (384, 384) and im.mode == "RGB"
+    df = pd.read_csv(out / "analyze.csv")
+    assert len(df) == 2
+    for col in ("source", "label", "Phi", "delta_hat", "H_eff", "m", "N", "N_err", "L_c_um", "image"):
+        assert col in df.columns
+    assert (df["source"] == "experiment").all()
+    assert df[["Phi", "delta_hat", "H_eff", "m"]].isna().all().all()
+    assert df["L_c_um"].iloc[0] > 0
+
+
+def test_no_pixel_size_gives_pixels_only(tmp_path):
+    s = voronoi_packing((256, 256), n_cells=4, bead_radius=4, seed=2)
+    p = tmp_path / "p.png"
+    Image.fromarray((s.image // 256).astype(np.uint8)).save(p)
+    proc = _cli(p, "--bead-radius-px", 4, "--json")
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads(proc.stdout)
+    assert d["pixel_size_um"] is None and d["crack_length_um"] is None
+    assert d["crack_length_px"] > 0 and d["N"] is not None
+
+
+def _one_line_error(proc):
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:"), proc.stderr
+    assert "Traceback" not in proc.stderr
+    return lines[0]
+
+
+def test_missing_file(tmp_path):
+    assert "no such" in _one_line_error(_cli(tmp_path / "nope.tif"))
+
+
+def test_non_image_file(tmp_path):
+    p = tmp_path / "notes.tif"
+    p.write_text("not an image\n")
+    _one_line_error(_cli(p))
+    q = tmp_path / "notes.txt"
+    q.write_text("hello\n")
+    _one_line_error(_cli(q))
+
+
+def test_constant_image(tmp_path):
+    p = tmp_path / "flat.png"
+    Image.fromarray(np.full((64, 64), 128, np.uint8)).save(p)
+    assert "constant" in _one_line_error(_cli(p))
+
+
+def test_one_pixel_image(tmp_path):
+    p = tmp_path / "dot.png"
+    Image.fromarray(np.zeros((1, 1), np.uint8)).save(p)
+    assert "small" in _one_line_error(_cli(p))
+
+
+def test_float_tiff_with_nans(tmp_path):
+    a = np.random.default_rng(1).random((64, 64)).astype(np.float32)
+    a[10, 10] = np.nan
+    p = tmp_path / "nan.tif"
+    tifffile.imwrite(p, a)
+    assert "NaN" in _one_line_error(_cli(p))
+
+
+def test_micrometres_without_pixel_size(tmp_path):
+    s = voronoi_packing((128, 128), n_cells=3, bead_radius=4, seed=2)
+    p = tmp_path / "p.png"
+    Image.fromarray((s.image // 256).astype(np.uint8)).save(p)
+    assert "pixel size" in _one_line_error(_cli(p, "--bead-radius", 5))
+    assert "pixel size" in _one_line_error(_cli(p, "--packing-radius", 500))

@@ -1,0 +1,91 @@
+"""N from L_c and from the mean cluster area (model.md section 6), frames, uncertainty."""
+
+import math
+
+import numpy as np
+import pytest
+
+import crackvision
+from crackvision.measure import HEX_PACKING_FRACTION, n_from_area, n_from_length
+from crackvision.synthetic import voronoi_packing
+
+
+def test_hexagonal_tiling_gives_beads_per_cluster():
+    # n hexagons of side a tile a region of area n*A_hex; each interior edge is shared,
+    # so for large n the network length per cluster is 3a. With eta = 1 and R such
+    # that pi R^2 = 1, N must be the hexagon area A_hex = (3 sqrt3 / 2) a^2.
+    a, n = 7.0, 10000
+    area_hex = 1.5 * math.sqrt(3) * a * a
+    Rp = math.sqrt(n * area_hex / math.pi)
+    N, _ = n_from_length(3 * a * n, packing_radius=Rp, bead_radius=1 / math.sqrt(math.pi),
+                         packing_fraction=1.0)
+    assert N == pytest.approx(area_hex, rel=1e-12)
+    N_A, _ = n_from_area(area_hex, bead_radius=1 / math.sqrt(math.pi), packing_fraction=1.0)
+    assert N_A == pytest.approx(area_hex, rel=1e-12)
+
+
+def test_first_order_uncertainty():
+    N, sN = n_from_length(200.0, packing_radius=50.0, bead_radius=2.0, packing_fraction=0.8,
+                          crack_length_err=4.0, packing_radius_err=0.5, bead_radius_err=0.1,
+                          packing_fraction_err=0.04)
+    rel = math.sqrt(0.05 ** 2 + (4 * 0.01) ** 2 + (2 * 0.02) ** 2 + (2 * 0.05) ** 2)
+    assert sN / N == pytest.approx(rel, rel=1e-12)
+
+
+def test_bad_values():
+    with pytest.raises(ValueError):
+        n_from_length(0.0, packing_radius=1, bead_radius=1)
+    with pytest.raises(ValueError):
+        n_from_area(1.0, bead_radius=-1)
+
+
+@pytest.fixture(scope="module")
+def synth():
+    return voronoi_packing((512, 512), n_cells=10, bead_radius=5, seed=41)
+
+
+def test_frames_imaged_and_wet(synth):
+    s = synth
+    img = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, bead_radius_err=1.0)
+    assert img.radii["bead"] == "imaged" and img.radii["packing"] == "imaged"
+    L, Rp, R = img.crack_length_px, img.packing_radius_px, 5.0
+    expect = 2 * math.sqrt(3) * math.pi * HEX_PACKING_FRACTION * Rp ** 4 / (L ** 2 * R ** 2)
+    assert img.N == pytest.approx(expect, rel=1e-9)
+    # The bead-radius uncertainty (10 %) enters twice; L_c's default 2 % twice too.
+    assert img.N_err / img.N >= 2 * 0.1
+    wet = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, wet_bead_radius=20.0,
+                              packing_radius=2 * img.packing_radius_px * 2.0)
+    assert wet.radii == {"bead": "wet", "packing": "given", "bead_radius_px": 10.0,
+                         "packing_radius_px": pytest.approx(2 * img.packing_radius_px)}
+    # R doubled (N / 4) and Rp doubled (N * 16): N * 4.
+    assert wet.N == pytest.approx(4 * img.N, rel=1e-9)
+    # N from the mean cluster area: the area scales with (Rp/Rp_img)^2, R^2 with 4: same.
+    assert wet.N_area == pytest.approx(img.N_area, rel=1e-9)
+
+
+def test_without_bead_radius_no_N(synth):
+    res = crackvision.analyze(synth.image)
+    assert res.N is None and res.summary()["N"] is None
+    assert res.summary()["crack_length_um"] is None
+    with pytest.raises(ValueError, match="pixel size"):
+        res.crack_length_um
+
+
+def test_result_object_plots_and_tables(synth, tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    res = crackvision.analyze(synth.image, spacing=2.0, bead_radius=10.0)
+    ax = res.plot()
+    assert ax.get_title().startswith("<array>")
+    png = res._repr_png_()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    path = res.save_overlay(tmp_path / "o.png")
+    assert path.is_file()
+    g = res.graph
+    assert {"src", "dst", "length_px", "length_um", "kind"} <= set(g.columns)
+    assert g["length_px"].sum() == pytest.approx(res.interior_crack_length_px)
+    assert res.cluster_table["area_um2"].sum() == pytest.approx(
+        4.0 * res.cluster_table["area_px"].sum())
+    assert res.packing_mask.shape == res.crack_mask.shape == res.skeleton.shape == synth.image.shape
+    assert np.all(res.crack_mask <= res.packing_mask)
