@@ -211,3 +211,13 @@ def test_radius_scaled_friction_cracks_less():
     b = simulate(Params(phi=2.0, delta_hat=0.1, friction=0.05, disk_radius=4,
                         friction_scaling="radius"))
     assert b.bonds_intact >= a.bonds_intact - 0.05 * a.bonds_initial
+
+
+@pytest.mark.parametrize("radius, friction", [(3, 0.05), (4, 0.03)])
+def test_fista_and_plain_proximal_runs_end_in_the_same_bond_state(radius, friction):
+    kw = dict(phi=2.0, delta_hat=0.1, friction=friction, disk_radius=radius)
+    a = simulate(Params(**kw))
+    b = simulate(Params(**kw, solver="proximal"))
+    assert len(a.events) > 0
+    np.testing.assert_array_equal(a.intact, b.intact)
+    assert a.iterations < b.iterations
