@@ -149,6 +149,11 @@ def main(argv=None):
     def speedup(kind):
         return best[(kind, 1)][0] / best[(kind, 2)][0]
 
+    def speedup_equal_cost(kind):
+        # The speed-up had each run cost the same with 2 workers as with 1: removes the
+        # slow-down of the runs themselves by other load, keeps the sweep's own losses.
+        return speedup(kind) * best[(kind, 2)][1] / best[(kind, 1)][1]
+
     lines = [
         "# Sweep benchmark (`benchmarks/bench_sweep.py`)",
         "",
@@ -176,7 +181,10 @@ def main(argv=None):
     lines += [
         "",
         f"Speed-up from 1 to 2 workers: local pool {speedup('local pool'):.2f}x, "
-        f"Dask {speedup('Dask LocalCluster'):.2f}x.",
+        f"Dask {speedup('Dask LocalCluster'):.2f}x. At equal cost per run (scaled by the "
+        f"runs' own time, i.e. what idle cores would give): local pool "
+        f"{speedup_equal_cost('local pool'):.2f}x, Dask "
+        f"{speedup_equal_cost('Dask LocalCluster'):.2f}x.",
         "",
         f"Machinery alone ({ni} instant stand-in runs: submit, write the run directory, "
         "rebuild the table):",
