@@ -168,10 +168,10 @@ def _say(msg: str, quiet: bool) -> None:
         print(msg, file=sys.stderr, flush=True)
 
 
-def _bar(iterable, *, total, desc, enabled):
+def _bar(iterable, *, total, desc, enabled, unit="img"):
     from tqdm.auto import tqdm
 
-    return tqdm(iterable, total=total, desc=desc, unit="img", file=sys.stderr,
+    return tqdm(iterable, total=total, desc=desc, unit=unit, file=sys.stderr,
                 disable=not enabled, dynamic_ncols=True)
 
 
@@ -435,9 +435,11 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     fits = {"simulations": fit_sim}
     exp_fit_rows = exp_back[exp_back["fitted"]]
     dis = sim_fit_rows["disordered"].astype(bool)
-    for name, tab in (("all", pd.concat([sim_fit_rows, exp_fit_rows], ignore_index=True)),
-                      ("images", exp_fit_rows), ("ordered", sim_fit_rows[~dis]),
-                      ("disordered", sim_fit_rows[dis])):
+    others = (("all", pd.concat([sim_fit_rows, exp_fit_rows], ignore_index=True)),
+              ("images", exp_fit_rows), ("ordered", sim_fit_rows[~dis]),
+              ("disordered", sim_fit_rows[dis]))
+    for name, tab in _bar(others, total=len(others), desc="collapse", enabled=progress,
+                          unit="fit"):
         try:
             fits[name] = compare.collapse(tab, n_boot=plan.n_boot, seed=0)
         except ValueError as exc:
@@ -480,15 +482,14 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
 
     from compare.figures import plot_collapse, plot_gallery, plot_sweeps, save_figure
 
-    ax = plot_collapse(both, fit_sim)
-    res.files += save_figure(ax.figure, out / "figures" / "collapse.png")
-    plt.close(ax.figure)
-    fig = plot_sweeps(sims)
-    res.files += save_figure(fig, out / "figures" / "sweeps.png")
-    plt.close(fig)
+    jobs = [("collapse", lambda: plot_collapse(both, fit_sim).figure),
+            ("sweeps", lambda: plot_sweeps(sims))]
     if plan.gallery:
-        fig = _gallery(plan, catalog)
-        res.files += save_figure(fig, out / "figures" / "gallery.png")
+        jobs.append(("gallery", lambda: _gallery(plan, catalog)))
+    for name, make in _bar(jobs, total=len(jobs), desc="figures", enabled=progress,
+                           unit="fig"):
+        fig = make()
+        res.files += save_figure(fig, out / "figures" / f"{name}.png")
         plt.close(fig)
     done(st, f"{sum(1 for f in res.files if f.suffix in ('.png', '.pdf'))} figure files")
 
