@@ -92,6 +92,7 @@ class Contacts:
         self.bond_pair = np.full(len(self.bonds), -1, dtype=np.int64)
         self.bond_pair[live] = np.arange(len(live))
         self.ref_pos = np.ascontiguousarray(positions, dtype=np.float64).copy()
+        self.built_rmax = float(radii.max()) if n else 0.0
 
     def break_bond(self, b):
         """Mark bond ``b`` broken; its pair stays listed as a non-bonded (Hertz) contact."""
@@ -149,6 +150,8 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
     RelaxReport
     """
     n = x.shape[0]
+    if n and float(radii.max()) > contacts.built_rmax:
+        contacts.build(x, radii)  # radii grew (bisection steps back up): list may miss pairs
     all_beads = np.arange(n, dtype=np.int64)
     seeds = all_beads if seeds is None else np.ascontiguousarray(seeds, dtype=np.int64)
     start = x.copy()
