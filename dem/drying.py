@@ -22,7 +22,6 @@ times ``delta_eq``; it changes the path, not the physics, at ~10x the cost.
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np

@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 
-import dem
 from dem import Params, simulate
 from dem.drying import drying_schedule
 from dem.params import params_from_dimensional
