@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 
+import cv2
 import numpy as np
 import pandas as pd
-from scipy import ndimage
 
 
 @dataclasses.dataclass
@@ -66,7 +66,8 @@ def find_clusters(packing, skeleton, *, min_area_px: float) -> Clusters:
     Clusters
     """
     free = np.asarray(packing, bool) & ~np.asarray(skeleton, bool)
-    lab, n = ndimage.label(free)  # 4-connectivity (the default cross)
+    n, lab = cv2.connectedComponents(free.view(np.uint8), connectivity=4)
+    n -= 1
     area = np.bincount(lab.ravel(), minlength=n + 1)
     area[0] = 0
     keep = area >= min_area_px

@@ -264,7 +264,7 @@ def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord):
 
 def _edt(mask):
     m = np.ascontiguousarray(mask, np.uint8)
-    return cv2.distanceTransform(m, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return cv2.distanceTransform(m, cv2.DIST_L2, 5)
 
 
 def _path_max(skel, values):

@@ -190,7 +190,7 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     # network extends crack ends onto the outline (network.py).
     inner = _erode(packing, 2.0) if not fills else packing
     contrast[~inner] = 0
-    mask = filters.apply_hysteresis_threshold(contrast, p.hysteresis * p.threshold, p.threshold)
+    mask = _hysteresis(contrast, p.hysteresis * p.threshold, p.threshold)
     # A thin crack at threshold breaks into pieces a pixel apart; thinning would keep
     # the break. Closing with a 3 x 3 square joins them.
     mask = cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)).astype(bool)
@@ -250,16 +250,24 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
             candidates.append(lsd > t)
     except ValueError:
         pass
-    sm = cv2.GaussianBlur(g, (0, 0), max(2 * s, 2.0))
-    try:
-        t = filters.threshold_otsu(sm[::step, ::step])
+
+    def intensity_candidate():
+        # beads too small to show texture: the region of the other gray level
+        sm = cv2.GaussianBlur(g, (0, 0), max(2 * s, 2.0))
+        try:
+            t = filters.threshold_otsu(sm[::step, ::step])
+        except ValueError:
+            return None
         hi = sm > t
         edge_hi = np.concatenate([hi[0], hi[-1], hi[:, 0], hi[:, -1]]).mean()
-        candidates.append(~hi if edge_hi >= 0.5 else hi)
-    except ValueError:
-        pass
+        return ~hi if edge_hi >= 0.5 else hi
+
+    candidates.append(intensity_candidate)
     gs = g[::step, ::step]
     for cand in candidates:
+        cand = cand() if callable(cand) else cand
+        if cand is None:
+            continue
         mask = _clean_region(cand, s)
         if mask is None:
             continue
@@ -280,13 +288,10 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
 def _clean_region(cand, s):
     """Close, fill, open and keep the largest component; None if no outside remains."""
     r = max(2 * s, 4.0)
-    mask = _close(cand, r)
-    mask = ndimage.binary_fill_holes(mask)
-    mask = _open(mask, r)
-    lab, n = ndimage.label(mask)
-    if n == 0:
+    mask = _open(_fill_holes(_close(cand, r)), r)
+    if not mask.any():
         return None
-    mask = lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
+    mask = _largest(mask)
     outside = ~mask
     border = np.concatenate([outside[0], outside[-1], outside[:, 0], outside[:, -1]])
     if outside.sum() < 0.02 * outside.size or not border.any():
@@ -319,16 +324,14 @@ def refine_outline(coarse, background_like, s: float):
     win = 2 * round(s) + 1
     band = coarse & ~_erode(coarse, win + 2)
     grow = (background_like & band) | ~coarse
-    lab, _ = ndimage.label(grow, structure=np.ones((3, 3), bool))
+    lab, _ = _label(grow)
     out_labels = np.unique(lab[~coarse])
-    outside = np.isin(lab, out_labels[out_labels > 0])
+    is_out = np.zeros(int(lab.max()) + 1, bool)
+    is_out[out_labels] = True
+    is_out[0] = False
+    outside = is_out[lab]
     mask = coarse & ~outside
-    mask = _close(mask, max(2 * s, 3.0))
-    mask = ndimage.binary_fill_holes(mask)
-    lab, n = ndimage.label(mask)
-    if n > 1:
-        mask = lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
-    return mask
+    return _largest(_fill_holes(_close(mask, max(2 * s, 3.0))))
 
 
 def illumination(g, mask, *, block: int):
@@ -375,12 +378,10 @@ def illumination(g, mask, *, block: int):
 
 def remove_specks(mask, *, min_extent: float):
     """Drop connected components whose bounding box is shorter than ``min_extent`` px."""
-    lab, n = ndimage.label(mask, structure=np.ones((3, 3), bool))
-    if n == 0:
-        return mask
-    keep = np.zeros(n + 1, bool)
-    for i, sl in enumerate(ndimage.find_objects(lab), start=1):
-        keep[i] = max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) >= min_extent
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(np.ascontiguousarray(mask, np.uint8),
+                                                         connectivity=8)
+    keep = np.maximum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= min_extent
+    keep[0] = False
     return keep[lab]
 
 
@@ -392,28 +393,67 @@ def _polarity(values, outside_level):
     return "dark" if (p50 - p1) >= (p99 - p50) else "bright"
 
 
-def _disk(r):
-    r = max(int(round(r)), 1)
-    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+# Morphology with a disk of radius r through the Euclidean distance transform: its
+# cost does not grow with r, where a structuring element's grows as r**2.
+
+def _dist(mask):
+    """Distance of every pixel to the nearest False pixel of ``mask`` [px]."""
+    return cv2.distanceTransform(np.ascontiguousarray(mask, np.uint8), cv2.DIST_L2, 5)
 
 
 def _dilate(mask, r):
-    return cv2.dilate(mask.view(np.uint8), _disk(r)).astype(bool)
+    return _dist(~mask) <= r
 
 
 def _erode(mask, r):
     if r < 0.5:
         return mask
-    return cv2.erode(mask.view(np.uint8), _disk(r), borderValue=1).astype(bool)
+    # pad with True so the frame edge does not erode the mask
+    m = np.pad(mask, 1, constant_values=True)
+    return (_dist(m) > r)[1:-1, 1:-1]
 
 
 def _close(mask, r):
     # Pad so the closing does not glue the mask to the frame edge.
-    k = max(int(round(r)), 1) + 1
-    m = np.pad(mask.view(np.uint8), k)
-    m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, _disk(r))
-    return m[k:-k, k:-k].astype(bool)
+    k = int(np.ceil(r)) + 1
+    m = np.pad(mask, k)
+    return _erode(_dilate(m, r), r)[k:-k, k:-k]
 
 
 def _open(mask, r):
-    return cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_OPEN, _disk(r)).astype(bool)
+    return _dilate(_erode(mask, r), r)
+
+
+def _label(mask, connectivity=8):
+    """Connected components with OpenCV: (labels int32, count)."""
+    n, lab = cv2.connectedComponents(np.ascontiguousarray(mask, np.uint8), connectivity=connectivity)
+    return lab, n - 1
+
+
+def _fill_holes(mask):
+    """Fill the holes of ``mask``: background components not touching the frame edge."""
+    lab, n = _label(~mask, 4)
+    if n == 0:
+        return mask
+    edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+    keep = np.zeros(n + 1, bool)
+    keep[edge] = True
+    keep[0] = True
+    return mask | ~keep[lab]
+
+
+def _largest(mask):
+    lab, n = _label(mask)
+    if n <= 1:
+        return mask
+    return lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
+
+
+def _hysteresis(image, low, high):
+    """Pixels above ``low`` connected (8-neighbours) to a pixel above ``high``."""
+    lab, n = _label(image > low)
+    if n == 0:
+        return np.zeros(image.shape, bool)
+    keep = np.bincount(lab[image > high], minlength=n + 1) > 0
+    keep[0] = False
+    return keep[lab]
