@@ -405,9 +405,9 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
         lie in different clusters, or when more than ``crack_hops`` intact bonds separate
         them along the bond network *and* a broken bond lies between them (their edge is
         a broken bond or crosses one) or they were never bonded and are not both outline
-        beads: cracks are where beads near in space are far apart in the network. A lone broken bond, a pore, or the
-        notch of a jagged outline is no crack; a dead-end crack counts up to about
-        ``crack_hops / 2`` beads short of its tip.
+        beads: cracks are where beads near in space are far apart in the network. A
+        lone broken bond, a pore, or the notch of a jagged outline is no crack; a
+        dead-end crack counts up to about ``crack_hops / 2`` beads short of its tip.
     min_gap : float
         Only pairs whose surface gap exceeds this (same units) are cracked: a closed
         crack shows no bead-free gap in an image.

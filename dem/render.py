@@ -15,7 +15,8 @@ Truth lengths (see ``dem/_render_truth.py`` for the construction)
 - ``boundary_length_um``: length of the packing outline, the boundary of the region
   obtained by joining outer beads whose surface gap is below ``bridge_gap`` (default 4
   bead radii; widened while no single outline holds 90% of the beads or the outline is
-  over 1.2 times as long as a circle of its area, for packings torn apart by wide cracks) and offsetting that polygon outward by the bead radii; holes are filled.
+  over 1.2 times as long as a circle of its area, for packings torn apart by wide
+  cracks) and offsetting that polygon outward by the bead radii; holes are filled.
 - Cracked pairs: two neighbouring beads (an edge of the power-weighted Delaunay
   triangulation) have a crack between them when they lie in different clusters, or
   when they are more than ``crack_hops`` (default 3) intact bonds apart in the bond
@@ -305,8 +306,8 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
         label_image = np.where(lab >= 0, st.labels[np.maximum(lab, 0)] + 1, 0).astype(np.int32)
 
     geo = crack_geometry(st.positions, st.radii, st.labels, st.bonds[st.intact],
-                         st.bonds[~st.intact], bridge_gap=bridge_gap * mean_r, crack_hops=crack_hops,
-                         min_gap=min_crack_gap * mean_r)
+                         st.bonds[~st.intact], bridge_gap=bridge_gap * mean_r,
+                         crack_hops=crack_hops, min_gap=min_crack_gap * mean_r)
     truth = _truth(st, geo, unit_um=unit_um, pixel_um=pixel_um, mean_r=mean_r, shape=shape,
                    options=dict(px_per_radius=px_per_radius, seed=int(seed), photons=photons,
                                 read_noise=read_noise, blur_px=blur_px, texture=texture,
