@@ -117,7 +117,8 @@ PLANS = {
                  finite_size_radii=(5, 6), matched_disk_radius=6, matched_draws=0,
                  n_boot=200, images=3, gallery=True),
     # The README's first command: < 3 min on two cores.
-    # (matched runs at disk radius 16, the sample data's own packings: M = 931)
+    # (matched runs, here and in "full", at disk radius 16: the size of the packings the
+    # sample images were rendered from, M = 931)
     "quick": Plan("quick", disk_radius=13, seeds=(1,),
                   frictions=(0.05, 0.025, 0.0125, 0.00625),
                   phis=(1.25, 1.5, 2.0, 3.0, 4.0), delta_hats=(0.025, 0.05, 0.1, 0.2, 0.4),
@@ -128,7 +129,7 @@ PLANS = {
                  frictions=(0.05, 0.025, 0.0125, 0.00625, 0.003125),
                  phis=(1.25, 1.5, 2.0, 3.0, 4.0, 6.0),
                  delta_hats=(0.0125, 0.025, 0.05, 0.1, 0.2, 0.4),
-                 finite_size_radii=(5, 9, 13, 20, 30, 45), matched_disk_radius=30,
+                 finite_size_radii=(5, 9, 13, 20, 30, 45), matched_disk_radius=16,
                  matched_draws=3, n_boot=2000),
 }
 
