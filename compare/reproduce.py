@@ -42,7 +42,7 @@ from compare.tables import aggregate_seeds, order_columns, read_table, write_tab
 #: 0.0125 they span ``N_u ~ 3 - 100``.
 BASE = {"phi": 2.0, "delta_hat": 0.1, "friction": 0.0125}
 
-#: The paper's Fig. 2a-c friction and packing (M = 613), used for the gallery.
+#: The paper's Fig. 2a-c friction, and its packing (M = 613) used for the gallery.
 PAPER_FRICTION = 0.05
 GALLERY_DISK_RADIUS = 13
 
@@ -560,10 +560,13 @@ def _finite_size_table(rows: pd.DataFrame) -> pd.DataFrame:
 
 
 def gallery_runs(plan: Plan) -> list[dict]:
-    """Fig. 2a-c: low Phi; high Phi; high Phi with less compression (f_fr = 0.05, M <= 613)."""
-    paper = {**BASE, "friction": PAPER_FRICTION}
-    cases = [{**paper, "phi": 2.0}, {**paper, "phi": 8.5},
-             {**paper, "phi": 8.5, "delta_hat": 0.025}]
+    """Fig. 2a-c: low Phi; high Phi; high Phi with less compression (M <= 613).
+
+    At the paper's ``f_fr = 0.05`` (and at ``Phi = 8.5``) our packings break into single
+    beads, which shows nothing; the gallery uses the sweeps' friction and ``Phi = 4``.
+    """
+    cases = [{**BASE, "phi": 2.0}, {**BASE, "phi": 4.0},
+             {**BASE, "phi": 4.0, "delta_hat": 0.025}]
     return [{**c, "disk_radius": min(plan.disk_radius, GALLERY_DISK_RADIUS)} for c in cases]
 
 
@@ -578,5 +581,6 @@ def _gallery(plan: Plan, catalog: Path):
     states = [catalog / run_key(_params(r)) / "state.npz" for r in runs]
     results = [dem.load_result(p) for p in states if p.is_file()]
     return plot_gallery(results, titles=[
-        f"({'abc'[k]}) $\\Phi$={r.params.phi:g}, $\\hat\\delta$={r.params.delta_hat:g}\n"
-        f"$N_u$={r.N_u:.1f}, M={r.M}" for k, r in enumerate(results)])
+        f"({'abc'[k]}) $\\Phi$={r.params.phi:g}, $\\hat\\delta$={r.params.delta_hat:g}, "
+        f"$f_{{fr}}$={r.params.friction:g}\n$N_u$={r.N_u:.1f}, M={r.M}, "
+        f"{r.n_clusters} clusters" for k, r in enumerate(results)])
