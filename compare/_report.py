@@ -38,7 +38,8 @@ def render_report(out: Path, res) -> str:
     fsize = read_table_plain(out / "finite_size.csv")
     sims = read_table(out / "simulations.csv")
     L = [f"# crackscale reproduce — {res.plan.name} mode", "",
-         f"Written by {sims['version'].iloc[0]} on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
+         f"Written by {sims['version'].iloc[0]} on "
+         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
          f"{len(sims)} sweep runs, disk radius {res.plan.disk_radius} "
          f"(M = {int(sims['M'].max())} ordered), {os.cpu_count()} cores. "
          "The micrographs in `sample_data/` are synthetic (rendered DEM states), not the "

@@ -15,8 +15,8 @@ Stages (each shows a progress bar and ends with a one-line summary):
 
 All DEM runs go through :func:`compare.sweep.run_sweep` into one catalog
 (``OUT/runs/``), costliest first, so the pool stays busy, runs shared between parts are
-done once, and an interrupted ``reproduce`` resumes where it stopped. The report is written from the tables as read
-back from disk, so its numbers are the tables' numbers.
+done once, and an interrupted ``reproduce`` resumes where it stopped. The report is
+written from the tables as read back from disk, so its numbers are the tables' numbers.
 """
 
 from __future__ import annotations
