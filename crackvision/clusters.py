@@ -66,26 +66,19 @@ def find_clusters(packing, skeleton, *, min_area_px: float) -> Clusters:
     Clusters
     """
     free = np.asarray(packing, bool) & ~np.asarray(skeleton, bool)
-    n, lab = cv2.connectedComponents(free.view(np.uint8), connectivity=4)
-    n -= 1
-    area = np.bincount(lab.ravel(), minlength=n + 1)
-    area[0] = 0
+    n, lab, stats, cent = cv2.connectedComponentsWithStats(free.view(np.uint8), connectivity=4)
+    area = stats[:, cv2.CC_STAT_AREA].astype(float)
     keep = area >= min_area_px
-    keep[0] = False
-    new = np.zeros(n + 1, np.int32)
-    new[keep] = np.arange(1, int(keep.sum()) + 1)
-    labels = new[lab]
+    keep[0] = False  # background (network and outside)
+    new = np.zeros(n, np.int32)
     m = int(keep.sum())
-    rr, cc = np.nonzero(labels)
-    ll = labels[rr, cc]
-    a = np.bincount(ll, minlength=m + 1)[1:].astype(float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cr = np.bincount(ll, rr, m + 1)[1:] / a
-        ccn = np.bincount(ll, cc, m + 1)[1:] / a
-    edge = np.zeros(m + 1, bool)
-    for border in (labels[0], labels[-1], labels[:, 0], labels[:, -1]):
-        edge[np.unique(border)] = True
-    table = pd.DataFrame({"label": np.arange(1, m + 1), "area_px": a, "row": cr, "col": ccn,
-                          "touches_edge": edge[1:]})
-    return Clusters(labels=labels, table=table, min_area_px=float(min_area_px),
-                    n_specks=int(np.count_nonzero(~keep[1:] & (area[1:] > 0))))
+    new[keep] = np.arange(1, m + 1)
+    labels = new[lab]
+    edge = np.zeros(n, bool)
+    for border in (lab[0], lab[-1], lab[:, 0], lab[:, -1]):
+        edge[border] = True
+    table = pd.DataFrame({"label": np.arange(1, m + 1), "area_px": area[keep],
+                          "row": cent[keep, 1], "col": cent[keep, 0],
+                          "touches_edge": edge[keep]})
+    n_specks = int(np.count_nonzero(~keep[1:]))
+    return Clusters(labels=labels, table=table, min_area_px=float(min_area_px), n_specks=n_specks)

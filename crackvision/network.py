@@ -155,6 +155,7 @@ def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds):
     pieces with a free end shorter than ``piece_px``, repeating up to ``rounds`` times."""
     import skan
 
+    changed = False
     for _ in range(rounds):
         if not sk.any():
             break
@@ -173,9 +174,10 @@ def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds):
         rc = np.round(skel.coordinates[wipe]).astype(int)
         sk = sk.copy()
         sk[rc[:, 0], rc[:, 1]] = False
-        # A junction pixel left with one neighbour becomes a 1-pixel stub: rethin.
-        sk = thin(sk)
-    return sk
+        changed = True
+    # A junction pixel left with one neighbour is a 1-pixel stub, removed by rethinning;
+    # stubs left in the rounds before are spurs for the next round.
+    return thin(sk) if changed else sk
 
 
 def _keep_continuation(skel, drop, length):
@@ -196,7 +198,7 @@ def _keep_continuation(skel, drop, length):
     jimg = np.zeros(skel.skeleton_shape, bool)
     jn = np.flatnonzero(deg >= 3)
     jimg[ic[jn, 0], ic[jn, 1]] = True
-    jlab, _ = ndimage.label(jimg, structure=np.ones((3, 3), bool))
+    _, jlab = cv2.connectedComponents(jimg.view(np.uint8), connectivity=8)
     cs, cd = jlab[ic[src, 0], ic[src, 1]], jlab[ic[dst, 0], ic[dst, 1]]
     n_per = np.diff(indptr)
     internal = (cs == cd) & (cs > 0) & (n_per <= 3)
@@ -326,7 +328,8 @@ def _measure(skel, sk, half_w, to_edge, pack, chord):
     jnodes = np.flatnonzero(deg >= 3)
     jnodes = jnodes[jnodes > 0] if skel.coordinates.shape[0] > 0 else jnodes
     junction_img[icoords[jnodes, 0], icoords[jnodes, 1]] = True
-    jlab, n_j = ndimage.label(junction_img, structure=np.ones((3, 3), bool))
+    n_j, jlab = cv2.connectedComponents(junction_img.view(np.uint8), connectivity=8)
+    n_j -= 1
     if n_j:
         cnt = np.bincount(jlab.ravel(), minlength=n_j + 1)[1:]
         rr, cc = np.nonzero(jlab)

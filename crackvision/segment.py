@@ -45,7 +45,7 @@ import warnings
 import cv2
 import numpy as np
 from scipy import ndimage
-from skimage import filters, morphology
+from skimage import filters
 
 DEFAULT_SCALE_PX = 3.0
 
@@ -195,7 +195,7 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     # the break. Closing with a 3 x 3 square joins them.
     mask = cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)).astype(bool)
     mask = remove_specks(mask, min_extent=p.min_extent * s)
-    mask = morphology.remove_small_holes(mask, max_size=max(int(s * s), 4))
+    mask = _fill_small_holes(mask, max_area=max(s * s, 4.0))
     mask &= inner
     return Segmentation(packing=packing, cracks=mask, fills_frame=fills, polarity=polarity,
                         contrast=contrast, background_contrast=float(d_bg), scale_px=s)
@@ -264,11 +264,15 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
 
     candidates.append(intensity_candidate)
     gs = g[::step, ::step]
+    f = max(1, int(s // 3))  # the coarse mask is cleaned at 1/f resolution
     for cand in candidates:
         cand = cand() if callable(cand) else cand
         if cand is None:
             continue
-        mask = _clean_region(cand, s)
+        mask = _clean_region(cand[::f, ::f], s / f)
+        if mask is not None and f > 1:
+            mask = cv2.resize(mask.view(np.uint8), (g.shape[1], g.shape[0]),
+                              interpolation=cv2.INTER_NEAREST).astype(bool)
         if mask is None:
             continue
         ms = mask[::step, ::step]
@@ -440,6 +444,16 @@ def _fill_holes(mask):
     keep[edge] = True
     keep[0] = True
     return mask | ~keep[lab]
+
+
+def _fill_small_holes(mask, *, max_area):
+    """Fill holes (4-connected background regions off the frame edge) up to ``max_area`` px."""
+    n, lab, stats, _ = cv2.connectedComponentsWithStats((~mask).view(np.uint8), connectivity=4)
+    small = stats[:, cv2.CC_STAT_AREA] <= max_area
+    for border in (lab[0], lab[-1], lab[:, 0], lab[:, -1]):
+        small[border] = False
+    small[0] = False
+    return mask | small[lab]
 
 
 def _largest(mask):
