@@ -239,9 +239,14 @@ def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord):
         path = idx[indptr[p]:indptr[p + 1]]
         if path.size < 3:
             continue
-        for tip, back in ((path[0], path[min(chord, path.size - 1)]),
-                          (path[-1], path[-1 - min(chord, path.size - 1)])):
-            if deg[tip] != 1 or to_edge[ic[tip, 0], ic[tip, 1]] <= reach[p]:
+        n = path.size - 1
+        # The end's direction over the last `chord` pixels, then over three times as
+        # many (an end that hooks, e.g. into a bead rim, points astray at first).
+        ends = [(path[0], path[min(k, n)]) for k in (chord, 3 * chord)]
+        ends += [(path[-1], path[-1 - min(k, n)]) for k in (chord, 3 * chord)]
+        done = set()
+        for tip, back in ends:
+            if tip in done or deg[tip] != 1 or to_edge[ic[tip, 0], ic[tip, 1]] <= reach[p]:
                 continue
             d = coords[tip] - coords[back]
             nd = np.hypot(*d)
@@ -261,6 +266,7 @@ def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord):
             rr, cc = draw.line(ic[tip, 0], ic[tip, 1], r[k[0]], c[k[0]])
             ok = pack[rr, cc]
             out[rr[ok], cc[ok]] = True
+            done.add(tip)
     return thin(out) if out is not sk else out
 
 
