@@ -96,22 +96,29 @@ def render_report(out: Path, res) -> str:
           f"disk radius {res.plan.matched_disk_radius}"
           + (f" over {res.plan.matched_draws} draws of the uncertain inputs"
              if res.plan.matched_draws else " at the nominal values") + ".", "",
-          "| image | class | H_eff | N image | ± | N DEM | ± | ratio | renderer N_u |",
-          "|---|---|---|---|---|---|---|---|---|"]
+          "| image | class | H_eff | N image | ± | N DEM | ± | ratio | renderer N_u | "
+          "L_c image/truth |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in matched.iterrows():
         if not math.isfinite(r["N_dem"]):
             L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
-                     f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | n/a (run failed) | | | |")
+                     f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | n/a (run failed) | | | | "
+                     f"{_f(r['L_c_ratio'])} |")
             continue
         L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
                  f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | {_f(r['N_dem'])} | "
-                 f"{_f(r['N_dem_err'])} | {_f(r['ratio'])} | {_f(r['truth_N_u'])} |")
+                 f"{_f(r['N_dem_err'])} | {_f(r['ratio'])} | {_f(r['truth_N_u'])} | "
+                 f"{_f(r['L_c_ratio'])} |")
     fin = matched["ratio"].to_numpy(float)
     gm = float(np.exp(np.mean(np.log(fin[np.isfinite(fin)])))) if np.isfinite(fin).any() \
         else math.nan
+    lc = matched["L_c_ratio"].to_numpy(float)
+    lc = lc[np.isfinite(lc)]
     L += ["", f"Geometric-mean ratio N_image/N_DEM = {_f(gm)}; "
           f"{int(matched['within_error'].sum())} of {len(matched)} agree within the "
-          "combined error bar.", "",
+          "combined error bar."
+          + (f" Crack length measured in the images over the renderer's geometric truth: "
+             f"{_f(float(lc.min()))} to {_f(float(lc.max()))}." if lc.size else ""), "",
           f"## Finite-size check (base point Phi = {BASE['phi']:g}, delta_hat = "
           f"{BASE['delta_hat']:g}, f_fr = {BASE['friction']:g})", "",
           "| M | disordered | runs | N_u | ± | N_u/M |", "|---|---|---|---|---|---|"]

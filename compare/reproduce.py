@@ -542,6 +542,10 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
             "M_dem": int(g["M"].iloc[0]) if n else 0, "ratio": ni / n_dem,
             "within_error": bool(comb > 0 and abs(ni - n_dem) <= comb),
             "truth_N_u": float(e.get("truth_N_u", math.nan)),
+            # crack length measured in the image over the renderer's geometric truth:
+            # isolates the image analysis from the N definitions
+            "L_c_ratio": float(e.get("L_c_um", math.nan)) / float(e.get("truth_L_c_um",
+                                                                         math.nan)),
         })
     return pd.DataFrame(rows)
 
