@@ -387,10 +387,13 @@ def _separator(seg, net):
     its centre line stops short of the outline."""
     sep = net.skeleton.copy()
     if seg.cracks.any():
-        half = cv2.distanceTransform(seg.cracks.view(np.uint8), cv2.DIST_L2, 3)
+        half, to_edge = net.half_width, net.to_edge
+        if half is None or to_edge is None:
+            half = cv2.distanceTransform(seg.cracks.view(np.uint8), cv2.DIST_L2, 5)
+            to_edge = cv2.distanceTransform(np.pad(seg.packing, 1).view(np.uint8),
+                                            cv2.DIST_L2, 5)[1:-1, 1:-1] - 0.5
         reach = 2 * float(half.max()) + 5
-        to_edge = cv2.distanceTransform(np.pad(seg.packing, 1).view(np.uint8), cv2.DIST_L2, 3)
-        mouth = seg.cracks & (to_edge[1:-1, 1:-1] <= reach)
+        mouth = seg.cracks & (to_edge <= reach)
         # cracks are looked for 2 px inside the outline (segment.py): span that ring
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
         sep |= cv2.dilate(mouth.view(np.uint8), k).astype(bool) & seg.packing

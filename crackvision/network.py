@@ -71,6 +71,10 @@ class Network:
     skeleton: np.ndarray
     branches: pd.DataFrame
     nodes: pd.DataFrame
+    #: (H, W) float32: crack half width [px] and distance to the outline [px], kept
+    #: for the cluster separators (analysis.py).
+    half_width: np.ndarray | None = dataclasses.field(default=None, repr=False)
+    to_edge: np.ndarray | None = dataclasses.field(default=None, repr=False)
 
     @property
     def length_px(self) -> float:
@@ -147,7 +151,9 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     if not sk.any():
         return _empty(shape)
     skel = skan.Skeleton(sk)
-    return _measure(skel, sk, half_w, to_edge, pack, chord)
+    net = _measure(skel, sk, half_w, to_edge, pack, chord)
+    net.half_width, net.to_edge = half_w, to_edge
+    return net
 
 
 def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds):

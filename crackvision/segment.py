@@ -168,7 +168,8 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
         # The outside background near the packing, flattened by the extrapolated light;
         # skip the half window by which the texture mask may overreach.
         win = 2 * round(s) + 1
-        near = _dilate(packing, 3 * s + win) & ~_dilate(packing, win)
+        d_out = _dist(~packing)
+        near = (d_out > win) & (d_out <= 3 * s + win)
         if near.sum() > 50:
             outside_level = float(np.median(smooth[near]))
     polarity = cracks if cracks != "auto" else _polarity(smooth[packing], outside_level)
