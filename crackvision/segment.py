@@ -6,14 +6,21 @@ known, else a default of 3 px):
 1. **Packing region.** The packing is textured (bead rims, bead interiors), the
    bead-free background is smooth. The local standard deviation in a window of side
    ``2 s + 1`` (after a 1-px Gaussian) is split in two by Otsu's method on its
-   logarithm. The split is accepted as "packing against background" only when the two
-   classes differ by more than a factor ``texture_ratio`` (default 3) in typical local
-   deviation and the smooth class is a sizeable region touching the frame; otherwise
-   the packing fills the frame (boundary length 0). The textured class is closed with
-   a disk of radius ``2 s`` (bridging cracks that open onto the outline), its holes
-   filled, opened with the same disk, and its largest component kept. Its outline is
-   then moved back onto the outermost bead pixels, by the half window the local
-   deviation smears it outward.
+   logarithm; where the two classes differ by less than a factor ``texture_ratio``
+   (default 3), e.g. beads too small to show texture, the smoothed gray level (a
+   Gaussian of ``2 s``) is split instead. The candidate is closed with a disk of
+   radius ``2 s`` (bridging cracks that open onto the outline), its holes filled,
+   opened with the same disk, its largest component kept (at ``1/max(1, s//3)`` of
+   the resolution, for speed). It is accepted only if the outside is a sizeable part
+   of the frame, touches the frame edge and has the gray level of bead-free
+   background: at the far end of the packing's own levels (where its pores and
+   cracks are, ``level_ratio`` 0.6 of the way to its 2nd or 98th percentile) and at
+   least 0.15 of full scale from its median. Otherwise the packing fills the frame
+   (boundary length 0): the "outside" of a frame-filling sample with uneven texture
+   or lighting is more of the same material. The accepted outline is then moved onto
+   the outermost bead pixels: background-like pixels near it that connect to the
+   outside are removed, and a closing of radius ``2 s`` runs the outline straight
+   across crack mouths.
 2. **Flattening.** The illumination of the packing is the median gray level of the
    packing pixels in blocks of side ``block = clip(8 s, 16, min(H, W)/4)``, filled
    outward, smoothed over one block and interpolated back; the image is divided by
