@@ -41,7 +41,6 @@ import dataclasses
 import cv2
 import numpy as np
 import pandas as pd
-from scipy import ndimage
 from skimage import draw
 from skimage.morphology import skeletonize
 
