@@ -83,3 +83,22 @@ def test_narrow_opened_crack_is_found():
     res = crackvision.analyze(s.image, bead_radius_px=6)
     assert res.interior_crack_length_px == pytest.approx(s.interior_length_px, rel=0.05)
     assert res.n_clusters == 2
+
+
+def test_packing_cut_by_the_frame_edge():
+    # Crop the left part of the frame away: the frame edge is not packing boundary.
+    s = voronoi_packing((640, 640), n_cells=10, bead_radius=5, seed=17)
+    cut = 150
+    res = crackvision.analyze(np.ascontiguousarray(s.image[:, cut:]), bead_radius_px=5)
+    edge = cut - 0.5  # left edge of the cropped frame, in the original columns
+    th = np.linspace(0, 2 * np.pi, 200001)
+    col = s.center[1] + s.packing_radius_px * np.sin(th)
+    arc = 2 * np.pi * s.packing_radius_px * np.mean(col >= edge)
+    t = np.linspace(0, 1, 20001)
+    inner = 0.0
+    for p0, p1 in s.segments:  # the part of each crack right of the edge
+        c = p0[1] + t * (p1[1] - p0[1])
+        inner += np.hypot(*(p1 - p0)) * np.mean(c >= edge)
+    assert not res.fills_frame
+    assert res.boundary_length_px == pytest.approx(arc, rel=0.02)
+    assert res.crack_length_px == pytest.approx(arc + inner, rel=0.02)
