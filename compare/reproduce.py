@@ -427,7 +427,7 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     sims = read_table(out / "simulations.csv")
     exp_back = read_table(out / "experiments.csv")
     exp_back["fitted"] = fit_mask(exp_back)
-    sim_mean = aggregate_seeds(sims, by=("Phi", "delta_hat", "H_eff", "M", "disordered"))
+    sim_mean = aggregate_seeds(sims)
     sim_mean["fitted"] = fit_mask(sim_mean)
     n_out = int((~sim_mean["fitted"]).sum())
     both = order_columns(pd.concat([sim_mean, exp_back], ignore_index=True))
@@ -551,10 +551,15 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
 
 
 def _finite_size_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per packing size and geometry: mean N_u over seeds, its standard error, N_u/M."""
+    from compare.tables import packing_size
+
+    rows = rows.assign(_size=packing_size(rows))
     out = []
-    for (M, dis), g in rows.groupby(["M", "disordered"], sort=True):
+    for (_, dis), g in rows.groupby(["_size", "disordered"], sort=True):
         n = len(g)
-        out.append({"M": int(M), "disordered": bool(dis), "n_runs": n,
+        M = float(g["M"].mean())
+        out.append({"M": int(round(M)), "disordered": bool(dis), "n_runs": n,
                     "N": float(g["N"].mean()),
                     "N_err": float(g["N"].std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan,
                     "N_over_M": float(g["N"].mean() / M),

@@ -29,7 +29,7 @@ OPTIONAL_COLUMNS = (
     "Phi_err", "delta_hat_err", "H_eff_err", "N_err",
     # simulation side
     "M", "u", "N_u", "bonds_initial", "bonds_intact", "n_clusters", "mean_cluster_size",
-    "friction", "disordered", "seed", "n_seeds", "wall_s",
+    "friction", "disordered", "seed", "n_seeds", "disk_radius", "beads", "wall_s",
     # experiment side
     "bead_class", "H", "H_err", "F_fr", "delta_wet_um", "delta_wet_um_err", "R_wet_um",
     "R_wet_um_err", "pixel_size_um", "L_c_um", "N_image", "N_image_err", "image",
@@ -237,6 +237,7 @@ def simulation_row(result, *, params=None, label: str | None = None,
         "source": "simulation", "label": label, "Phi": phi, "delta_hat": delta_hat,
         "H_eff": h_eff, "m": m, "N": n_u, "N_err": np.nan, "M": M, "u": u, "N_u": n_u,
         "friction": friction, "disordered": disordered, "seed": seed, "n_seeds": 1,
+        "disk_radius": merged.get("disk_radius"), "beads": merged.get("beads"),
     }
     for key in ("bonds_initial", "bonds_intact", "n_clusters", "mean_cluster_size", "wall_s"):
         if key in s:
@@ -378,15 +379,45 @@ def experiment_rows(analyses, metadata_table) -> pd.DataFrame:
     return order_columns(pd.DataFrame(rows))
 
 
-def aggregate_seeds(table: pd.DataFrame, *, by=("Phi", "delta_hat", "H_eff", "M",
+def packing_size(table: pd.DataFrame) -> pd.Series:
+    """The requested packing size of each simulation row: ``disk_radius`` or ``beads``.
+
+    Taken from those columns, else from ``params_json``; NaN where unknown. Disordered
+    packings of one requested size differ in ``M`` from seed to seed, so this, not ``M``,
+    is what groups repeated seeds.
+    """
+    out = pd.Series(np.nan, index=table.index, dtype=float)
+    for col in ("disk_radius", "beads"):
+        if col in table:
+            out = out.fillna(pd.to_numeric(table[col], errors="coerce"))
+    if "params_json" in table and out.isna().any():
+        def from_json(text):
+            try:
+                p = json.loads(text)
+            except (TypeError, ValueError):
+                return np.nan
+            v = p.get("disk_radius")
+            v = p.get("beads") if v is None else v
+            return np.nan if v is None else float(v)
+        out = out.fillna(table["params_json"].map(from_json))
+    return out
+
+
+def aggregate_seeds(table: pd.DataFrame, *, by=("Phi", "delta_hat", "H_eff", "size",
                                                  "disordered")) -> pd.DataFrame:
     """Average simulation rows that differ only in seed (or sampled inputs).
 
-    ``N`` becomes the mean over the group and ``N_err`` the standard error of that mean
-    (NaN for a single run); ``n_seeds`` counts the runs. Non-simulation rows pass through.
+    ``size`` in ``by`` is :func:`packing_size` (``M`` where that is unknown). ``N``
+    becomes the mean over the group and ``N_err`` the standard error of that mean (NaN
+    for a single run); ``M`` the mean bead count; ``n_seeds`` counts the runs.
+    Non-simulation rows pass through.
     """
-    sim = table[table["source"] == "simulation"]
+    sim = table[table["source"] == "simulation"].copy()
     other = table[table["source"] != "simulation"]
+    if "size" in by:
+        size = packing_size(sim)
+        sim["_size"] = size.fillna(pd.to_numeric(sim.get("M", np.nan), errors="coerce"))
+        by = tuple("_size" if k == "size" else k for k in by)
     keys = [k for k in by if k in sim.columns]
     out = []
     for _, g in sim.groupby(keys, sort=False, dropna=False):
@@ -394,11 +425,12 @@ def aggregate_seeds(table: pd.DataFrame, *, by=("Phi", "delta_hat", "H_eff", "M"
         n = len(g)
         row["N"] = float(g["N"].mean())
         row["N_err"] = float(g["N"].std(ddof=1) / math.sqrt(n)) if n > 1 else np.nan
-        for col in ("u", "N_u", "mean_cluster_size", "wall_s"):
+        for col in ("M", "u", "N_u", "mean_cluster_size", "wall_s"):
             if col in g:
                 row[col] = float(g[col].mean())
         row["n_seeds"] = n
         if "seed" in g:
             row["seed"] = int(g["seed"].min())
+        row.pop("_size", None)
         out.append(row)
     return order_columns(pd.concat([pd.DataFrame(out), other], ignore_index=True))
