@@ -157,6 +157,11 @@ def new_temp_dir(out: Path, key: str) -> Path:
     return path
 
 
+def make_readable(path: Path) -> None:
+    """Give ``path`` the permissions this process's umask allows (mkstemp makes 0600)."""
+    os.chmod(path, 0o666 & ~_UMASK)
+
+
 def _fsync_path(path: Path) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:
@@ -186,7 +191,7 @@ def commit_run(tmp: Path, out: Path, key: str) -> str:
     final = Path(out) / key
     for f in tmp.iterdir():
         if f.is_file():
-            os.chmod(f, 0o666 & ~_UMASK)
+            make_readable(f)
         _fsync_path(f)
     for _ in range(5):  # a concurrent writer can make a step fail; retry from the top
         if is_finished(out, key):

@@ -173,7 +173,10 @@ def rebuild_table(out) -> tuple[Path, ...]:
     order = [c for c in ("Phi", "delta_hat", "H_eff", "M", "disordered", "seed", "run")
              if c in df.columns]
     df = df.sort_values(order, kind="stable").reset_index(drop=True)
-    return tuple(write_tables(df, out / "runs"))
+    paths = tuple(write_tables(df, out / "runs"))
+    for path in paths:  # the atomic writer leaves its temporary file's private mode
+        _catalog.make_readable(path)
+    return paths
 
 
 def _progress_bar(total: int, initial: int, enabled):
