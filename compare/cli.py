@@ -82,6 +82,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
+    except ModuleNotFoundError as exc:  # an optional extra that is not installed
+        if args.debug:
+            raise
+        print(f"error: {_one_line(exc)}; install the matching extra, e.g. "
+              f"pip install 'crackscale[all]'", file=sys.stderr)
+        return EXIT_USAGE
     except (ValueError, OSError) as exc:
         if args.debug:
             raise

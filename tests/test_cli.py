@@ -25,3 +25,35 @@ def test_unknown_subcommand_is_a_one_line_usage_error():
 
 def test_no_subcommand_exits_2(capsys):
     assert main([]) == 2
+
+
+def test_atomic_output_gives_ordinary_permissions(tmp_path):
+    import os
+    import stat
+
+    from dem._fileio import atomic_output
+
+    umask = os.umask(0o022)
+    try:
+        with atomic_output(tmp_path / "x.txt") as tmp:
+            tmp.write_text("hello")
+    finally:
+        os.umask(umask)
+    mode = stat.S_IMODE((tmp_path / "x.txt").stat().st_mode)
+    assert mode == 0o644
+    assert (tmp_path / "x.txt").read_text() == "hello"
+    assert [p.name for p in tmp_path.iterdir()] == ["x.txt"]  # no temporary left behind
+
+
+def test_missing_optional_package_is_a_usage_error(monkeypatch, capsys):
+    import compare._cmd_simulate as cmd
+
+    def run_without_gsd(args):
+        raise ModuleNotFoundError("No module named 'gsd'", name="gsd")
+
+    monkeypatch.setattr(cmd, "run", run_without_gsd)
+    status = main(["simulate", "--phi", "2", "--delta-hat", "0.1", "--friction", "0.05",
+                   "--disk-radius", "5"])
+    assert status == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:") and "gsd" in err[0]
