@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from compare.fit import PAPER_C, VARIABLES, collapse_variable, sweep_exponent, theory_exponents
+from compare.tables import make_readable
 
 #: Okabe-Ito colours: distinguishable in colour-blind vision and in gray print.
 COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
@@ -69,7 +70,7 @@ def save_figure(fig, path, *, pdf: bool = True) -> list[Path]:
     for target in targets:
         with atomic_output(target) as tmp:
             fig.savefig(tmp, format=target.suffix[1:])
-        out.append(target)
+        out.append(make_readable(target))
     return out
 
 

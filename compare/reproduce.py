@@ -33,7 +33,8 @@ import numpy as np
 import pandas as pd
 
 import compare
-from compare.tables import aggregate_seeds, order_columns, read_table, write_tables
+from compare.tables import (aggregate_seeds, make_readable, order_columns, read_table,
+                            write_tables)
 
 #: Centre of the sweeps (reduced units): the paper's ``Phi = 2``, ``delta_hat = 0.1``,
 #: with ``f_fr = 0.0125`` (``H_eff = 80``) rather than the paper's 0.05. At 0.05 our
@@ -466,7 +467,8 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     res.fits["sweeps"] = sweeps
     from compare._cliutil import to_jsonable, write_text_atomic
 
-    write_text_atomic(out / "collapse.json", json.dumps(to_jsonable(res.fits), indent=1))
+    make_readable(write_text_atomic(out / "collapse.json",
+                                    json.dumps(to_jsonable(res.fits), indent=1)))
     res.files.append(out / "collapse.json")
     e = fit_sim.exponents
     done(st, f"simulations ({fit_sim.n_points} fitted, {n_out} excluded): "
@@ -498,13 +500,13 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     from compare._report import render_report
 
     report = render_report(out, res)
-    write_text_atomic(out / "report.md", report)
+    make_readable(write_text_atomic(out / "report.md", report))
     res.files.append(out / "report.md")
     summary = {"mode": plan.name, "wall_s": res.wall_s,
                "stages": [{"name": s.name, "wall_s": s.wall_s, "line": s.line}
                           for s in res.stages],
                "files": [os.path.relpath(f, out) for f in res.files]}
-    write_text_atomic(out / "summary.json", json.dumps(summary, indent=1))
+    make_readable(write_text_atomic(out / "summary.json", json.dumps(summary, indent=1)))
     _say(f"reproduce ({plan.name}) finished in {res.wall_s:.1f} s -> {out}", quiet)
     for line in res.summary_lines():
         _say("  " + line, quiet)

@@ -131,6 +131,16 @@ def read_tables(paths) -> pd.DataFrame:
     return order_columns(pd.concat(frames, ignore_index=True))
 
 
+def make_readable(path) -> Path:
+    """Give a file written by the atomic writer (mkstemp: mode 0600) the umask's mode."""
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(path, 0o666 & ~mask)
+    return Path(path)
+
+
 def write_table(df: pd.DataFrame, path, *, schema: bool = True) -> Path:
     """Write a run table atomically; the suffix picks the format (``.csv``/``.parquet``).
 
@@ -154,7 +164,7 @@ def write_table(df: pd.DataFrame, path, *, schema: bool = True) -> Path:
                 raise ValueError(f"writing {path.name} needs pyarrow ({exc})") from None
         else:
             df.to_csv(tmp, index=False, float_format="%.10g")
-    return path
+    return make_readable(path)
 
 
 def write_tables(df: pd.DataFrame, stem, *, schema: bool = True) -> list[Path]:

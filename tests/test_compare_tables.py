@@ -146,3 +146,14 @@ def test_fit_mask_drops_fully_cracked_and_finite_size_rows():
                                                                        np.nan]})
     assert MAX_N_FRACTION * 613 < 200
     assert list(fit_mask(t)) == [True, False, False, True, False]
+
+
+def test_written_tables_follow_the_umask(tmp_path):
+    import os
+
+    mask = os.umask(0o022)
+    try:
+        path = write_table(table(), tmp_path / "t.csv")
+    finally:
+        os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o644
