@@ -368,6 +368,7 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     if L > 0:
         res.N, res.N_err = n_from_length(L, packing_radius=Rp, bead_radius=R,
                                          packing_fraction=packing_fraction,
+                                         boundary_length=res.boundary_length_px,
                                          crack_length_err=length_rel_err * L, packing_radius_err=Rp_err,
                                          bead_radius_err=R_err, packing_fraction_err=packing_fraction_err)
     if clu.count:

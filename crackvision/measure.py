@@ -2,8 +2,19 @@
 
 From the total crack length (paper; exact for hexagonal clusters tiling the packing)::
 
-    N_L = 2 sqrt(3) pi eta Rp**4 / (L_c**2 R**2)
-    (sN/N)**2 = (s_eta/eta)**2 + (4 s_Rp/Rp)**2 + (2 s_L/L_c)**2 + (2 s_R/R)**2
+    N_L = 2 sqrt(3) pi eta Rp**4 / (L_eff**2 R**2),   L_eff = L_c - L_b / 2
+    (sN/N)**2 = (s_eta/eta)**2 + (4 s_Rp/Rp)**2 + (2 s_L/L_eff)**2 + (2 s_R/R)**2
+
+``L_c`` is the total crack length with the packing boundary ``L_b`` included (the
+paper's and the JSON contract's ``crack_length``). In ``N`` the boundary counts half
+(a **choice**, refining model.md section 6): an interior crack borders two clusters but
+the outline only one, so the mean cluster perimeter is ``(2 L_int + L_b) / n_clusters``
+and hexagonal clusters of area ``a`` satisfy ``a = 2 sqrt(3) A**2 / L_eff**2`` exactly,
+bounded packing included. This is also how the simulation's ``u = 3M - B`` counts the
+boundary (a missing outer neighbour is one missing contact, half a bond), so ``N_L``
+agrees with ``N_u = 12 M**2 / u**2`` for weakly cracked packings too: an uncracked disk
+gives ``N_L = (2 sqrt(3) / pi) M = 1.10 M`` (``N_u`` of the 91-bead lattice disk: 1.003 M),
+where counting the boundary in full would give 0.28 M.
 
 and from the mean cluster area ``<A>`` (beads per mean cluster)::
 
@@ -29,8 +40,8 @@ HEX_PACKING_FRACTION = math.pi / (2 * math.sqrt(3))
 
 
 def n_from_length(crack_length, *, packing_radius, bead_radius, packing_fraction=HEX_PACKING_FRACTION,
-                  crack_length_err=0.0, packing_radius_err=0.0, bead_radius_err=0.0,
-                  packing_fraction_err=0.0) -> tuple[float, float]:
+                  boundary_length=0.0, crack_length_err=0.0, packing_radius_err=0.0,
+                  bead_radius_err=0.0, packing_fraction_err=0.0) -> tuple[float, float]:
     """Cluster size from the total crack length, ``(N, N_err)``.
 
     Parameters
@@ -41,6 +52,9 @@ def n_from_length(crack_length, *, packing_radius, bead_radius, packing_fraction
         ``Rp`` and ``R`` [same length unit as ``crack_length``].
     packing_fraction : float
         Area fraction ``eta`` of beads in the packing.
+    boundary_length : float
+        ``L_b``, the part of ``crack_length`` that is the packing outline; it enters
+        ``N`` at half weight (module docstring). 0 when the packing fills the frame.
     crack_length_err, packing_radius_err, bead_radius_err, packing_fraction_err : float
         Standard uncertainties, in the units of the quantity.
 
@@ -59,7 +73,11 @@ def n_from_length(crack_length, *, packing_radius, bead_radius, packing_fraction
     >>> round(N / (math.pi**2 * 50.0**4 / 100.0**2), 12), round(N_err / N, 6)
     (1.0, 0.04)
     """
-    L, Rp, R, eta = map(float, (crack_length, packing_radius, bead_radius, packing_fraction))
+    Lb = float(boundary_length)
+    if not (math.isfinite(Lb) and 0 <= Lb <= float(crack_length)):
+        raise ValueError(f"boundary length must lie between 0 and the crack length, got {Lb!r}")
+    L = float(crack_length) - 0.5 * Lb
+    Rp, R, eta = map(float, (packing_radius, bead_radius, packing_fraction))
     for name, v in (("crack length", L), ("packing radius", Rp), ("bead radius", R),
                     ("packing fraction", eta)):
         if not (math.isfinite(v) and v > 0):

@@ -24,6 +24,34 @@ def test_hexagonal_tiling_gives_beads_per_cluster():
     assert N_A == pytest.approx(area_hex, rel=1e-12)
 
 
+def test_boundary_counts_half_for_a_bounded_hexagonal_tiling():
+    # One hexagonal cluster of side a: no interior crack, outline 6a. Each cluster's
+    # perimeter is (2 L_int + L_b) / n, so N must again be the hexagon's area.
+    a = 7.0
+    area_hex = 1.5 * math.sqrt(3) * a * a
+    Rp = math.sqrt(area_hex / math.pi)
+    N, _ = n_from_length(6 * a, boundary_length=6 * a, packing_radius=Rp,
+                         bead_radius=1 / math.sqrt(math.pi), packing_fraction=1.0)
+    assert N == pytest.approx(area_hex, rel=1e-12)
+    # Seven hexagons in a flower, counted by hand: 12 interior
+    # edges of length a, 18 outline edges.
+    Rp7 = math.sqrt(7 * area_hex / math.pi)
+    N7, _ = n_from_length(30 * a, boundary_length=18 * a, packing_radius=Rp7,
+                          bead_radius=1 / math.sqrt(math.pi), packing_fraction=1.0)
+    assert N7 == pytest.approx(area_hex, rel=1e-12)
+
+
+def test_uncracked_disk_is_about_its_bead_count():
+    # Uncracked close-packed disk of M beads: L_c = L_b = 2 pi Rp, M = eta Rp^2 / R^2.
+    Rp, R = 11.0, 1.0
+    M = HEX_PACKING_FRACTION * Rp ** 2 / R ** 2
+    N, _ = n_from_length(2 * math.pi * Rp, boundary_length=2 * math.pi * Rp, packing_radius=Rp,
+                         bead_radius=R)
+    assert N / M == pytest.approx(2 * math.sqrt(3) / math.pi, rel=1e-12)
+    with pytest.raises(ValueError, match="boundary"):
+        n_from_length(1.0, boundary_length=2.0, packing_radius=Rp, bead_radius=R)
+
+
 def test_first_order_uncertainty():
     N, sN = n_from_length(200.0, packing_radius=50.0, bead_radius=2.0, packing_fraction=0.8,
                           crack_length_err=4.0, packing_radius_err=0.5, bead_radius_err=0.1,
@@ -49,7 +77,9 @@ def test_frames_imaged_and_wet(synth):
     img = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, bead_radius_err=1.0)
     assert img.radii["bead"] == "imaged" and img.radii["packing"] == "imaged"
     L, Rp, R = img.crack_length_px, img.packing_radius_px, 5.0
-    expect = 2 * math.sqrt(3) * math.pi * HEX_PACKING_FRACTION * Rp ** 4 / (L ** 2 * R ** 2)
+    L_eff = L - img.boundary_length_px / 2  # the outline borders one cluster only
+    assert img.boundary_length_px > 0
+    expect = 2 * math.sqrt(3) * math.pi * HEX_PACKING_FRACTION * Rp ** 4 / (L_eff ** 2 * R ** 2)
     assert img.N == pytest.approx(expect, rel=1e-9)
     # The bead-radius uncertainty (10 %) enters twice; L_c's default 2 % twice too.
     assert img.N_err / img.N >= 2 * 0.1
