@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from compare.fit import PAPER_C, VARIABLES, collapse_variable, sweep_exponent, theory_exponents
-from compare.tables import make_readable
+from compare.tables import aggregate_seeds, make_readable
 
 #: Okabe-Ito colours: distinguishable in colour-blind vision and in gray print.
 COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
@@ -213,7 +213,9 @@ def plot_sweeps(table: pd.DataFrame, *, m: float = 9 / 4, axes=None):
                 continue
             others = [v for v in VARIABLES if v != var]
             group_cols = others + [c for c in ("disordered",) if c in rows]
-            for k, (key, g) in enumerate(rows.groupby(group_cols, sort=True)):
+            # draw seed means with their standard errors; fit the individual runs
+            shown = aggregate_seeds(rows) if "source" in rows else rows
+            for k, (key, g) in enumerate(shown.groupby(group_cols, sort=True)):
                 g = g.sort_values(var)
                 dis = bool(g["disordered"].iloc[0]) if "disordered" in g else False
                 color = COLORS[k % len(COLORS)]
