@@ -15,11 +15,21 @@ from . import io as _io
 from .clusters import Clusters, find_clusters
 from .measure import HEX_PACKING_FRACTION, n_from_area, n_from_length
 from .network import Network, build_network, thin
-from .segment import SegmentParams, Segmentation, segment
+from .segment import SegmentParams, Segmentation, _close, segment
 
 #: Relative standard uncertainty of the measured ``L_c`` used in ``N_err`` by default:
 #: the accuracy the estimator reaches on the synthetic networks (tests/test_vision_*).
 LENGTH_REL_ERR = 0.02
+#: Contrast (relative to the threshold) above which a pixel looks like a faint crack:
+#: gap bridging must run along such pixels (network.py).
+GAP_LEVEL = 0.3
+#: Free-ended branches fainter than this fraction of the network's median contrast
+#: are dropped (network.py).
+FAINT = 0.5
+#: The outline is measured on the packing closed with a disk of this many bead radii:
+#: the smooth envelope of the outer beads (tangents across the notches of the rim and
+#: across crack mouths up to about this width), not the bead-by-bead rim.
+OUTLINE_ENVELOPE = 4.0
 
 
 def _um_or_none(px, size, power=1):
@@ -344,10 +354,12 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     s = seg.scale_px
     skel = thin(seg.cracks)
     net = build_network(skel, crack_mask=seg.cracks, packing=seg.packing, scale_px=s, spur=spur,
-                        bridge=bridge, dead_ends=dead_ends)
+                        bridge=bridge, dead_ends=dead_ends,
+                        gap_like=seg.contrast > GAP_LEVEL * params.threshold,
+                        contrast=seg.contrast, faint=FAINT)
     min_area = min_cluster_area * (math.pi * s * s if r_img is not None else 1.0)
     clu = find_clusters(seg.packing, _separator(seg, net), min_area_px=min_area)
-    boundary, outline = _outline(seg.packing) if not seg.fills_frame else (0.0, np.zeros_like(seg.packing))
+    boundary, outline = _outline(seg.packing, envelope=OUTLINE_ENVELOPE * s) if not seg.fills_frame else (0.0, np.zeros_like(seg.packing))
 
     res = CrackAnalysis(name=mg.name, image=mg.pixels, pixel_size_um=px,
                         pixel_size_source=mg.pixel_size_source, segmentation=seg, network=net,
@@ -401,7 +413,7 @@ def _separator(seg, net):
     return sep
 
 
-def _outline(mask, *, sigma: float = 2.0, chord: int = 8):
+def _outline(mask, *, sigma: float = 2.0, chord: int = 8, envelope: float = 0.0):
     """Length [px] of the outline of ``mask`` inside the frame, and its pixels.
 
     The mask is smoothed by a ``sigma``-px Gaussian and contoured at level 0.5
@@ -411,6 +423,8 @@ def _outline(mask, *, sigma: float = 2.0, chord: int = 8):
     marching-squares polygon of the unsmoothed mask runs 5 % long). Contours end where
     they meet the frame edge: the frame edge is not packing boundary.
     """
+    if envelope > 0:
+        mask = _close(mask, envelope)
     m = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), sigma)
     total = 0.0
     pix = np.zeros(mask.shape, bool)

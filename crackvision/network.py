@@ -22,7 +22,15 @@ Method
 - **Gaps.** A crack that fades leaves a free end pointing at the crack it joins: each
   free end is continued straight ahead (direction of its last ``chord`` pixels) and,
   if within ``bridge * s`` px (default 8 s) it meets the network or the outline, the
-  gap is drawn in as crack.
+  gap is drawn in as crack -- but only where at least ``BRIDGE_FRACTION`` (0.6) of the
+  line runs over gap-like pixels (crack contrast above 0.3 of the threshold,
+  analysis.py). A crack that really ends inside an intact cluster stays a dead end;
+  a straight line through beads is no crack.
+- **Faint branches and loose pieces.** Free-ended branches whose median contrast is
+  under ``faint`` (0.5, analysis.py) of the open cracks' (90th percentile of the
+  skeleton) are removed: rows of enlarged pores between touching beads, joined by
+  blur into faint wiggly lines. Loose pieces with both ends free shorter than
+  ``LOOSE`` (8) bead radii are removed too.
 - **Junction clusters.** Adjacent junction pixels are merged into one node at their
   centroid; every path that ends in the cluster is measured to that centroid, and the
   links inside the cluster are dropped.
@@ -45,6 +53,10 @@ from skimage import draw
 from skimage.morphology import skeletonize
 
 CHORD = 8
+#: Least fraction of a bridging line on gap-like pixels (see ``build_network``).
+BRIDGE_FRACTION = 0.6
+#: Loose pieces (both ends free) shorter than this many bead radii are removed.
+LOOSE = 8.0
 
 
 @dataclasses.dataclass
@@ -93,7 +105,8 @@ def thin(mask) -> np.ndarray:
 
 def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 3.0,
                   spur: float = 3.0, bridge: float = 8.0, chord: int = CHORD,
-                  prune: bool = True, dead_ends: bool = True) -> Network:
+                  prune: bool = True, dead_ends: bool = True, gap_like=None,
+                  contrast=None, faint: float = 0.0) -> Network:
     """Graph, pruning and corrected lengths of a skeleton.
 
     Parameters
@@ -121,6 +134,17 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
         partly detected cracks.
     prune : bool
         Whether to remove spurs and small isolated pieces.
+    gap_like : (H, W) array_like of bool, optional
+        Pixels that look like a (possibly faint) crack. When given, a gap is bridged
+        only where most of the bridging line runs over such pixels, so that a crack
+        that ends inside an intact cluster stays a dead end.
+    contrast : (H, W) array_like of float, optional
+        Crack contrast of each pixel; with ``faint > 0``, free-ended branches (dead ends
+        and loose pieces) whose median contrast is below ``faint`` times the median over
+        the whole network are removed: rows of pores between touching beads, joined
+        by blur into faint wiggly lines, are not cracks.
+    faint : float
+        See ``contrast`` (0: keep every branch).
 
     Returns
     -------
@@ -128,6 +152,8 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     """
     import skan
 
+    if gap_like is not None:
+        gap_like = np.asarray(gap_like, bool)
     sk = np.asarray(skeleton, bool).copy()
     shape = sk.shape
     crack = sk if crack_mask is None else np.asarray(crack_mask, bool)
@@ -139,12 +165,17 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     if prune and sk.any():
         # Short breaks first, before pruning can eat the loose ends.
         sk = _bridge_gaps(skan.Skeleton(sk), sk, half_w, to_edge, pack,
-                          max_gap=max(3.0, 0.5 * scale_px), chord=chord)
+                          max_gap=max(3.0, 0.5 * scale_px), chord=chord, gap_like=gap_like)
     sk = _prune(sk, half_w, to_edge, spur_px=spur * scale_px, piece_px=4 * scale_px,
-                rounds=4 if prune else 0)
+                loose_px=LOOSE * scale_px, rounds=4 if prune else 0)
     if bridge > 0 and sk.any():
         sk = _bridge_gaps(skan.Skeleton(sk), sk, half_w, to_edge, pack,
-                          max_gap=bridge * scale_px, chord=chord)
+                          max_gap=bridge * scale_px, chord=chord,
+                          gap_like=gap_like)
+    if prune and contrast is not None and faint > 0 and sk.any():
+        contrast = np.asarray(contrast, np.float32)
+        ref = float(np.percentile(contrast[sk], 90))
+        sk = _drop_faint(sk, contrast, half_w, to_edge, level=faint * ref)
     if not dead_ends and sk.any():
         sk = _prune(sk, half_w, to_edge, spur_px=np.inf, piece_px=np.inf, rounds=50)
     if not sk.any():
@@ -155,7 +186,7 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     return net
 
 
-def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds):
+def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0):
     """Remove free-ended branches shorter than ``max(spur_px, 3 w_j)`` and isolated
     pieces with a free end shorter than ``piece_px``, repeating up to ``rounds`` times."""
     import skan
@@ -172,6 +203,8 @@ def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds):
         comp_len = np.bincount(info["comp"], weights=info["raw"])
         drop |= ((info["tips"] == 2) & (info["free_tips"] >= 1)
                  & (comp_len[info["comp"]] < piece_px))
+        drop |= ((info["tips"] == 2) & (info["free_tips"] == 2)
+                 & (comp_len[info["comp"]] < loose_px))
         if not drop.any():
             break
         wipe = np.concatenate([skel.path(i) for i in np.flatnonzero(drop)])
@@ -182,6 +215,34 @@ def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds):
         changed = True
     # A junction pixel left with one neighbour is a 1-pixel stub, removed by rethinning;
     # stubs left in the rounds before are spurs for the next round.
+    return thin(sk) if changed else sk
+
+
+def _drop_faint(sk, contrast, half_w, to_edge, *, level, rounds=3):
+    """Remove free-ended branches much fainter than the network (see ``build_network``)."""
+    import skan
+
+    changed = False
+    for _ in range(rounds):
+        if not sk.any():
+            break
+        skel = skan.Skeleton(sk)
+        info = _paths(skel, half_w, to_edge)
+        indptr, idx = skel.paths.indptr, skel.paths.indices
+        rc = np.round(skel.coordinates[idx]).astype(int)
+        v = contrast[rc[:, 0], rc[:, 1]]
+        med = np.array([np.median(v[a:b]) for a, b in zip(indptr[:-1], indptr[1:])])
+        drop = (info["free_tips"] >= 1) & (med < level)
+        drop = _keep_continuation(skel, drop & (info["tips"] == 1), info["raw"]) | (
+            drop & (info["tips"] == 2))
+        if not drop.any():
+            break
+        wipe = np.concatenate([skel.path(i) for i in np.flatnonzero(drop)])
+        wipe = wipe[skel.degrees[wipe] <= 2]
+        w = np.round(skel.coordinates[wipe]).astype(int)
+        sk = sk.copy()
+        sk[w[:, 0], w[:, 1]] = False
+        changed = True
     return thin(sk) if changed else sk
 
 
@@ -221,7 +282,8 @@ def _keep_continuation(skel, drop, length):
     return out
 
 
-def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord):
+def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord, gap_like=None,
+                 min_fraction=BRIDGE_FRACTION):
     """Continue each free crack end straight ahead until it meets the network.
 
     A crack that fades (thin, faint, or broken by noise) leaves a free end pointing
@@ -270,6 +332,10 @@ def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord):
                 continue
             rr, cc = draw.line(ic[tip, 0], ic[tip, 1], r[k[0]], c[k[0]])
             ok = pack[rr, cc]
+            if gap_like is not None and ok.sum() > 4:
+                # The line must run along gap-like pixels, not through beads.
+                if gap_like[rr[ok], cc[ok]].mean() < min_fraction:
+                    continue
             out[rr[ok], cc[ok]] = True
             done.add(tip)
     return thin(out) if out is not sk else out

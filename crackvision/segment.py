@@ -271,7 +271,9 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
         return ~hi if edge_hi >= 0.5 else hi
 
     candidates.append(intensity_candidate)
-    gs = g[::step, ::step]
+    # Gray levels for the acceptance test, lightly denoised: shot noise widens the
+    # packing's percentiles and would fail a true outline at high noise.
+    gs = b[::step, ::step]
     f = max(1, int(s // 3))  # the coarse mask is cleaned at 1/f resolution
     for cand in candidates:
         cand = cand() if callable(cand) else cand
