@@ -22,7 +22,7 @@ from .segment import SegmentParams, Segmentation, _close, segment
 LENGTH_REL_ERR = 0.02
 #: Contrast (relative to the threshold) above which a pixel looks like a faint crack:
 #: gap bridging must run along such pixels (network.py).
-GAP_LEVEL = 0.3
+GAP_LEVEL = 0.15
 #: Free-ended branches fainter than this fraction of the network's median contrast
 #: are dropped (network.py).
 FAINT = 0.5

@@ -23,7 +23,7 @@ Method
   free end is continued straight ahead (direction of its last ``chord`` pixels) and,
   if within ``bridge * s`` px (default 8 s) it meets the network or the outline, the
   gap is drawn in as crack -- but only where at least ``BRIDGE_FRACTION`` (0.6) of the
-  line runs over gap-like pixels (crack contrast above 0.3 of the threshold,
+  line runs over gap-like pixels (crack contrast above 0.15 of the threshold,
   analysis.py). A crack that really ends inside an intact cluster stays a dead end;
   a straight line through beads is no crack.
 - **Faint branches and loose pieces.** Free-ended branches whose median contrast is

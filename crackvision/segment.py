@@ -279,38 +279,40 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
         cand = cand() if callable(cand) else cand
         if cand is None:
             continue
-        mask = _clean_region(cand[::f, ::f], s / f)
-        if mask is not None and f > 1:
-            mask = cv2.resize(mask.view(np.uint8), (g.shape[1], g.shape[0]),
-                              interpolation=cv2.INTER_NEAREST).astype(bool)
-        if mask is None:
-            continue
-        ms = mask[::step, ::step]
-        inside, outside = gs[ms], gs[~ms]
-        if inside.size < 16 or outside.size < 16:
-            continue
-        med, out = float(np.median(inside)), float(np.median(outside))
-        # The bead-free outside shows the level of the pores and cracks inside, at
-        # the far end of the packing's gray levels: compare with the 2nd percentile
-        # on that side.
-        q = float(np.percentile(inside, 98 if out > med else 2))
-        if abs(out - med) >= min_step and abs(out - med) >= level_ratio * abs(q - med):
-            return mask, False
+        for mask in _clean_region(cand[::f, ::f], s / f):
+            if f > 1:
+                mask = cv2.resize(mask.view(np.uint8), (g.shape[1], g.shape[0]),
+                                  interpolation=cv2.INTER_NEAREST).astype(bool)
+            ms = mask[::step, ::step]
+            inside, outside = gs[ms], gs[~ms]
+            if inside.size < 16 or outside.size < 16:
+                continue
+            med, out = float(np.median(inside)), float(np.median(outside))
+            # The bead-free outside shows the level of the pores and cracks inside, at
+            # the far end of the packing's gray levels: compare with the 2nd percentile
+            # on that side.
+            q = float(np.percentile(inside, 98 if out > med else 2))
+            if abs(out - med) >= min_step and abs(out - med) >= level_ratio * abs(q - med):
+                return mask, False
     return np.ones(g.shape, bool), True
 
 
 def _clean_region(cand, s):
-    """Close, fill, open and keep the largest component; None if no outside remains."""
+    """Close, fill, open; the packing region(s) to try, best first ([] if no outside
+    remains): the islands joined into one region (see :func:`_main_region`), then the
+    largest component alone."""
     r = max(2 * s, 4.0)
     mask = _open(_fill_holes(_close(cand, r)), r)
     if not mask.any():
         return None
-    mask = _largest(mask)
-    outside = ~mask
-    border = np.concatenate([outside[0], outside[-1], outside[:, 0], outside[:, -1]])
-    if outside.sum() < 0.02 * outside.size or not border.any():
-        return None
-    return mask
+    out = []
+    for region in (_main_region(mask, r), _largest(mask)):
+        outside = ~region
+        border = np.concatenate([outside[0], outside[-1], outside[:, 0], outside[:, -1]])
+        if outside.sum() >= 0.02 * outside.size and border.any():
+            if not any(np.array_equal(region, o) for o in out):
+                out.append(region)
+    return out
 
 
 def refine_outline(coarse, background_like, s: float):
@@ -345,7 +347,7 @@ def refine_outline(coarse, background_like, s: float):
     is_out[0] = False
     outside = is_out[lab]
     mask = coarse & ~outside
-    return _largest(_fill_holes(_close(mask, max(2 * s, 3.0))))
+    return _main_region(_fill_holes(_close(mask, max(2 * s, 3.0))), max(2 * s, 3.0))
 
 
 def illumination(g, mask, *, block: int):
@@ -464,6 +466,26 @@ def _fill_small_holes(mask, *, max_area):
         small[border] = False
     small[0] = False
     return mask | small[lab]
+
+
+def _main_region(mask, r, *, share=0.9, widen=1.5, max_factor=8.0):
+    """The packing as one region: its largest component, holes filled.
+
+    A packing torn apart by wide cracks images as islands: while the largest component
+    holds under ``share`` of the mask, the islands are joined by closing with a disk
+    widened by ``widen`` per step from ``r`` up to ``max_factor * r`` (the outline then
+    spans the wide cracks, as the truth's does).
+    """
+    total = int(mask.sum())
+    out = _largest(mask)
+    f = widen
+    while total and out.sum() < share * total and f <= max_factor:
+        joined = _fill_holes(_close(mask, f * r))
+        out = _largest(joined)
+        if (out & mask).sum() >= share * total:
+            break
+        f *= widen
+    return out
 
 
 def _largest(mask):
