@@ -109,18 +109,20 @@ def main(argv=None) -> int:
             f"| {row['t_render']:.2f} | {row['t_analyze']:.2f} |")
         print(lines[-1], flush=True)
 
-    # Robustness: one state at several resolutions and at high noise.
-    base_label = "ord-b" if "ord-b" in kept else next(iter(kept))
-    base = kept[base_label]["result"]
-    lines += ["", f"## Robustness (state {base_label})", "",
-              "| px per radius | photons | L_c true [um] | L_c meas [um] | L_c err | N | "
-              "t_render [s] | t_analyze [s] |", "|---|---|---|---|---|---|---|---|"]
-    for ppr, photons in ((4, 2000.0), (8, 2000.0), (16, 2000.0), (8, 200.0), (4, 200.0)):
-        row = loop_one(None, px_per_radius=ppr, photons=photons, result=base)
-        lines.append(f"| {ppr} | {photons:g} | {row['L_true']:.0f} | {row['L_meas']:.0f} "
-                     f"| {row['L_err']:+.1%} | {_fmt(row['N'])} | {row['t_render']:.2f} "
-                     f"| {row['t_analyze']:.2f} |")
-        print(lines[-1], flush=True)
+    # Robustness: the tests' state (ord-a) and ord-b at several resolutions and at high
+    # noise.
+    for base_label in [k for k in ("ord-a", "ord-b") if k in kept] or [next(iter(kept))]:
+        base = kept[base_label]["result"]
+        lines += ["", f"## Robustness (state {base_label})", "",
+                  "| px per radius | photons | L_c true [um] | L_c meas [um] | L_c err | N | "
+                  "t_render [s] | t_analyze [s] |", "|---|---|---|---|---|---|---|---|"]
+        for ppr, photons in ((4, 2000.0), (8, 2000.0), (16, 2000.0), (8, 150.0), (8, 200.0),
+                             (4, 200.0)):
+            row = loop_one(None, px_per_radius=ppr, photons=photons, result=base)
+            lines.append(f"| {ppr} | {photons:g} | {row['L_true']:.0f} | {row['L_meas']:.0f} "
+                         f"| {row['L_err']:+.1%} | {_fmt(row['N'])} | {row['t_render']:.2f} "
+                         f"| {row['t_analyze']:.2f} |")
+            print(lines[-1], flush=True)
 
     # Render speed on a 2048 x 2048 frame (best of 5, after warm-up).
     p = dem.lattice_disk(dem.lattice_disk_radius_for_beads(2000), delta_hat=0.05)
@@ -142,7 +144,16 @@ def main(argv=None) -> int:
               "medial-axis length (the truth's interior part).",
               "- `N (from L_c)`: crackvision's `N = 2 sqrt(3) pi eta Rp^4 / (L_c^2 R^2)`; "
               "`N_area`: its mean-cluster-area estimate; `N_u = 12 M^2/u^2` from the DEM.",
-              "- Stage times are wall times on this shared 2-core machine, after JIT warm-up."]
+              "- Stage times are wall times on this shared 2-core machine, after JIT warm-up.",
+              "- Known remainders: on ord-b/ord-c the truth's dead-end rule (`crack_hops` 3) "
+              "drops about two bead spacings of open gap at crack tips held shut by a bead "
+              "bridge at the rim, which crackvision follows to the outline (counting gaps "
+              "wider than one bead radius across a broken bond as cracked would move those "
+              "errors to +4.6% / +7.2%, and ord-a's to -3.2%: the truth is sensitive to "
+              "this choice); at 16 px per radius bridges still follow lines of touching "
+              "beads between bonded clusters on ord-a; dis-b is torn apart by wide, "
+              "bead-strewn cracks. `N` against `N_u` differs by definition (see the tests' "
+              "xfail reasons)."]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -421,7 +421,10 @@ def _outline(mask, *, sigma: float = 2.0, chord: int = 8, envelope: float = 0.0)
     ``chord``-th contour vertex, which removes the pixel-scale wiggle of the mask edge
     (a digital disk of radius 460 px then measures within 0.01 %, where the raw
     marching-squares polygon of the unsmoothed mask runs 5 % long). Contours end where
-    they meet the frame edge: the frame edge is not packing boundary.
+    they meet the frame edge: the frame edge is not packing boundary. With
+    ``envelope > 0`` [px] the mask is first closed with a disk of that radius: the
+    outline is then the smooth envelope of the outer beads, running straight across
+    the notches of the rim, not bead by bead into them.
     """
     if envelope > 0:
         mask = _close(mask, envelope)

@@ -11,11 +11,15 @@ known, else a default of 3 px):
    Gaussian of ``2 s``) is split instead. The candidate is closed with a disk of
    radius ``2 s`` (bridging cracks that open onto the outline), its holes filled,
    opened with the same disk, its largest component kept (at ``1/max(1, s//3)`` of
-   the resolution, for speed). It is accepted only if the outside is a sizeable part
-   of the frame, touches the frame edge and has the gray level of bead-free
-   background: at the far end of the packing's own levels (where its pores and
-   cracks are, ``level_ratio`` 0.6 of the way to its 2nd or 98th percentile) and at
-   least 0.15 of full scale from its median. Otherwise the packing fills the frame
+   the resolution, for speed); a packing torn into islands by wide cracks (largest
+   component under 90 % of the candidate) is first joined into one region by closing
+   with a disk widened 1.5x per step up to 8 times, and the plain largest component is
+   tried when the joined region fails the tests that follow. It is accepted only if
+   the outside is a sizeable part of the frame, touches the frame edge and has the
+   gray level of bead-free background: at the far end of the packing's own levels
+   (where its pores and cracks are, ``level_ratio`` 0.6 of the way to its 2nd or 98th
+   percentile, on levels smoothed by a 1-px Gaussian so that shot noise does not
+   widen them) and at least 0.15 of full scale from its median. Otherwise the packing fills the frame
    (boundary length 0): the "outside" of a frame-filling sample with uneven texture
    or lighting is more of the same material. The accepted outline is then moved onto
    the outermost bead pixels: background-like pixels near it that connect to the
