@@ -207,11 +207,7 @@ def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0):
                  & (comp_len[info["comp"]] < loose_px))
         if not drop.any():
             break
-        wipe = np.concatenate([skel.path(i) for i in np.flatnonzero(drop)])
-        wipe = wipe[skel.degrees[wipe] <= 2]  # junction pixels stay
-        rc = np.round(skel.coordinates[wipe]).astype(int)
-        sk = sk.copy()
-        sk[rc[:, 0], rc[:, 1]] = False
+        sk = _wipe_paths(sk, skel, drop)
         changed = True
     # A junction pixel left with one neighbour is a 1-pixel stub, removed by rethinning;
     # stubs left in the rounds before are spurs for the next round.
@@ -237,13 +233,19 @@ def _drop_faint(sk, contrast, half_w, to_edge, *, level, rounds=3):
             drop & (info["tips"] == 2))
         if not drop.any():
             break
-        wipe = np.concatenate([skel.path(i) for i in np.flatnonzero(drop)])
-        wipe = wipe[skel.degrees[wipe] <= 2]
-        w = np.round(skel.coordinates[wipe]).astype(int)
-        sk = sk.copy()
-        sk[w[:, 0], w[:, 1]] = False
+        sk = _wipe_paths(sk, skel, drop)
         changed = True
     return thin(sk) if changed else sk
+
+
+def _wipe_paths(sk, skel, drop):
+    """Copy of ``sk`` without the paths of ``skel`` flagged in ``drop``; junction pixels stay."""
+    wipe = np.concatenate([skel.path(i) for i in np.flatnonzero(drop)])
+    wipe = wipe[skel.degrees[wipe] <= 2]
+    rc = np.round(skel.coordinates[wipe]).astype(int)
+    sk = sk.copy()
+    sk[rc[:, 0], rc[:, 1]] = False
+    return sk
 
 
 def _keep_continuation(skel, drop, length):
