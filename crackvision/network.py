@@ -186,9 +186,13 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     return net
 
 
-def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0):
-    """Remove free-ended branches shorter than ``max(spur_px, 3 w_j)`` and isolated
-    pieces with a free end shorter than ``piece_px``, repeating up to ``rounds`` times."""
+def _prune_rounds(sk, half_w, to_edge, *, rounds, choose):
+    """Repeatedly remove the skeleton paths that ``choose(skel, info)`` flags.
+
+    Each round rebuilds the skan graph, since removing a branch can turn its neighbour
+    into a new spur. Stops when nothing is flagged or after ``rounds`` rounds; a junction
+    pixel left with one neighbour is a 1-pixel stub, removed by the final rethinning.
+    """
     import skan
 
     changed = False
@@ -196,7 +200,19 @@ def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0):
         if not sk.any():
             break
         skel = skan.Skeleton(sk)
-        info = _paths(skel, half_w, to_edge)
+        drop = choose(skel, _paths(skel, half_w, to_edge))
+        if not drop.any():
+            break
+        sk = _wipe_paths(sk, skel, drop)
+        changed = True
+    return thin(sk) if changed else sk
+
+
+def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0):
+    """Remove free-ended branches shorter than ``max(spur_px, 3 w_j)`` and isolated
+    pieces with a free end shorter than ``piece_px``, repeating up to ``rounds`` times."""
+
+    def choose(skel, info):
         l_spur = np.maximum(spur_px, 3 * info["w_junction"])
         drop = (info["tips"] == 1) & (info["free_tips"] == 1) & (info["raw"] < l_spur)
         drop = _keep_continuation(skel, drop, info["raw"])
@@ -205,37 +221,24 @@ def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0):
                  & (comp_len[info["comp"]] < piece_px))
         drop |= ((info["tips"] == 2) & (info["free_tips"] == 2)
                  & (comp_len[info["comp"]] < loose_px))
-        if not drop.any():
-            break
-        sk = _wipe_paths(sk, skel, drop)
-        changed = True
-    # A junction pixel left with one neighbour is a 1-pixel stub, removed by rethinning;
-    # stubs left in the rounds before are spurs for the next round.
-    return thin(sk) if changed else sk
+        return drop
+
+    return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose)
 
 
 def _drop_faint(sk, contrast, half_w, to_edge, *, level, rounds=3):
     """Remove free-ended branches much fainter than the network (see ``build_network``)."""
-    import skan
 
-    changed = False
-    for _ in range(rounds):
-        if not sk.any():
-            break
-        skel = skan.Skeleton(sk)
-        info = _paths(skel, half_w, to_edge)
+    def choose(skel, info):
         indptr, idx = skel.paths.indptr, skel.paths.indices
         rc = np.round(skel.coordinates[idx]).astype(int)
         v = contrast[rc[:, 0], rc[:, 1]]
         med = np.array([np.median(v[a:b]) for a, b in zip(indptr[:-1], indptr[1:])])
         drop = (info["free_tips"] >= 1) & (med < level)
-        drop = _keep_continuation(skel, drop & (info["tips"] == 1), info["raw"]) | (
+        return _keep_continuation(skel, drop & (info["tips"] == 1), info["raw"]) | (
             drop & (info["tips"] == 2))
-        if not drop.any():
-            break
-        sk = _wipe_paths(sk, skel, drop)
-        changed = True
-    return thin(sk) if changed else sk
+
+    return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose)
 
 
 def _wipe_paths(sk, skel, drop):
