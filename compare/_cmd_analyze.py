@@ -51,6 +51,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--packing-radius", type=float, metavar="UM",
                    help="packing radius in um used in N instead of the imaged one")
     g.add_argument("--packing-radius-err", type=float, default=0.0, metavar="UM")
+    g.add_argument("--packing-area", choices=("solid", "outline"), default="solid",
+                   help="area the clusters tessellate in N, in the image's own frame: "
+                        "'solid' (default) the bead-covered area with the crack gaps left "
+                        "out, 'outline' everything inside the packing outline (counts "
+                        "opened cracks as beads)")
     g.add_argument("--packing-fraction", type=float, default=None, metavar="ETA",
                    help="bead area fraction eta (default close packing 0.9069)")
     g.add_argument("--packing-fraction-err", type=float, default=0.0, metavar="S")
@@ -79,7 +84,8 @@ def _kwargs(args) -> dict:
                 packing_radius=args.packing_radius, packing_radius_err=args.packing_radius_err,
                 packing_fraction=(args.packing_fraction if args.packing_fraction is not None
                                   else HEX_PACKING_FRACTION),
-                packing_fraction_err=args.packing_fraction_err, cracks=args.cracks,
+                packing_fraction_err=args.packing_fraction_err,
+                packing_area=args.packing_area, cracks=args.cracks,
                 packing=args.packing, threshold=args.threshold, denoise=args.denoise)
 
 

@@ -67,7 +67,7 @@ class CrackAnalysis:
         Cluster size from the mean cluster area.
     radii : dict
         Which radii entered ``N``: ``bead`` (``"imaged"`` or ``"wet"``), ``packing``
-        (``"imaged"`` or ``"given"``), and their values [px].
+        (``"solid"``, ``"imaged"`` or ``"given"``), and their values [px].
     """
 
     name: str
@@ -105,6 +105,22 @@ class CrackAnalysis:
     def packing_radius_px(self) -> float:
         """Imaged packing radius ``sqrt(area/pi)`` [px] (equivalent radius if it fills the frame)."""
         return math.sqrt(self.packing_area_px2 / math.pi)
+
+    @property
+    def solid_area_px2(self) -> float:
+        """Bead-covered area of the packing, crack gaps excluded [px^2].
+
+        The area the clusters' beads fill in the image. Dried packings show opened
+        cracks, so this is less than :attr:`packing_area_px2`; it is the area a count
+        of beads per cluster has to tessellate (see :func:`analyze`, ``N``).
+        """
+        seg = self.segmentation
+        return float(np.count_nonzero(seg.packing & ~seg.cracks))
+
+    @property
+    def solid_radius_px(self) -> float:
+        """Radius of a disk of the solid area, ``sqrt(solid_area/pi)`` [px]."""
+        return math.sqrt(self.solid_area_px2 / math.pi)
 
     @property
     def n_clusters(self) -> int:
@@ -183,6 +199,7 @@ class CrackAnalysis:
             "boundary_length_um": _um_or_none(self.boundary_length_px, s),
             "packing_area_um2": _um_or_none(self.packing_area_px2, s, 2),
             "packing_radius_um": _um_or_none(self.packing_radius_px, s),
+            "solid_area_um2": _um_or_none(self.solid_area_px2, s, 2),
             "n_clusters": self.n_clusters,
             "N": self.N,
             "N_err": self.N_err,
@@ -194,6 +211,7 @@ class CrackAnalysis:
             "boundary_length_px": self.boundary_length_px,
             "packing_area_px2": self.packing_area_px2,
             "packing_radius_px": self.packing_radius_px,
+            "solid_area_px2": self.solid_area_px2,
             "fills_frame": self.fills_frame,
             "cracks": self.segmentation.polarity,
             "scale_px": self.segmentation.scale_px,
@@ -245,7 +263,7 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
             bead_radius_err=0.0, wet_bead_radius=None, wet_bead_radius_err=0.0,
             packing_radius=None, packing_radius_err=0.0,
             packing_fraction=HEX_PACKING_FRACTION, packing_fraction_err=0.0,
-            cracks="auto", packing="auto", threshold=0.5, hysteresis=None, denoise=1.0, spur=3.0,
+            packing_area="solid", cracks="auto", packing="auto", threshold=0.5, hysteresis=None, denoise=1.0, spur=3.0,
             min_cluster_area=3.0, bridge=8.0, dead_ends=True, length_rel_err=LENGTH_REL_ERR,
             name=None) -> CrackAnalysis:
     """Crack network, ``L_c``, clusters and ``N`` of one micrograph.
@@ -268,7 +286,15 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
         ``R_wet`` [um]; if given, ``N`` uses it (the paper's frame) instead of the
         imaged radius; give the initial packing radius as ``packing_radius`` with it.
     packing_radius, packing_radius_err : float, optional
-        Packing radius [um] used in ``N`` instead of the imaged one.
+        Packing radius [um] used in ``N`` instead of the imaged one (for the paper's
+        frame: the initial packing radius, with ``wet_bead_radius``).
+    packing_area : {"solid", "outline"}
+        In the image's own frame, which area the clusters tessellate in ``N``:
+        ``"solid"`` (default) the bead-covered area, crack gaps excluded, so that ``N``
+        counts the beads a cluster holds even where dried cracks have opened wide;
+        ``"outline"`` the whole area inside the packing outline (the paper's ``Rp``
+        taken from the image; counts crack area as beads, so reads high on dried
+        packings). Ignored when ``packing_radius`` is given.
     packing_fraction, packing_fraction_err : float
         Bead area fraction ``eta`` (default close packing, 0.9069) and its uncertainty.
     cracks : {"auto", "bright", "dark"}
@@ -344,6 +370,8 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
             raise ValueError(f"bead radius must be a positive number of pixels, got {bead_radius_px!r}")
     r_wet = to_px(wet_bead_radius, "wet bead radius")
     rp_given = to_px(packing_radius, "packing radius")
+    if packing_area not in ("solid", "outline"):
+        raise ValueError(f"packing_area must be 'solid' or 'outline', got {packing_area!r}")
 
     if hysteresis is None:
         # Between touching beads, rows of pores can line up into faint dotted lines;
@@ -370,11 +398,18 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
         return res
     R_err = (wet_bead_radius_err / px) if r_wet is not None else r_img_err
     rp_img = res.packing_radius_px
-    Rp = rp_given if rp_given is not None else rp_img
+    # The image's own frame: the clusters' beads fill the solid area, not the opened
+    # cracks between them, so the packing radius entering N is that of the solid area
+    # (model.md section 6, "mind the frame"). The cluster areas are scaled the same way.
+    if rp_given is not None:
+        Rp, which = rp_given, "given"
+    elif packing_area == "solid" and res.solid_area_px2 > 0:
+        Rp, which = res.solid_radius_px, "solid"
+    else:
+        Rp, which = rp_img, "imaged"
     # An imaged radius is known to about half a pixel.
     Rp_err = (packing_radius_err / px) if rp_given is not None else 0.5
-    res.radii = {"bead": "wet" if r_wet is not None else "imaged",
-                 "packing": "given" if rp_given is not None else "imaged",
+    res.radii = {"bead": "wet" if r_wet is not None else "imaged", "packing": which,
                  "bead_radius_px": R, "packing_radius_px": Rp}
     L = res.crack_length_px
     if L > 0:

@@ -22,8 +22,13 @@ and from the mean cluster area ``<A>`` (beads per mean cluster)::
     (sN/N)**2 = (s_eta/eta)**2 + (s_<A>/<A>)**2 + (2 s_R/R)**2 + (2 s_Rp/Rp)**2
 
 **Frames.** ``R`` and ``Rp`` must be taken in one frame. In the image's own frame
-(the default) ``R`` is the imaged bead radius and ``Rp`` the imaged packing radius;
-this is the count of beads per cluster that agrees with the simulation's ``N_u``. The
+(the default) ``R`` is the imaged bead radius and ``pi Rp**2`` the packing's
+bead-covered area (:func:`crackvision.analyze`, ``packing_area="solid"``): a dried
+packing's cracks have opened, and the clusters' beads tessellate the solid area, not
+the gaps between them; this is the count of beads per cluster that agrees with the
+simulation's (``N_open``, and ``N_u`` where every broken bond opened). Taking the
+whole outlined area instead counts the opened cracks as beads (``N`` up to 1.9 times
+higher on the loop's dried packings). The
 paper's form uses the wet bead radius ``R_wet`` and the initial packing radius; it
 agrees only where the network still tessellates the initial packing area. The factor
 ``(Rp / Rp_img)**2`` carries an imaged cluster area into the frame of ``Rp``.

@@ -75,8 +75,14 @@ def synth():
 def test_frames_imaged_and_wet(synth):
     s = synth
     img = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, bead_radius_err=1.0)
-    assert img.radii["bead"] == "imaged" and img.radii["packing"] == "imaged"
-    L, Rp, R = img.crack_length_px, img.packing_radius_px, 5.0
+    assert img.radii["bead"] == "imaged" and img.radii["packing"] == "solid"
+    # The image frame counts beads in the bead-covered area: the outline's area less
+    # the crack gaps.
+    seg = img.segmentation
+    solid = np.count_nonzero(seg.packing & ~seg.cracks)
+    assert 0 < solid < img.packing_area_px2
+    L, Rp, R = img.crack_length_px, math.sqrt(solid / math.pi), 5.0
+    assert img.radii["packing_radius_px"] == pytest.approx(Rp, rel=1e-12)
     L_eff = L - img.boundary_length_px / 2  # the outline borders one cluster only
     assert img.boundary_length_px > 0
     expect = 2 * math.sqrt(3) * math.pi * HEX_PACKING_FRACTION * Rp ** 4 / (L_eff ** 2 * R ** 2)
@@ -84,13 +90,20 @@ def test_frames_imaged_and_wet(synth):
     # The bead-radius uncertainty (10 %) enters twice; L_c's default 2 % twice too.
     assert img.N_err / img.N >= 2 * 0.1
     wet = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, wet_bead_radius=20.0,
-                              packing_radius=2 * img.packing_radius_px * 2.0)
+                              packing_radius=2 * Rp * 2.0)
     assert wet.radii == {"bead": "wet", "packing": "given", "bead_radius_px": 10.0,
-                         "packing_radius_px": pytest.approx(2 * img.packing_radius_px)}
+                         "packing_radius_px": pytest.approx(2 * Rp)}
     # R doubled (N / 4) and Rp doubled (N * 16): N * 4.
     assert wet.N == pytest.approx(4 * img.N, rel=1e-9)
     # N from the mean cluster area: the area scales with (Rp/Rp_img)^2, R^2 with 4: same.
     assert wet.N_area == pytest.approx(img.N_area, rel=1e-9)
+    # The outline's area instead (the paper's Rp read off the image) counts the crack
+    # gaps as beads: N larger by (A_outline / A_solid)**2.
+    out = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, packing_area="outline")
+    assert out.radii["packing"] == "imaged"
+    assert out.N == pytest.approx(img.N * (img.packing_area_px2 / solid) ** 2, rel=1e-9)
+    with pytest.raises(ValueError, match="packing_area"):
+        crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, packing_area="disk")
 
 
 def test_without_bead_radius_no_N(synth):
