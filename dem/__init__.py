@@ -8,8 +8,8 @@ from dem.drying import simulate
 from dem.packing import Packing, lattice_disk, lattice_disk_radius_for_beads
 from dem.params import Params
 from dem.render import Rendering, render, write_micrograph
-from dem.result import Result, load_result
+from dem.result import OPEN_GAP, Result, hairline_breaks, load_result
 
 __all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads",
-           "Params", "simulate", "Result", "load_result",
+           "Params", "simulate", "Result", "load_result", "hairline_breaks", "OPEN_GAP",
            "render", "Rendering", "write_micrograph"]

@@ -2,7 +2,10 @@
 
 Observables follow model.md section 6: ``u = 3*M - B`` missing bonds per monolayer
 (packing boundary included) and ``N_u = 12*M**2/u**2``, the size of hexagonal
-clusters tiling the packing, next to the directly measured cluster sizes.
+clusters tiling the packing, next to the directly measured cluster sizes. ``u_open``
+and ``N_open`` are their image-side twins: a bond that broke but whose beads were
+pulled back within a hairline (:data:`OPEN_GAP`) counts as present, as a micrograph
+shows it.
 """
 
 from __future__ import annotations
@@ -19,7 +22,13 @@ from scipy.sparse.csgraph import connected_components
 from dem._fileio import atomic_output
 from dem.params import Params
 
-__all__ = ["Result", "load_result", "cluster_labels"]
+__all__ = ["Result", "load_result", "cluster_labels", "hairline_breaks", "OPEN_GAP"]
+
+#: Narrowest surface gap of a broken bond that still counts as an open crack in
+#: ``u_open`` [mean dry bead radii]. A quarter radius is one pixel at 4 px per radius,
+#: the coarsest resolution the image analysis is specified for: a narrower gap is a
+#: hairline no micrograph resolves (a **choice**).
+OPEN_GAP = 0.25
 
 EVENT_COLUMNS = ("step", "rho", "bond", "i", "j", "stretch")
 
@@ -47,6 +56,38 @@ def cluster_labels(n_beads, bonds, intact):
     rank = np.empty(len(first), dtype=np.int64)
     rank[np.argsort(first, kind="stable")] = np.arange(len(first))
     return rank[raw].astype(np.int64)
+
+
+def hairline_breaks(positions, radii, bonds, intact, open_gap=OPEN_GAP):
+    """Broken bonds whose beads ended less than ``open_gap`` radii apart.
+
+    Parameters
+    ----------
+    positions : (M, 2) float
+        Final bead centres (any length unit).
+    radii : (M,) float
+        Final bead radii (same unit).
+    bonds : (B0, 2) int
+    intact : (B0,) bool
+    open_gap : float
+        Threshold on the final surface gap ``d - r_i - r_j``, in mean bead radii.
+
+    Returns
+    -------
+    (B0,) bool
+        True for a broken bond with a surface gap ``<= open_gap * mean(radii)``: it
+        broke during drying, but the two beads were pulled back (nearly) into contact,
+        so no crack shows between them.
+    """
+    if not (math.isfinite(open_gap) and open_gap >= 0):
+        raise ValueError(f"open_gap must be a finite number >= 0, got {open_gap!r}")
+    bonds = np.asarray(bonds, dtype=np.int64).reshape(-1, 2)
+    broken = ~np.asarray(intact, dtype=bool)
+    if not broken.any():
+        return broken
+    d = positions[bonds[:, 1]] - positions[bonds[:, 0]]
+    gap = np.hypot(d[:, 0], d[:, 1]) - radii[bonds[:, 0]] - radii[bonds[:, 1]]
+    return broken & (gap <= open_gap * float(np.mean(radii)))
 
 
 @dataclass
@@ -121,6 +162,25 @@ class Result:
         return 12.0 * self.M ** 2 / self.u ** 2 if self.u > 0 else math.inf
 
     @property
+    def u_open(self) -> int:
+        """``u`` counting only the broken bonds that left an open gap [missing bonds].
+
+        ``3*M - B - n_hairline``: a bond that broke but whose beads ended within
+        :data:`OPEN_GAP` bead radii of each other (:func:`hairline_breaks`) counts as
+        present, as it looks in a micrograph. The image-side twin of ``u``; equal to
+        ``u`` when every broken bond opened.
+        """
+        n_hair = int(np.count_nonzero(hairline_breaks(self.positions, self.radii, self.bonds,
+                                                      self.intact)))
+        return self.u - n_hair
+
+    @property
+    def N_open(self) -> float:
+        """Cluster size from ``u_open``: ``12*M**2/u_open**2`` [beads]; inf if ``u_open <= 0``."""
+        u = self.u_open
+        return 12.0 * self.M ** 2 / u ** 2 if u > 0 else math.inf
+
+    @property
     def cluster_sizes(self) -> np.ndarray:
         """Beads per cluster, indexed by cluster label."""
         return np.bincount(self.labels, minlength=int(self.labels.max()) + 1 if self.M else 0)
@@ -153,6 +213,8 @@ class Result:
             "bonds_intact": self.bonds_intact,
             "u": self.u,
             "N_u": self.N_u,
+            "u_open": self.u_open,
+            "N_open": self.N_open,
             "n_clusters": self.n_clusters,
             "mean_cluster_size": self.mean_cluster_size,
             "mass_weighted_cluster_size": self.mass_weighted_cluster_size,

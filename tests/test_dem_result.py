@@ -39,6 +39,26 @@ def test_observables_by_hand():
     assert r.mass_weighted_cluster_size == pytest.approx((9 + 4) / 5)
 
 
+def test_open_u_counts_a_broken_bond_only_where_its_gap_opened():
+    r = _hand_result()
+    # Beads 2 at (4, 5) and 3 at (6, 7): surface gap 2 sqrt(2) - 1.6 = 1.23, 1.5 radii:
+    # an open crack, so u_open == u.
+    assert r.u_open == r.u == 12 and r.N_open == pytest.approx(r.N_u)
+    # Pull bead 3 back to a gap of 0.1 radii (0.08): a hairline, counted as present.
+    e = (r.positions[3] - r.positions[2]) / np.linalg.norm(r.positions[3] - r.positions[2])
+    r.positions[3] = r.positions[2] + e * (1.6 + 0.08)
+    assert r.u == 12 and r.u_open == 11
+    assert r.N_open == pytest.approx(12 * 25 / 121)
+    # Just above and just below the threshold (0.25 radii = 0.2).
+    for gap, expect in ((0.2 + 1e-9, 12), (0.2 - 1e-9, 11)):
+        r.positions[3] = r.positions[2] + e * (1.6 + gap)
+        assert r.u_open == expect
+    hair = dem.hairline_breaks(r.positions, r.radii, r.bonds, r.intact, open_gap=0.0)
+    assert not hair.any()  # open_gap 0: every separated pair is open
+    with pytest.raises(ValueError, match="open_gap"):
+        dem.hairline_breaks(r.positions, r.radii, r.bonds, r.intact, open_gap=-1)
+
+
 def test_labels_numbered_by_first_bead():
     bonds = np.array([[0, 3], [1, 2]], dtype=np.int64)
     assert list(cluster_labels(5, bonds, np.array([True, True]))) == [0, 1, 1, 0, 2]
