@@ -385,7 +385,7 @@ def _crosses_broken(centres, i, j, broken):
 
 
 def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bridge_gap,
-                   crack_hops=3, min_gap=0.0):
+                   crack_hops=3, min_gap=0.0, wide_gap=np.inf):
     """Outline, crack network and lengths, in the units of ``centres``.
 
     Parameters
@@ -411,6 +411,10 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     min_gap : float
         Only pairs whose surface gap exceeds this (same units) are cracked: a closed
         crack shows no bead-free gap in an image.
+    wide_gap : float
+        A broken bond whose surface gap exceeds this (same units) is cracked however
+        few intact bonds join its beads round the tip: a gap that wide is an open crack
+        in any image (the mouth of a crack held shut further in, near the rim).
 
     Returns
     -------
@@ -475,6 +479,8 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     all_bonds = np.sort(np.concatenate([np.asarray(intact_pairs, np.int64).reshape(-1, 2),
                                         broken]), axis=1)
     bonded_keys = np.unique(all_bonds[:, 0] * n + all_bonds[:, 1])
+    broken_sorted = np.sort(broken, axis=1)
+    broken_keys = np.unique(broken_sorted[:, 0] * n + broken_sorted[:, 1])
     on_rim = np.zeros(n, dtype=bool)
     for loop in loops:
         on_rim[loop] = True
@@ -497,6 +503,11 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
             never &= ~(on_rim[i] & on_rim[j])
             far[far] = never[far] | _crosses_broken(centres, i[far], j[far], broken)
             between |= far
+            if np.isfinite(wide_gap):
+                wide = (labels[i] == labels[j]) & ~between
+                wide &= np.isin(np.minimum(i, j) * n + np.maximum(i, j), broken_keys)
+                wide[wide] = _gap(centres, radii, i[wide], j[wide]) > wide_gap
+                between |= wide
         return between.reshape(shape)
 
     centre_loops = [centres[loop] for loop in loops]

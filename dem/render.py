@@ -25,7 +25,8 @@ Truth lengths (see ``dem/_render_truth.py`` for the construction)
   apart, which an image shows as a crack), unless both are outline beads (a notch of
   the rim). A lone broken bond or a pore is no crack; nor is a pair whose surface
   gap is below ``min_crack_gap`` (default 0.1) bead radii (a closed crack shows no
-  bead-free gap).
+  bead-free gap). A broken bond whose gap exceeds ``wide_crack_gap`` (default 1) bead
+  radii is cracked whatever its hop distance: so wide a gap is open in any image.
 - ``interior_crack_length_um``: length, inside the outline, of the power-diagram
   (Voronoi, for equal beads) edges that separate cracked pairs. For equal beads this is
   exactly the medial axis of the bead-free gap between the crack's two faces, i.e. what
@@ -50,6 +51,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from dem.result import OPEN_GAP, hairline_breaks
 
 __all__ = ["Rendering", "render", "write_micrograph", "truth_path", "labels_path"]
 
@@ -143,9 +146,11 @@ def _load_state(state):
     u = get("u", summary.get("u"))
     u = int(3 * m - intact.sum()) if u is None else int(u)
     n_u = 12.0 * m * m / (u * u) if u > 0 else math.inf
+    u_open = u - int(np.count_nonzero(hairline_breaks(positions, radii, bonds, intact)))
+    n_open = 12.0 * m * m / (u_open * u_open) if u_open > 0 else math.inf
     return types.SimpleNamespace(positions=positions, radii=radii, bonds=bonds, intact=intact,
                                  labels=_first_bead_numbering(labels), u=u, N_u=n_u,
-                                 params=params, M=m)
+                                 u_open=u_open, N_open=n_open, params=params, M=m)
 
 
 def _cluster_labels(m, pairs):
@@ -171,7 +176,8 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
            margin: float = 0.06, photons: float = 2000.0, read_noise: float = 5.0,
            blur_px: float = 0.8, texture: float = 0.08, bead_contrast_spread: float = 0.04,
            gradient: float = 0.15, vignetting: float = 0.2, bridge_gap: float = 4.0,
-           crack_hops: int = 3, min_crack_gap: float = 0.1, labels: bool = False) -> Rendering:
+           crack_hops: int = 3, min_crack_gap: float = 0.1, wide_crack_gap: float = 1.0,
+           labels: bool = False) -> Rendering:
     """Draw a brightfield-like micrograph of a packing state and compute its truth.
 
     Parameters
@@ -217,6 +223,10 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
     min_crack_gap : float
         Pairs whose surface gap is below this many mean bead radii are not cracked:
         closed cracks show no bead-free gap in an image.
+    wide_crack_gap : float
+        A broken bond whose surface gap exceeds this many mean bead radii is cracked
+        whatever ``crack_hops`` says: so wide a gap is an open crack in any image (the
+        mouth of a crack held shut further in). ``inf`` turns the rule off.
     labels : bool
         Also return the label image of the true clusters.
 
@@ -307,13 +317,15 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
 
     geo = crack_geometry(st.positions, st.radii, st.labels, st.bonds[st.intact],
                          st.bonds[~st.intact], bridge_gap=bridge_gap * mean_r,
-                         crack_hops=crack_hops, min_gap=min_crack_gap * mean_r)
+                         crack_hops=crack_hops, min_gap=min_crack_gap * mean_r,
+                         wide_gap=wide_crack_gap * mean_r)
     truth = _truth(st, geo, unit_um=unit_um, pixel_um=pixel_um, mean_r=mean_r, shape=shape,
                    options=dict(px_per_radius=px_per_radius, seed=int(seed), photons=photons,
                                 read_noise=read_noise, blur_px=blur_px, texture=texture,
                                 bead_contrast_spread=bead_contrast_spread, gradient=gradient,
                                 vignetting=vignetting, bridge_gap=bridge_gap, margin=margin,
-                                crack_hops=int(crack_hops), min_crack_gap=min_crack_gap))
+                                crack_hops=int(crack_hops), min_crack_gap=min_crack_gap,
+                                wide_crack_gap=wide_crack_gap))
     return Rendering(image=image, truth=truth, labels=label_image)
 
 
@@ -365,6 +377,9 @@ def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options):
         "M": st.M,
         "u": st.u,
         "N_u": st.N_u if math.isfinite(st.N_u) else None,
+        "u_open": st.u_open,
+        "N_open": st.N_open if math.isfinite(st.N_open) else None,
+        "open_gap_radii": OPEN_GAP,
         "crack_gap_radii_median": _weighted_quantile(gaps, weights, 0.5),
         "crack_gap_radii_p10": _weighted_quantile(gaps, weights, 0.1),
         "image_shape": list(shape),

@@ -125,6 +125,26 @@ def test_lone_broken_bond_is_no_crack_but_a_dead_end_crack_is():
     assert render(state, px_per_radius=4, bead_radius_um=1.0).truth["interior_crack_length_um"] == 0
 
 
+def test_wide_gap_across_a_broken_bond_is_a_crack_even_near_its_tip():
+    # A rhombus of four beads; bond 0-1 (the short diagonal) broken and its beads pulled
+    # 1.5 radii apart while both stay bonded to beads 2 and 3: two hops apart, so the hop
+    # rule sees no crack, but a gap that wide shows in any image.
+    pos = np.array([[-1.75, 0.0], [1.75, 0.0], [0.0, 1.9], [0.0, -1.9]])
+    radii = np.ones(4)
+    intact = np.array([[0, 2], [1, 2], [0, 3], [1, 3]])
+    broken = np.array([[0, 1]])
+    labels = np.zeros(4, int)
+    kw = dict(bridge_gap=4.0, crack_hops=3, min_gap=0.1)
+    off = crack_geometry(pos, radii, labels, intact, broken, **kw)
+    on = crack_geometry(pos, radii, labels, intact, broken, wide_gap=1.0, **kw)
+    narrow = crack_geometry(pos, radii, labels, intact, broken, wide_gap=2.0, **kw)
+    assert off["medial_interior_length"] == 0 and narrow["medial_interior_length"] == 0
+    # The crack is the power bisector x = 0 between the power centres of the two
+    # triangles, at y = +-(1.9**2 - 1.75**2) / (2 * 1.9) (equal radii: circumcentres).
+    y = (1.9 ** 2 - 1.75 ** 2) / (2 * 1.9)
+    assert on["medial_interior_length"] == pytest.approx(2 * y, rel=1e-9)
+
+
 def test_lengths_scale_with_bead_radius_and_not_with_pixels():
     state, _ = split_disk(radius=6)
     a = render(state, px_per_radius=4, bead_radius_um=10).truth
