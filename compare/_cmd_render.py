@@ -58,5 +58,6 @@ def run(args) -> int:
               f"{t['pixel_size_um']:.4g} um/px; L_c = {t['crack_length_um']:.6g} um "
               f"(interior {t['interior_crack_length_um']:.6g}, boundary "
               f"{t['boundary_length_um']:.6g}); {t['n_clusters']} clusters; "
-              f"u = {t['u']}, N_u = {t['N_u'] if t['N_u'] is None else round(t['N_u'], 3)}")
+              f"u = {t['u']}, N_u = {t['N_u'] if t['N_u'] is None else round(t['N_u'], 3)}, "
+              f"N_open = {t['N_open'] if t['N_open'] is None else round(t['N_open'], 3)}")
     return 0

@@ -134,6 +134,8 @@ def run(args) -> int:
         print(f"M={s['M']} beads, bonds {s['bonds_intact']}/{s['bonds_initial']} intact, "
               f"{s['events']} broken")
         print(f"u = 3M - B = {s['u']}, N_u = 12 M^2/u^2 = {s['N_u']:.4g}")
+        print(f"u_open = {s['u_open']} (hairline breaks counted as present), "
+              f"N_open = {s['N_open']:.4g}")
         print(f"{s['n_clusters']} clusters, mean size {s['mean_cluster_size']:.4g} "
               f"(mass-weighted {s['mass_weighted_cluster_size']:.4g})")
         print(f"Phi={s['phi']:g}, delta_hat={s['delta_hat']:g}, f_fr={s['friction']:g} "
