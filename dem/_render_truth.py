@@ -355,6 +355,11 @@ def _within_hops(n, pairs, hops):
     return out.tocsr()
 
 
+def _pair_keys(i, j, n):
+    """One integer per unordered bead pair (i, j), for set lookups."""
+    return np.minimum(i, j) * n + np.maximum(i, j)
+
+
 def _crosses_broken(centres, i, j, broken):
     """Whether segment i-j is a broken bond or crosses one (so a crack lies between)."""
     out = np.zeros(len(i), dtype=bool)
@@ -476,11 +481,9 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
 
     reach = _within_hops(n, intact_pairs, crack_hops)
     broken = np.asarray(broken_pairs, dtype=np.int64).reshape(-1, 2)
-    all_bonds = np.sort(np.concatenate([np.asarray(intact_pairs, np.int64).reshape(-1, 2),
-                                        broken]), axis=1)
-    bonded_keys = np.unique(all_bonds[:, 0] * n + all_bonds[:, 1])
-    broken_sorted = np.sort(broken, axis=1)
-    broken_keys = np.unique(broken_sorted[:, 0] * n + broken_sorted[:, 1])
+    all_bonds = np.concatenate([np.asarray(intact_pairs, np.int64).reshape(-1, 2), broken])
+    bonded_keys = np.unique(_pair_keys(all_bonds[:, 0], all_bonds[:, 1], n))
+    broken_keys = np.unique(_pair_keys(broken[:, 0], broken[:, 1], n))
     on_rim = np.zeros(n, dtype=bool)
     for loop in loops:
         on_rim[loop] = True
@@ -499,13 +502,13 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
             # they never had a bond (a disordered packing's neighbours that were not in
             # contact, which dry apart as a crack would) and are not both on the
             # outline, where such pairs only span a notch of the rim.
-            never = ~np.isin(np.minimum(i, j) * n + np.maximum(i, j), bonded_keys)
+            never = ~np.isin(_pair_keys(i, j, n), bonded_keys)
             never &= ~(on_rim[i] & on_rim[j])
             far[far] = never[far] | _crosses_broken(centres, i[far], j[far], broken)
             between |= far
             if np.isfinite(wide_gap):
                 wide = (labels[i] == labels[j]) & ~between
-                wide &= np.isin(np.minimum(i, j) * n + np.maximum(i, j), broken_keys)
+                wide &= np.isin(_pair_keys(i, j, n), broken_keys)
                 wide[wide] = _gap(centres, radii, i[wide], j[wide]) > wide_gap
                 between |= wide
         return between.reshape(shape)

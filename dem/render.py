@@ -52,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dem.result import OPEN_GAP, hairline_breaks
+from dem.result import OPEN_GAP, hairline_breaks, hexagonal_cluster_size
 
 __all__ = ["Rendering", "render", "write_micrograph", "truth_path", "labels_path"]
 
@@ -145,12 +145,11 @@ def _load_state(state):
         params = params.to_dict() if hasattr(params, "to_dict") else None
     u = get("u", summary.get("u"))
     u = int(3 * m - intact.sum()) if u is None else int(u)
-    n_u = 12.0 * m * m / (u * u) if u > 0 else math.inf
     u_open = u - int(np.count_nonzero(hairline_breaks(positions, radii, bonds, intact)))
-    n_open = 12.0 * m * m / (u_open * u_open) if u_open > 0 else math.inf
     return types.SimpleNamespace(positions=positions, radii=radii, bonds=bonds, intact=intact,
-                                 labels=_first_bead_numbering(labels), u=u, N_u=n_u,
-                                 u_open=u_open, N_open=n_open, params=params, M=m)
+                                 labels=_first_bead_numbering(labels), u=u,
+                                 N_u=hexagonal_cluster_size(m, u), u_open=u_open,
+                                 N_open=hexagonal_cluster_size(m, u_open), params=params, M=m)
 
 
 def _cluster_labels(m, pairs):

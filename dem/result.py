@@ -58,6 +58,11 @@ def cluster_labels(n_beads, bonds, intact):
     return rank[raw].astype(np.int64)
 
 
+def hexagonal_cluster_size(n_beads, u):
+    """``12*M**2/u**2`` [beads]: hexagonal clusters tiling the packing; inf if ``u <= 0``."""
+    return 12.0 * n_beads ** 2 / u ** 2 if u > 0 else math.inf
+
+
 def hairline_breaks(positions, radii, bonds, intact, open_gap=OPEN_GAP):
     """Broken bonds whose beads ended less than ``open_gap`` radii apart.
 
@@ -159,7 +164,7 @@ class Result:
     @property
     def N_u(self) -> float:
         """Cluster size from ``u``: ``12*M**2/u**2`` [beads]; inf if ``u <= 0``."""
-        return 12.0 * self.M ** 2 / self.u ** 2 if self.u > 0 else math.inf
+        return hexagonal_cluster_size(self.M, self.u)
 
     @property
     def u_open(self) -> int:
@@ -177,8 +182,7 @@ class Result:
     @property
     def N_open(self) -> float:
         """Cluster size from ``u_open``: ``12*M**2/u_open**2`` [beads]; inf if ``u_open <= 0``."""
-        u = self.u_open
-        return 12.0 * self.M ** 2 / u ** 2 if u > 0 else math.inf
+        return hexagonal_cluster_size(self.M, self.u_open)
 
     @property
     def cluster_sizes(self) -> np.ndarray:
