@@ -321,6 +321,48 @@ def _contour(centres, radii, simplices, cut):
     return np.concatenate(seg_a), np.concatenate(seg_b), np.concatenate(seg_gap)
 
 
+def _bead_free_area(centres, radii, simplices):
+    """Area of each triangle not covered by its three corner beads' sectors (>= 0).
+
+    A corner bead covers the sector ``theta r**2 / 2`` of its triangle (``theta`` the
+    corner angle); overlaps of neighbouring sectors (beads in compression by at most a
+    few percent of a radius) are neglected, and sectors that reach past the opposite
+    edge (flat triangles) are clipped by clipping the result at zero.
+    """
+    p = centres[simplices]
+    r = radii[simplices]
+    e = [p[:, (k + 2) % 3] - p[:, (k + 1) % 3] for k in range(3)]  # edge opposite k
+    side = [np.linalg.norm(x, axis=1) for x in e]
+    area = 0.5 * np.abs(e[2][:, 0] * (-e[1][:, 1]) - e[2][:, 1] * (-e[1][:, 0]))
+    covered = np.zeros(len(simplices))
+    for k in range(3):
+        a, b, c = side[k], side[(k + 1) % 3], side[(k + 2) % 3]
+        cos_k = np.clip((b * b + c * c - a * a) / np.maximum(2 * b * c, 1e-300), -1.0, 1.0)
+        covered += 0.5 * np.arccos(cos_k) * r[:, k] ** 2
+    return np.clip(area - covered, 0.0, None)
+
+
+def _crack_area(centres, radii, simplices, cut, centre_loops, mouth_gaps, mouth_lengths):
+    """Bead-free area of the cracks inside the outline.
+
+    A triangle with a cracked edge has its pore opened onto the crack, so its whole
+    bead-free area is crack (as an image's crack mask shows it); the pores of intact
+    triangles are not. Crack mouths between the outer loop and the outline add their
+    gap times their length.
+    """
+    rows = np.nonzero(cut.any(axis=1))[0]
+    if len(rows) == 0:
+        inner = 0.0
+    else:
+        centroid = centres[simplices[rows]].mean(axis=1)
+        inside = np.zeros(len(rows), dtype=bool)
+        for loop in centre_loops:
+            inside |= _MplPath(loop).contains_points(centroid)
+        inner = float(_bead_free_area(centres, radii, simplices[rows[inside]]).sum())
+    mouths = float(np.dot(np.clip(mouth_gaps, 0.0, None), mouth_lengths))
+    return inner + mouths
+
+
 def _loop_rays(centres, radii, loops, is_cut, span):
     """Crack mouths: from each cracked edge of an outer loop straight out to the outline."""
     a, b, g = [np.empty((0, 2))], [np.empty((0, 2))], [np.empty(0)]
@@ -431,7 +473,9 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
         ``crack_segments`` and ``medial_segments`` ((S, 2, 2) centre-line and
         medial-axis segments, before clipping),
         ``crack_gaps`` and ``crack_gap_weights`` (surface gap under each centre-line
-        segment and its clipped length, for width statistics).
+        segment and its clipped length, for width statistics), ``crack_area``
+        (bead-free area of the cracks inside the outline, pores that open onto a crack
+        included; :func:`_crack_area`).
     """
     centres = np.ascontiguousarray(centres, dtype=float)
     radii = np.ascontiguousarray(radii, dtype=float)
@@ -439,8 +483,15 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     n = len(centres)
     bridge_gap_start = bridge_gap
     simplices = neighbours = None
-    if n >= 3:
-        simplices, neighbours = regular_triangulation(centres, radii)
+    if n == 3 and _signed_area(centres) != 0.0:
+        # One triangle (qhull needs four points for the lifted hull).
+        order = [0, 1, 2] if _signed_area(centres) > 0 else [0, 2, 1]
+        simplices, neighbours = np.array([order]), -np.ones((1, 3), dtype=np.int64)
+    elif n >= 4:
+        try:
+            simplices, neighbours = regular_triangulation(centres, radii)
+        except ValueError:  # all centres on one line: the outline is the disks' hull
+            simplices = neighbours = None
     # A packing torn apart by cracks wider than bridge_gap is still one (disk-shaped)
     # packing with one outline: widen the bridge until one outline holds nearly all
     # beads and is not much longer than a circle of its area (it would otherwise run
@@ -463,7 +514,7 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
         "interior_length": 0.0, "separating_length": 0.0, "medial_interior_length": 0.0,
         "crack_segments": np.empty((0, 2, 2)), "medial_segments": np.empty((0, 2, 2)),
         "crack_gaps": np.empty(0),
-        "crack_gap_weights": np.empty(0),
+        "crack_gap_weights": np.empty(0), "crack_area": 0.0,
     }
     span = 4.0 * (np.ptp(centres, axis=0).max() + 2 * radii.max())
     if n == 2 and labels[0] != labels[1]:
@@ -516,7 +567,8 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     centre_loops = [centres[loop] for loop in loops]
     edge_i, edge_j = simplices[:, [1, 2, 0]], simplices[:, [2, 0, 1]]
     for key, only in (("separating_length", True), ("interior_length", False)):
-        ca, cb, cg = _contour(centres, radii, simplices, cracked(edge_i, edge_j, only))
+        cut = cracked(edge_i, edge_j, only)
+        ca, cb, cg = _contour(centres, radii, simplices, cut)
         ra, rb, rg = _loop_rays(centres, radii, loops, lambda i, j: cracked(i, j, only), span)
         inner = inside_lengths(ca, cb, centre_loops)
         mouth = inside_lengths(ra, rb, outlines)
@@ -524,6 +576,8 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     out["crack_segments"] = np.stack([np.concatenate([ca, ra]), np.concatenate([cb, rb])], axis=1)
     out["crack_gaps"] = np.concatenate([cg, rg])
     out["crack_gap_weights"] = np.concatenate([inner, mouth])
+    out["crack_area"] = _crack_area(centres, radii, simplices, cut, centre_loops,
+                                    rg, mouth)
 
     # Diagnostic: the exact medial axis of the gaps (power-diagram edges of cracked pairs).
     ei, ej, et, eo, eopp = _edge_table(simplices, neighbours)

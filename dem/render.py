@@ -40,6 +40,14 @@ Truth lengths (see ``dem/_render_truth.py`` for the construction)
   the cluster-separating cracks only.
 - ``crack_length_um`` = interior + boundary: the total length of the crack network
   including the packing outline, the paper's ``L_c`` (what crackvision estimates).
+- ``crack_area_um2``: bead-free area of the cracks (a pore that opens onto a crack is
+  part of it); ``solid_area_um2`` = outline area less it, the area the beads occupy;
+  ``area_fraction`` = bead area / solid area (the ``eta`` that counts beads from area).
+- ``u_crack`` = (interior + boundary/2) / bead radius and ``N_crack`` =
+  ``2 sqrt(3) M A_solid / L_eff**2``: the cluster size these lengths give with the
+  state's own bead count (``dem.crack_size``), which crackvision's ``N`` estimates when
+  given ``area_fraction``. ``u``/``N_u`` and ``u_open``/``N_open`` are the DEM's bond
+  counts beside them.
 """
 
 from __future__ import annotations
@@ -52,6 +60,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dem.crack_size import CRACK_RULE, crack_size
 from dem.result import OPEN_GAP, hairline_breaks, hexagonal_cluster_size
 
 __all__ = ["Rendering", "render", "write_micrograph", "truth_path", "labels_path"]
@@ -174,8 +183,10 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
            wet_radius_um: float | None = None, seed: int = 0, shape=None,
            margin: float = 0.06, photons: float = 2000.0, read_noise: float = 5.0,
            blur_px: float = 0.8, texture: float = 0.08, bead_contrast_spread: float = 0.04,
-           gradient: float = 0.15, vignetting: float = 0.2, bridge_gap: float = 4.0,
-           crack_hops: int = 3, min_crack_gap: float = 0.1, wide_crack_gap: float = 1.0,
+           gradient: float = 0.15, vignetting: float = 0.2, bridge_gap: float = CRACK_RULE["bridge_gap"],
+           crack_hops: int = CRACK_RULE["crack_hops"],
+           min_crack_gap: float = CRACK_RULE["min_crack_gap"],
+           wide_crack_gap: float = CRACK_RULE["wide_crack_gap"],
            labels: bool = False) -> Rendering:
     """Draw a brightfield-like micrograph of a packing state and compute its truth.
 
@@ -357,6 +368,7 @@ def _positive(name, value):
 def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options):
     """The truth dict: lengths in um and px, clusters, DEM counts, provenance."""
     interior = geo["medial_interior_length"] * unit_um
+    size = crack_size(geo, st.radii)
     boundary = geo["boundary_length"] * unit_um
     area = geo["packing_area"] * unit_um ** 2
     sizes = np.bincount(st.labels)
@@ -379,6 +391,11 @@ def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options):
         "u_open": st.u_open,
         "N_open": st.N_open if math.isfinite(st.N_open) else None,
         "open_gap_radii": OPEN_GAP,
+        "u_crack": size["u_crack"],
+        "N_crack": size["N_crack"] if math.isfinite(size["N_crack"]) else None,
+        "solid_area_um2": size["solid_area"] * unit_um ** 2,
+        "crack_area_um2": geo["crack_area"] * unit_um ** 2,
+        "area_fraction": size["area_fraction"],
         "crack_gap_radii_median": _weighted_quantile(gaps, weights, 0.5),
         "crack_gap_radii_p10": _weighted_quantile(gaps, weights, 0.1),
         "image_shape": list(shape),

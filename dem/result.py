@@ -5,7 +5,9 @@ Observables follow model.md section 6: ``u = 3*M - B`` missing bonds per monolay
 clusters tiling the packing, next to the directly measured cluster sizes. ``u_open``
 and ``N_open`` are their image-side twins: a bond that broke but whose beads were
 pulled back within a hairline (:data:`OPEN_GAP`) counts as present, as a micrograph
-shows it.
+shows it. ``u_crack`` and ``N_crack`` measure the crack network's length on the
+state's geometry, as an experiment measures ``L_c`` (:mod:`dem.crack_size`): the
+observable that compares with images for any packing, disordered ones included.
 """
 
 from __future__ import annotations
@@ -184,6 +186,44 @@ class Result:
         """Cluster size from ``u_open``: ``12*M**2/u_open**2`` [beads]; inf if ``u_open <= 0``."""
         return hexagonal_cluster_size(self.M, self.u_open)
 
+    def crack_observables(self) -> dict:
+        """The state's crack network measured as an experiment would (:mod:`dem.crack_size`).
+
+        Returns
+        -------
+        dict
+            ``L_eff`` [R_wet] (interior crack length plus half the outline),
+            ``solid_area`` [R_wet**2] (outline area less the cracks' bead-free area),
+            ``u_crack = L_eff / mean dry radius``, ``N_crack`` [beads] and
+            ``area_fraction``. Computed once per Result (the arrays are not meant to
+            change after the run).
+        """
+        cached = self.__dict__.get("_crack_observables")
+        if cached is None:
+            from dem.crack_size import crack_network, crack_size
+
+            geo = crack_network(self.positions, self.radii, self.labels, self.bonds,
+                                self.intact)
+            cached = crack_size(geo, self.radii)
+            self.__dict__["_crack_observables"] = cached
+        return dict(cached)
+
+    @property
+    def u_crack(self) -> float:
+        """Crack length in mean dry bead radii, ``L_eff / R`` (outline counted half)."""
+        return float(self.crack_observables()["u_crack"])
+
+    @property
+    def N_crack(self) -> float:
+        """Cluster size from the crack length, ``2 sqrt(3) M A_solid / L_eff**2`` [beads].
+
+        The experiments' ``N`` on the simulated state: what a micrograph of it gives.
+        Use it where ``N_u`` (a bond count) does not describe the cracks, i.e. for
+        disordered packings (see :mod:`dem.crack_size`); on a lattice it is close to
+        ``N_open``.
+        """
+        return float(self.crack_observables()["N_crack"])
+
     @property
     def cluster_sizes(self) -> np.ndarray:
         """Beads per cluster, indexed by cluster label."""
@@ -219,6 +259,9 @@ class Result:
             "N_u": self.N_u,
             "u_open": self.u_open,
             "N_open": self.N_open,
+            "u_crack": self.u_crack,
+            "N_crack": self.N_crack,
+            "area_fraction": float(self.crack_observables()["area_fraction"]),
             "n_clusters": self.n_clusters,
             "mean_cluster_size": self.mean_cluster_size,
             "mass_weighted_cluster_size": self.mass_weighted_cluster_size,

@@ -1,0 +1,120 @@
+"""Cluster size from the crack length of a state: the experiments' ``N``, on a simulation.
+
+``N_u = 12 M**2 / u**2`` counts bonds: ``u = 3 M - B`` is the number of missing bonds
+relative to a six-coordinated lattice. An experiment cannot count bonds; it measures the
+total crack length ``L_c`` and converts it (paper; model.md section 6). On a triangular
+lattice the two agree because a crack along a lattice row costs one missing bond per
+bead radius of its length (``u R = L_eff``). In a disordered packing they part ways:
+its beads touch about four neighbours, not six, so ``u`` starts near ``M`` before any
+crack (``N_u`` stays below about 12 whatever the cracking), and a crack's length per
+broken bond depends on the path it takes through the pores (1.2 to 2.2 bead radii per
+broken bond in the loop benchmark's disordered sets). This module measures cracks the
+way an experiment does, on the state's geometry, so that simulations of any packing
+compare with micrographs:
+
+- ``L_eff = L_interior + L_boundary / 2`` [R_wet]: the interior crack length (power-
+  diagram edges between cracked neighbours, :func:`dem._render_truth.crack_geometry`,
+  the renderer's truth) plus half the packing outline (the outline borders one
+  cluster, an interior crack two).
+- ``A_solid`` [R_wet**2]: the area the beads occupy, the packing outline's area less
+  the cracks' bead-free area (a pore that opens onto a crack is part of it, as in an
+  image's crack mask; the pores between intact neighbours are not).
+- ``N_crack = 2 sqrt(3) M A_solid / L_eff**2`` [beads]: beads per cluster if hexagonal
+  clusters of the state's own area per bead tiled ``A_solid`` with that crack length,
+  i.e. crackvision's image formula with the state's own bead count. On a triangular
+  lattice (``A_solid = 2 sqrt(3) R**2 M``) it is ``12 M**2 / u_crack**2`` with
+  ``u_crack = L_eff / R``, the bond count's form.
+- ``area_fraction = sum(pi r**2) / A_solid``: the ``eta`` an image analysis needs to
+  count beads from area (0.91 for a triangular lattice, about 0.84 disordered).
+
+The crack rule (which neighbour pairs are cracked) is the renderer's, with the same
+defaults (:data:`CRACK_RULE`), so a micrograph's truth and a run's ``N_crack`` agree.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["CRACK_RULE", "crack_network", "crack_size"]
+
+#: The crack rule's defaults, in mean bead radii (see ``dem.render`` for their meaning):
+#: outline bridge, hop distance that makes a dead-end crack, narrowest gap that shows,
+#: gap above which a broken bond is open whatever its hop distance.
+CRACK_RULE = dict(bridge_gap=4.0, crack_hops=3, min_crack_gap=0.1, wide_crack_gap=1.0)
+
+
+def crack_network(positions, radii, labels, bonds, intact, **rule):
+    """Outline and crack network of a state (lengths in the units of ``positions``).
+
+    Parameters
+    ----------
+    positions : (M, 2) float
+        Bead centres.
+    radii : (M,) float
+        Bead radii (same unit).
+    labels : (M,) int
+        Cluster of each bead.
+    bonds : (B0, 2) int
+        Initial bonds.
+    intact : (B0,) bool
+        Bonds intact at the end.
+    **rule
+        Overrides of :data:`CRACK_RULE` (``bridge_gap``, ``crack_hops``,
+        ``min_crack_gap``, ``wide_crack_gap``; gaps in mean bead radii).
+
+    Returns
+    -------
+    dict
+        What :func:`dem._render_truth.crack_geometry` returns.
+    """
+    from dem._render_truth import crack_geometry
+
+    unknown = set(rule) - set(CRACK_RULE)
+    if unknown:
+        raise TypeError(f"unknown crack rule option(s): {', '.join(sorted(unknown))}")
+    opts = {**CRACK_RULE, **rule}
+    radii = np.asarray(radii, dtype=float)
+    bonds = np.asarray(bonds, dtype=np.int64).reshape(-1, 2)
+    intact = np.asarray(intact, dtype=bool)
+    mean_r = float(radii.mean())
+    return crack_geometry(positions, radii, np.asarray(labels), bonds[intact], bonds[~intact],
+                          bridge_gap=opts["bridge_gap"] * mean_r,
+                          crack_hops=int(opts["crack_hops"]),
+                          min_gap=opts["min_crack_gap"] * mean_r,
+                          wide_gap=opts["wide_crack_gap"] * mean_r)
+
+
+def crack_size(geo, radii):
+    """``L_eff``, ``A_solid``, ``u_crack``, ``N_crack`` and ``area_fraction`` of a network.
+
+    Parameters
+    ----------
+    geo : dict
+        :func:`crack_network`'s result.
+    radii : (M,) float
+        Bead radii, in the unit of ``geo``'s lengths.
+
+    Returns
+    -------
+    dict
+        ``L_eff`` and ``solid_area`` (units of ``geo``), ``u_crack = L_eff / mean(radii)``,
+        ``N_crack`` [beads] (inf without any crack or outline), ``area_fraction``.
+    """
+    radii = np.asarray(radii, dtype=float)
+    m = len(radii)
+    interior = float(geo["medial_interior_length"])
+    boundary = float(geo["boundary_length"])
+    l_eff = interior + 0.5 * boundary
+    crack_area = float(geo["crack_area"])
+    solid = max(float(geo["packing_area"]) - crack_area, 0.0)
+    bead_area = float(np.pi * np.dot(radii, radii))
+    n_crack = 2.0 * math.sqrt(3.0) * m * solid / l_eff ** 2 if l_eff > 0 else math.inf
+    return {
+        "L_eff": l_eff,
+        "solid_area": solid,
+        "u_crack": l_eff / float(radii.mean()),
+        "N_crack": n_crack,
+        "area_fraction": bead_area / solid if solid > 0 else math.nan,
+    }
