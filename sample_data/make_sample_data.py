@@ -43,7 +43,8 @@ DISORDERED = False           # ordered lattice disks (see README: why)
 COLUMNS = ["image", "bead_class", "Phi", "Phi_err", "delta_wet_um", "delta_wet_um_err",
            "R_wet_um", "R_wet_um_err", "H", "H_err", "F_fr", "pixel_size_um",
            "bead_radius_um", "packing_radius_um", "delta_hat", "dem_friction", "H_eff", "M",
-           "disordered", "seed", "truth_L_c_um", "truth_N_u", "truth_n_clusters"]
+           "disordered", "seed", "truth_L_c_um", "truth_N_u", "truth_N_crack",
+           "truth_n_clusters"]
 
 
 def make(out: Path, *, verbose: bool = True) -> list[dict]:
@@ -73,11 +74,13 @@ def make(out: Path, *, verbose: bool = True) -> list[dict]:
                 "H_eff": h / F_FR, "M": t["M"], "disordered": DISORDERED, "seed": seed,
                 "truth_L_c_um": round(t["crack_length_um"], 6),
                 "truth_N_u": "" if t["N_u"] is None else round(t["N_u"], 6),
+                "truth_N_crack": "" if t["N_crack"] is None else round(t["N_crack"], 6),
                 "truth_n_clusters": t["n_clusters"],
             })
             if verbose:
                 print(f"{image}: {t['image_shape'][1]}x{t['image_shape'][0]} px, "
                       f"{t['pixel_size_um']:.3f} um/px, u = {t['u']}, N_u = {t['N_u']:.1f}, "
+                      f"N_crack = {t['N_crack']:.1f}, "
                       f"{t['n_clusters']} clusters ({time.perf_counter() - t0:.1f} s)",
                       flush=True)
     with open(out / "metadata.csv", "w", newline="", encoding="utf-8") as fh:
