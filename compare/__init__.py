@@ -2,7 +2,7 @@
 
 Public names (imported on first use, so that the command line starts fast)::
 
-    fit = compare.collapse(table, *, m=9/4)   # -> CollapseFit
+    fit = compare.collapse(table, *, m=9/4, dem_size="N_u")   # -> CollapseFit
     compare.read_table(path); compare.write_table(df, path)
     compare.experiment_rows(analyses, metadata); compare.simulation_row(result)
     compare.match_experiment(row)
@@ -15,6 +15,7 @@ _EXPORTS = {
     "read_table": "compare.tables", "write_table": "compare.tables",
     "read_tables": "compare.tables", "experiment_rows": "compare.tables",
     "simulation_row": "compare.tables", "aggregate_seeds": "compare.tables",
+    "with_dem_size": "compare.tables",
     "match_experiment": "compare.matching", "sample_matches": "compare.matching",
 }
 

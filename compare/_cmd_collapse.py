@@ -12,6 +12,12 @@ collapse line), and a free fit of the three exponents with bootstrap intervals.
 With --json, one JSON object on stdout (keys C, r2, n_points, exponents, theory, ...);
 otherwise a short text summary. -o FIGURE writes the collapse plot (PNG and PDF).
 Rows with a false 'fitted' column are drawn but not fitted unless --all-rows.
+
+--dem-size picks the DEM observable used as the simulations' N: N_u (default, the
+table's N), N_open, or N_crack (from the crack length, as images measure N; the one to
+use when disordered packings are pooled, whose N_u stays below about 12). The JSON
+(dem_size, C_definition), the text summary and the figure name it. A 'fitted' column
+is kept as written (reproduce sets it from N_u).
 """
 
 
@@ -29,14 +35,23 @@ def add_arguments(p) -> None:
     p.add_argument("--bootstrap", type=int, default=2000, metavar="N",
                    help="bootstrap resamples for the free-fit intervals (default 2000)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+    p.add_argument("--dem-size", choices=("N_u", "N_open", "N_crack"), default="N_u",
+                   help="DEM observable taken as the simulations' N: N_u = 12 M^2/u^2 "
+                        "(bond count, the table's N; default), N_open (hairline breaks "
+                        "counted as bonds) or N_crack (from the crack length, as for "
+                        "images). Tables with simulation rows must have that column.")
 
 
 def format_fit(fit) -> str:
     """A few lines of text summarising a CollapseFit."""
+    from compare.tables import DEM_SIZES
+
     lo, hi = fit.C_ci
+    dem_size = getattr(fit, "dem_size", "N_u")
     lines = [f"C = {fit.C:.4g}  [{lo:.4g}, {hi:.4g}]  ({fit.level:.0%} CI; paper 3.39, "
              f"other N definition)",
              f"r2 = {fit.r2:.4f} (R^2 of ln N about the collapse line), n = {fit.n_points}",
+             f"DEM N = {dem_size} ({DEM_SIZES.get(dem_size, '?')})",
              "free exponents (bootstrap CI)       theory"]
     for name, e in fit.exponents.items():
         if e.free:
@@ -50,15 +65,25 @@ def format_fit(fit) -> str:
 def run(args) -> int:
     from compare._cliutil import print_json
     from compare.fit import collapse
-    from compare.tables import read_tables
+    from compare.tables import read_table, read_tables, with_dem_size
 
+    dem_size = getattr(args, "dem_size", "N_u")
+    if dem_size != "N_u":
+        # name the file that lacks the column: after concatenation it is only NaNs
+        for path in args.tables:
+            t = read_table(path)
+            if (t["source"].astype(str) == "simulation").any() and dem_size not in t:
+                raise ValueError(f"{path} has no {dem_size!r} column (--dem-size "
+                                 f"{dem_size}); rebuild it from current DEM summaries")
     table = read_tables(args.tables)
+    # every row is drawn, so the choice applies to the whole table, not just the fit
+    table = with_dem_size(table, dem_size)
     rows = table if args.source == "all" else table[table["source"] == args.source]
     if "fitted" in rows and not args.all_rows:
         rows = rows[rows["fitted"].fillna(True).astype(bool).to_numpy()]
     if len(rows) == 0:
         raise ValueError(f"the tables have no {args.source} rows")
-    fit = collapse(rows, m=args.m, n_boot=args.bootstrap, seed=args.seed)
+    fit = collapse(rows, m=args.m, n_boot=args.bootstrap, seed=args.seed, dem_size=dem_size)
     if args.output:
         import matplotlib
 

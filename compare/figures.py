@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from compare.fit import PAPER_C, VARIABLES, collapse_variable, sweep_exponent, theory_exponents
-from compare.tables import aggregate_seeds, make_readable
+from compare.tables import aggregate_seeds, make_readable, with_dem_size
 
 #: Okabe-Ito colours: distinguishable in colour-blind vision and in gray print.
 COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
@@ -35,6 +35,10 @@ _STYLE = {
 
 LABELS = {"delta_hat": r"$\hat\delta_{\rm wet}$", "Phi": r"$\Phi$",
           "H_eff": r"$\mathcal{H}$"}
+
+#: Mathtext symbol of each DEM observable that can be the simulations' N.
+DEM_SIZE_LABELS = {"N_u": r"$N_u$", "N_open": r"$N_{\rm open}$",
+                   "N_crack": r"$N_{\rm crack}$"}
 
 
 @contextlib.contextmanager
@@ -87,7 +91,7 @@ def _x_log_sigma(df: pd.DataFrame, m: float) -> np.ndarray:
 
 
 def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = None,
-                  show_paper: bool = True):
+                  show_paper: bool = True, dem_size: str | None = None):
     """Collapse plot: ``N`` against ``x = delta_hat^(2/3) Phi^-(2m/3+2/9) H_eff^(4/3)``.
 
     Simulations are circles (filled ordered, open disordered); experiments one marker
@@ -95,15 +99,22 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
     The fitted ``C x`` line is solid; the paper's ``3.39 x`` dashed (its ``N`` is
     defined differently, so only the slope is comparable).
 
+    ``dem_size`` (default: the fit's, else ``"N_u"``) is the DEM observable drawn as the
+    simulations' ``N`` (:func:`compare.tables.with_dem_size`); the legend names it, and
+    the y label too when it is not ``N_u``.
+
     Returns
     -------
     matplotlib.axes.Axes
     """
     m = m if m is not None else (fit.m if fit is not None else 9 / 4)
+    if dem_size is None:
+        dem_size = getattr(fit, "dem_size", "N_u")
+    sym = DEM_SIZE_LABELS.get(dem_size, dem_size)
     with print_style():
         own_axes = ax is None
         ax = _new_axes(ax, size=(COLUMN_WIDTH_IN, 3.6))
-        df = table.reset_index(drop=True)
+        df = with_dem_size(table, dem_size).reset_index(drop=True)
         x = collapse_variable(df, m=m)
         src = df["source"].astype(str) if "source" in df else pd.Series("simulation",
                                                                           index=df.index)
@@ -117,7 +128,7 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
                                 (sim & dis & fitted, "none", "DEM, disordered")):
             if mask.any():
                 ax.plot(x[mask], N[mask], "o", mfc=face, mec=COLORS[0], mew=0.7, ls="none",
-                        label=f"{lab} ($N_u$)", zorder=3)
+                        label=f"{lab} ({sym})", zorder=3)
         if (sim & ~fitted).any():
             ax.plot(x[sim & ~fitted], N[sim & ~fitted], "x", color="0.55", mew=0.7, ms=3.5,
                     ls="none", label="DEM, not fitted", zorder=2)
@@ -151,7 +162,9 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
         ax.set_yscale("log")
         ax.set_xlabel(r"$\hat\delta_{\rm wet}^{2/3}\,\Phi^{-(2m/3+2/9)}\,\mathcal{H}^{4/3}$"
                       f"   ($m$ = {m:g})")
-        ax.set_ylabel(r"cluster size $N$")
+        # the default label stays as published; another DEM observable is named on it
+        ax.set_ylabel(r"cluster size $N$" if dem_size == "N_u"
+                      else rf"cluster size $N$ (DEM: {sym})")
         if own_axes:  # room below the axes: the legend never hides a point
             ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncols=2,
                       handlelength=1.6, columnspacing=1.0)

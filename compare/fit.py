@@ -42,10 +42,26 @@ PAPER_R2 = 0.98
 #: Fewest rows for which the free-fit intervals come from the bootstrap.
 MIN_BOOTSTRAP_ROWS = 10
 
-#: How ``C`` is defined here (for reports and figure legends).
+#: How ``C`` is defined here (for reports and figure legends), with the default DEM ``N``.
 C_DEFINITION = ("N = C * delta_hat^(2/3) * Phi^-(2m/3+2/9) * H_eff^(4/3), with N = N_u = "
                 "12 M^2/u^2 for simulations and N from the crack length for images; "
                 "C from a log-space least-squares fit")
+
+
+def c_definition(dem_size: str = "N_u") -> str:
+    """:data:`C_DEFINITION` for the DEM observable ``dem_size`` taken as the simulations' N.
+
+    ``"N_u"`` gives :data:`C_DEFINITION` itself (reports written before the choice
+    existed keep their text).
+    """
+    from compare.tables import DEM_SIZES
+
+    if dem_size == "N_u":
+        return C_DEFINITION
+    if dem_size not in DEM_SIZES:
+        raise ValueError(f"dem_size must be one of {', '.join(DEM_SIZES)}, got {dem_size!r}")
+    return C_DEFINITION.replace("N = N_u = 12 M^2/u^2",
+                                f"N = {dem_size} ({DEM_SIZES[dem_size]})")
 
 
 def theory_exponents(m: float = 9 / 4) -> dict[str, float]:
@@ -201,6 +217,9 @@ class CollapseFit:
         Confidence level of all intervals.
     n_boot : int
         Bootstrap resamples used for the free-fit intervals (0: analytic only).
+    dem_size : str
+        The DEM observable fitted as the simulations' ``N`` (``"N_u"``, ``"N_open"`` or
+        ``"N_crack"``; :func:`compare.tables.with_dem_size`).
     """
 
     C: float
@@ -218,6 +237,7 @@ class CollapseFit:
     table: pd.DataFrame = field(repr=False)
     level: float = 0.95
     n_boot: int = 0
+    dem_size: str = "N_u"
 
     def predict(self, table: pd.DataFrame) -> np.ndarray:
         """``C * x`` for the rows of ``table`` (theory exponents), shape (n,)."""
@@ -231,7 +251,8 @@ class CollapseFit:
             "theory": dict(self.theory),
             "C_ci": list(self.C_ci), "m": self.m, "level": self.level,
             "C_free": self.C_free, "m_free": self.m_free.to_dict(), "r2_free": self.r2_free,
-            "tau": self.tau, "n_boot": self.n_boot, "C_definition": C_DEFINITION,
+            "tau": self.tau, "n_boot": self.n_boot,
+            "C_definition": c_definition(self.dem_size), "dem_size": self.dem_size,
             "paper": {"C": PAPER_C, "r2": PAPER_R2},
             "residuals": [{"label": str(lab), "residual": float(r)} for lab, r in
                           zip(self.table.get("label", self.table.index), self.residuals)],
@@ -267,7 +288,7 @@ def _r2(y, yhat) -> float:
 
 
 def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
-             n_boot: int = 2000, seed: int = 0) -> CollapseFit:
+             n_boot: int = 2000, seed: int = 0, dem_size: str = "N_u") -> CollapseFit:
     """Fit the scaling law to a run table.
 
     Parameters
@@ -286,6 +307,12 @@ def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
         rows or three rows per free parameter.
     seed : int, default 0
         Seed of the bootstrap's ``numpy.random.default_rng``.
+    dem_size : {"N_u", "N_open", "N_crack"}, default "N_u"
+        The DEM observable fitted as the simulation rows' ``N``
+        (:func:`compare.tables.with_dem_size`; their ``N_err`` then comes from a
+        ``<dem_size>_err`` column or is unknown). ``"N_u"`` fits the table's ``N`` as it
+        is. ``N_crack`` is what images of the simulated packings give, disordered ones
+        included; ``N_u`` of a disordered packing stays below about 12.
 
     Returns
     -------
@@ -294,9 +321,10 @@ def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
     Raises
     ------
     ValueError
-        Missing columns, non-positive or NaN values, negative ``N_err``, a conflicting
-        ``m``, or fewer rows than parameters (1 for ``C``; 1 + number of varying
-        variables for the free fit).
+        Missing columns (``dem_size`` included, for tables with simulation rows),
+        non-positive or NaN values, negative ``N_err``, a conflicting ``m``, or fewer
+        rows than parameters (1 for ``C``; 1 + number of varying variables for the free
+        fit).
 
     Examples
     --------
@@ -313,6 +341,15 @@ def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
         raise ValueError(f"level must lie in (0, 1), got {level}")
     if not (math.isfinite(m) and m > 0):
         raise ValueError(f"m must be finite and positive, got {m}")
+    from compare.tables import with_dem_size
+
+    table = with_dem_size(table, dem_size)
+    if dem_size != "N_u":
+        # name the chosen observable, not 'N', when one of its values is unusable
+        sim = table[table["source"].astype(str) == "simulation"] if "source" in table \
+            else table
+        if len(sim):
+            _check_positive(sim, (dem_size,))
     _check_positive(table, ("N", *VARIABLES))
     if len(table) < 1:
         raise ValueError("the table has no rows to fit")
@@ -381,7 +418,7 @@ def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
         exponents=exps, C_free=math.exp(float(free.beta[0])), m_free=m_free,
         r2_free=_r2(y_free, X @ free.beta), tau=fixed.tau,
         residuals=pd.Series(resid, index=table.index, name="residual"), table=table,
-        level=level, n_boot=n_boot if boot is not None else 0)
+        level=level, n_boot=n_boot if boot is not None else 0, dem_size=dem_size)
 
 
 def _bootstrap(X, y, sigma, n_boot: int, seed: int) -> np.ndarray:

@@ -28,7 +28,8 @@ REQUIRED_COLUMNS = ("source", "label", "Phi", "delta_hat", "H_eff", "m", "N")
 OPTIONAL_COLUMNS = (
     "Phi_err", "delta_hat_err", "H_eff_err", "N_err",
     # simulation side
-    "M", "u", "N_u", "bonds_initial", "bonds_intact", "n_clusters", "mean_cluster_size",
+    "M", "u", "N_u", "u_open", "N_open", "u_crack", "N_crack", "area_fraction",
+    "bonds_initial", "bonds_intact", "n_clusters", "mean_cluster_size",
     "friction", "disordered", "seed", "n_seeds", "disk_radius", "beads", "wall_s",
     # experiment side
     "bead_class", "H", "H_err", "F_fr", "delta_wet_um", "delta_wet_um_err", "R_wet_um",
@@ -38,6 +39,19 @@ OPTIONAL_COLUMNS = (
 )
 
 SOURCES = ("experiment", "simulation")
+
+#: DEM observables that can serve as the simulations' ``N`` in a collapse
+#: (:func:`with_dem_size`), with what each measures. ``N_u`` is what
+#: :func:`simulation_row` puts in ``N``.
+DEM_SIZES = {
+    "N_u": "12 M^2/u^2, u = 3M - B missing bonds",
+    "N_open": "12 M^2/u_open^2, hairline breaks counted as bonds",
+    "N_crack": "2 sqrt(3) M A_solid/L_eff^2, from the crack length as for images",
+}
+
+#: Summary keys copied into simulation rows when the summary has them (older summaries
+#: lack the crack-length ones; their rows then have no such column, NaN once mixed).
+_SUMMARY_OBSERVABLES = ("u_open", "N_open", "u_crack", "N_crack", "area_fraction")
 
 #: Area fraction of close-packed disks, pi/(2 sqrt 3).
 HEX_PACKING_FRACTION = math.pi / (2.0 * math.sqrt(3.0))
@@ -223,6 +237,9 @@ def simulation_row(result, *, params=None, label: str | None = None,
     -------
     dict
         ``N`` is ``N_u = 12*M**2/u**2`` (model.md §6); ``N_err`` is NaN (one run).
+        ``u_open``, ``N_open``, ``u_crack``, ``N_crack`` and ``area_fraction`` are copied
+        (as floats) when the summary has them; :func:`with_dem_size` makes one of the
+        other observables the row's ``N``.
     """
     s = _summary_of(result)
     p = _params_of(result, params)
@@ -252,11 +269,75 @@ def simulation_row(result, *, params=None, label: str | None = None,
     for key in ("bonds_initial", "bonds_intact", "n_clusters", "mean_cluster_size", "wall_s"):
         if key in s:
             row[key] = s[key]
+    for key in _SUMMARY_OBSERVABLES:
+        if key in s:
+            # summary.json stores NaN/inf as null; keep the column numeric
+            row[key] = np.nan if s[key] is None else float(s[key])
     if sweep is not None:
         row["sweep"] = sweep
     row["params_json"] = json.dumps(p, sort_keys=True, default=_json_default) if p else ""
     row["version"] = _version()
     return row
+
+
+def with_dem_size(table: pd.DataFrame, dem_size: str = "N_u") -> pd.DataFrame:
+    """The table with the DEM observable ``dem_size`` as the simulation rows' ``N``.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Run-table rows; experiment rows pass through unchanged.
+    dem_size : {"N_u", "N_open", "N_crack"}, default "N_u"
+        Which observable the simulations' ``N`` is (:data:`DEM_SIZES`). ``"N_u"`` returns
+        ``table`` itself: :func:`simulation_row` already puts ``N_u`` in ``N``, and the
+        default must leave a table, and every fit of it, exactly as it was.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy whose simulation rows have ``N = table[dem_size]`` and ``N_err`` from a
+        ``<dem_size>_err`` column, else NaN: a table's ``N_err`` (a standard error over
+        seeds, :func:`aggregate_seeds`) belongs to the ``N`` it was computed for.
+        Applying it twice gives the same table.
+
+    Raises
+    ------
+    ValueError
+        Unknown ``dem_size``; or the table has simulation rows but no ``dem_size``
+        column, or rows where it is missing (summaries from before that observable).
+    """
+    if dem_size not in DEM_SIZES:
+        raise ValueError(f"dem_size must be one of {', '.join(DEM_SIZES)}, got {dem_size!r}")
+    if dem_size == "N_u":
+        return table
+    sim = (table["source"].astype(str) == "simulation").to_numpy() if "source" in table \
+        else np.ones(len(table), bool)
+    if not sim.any():
+        return table.copy()
+    if dem_size not in table.columns:
+        raise ValueError(f"the table has simulation rows but no {dem_size!r} column "
+                         f"(chosen as the DEM's N); rebuild it from current DEM summaries")
+    values = pd.to_numeric(table[dem_size], errors="coerce").to_numpy(float)
+    missing = sim & np.isnan(values)
+    if missing.any():
+        labels = table["label"].astype(str).to_numpy() if "label" in table \
+            else table.index.astype(str).to_numpy()
+        which = ", ".join(labels[missing][:3])
+        more = f" and {missing.sum() - 3} more" if missing.sum() > 3 else ""
+        raise ValueError(f"column {dem_size!r} (chosen as the DEM's N) is missing for "
+                         f"{missing.sum()} simulation row(s) ({which}{more})")
+    out = table.copy()
+    n = pd.to_numeric(out["N"], errors="coerce").to_numpy(float).copy()
+    n[sim] = values[sim]
+    err_col = f"{dem_size}_err"
+    err = (pd.to_numeric(out[err_col], errors="coerce").to_numpy(float)
+           if err_col in out.columns else np.full(len(out), np.nan))
+    n_err = (pd.to_numeric(out["N_err"], errors="coerce").to_numpy(float).copy()
+             if "N_err" in out.columns else np.full(len(out), np.nan))
+    n_err[sim] = err[sim]
+    out["N"] = n
+    out["N_err"] = n_err
+    return out
 
 
 def _json_default(value):
@@ -419,7 +500,9 @@ def aggregate_seeds(table: pd.DataFrame, *, by=("Phi", "delta_hat", "H_eff", "si
 
     ``size`` in ``by`` is :func:`packing_size` (``M`` where that is unknown). ``N``
     becomes the mean over the group and ``N_err`` the standard error of that mean (NaN
-    for a single run); ``M`` the mean bead count; ``n_seeds`` counts the runs.
+    for a single run); ``M`` the mean bead count; ``n_seeds`` counts the runs. The other
+    observables (``u``, ``N_u``, ``N_open``, ``N_crack``, ...) become group means too;
+    apply :func:`with_dem_size` first to average and take the error of another one.
     Non-simulation rows pass through.
     """
     sim = table[table["source"] == "simulation"].copy()
@@ -438,6 +521,11 @@ def aggregate_seeds(table: pd.DataFrame, *, by=("Phi", "delta_hat", "H_eff", "si
         for col in ("M", "u", "N_u", "mean_cluster_size", "wall_s"):
             if col in g:
                 row[col] = float(g[col].mean())
+        for col in _SUMMARY_OBSERVABLES:
+            # NaN when a seed lacks it (older summary), so that a mean over some of
+            # the seeds never passes for the group's (with_dem_size then refuses it)
+            if col in g:
+                row[col] = float(pd.to_numeric(g[col], errors="coerce").mean(skipna=False))
         row["n_seeds"] = n
         if "seed" in g:
             row["seed"] = int(g["seed"].min())
