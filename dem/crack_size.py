@@ -18,7 +18,8 @@ compare with micrographs:
   cluster, an interior crack two).
 - ``A_solid`` [R_wet**2]: the area the beads occupy, the packing outline's area less
   the cracks' bead-free area (a pore that opens onto a crack is part of it, as in an
-  image's crack mask; the pores between intact neighbours are not).
+  image's crack mask; the pores between intact neighbours are not), and never less
+  than the beads' own area.
 - ``N_crack = 2 sqrt(3) M A_solid / L_eff**2`` [beads]: beads per cluster if hexagonal
   clusters of the state's own area per bead tiled ``A_solid`` with that crack length,
   i.e. crackvision's image formula with the state's own bead count. On a triangular
@@ -108,8 +109,10 @@ def crack_size(geo, radii):
     boundary = float(geo["boundary_length"])
     l_eff = interior + 0.5 * boundary
     crack_area = float(geo["crack_area"])
-    solid = max(float(geo["packing_area"]) - crack_area, 0.0)
     bead_area = float(np.pi * np.dot(radii, radii))
+    # The beads cover at least their own area: in a packing shattered into single beads
+    # the triangles' sector sums undercount the rims and the difference could go below.
+    solid = max(float(geo["packing_area"]) - crack_area, bead_area)
     n_crack = 2.0 * math.sqrt(3.0) * m * solid / l_eff ** 2 if l_eff > 0 else math.inf
     return {
         "L_eff": l_eff,

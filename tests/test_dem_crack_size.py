@@ -30,6 +30,8 @@ def test_crack_size_formulae_on_a_hand_made_network():
     geo = dict(medial_interior_length=10.0, boundary_length=20.0, packing_area=100.0,
                crack_area=4.0)
     out = crack_size(geo, np.ones(5))
+    # The solid area never drops below the beads' own (5 pi here).
+    assert crack_size({**geo, "crack_area": 99.0}, np.ones(5))["solid_area"] == 5 * math.pi
     assert out["L_eff"] == 20.0 and out["solid_area"] == 96.0
     assert out["u_crack"] == 20.0
     assert out["N_crack"] == pytest.approx(2 * math.sqrt(3) * 5 * 96 / 400)
@@ -40,7 +42,7 @@ def test_no_crack_and_no_outline_gives_infinite_size_not_nan():
     geo = dict(medial_interior_length=0.0, boundary_length=0.0, packing_area=0.0,
                crack_area=0.0)
     out = crack_size(geo, np.ones(3))
-    assert out["N_crack"] == math.inf and math.isnan(out["area_fraction"])
+    assert out["N_crack"] == math.inf and out["area_fraction"] == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize("radius, lo, hi", [(5, 0.0, 0.03), (13, 0.15, 0.30), (16, 0.15, 0.30)])
@@ -140,6 +142,22 @@ def test_tiny_packings_are_finite(beads):
     s = res.summary()
     assert math.isfinite(s["N_crack"]) and s["N_crack"] > 0
     assert math.isfinite(s["u_crack"]) and s["u_crack"] > 0
+
+
+def test_packing_shattered_into_single_beads_reads_a_bead_or_less():
+    # Every bond broken, beads pinned in place while they shrink to half their radius:
+    # each bead is its own cluster. The crack network is the medial axis of wide gaps,
+    # about 6 dry radii per bead here, so the hexagon tiling reads clusters smaller than
+    # one bead (2 sqrt(3) pi / 6**2 ~ 0.3), as an image of it would; finite, positive,
+    # and the solid area no smaller than the beads'.
+    res = dem.simulate(dem.Params(phi=8.5, delta_hat=0.1, friction=0.1, disk_radius=4))
+    assert res.n_clusters == res.M
+    s = res.summary()
+    assert s["area_fraction"] <= 1.0
+    assert 0.1 < s["N_crack"] < 1.5
+    per_bead = s["u_crack"] / res.M
+    assert s["N_crack"] == pytest.approx(
+        2 * math.sqrt(3) * math.pi / per_bead ** 2 / s["area_fraction"], rel=0.05)
 
 
 def test_single_bead_is_about_one_bead():
