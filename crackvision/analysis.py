@@ -30,6 +30,11 @@ FAINT = 0.5
 #: the smooth envelope of the outer beads (tangents across the notches of the rim and
 #: across crack mouths up to about this width), not the bead-by-bead rim.
 OUTLINE_ENVELOPE = 4.0
+#: Narrowest gap between beads [px] that an image resolves as background (blur and
+#: threshold): five shattered DEM states read the renderer's truth counted without the
+#: gaps below it within 7 % at 4 and 8 px per bead radius (tests/test_vision_shattered.py
+#: checks one).
+HAIRLINE_PX = 2.0
 
 
 def _um_or_none(px, size, power=1):
@@ -68,6 +73,9 @@ class CrackAnalysis:
     radii : dict
         Which radii entered ``N``: ``bead`` (``"imaged"`` or ``"wet"``), ``packing``
         (``"solid"``, ``"imaged"`` or ``"given"``), and their values [px].
+    warnings : list of str
+        Caveats about this reading (empty when there are none), e.g. a packing read as
+        bead islands (segment.py), whose hairline gaps the image cannot resolve.
     """
 
     name: str
@@ -84,6 +92,7 @@ class CrackAnalysis:
     N_area: float | None
     N_area_err: float | None
     radii: dict
+    warnings: list = dataclasses.field(default_factory=list)
 
     # ---- numbers in pixels -------------------------------------------------------
     @property
@@ -217,6 +226,8 @@ class CrackAnalysis:
             "scale_px": self.segmentation.scale_px,
             "mean_cluster_area_px2": (float(self.clusters.areas_px.mean())
                                       if self.n_clusters else None),
+            "islands": self.segmentation.islands,
+            "warnings": list(self.warnings),
         }
 
     def overlay(self, *, clusters: bool = True, line_width: int | None = None) -> np.ndarray:
@@ -393,6 +404,20 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
                         pixel_size_source=mg.pixel_size_source, segmentation=seg, network=net,
                         clusters=clu, boundary_length_px=boundary, outline=outline,
                         N=None, N_err=None, N_area=None, N_area_err=None, radii={})
+    if seg.islands:
+        # A gap between beads narrower than about two pixels shows no background level
+        # once blurred, so beads that nearly touch read as one island, while the
+        # packing's crack network (the renderer's truth included) runs between them.
+        # Such gaps are rare in a dense packing; in a shattered one, loose beads in
+        # near contact can carry much of L_c (the disordered DEM state phi=8.5,
+        # delta_hat=0.1, friction=0.01, every bond broken: 13 % of its L_c at 8 px per
+        # bead radius, 33 % at 4 px). The image cannot tell how much: say so.
+        res.warnings.append(
+            "packing read as islands of beads in bead-free background (shattered): "
+            f"gaps between beads narrower than about {HAIRLINE_PX:g} px "
+            f"({HAIRLINE_PX / s:.2g} bead radii here) are not resolved, so beads that "
+            "nearly touch count as one island and L_c reads low where such gaps are "
+            "many")
     R = r_wet if r_wet is not None else r_img
     if R is None:
         return res

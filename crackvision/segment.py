@@ -19,16 +19,33 @@ known, else a default of 3 px):
    gray level of bead-free background: at the far end of the packing's own levels
    (where its pores and cracks are, ``level_ratio`` 0.6 of the way to its 2nd or 98th
    percentile, on levels smoothed by a 1-px Gaussian so that shot noise does not
-   widen them) and at least 0.15 of full scale from its median. Otherwise the packing fills the frame
-   (boundary length 0): the "outside" of a frame-filling sample with uneven texture
-   or lighting is more of the same material. The accepted outline is then moved onto
-   the outermost bead pixels: background-like pixels near it that connect to the
-   outside are removed, and a closing of radius ``2 s`` runs the outline straight
-   across crack mouths.
+   widen them) and at least 0.15 of full scale from its median. That test takes the
+   packing's median for its beads' level. A packing *shattered* into fragments of a
+   few beads is mostly bead-free background (beads on 20-35 % of it), so its median
+   is the background's and its true outside fails; a candidate that fails is tried
+   once more as **islands of beads** in one background with the outside. The beads'
+   level is then the 10th percentile of the packing's levels on the side away from
+   the outside (among bead pixels wherever beads cover over a tenth), at least 0.15
+   from the outside's; pixels past the midpoint towards it are bead-like. Levels
+   alone cannot tell such a packing from a frame-filling material whose bulk matches
+   its "outside" (paint cells against their cracks, beads against their pores), so
+   the layout must be that of islands: the outside (beyond a window of the region)
+   holds at most 2 % bead-like pixels, and at least 90 % of the packing's
+   background-like pixels join the outside through background-like pixels (paint
+   cells are enclosed by the other phase instead; enclosed specks smaller than a
+   bead, such as pores, are not counted). Otherwise the packing
+   fills the frame (boundary length 0): the "outside" of a frame-filling sample with
+   uneven texture or lighting is more of the same material. The accepted outline is
+   then moved onto the outermost bead pixels: background-like pixels near it that
+   connect to the outside are removed, and a closing of radius ``2 s`` runs the
+   outline straight across crack mouths.
 2. **Flattening.** The illumination of the packing is the median gray level of the
    packing pixels in blocks of side ``block = clip(8 s, 16, min(H, W)/4)``, filled
    outward, smoothed over one block and interpolated back; the image is divided by
    it (beads -> about 1). This removes gradients and vignetting slower than a block.
+   For a packing read as islands only its bead-like pixels enter the medians: most
+   of its blocks are mostly background, whose median would flatten the gaps, not
+   the beads, to 1 and hide them.
 3. **Polarity** (``cracks="auto"``): cracks show the bead-free background, so they are
    bright when the outside background is brighter than the packing; when the packing
    fills the frame, the side of the longer tail of the flattened gray levels.
@@ -119,6 +136,9 @@ class Segmentation:
         ``d_bg``, the contrast of the bead-free background in flattened units.
     scale_px : float
         The scale ``s`` used [px].
+    islands : bool
+        True when the packing was read as islands of beads in mostly bead-free
+        background (a shattered packing; see :func:`find_packing`).
     """
 
     packing: np.ndarray
@@ -128,6 +148,7 @@ class Segmentation:
     contrast: np.ndarray
     background_contrast: float
     scale_px: float
+    islands: bool = False
 
 
 def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
@@ -166,11 +187,14 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     g = g / max(float(np.percentile(g, 99.9)), 1e-12)
 
     if p.packing == "full":
-        packing, fills = np.ones(g.shape, bool), True
+        packing, fills, beads = np.ones(g.shape, bool), True, None
     else:
-        packing, fills = find_packing(g, s, texture_ratio=p.texture_ratio)
+        packing, fills, beads = find_packing(g, s, texture_ratio=p.texture_ratio)
     block = int(np.clip(8 * s, 16, max(16, min(g.shape) // 4)))
-    illum = illumination(g, packing, block=block)
+    # Beads -> 1: the packing's block medians are its beads' level, unless the beads
+    # are islands in mostly bead-free background (find_packing); then only the bead
+    # pixels are lit.
+    illum = illumination(g, packing if beads is None else beads, block=block)
     flat = g / illum
     smooth = cv2.GaussianBlur(flat, (0, 0), p.denoise) if p.denoise > 0 else flat
 
@@ -210,7 +234,8 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     mask = _fill_small_holes(mask, max_area=max(s * s, 4.0))
     mask &= inner
     return Segmentation(packing=packing, cracks=mask, fills_frame=fills, polarity=polarity,
-                        contrast=contrast, background_contrast=float(d_bg), scale_px=s)
+                        contrast=contrast, background_contrast=float(d_bg), scale_px=s,
+                        islands=beads is not None)
 
 
 def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float = 0.6,
@@ -227,6 +252,14 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
     percentile, where its pores and cracks are) and differs from the packing's median
     by at least ``min_step`` of full scale. Uneven texture or lighting inside a
     frame-filling sample fails this test: its "outside" is more of the same material.
+
+    That test takes the packing's median as its beads' level, which holds where beads
+    cover most of the packing. A packing shattered into fragments of a few beads is
+    mostly bead-free background (beads on 20-35 % of it): its median is the
+    background's and its true outside fails. A candidate that fails is therefore
+    also tried as islands of beads in one background with the outside (see
+    :func:`_island_beads`); when it reads so, the bead pixels are returned so that
+    the illumination is taken from them (:func:`segment`).
 
     Parameters
     ----------
@@ -245,6 +278,8 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
     -------
     mask : (H, W) ndarray of bool
     fills_frame : bool
+    beads : (H, W) ndarray of bool or None
+        The bead pixels of a packing read as islands, None otherwise.
     """
     step = max(1, min(g.shape) // 512)
     win = int(2 * round(s) + 1)
@@ -297,8 +332,92 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
             # on that side.
             q = float(np.percentile(inside, 98 if out > med else 2))
             if abs(out - med) >= min_step and abs(out - med) >= level_ratio * abs(q - med):
-                return mask, False
-    return np.ones(g.shape, bool), True
+                return mask, False, None
+            # The test above takes the median as the beads' level. A packing shattered
+            # into small fragments is mostly bead-free background, so its median is the
+            # background's and a true outside fails; try it as islands of beads.
+            beads = _island_beads(b, mask, out, inside, s, min_step=min_step)
+            if beads is not None:
+                return mask, False, beads
+    return np.ones(g.shape, bool), True, None
+
+
+def _island_beads(b, mask, out, inside, s, *, min_step, bead_percentile=10.0,
+                  connected=0.9, outside_beads=0.02):
+    """Bead pixels of a packing read as bead islands in bead-free background, or None.
+
+    Where beads cover under about half of the packing (fragments of a few beads
+    apart), the median of its gray levels is that of the background, not of the beads.
+    The beads' level is then taken as the ``bead_percentile`` (10th) percentile on the
+    side of the packing's levels away from the outside: beads cover at least ~20 % of
+    a shattered packing, so it lies among bead pixels, away from the few darkest (or
+    brightest) ones. Pixels beyond the midpoint between it and the outside's level are
+    bead-like, the others background-like. Level statistics alone cannot tell such a
+    packing from a frame-filling material whose bulk happens to match the "outside"
+    (paint cells against their cracks, beads against their pores), so the region is
+    accepted only if it also has the layout of islands in one background:
+
+    - the outside is bead-free: at most ``outside_beads`` of it (beyond a window of
+      ``2 s + 1`` px from the region, where the texture mask may overreach) is
+      bead-like (more of the same material has its dark and bright parts there too);
+    - the packing's background-like pixels are the outside seen between the islands:
+      at least ``connected`` of them join the outside through background-like pixels
+      (paint cells are enclosed by the other phase instead). Enclosed specks smaller
+      than a bead (pores, the lighter centres of finely sampled beads) are not
+      counted either way.
+
+    Margins seen: rendered shattered packings (4-16 px per bead radius, down to 200
+    photons) join 0.98-1.00 of their background to the outside and leave at most
+    0.4 % bead-like pixels outside; the craquelure photographs
+    (tests/test_vision_real.py) join 0.08-0.72, and frame-filling crops of cracked or
+    intact packings either join under 0.4 or have 4-40 % bead-like pixels outside.
+
+    Parameters
+    ----------
+    b : (H, W) ndarray of float32
+        Gray levels, lightly denoised.
+    mask : (H, W) ndarray of bool
+        Candidate packing region.
+    out : float
+        Median gray level of the outside.
+    inside : ndarray of float32
+        Gray levels of the region (possibly subsampled).
+    s : float
+        Scale (bead radius) [px].
+    min_step : float
+        Least gray-level difference between outside and beads (full scale 1).
+
+    Returns
+    -------
+    (H, W) ndarray of bool or None
+        The bead-like pixels of the region, or None when it does not read as islands.
+    """
+    lo, hi = np.percentile(inside, [bead_percentile, 100 - bead_percentile])
+    # The gaps show the outside's level: the beads are at the other end.
+    bright = abs(out - hi) < abs(out - lo)  # the background on the bright side
+    bead = float(lo if bright else hi)
+    if abs(out - bead) < min_step:
+        return None
+    mid = 0.5 * (out + bead)
+    gap = (b > mid) if bright else (b < mid)
+    win = 2 * round(s) + 1
+    far = _dist(~mask) > win
+    n_far = np.count_nonzero(far)
+    if n_far < 16 or np.count_nonzero(far & ~gap) > outside_beads * n_far:
+        return None  # no bead-free outside to compare with
+    lab, n = _label(gap)
+    joined = np.zeros(n + 1, bool)
+    joined[np.unique(lab[gap & ~mask])] = True
+    joined[0] = False
+    # Enclosed specks smaller than a bead are pores, or the lighter centres of finely
+    # sampled beads: they say nothing about the layout and are left out.
+    counted = joined | (np.bincount(lab.ravel(), minlength=n + 1) >= np.pi * s * s)
+    counted[0] = False
+    gap_in = gap & mask
+    n_joined = np.count_nonzero(joined[lab] & gap_in)
+    if n_joined < connected * np.count_nonzero(counted[lab] & gap_in):
+        return None
+    return mask & ~gap
 
 
 def _clean_region(cand, s):
