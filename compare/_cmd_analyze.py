@@ -123,6 +123,8 @@ def run(args) -> int:
         res = crackvision.analyze(p, **kwargs)
         summary = res.summary()
         summary["image"] = str(p)
+        for warning in summary.get("warnings", []):
+            print(f"warning: {p.name}: {warning}", file=sys.stderr)
         if args.json:
             print_json(summary)
         elif not out:

@@ -112,3 +112,16 @@ def test_cracked_packing_cropped_fills_the_frame(cracks, seed):
     a = crackvision.analyze(np.ascontiguousarray(s.image[cy - k:cy + k, cx - k:cx + k]),
                             bead_radius_px=6)
     assert a.fills_frame and not a.segmentation.islands
+
+
+def test_cli_prints_the_islands_warning(shattered, tmp_path):
+    import subprocess
+    import sys
+
+    r, _ = shattered
+    path = r.save(tmp_path / "shattered.tif")
+    out = subprocess.run([sys.executable, "-m", "compare", "analyze", str(path), "--json",
+                          "--bead-radius", str(BEAD_UM)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "warning: shattered.tif: packing read as islands" in out.stderr
+    assert '"islands": true' in out.stdout
