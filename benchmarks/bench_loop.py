@@ -1,12 +1,13 @@
 """The simulate -> render -> analyse loop: crackvision against the renderer's truth and the DEM.
 
 For each parameter set: run the DEM, render the final state, analyse the image with
-crackvision (given the drawn bead radius, as a user would), and compare ``L_c`` with the
-renderer's geometric truth and ``N`` with the DEM's ``N_open = 12 M^2/u_open^2`` (``u``
-with hairline breaks counted as present, the image-side twin of ``N_u``; both are
-reported). Also renders
-one state at 4, 8, 16 px per bead radius and at high noise, and times a 2048 x 2048
-render. Prints a Markdown report and writes it to ``benchmarks/results/loop.md``.
+crackvision (given the drawn bead radius and the packing's area fraction, as a user who
+knows their packing would), and compare ``L_c`` with the renderer's geometric truth and
+``N`` with the DEM's ``N_crack`` (the state's crack length turned into a cluster size
+with its own bead count, :mod:`dem.crack_size`; the bond counts ``N_u`` and ``N_open``
+are reported beside it). Also renders three states at 4, 8, 16 px per bead radius and
+at high noise, and times a 2048 x 2048 render. Prints a Markdown report and writes it
+to ``benchmarks/results/loop.md``.
 
     python benchmarks/bench_loop.py [--quick] [--out benchmarks/results/loop.md]
 """
@@ -28,7 +29,8 @@ import crackvision  # noqa: E402
 import dem  # noqa: E402
 from dem.render import render  # noqa: E402
 
-# (label, Params keywords). Spans N_u from a few to a few hundred, ordered and disordered.
+# (label, Params keywords). Spans N from a few to a few hundred, ordered and disordered;
+# tests/test_render_loop.py runs the same sets (test_bench_sets_match_the_tests).
 LOOP_SETS = [
     ("ord-a", dict(phi=2.0, delta_hat=0.1, friction=0.02, disk_radius=13)),
     ("ord-b", dict(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=13)),
@@ -39,8 +41,13 @@ LOOP_SETS = [
     ("dis-a", dict(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=13, disordered=True)),
     ("dis-b", dict(phi=4.0, delta_hat=0.1, friction=0.005, disk_radius=13, disordered=True)),
     ("dis-c", dict(phi=2.0, delta_hat=0.1, friction=0.003, disk_radius=16, disordered=True)),
+    ("dis-d", dict(phi=2.0, delta_hat=1 / 34, friction=0.007, disk_radius=13, disordered=True)),
+    ("dis-e", dict(phi=2.0, delta_hat=0.1, friction=0.002, disk_radius=13, disordered=True)),
+    ("dis-f", dict(phi=2.0, delta_hat=0.3, friction=0.003, disk_radius=13, disordered=True)),
+    ("dis-g", dict(phi=4.0, delta_hat=0.3, friction=0.007, disk_radius=13, disordered=True)),
+    ("dis-h", dict(phi=2.0, delta_hat=0.1, friction=0.015, disk_radius=13, disordered=True)),
 ]
-QUICK_SETS = ("ord-a", "ord-d", "ord-e")  # the default tests' subset
+QUICK_SETS = ("ord-a", "ord-d", "ord-e", "dis-h")  # the default tests' subset
 PX_PER_RADIUS = 8.0
 BEAD_RADIUS_UM = 25.0
 L_TOL, N_TOL = 0.05, 0.15
@@ -56,16 +63,21 @@ def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=
                photons=photons)
     t2 = time.perf_counter()
     a = crackvision.analyze(r.image, spacing=r.truth["pixel_size_um"],
-                            bead_radius=r.truth["bead_radius_um"])
+                            bead_radius=r.truth["bead_radius_um"],
+                            packing_fraction=r.truth["area_fraction"])
     t3 = time.perf_counter()
     s, t = a.summary(), r.truth
+
+    def rel(x, ref):
+        return x / ref - 1.0 if (x and ref) else float("nan")
+
     return dict(result=result, truth=t, measured=s,
                 L_true=t["crack_length_um"], L_meas=s["crack_length_um"],
                 L_err=s["crack_length_um"] / t["crack_length_um"] - 1.0,
-                N_u=t["N_u"], N_open=t["N_open"], N=s["N"], N_area=s.get("N_area"),
-                N_err=(s["N"] / t["N_u"] - 1.0) if (s["N"] and t["N_u"]) else float("nan"),
-                N_open_err=((s["N"] / t["N_open"] - 1.0) if (s["N"] and t["N_open"])
-                            else float("nan")),
+                N_u=t["N_u"], N_open=t["N_open"], N_crack=t["N_crack"], N=s["N"],
+                N_area=s.get("N_area"), N_err=rel(s["N"], t["N_u"]),
+                N_open_err=rel(s["N"], t["N_open"]), N_crack_err=rel(s["N"], t["N_crack"]),
+                A_err=rel(s["solid_area_um2"], t["solid_area_um2"]),
                 t_sim=t1 - t0, t_render=t2 - t1, t_analyze=t3 - t2, shape=r.image.shape)
 
 
@@ -89,45 +101,59 @@ def main(argv=None) -> int:
              f"Machine: {platform.machine()}, {platform.python_version()}; "
              f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. Images at "
              f"{PX_PER_RADIUS:g} px per drawn bead radius, {BEAD_RADIUS_UM:g} um beads; "
-             "crackvision given the drawn bead radius (image frame: N counts beads in the "
-             "bead-covered area). Bounds: "
-             f"|L_c error| <= {L_TOL:.0%}, |N/N_open - 1| <= {N_TOL:.0%}.", "",
-             "| set | Phi | delta_hat | f_fr | ordered | M | u | u_open | N_u | N_open | clusters "
-             "| L_c true [um] | L_c meas [um] | L_c err | interior true/meas [um] "
-             "| boundary true/meas [um] "
-             "| N (from L_c) | N / N_open - 1 | N / N_u - 1 | N_area | image | t_sim [s] "
-             "| t_render [s] | t_analyze [s] |",
-             "|" + "---|" * 24]
-    kept = {}
+             "crackvision given the drawn bead radius and the packing's area fraction "
+             "(`eta`, from the truth). Bounds: "
+             f"|L_c error| <= {L_TOL:.0%}, |N/N_crack - 1| <= {N_TOL:.0%}.", "",
+             "| set | Phi | delta_hat | f_fr | ordered | M | clusters | N_u | N_open "
+             "| N_crack | eta | L_c true [um] | L_c meas [um] | L_c err "
+             "| interior true/meas [um] | boundary true/meas [um] | solid area err "
+             "| N (image) | N / N_crack - 1 | N / N_open - 1 | N / N_u - 1 | both bounds "
+             "| image | t_sim [s] | t_render [s] | t_analyze [s] |",
+             "|" + "---|" * 26]
+    kept, passed = {}, []
     for label, params in sets:
         row = loop_one(params)
         kept[label] = row
         t, s = row["truth"], row["measured"]
+        ok = abs(row["L_err"]) <= L_TOL and abs(row["N_crack_err"]) <= N_TOL
+        if ok:
+            passed.append(label)
         lines.append(
-            f"| {label} | {params['phi']:g} | {params['delta_hat']:g} | {params['friction']:g} "
-            f"| {'no' if params.get('disordered') else 'yes'} | {t['M']} | {t['u']} "
-            f"| {t['u_open']} | {_fmt(t['N_u'])} | {_fmt(t['N_open'])} | {t['n_clusters']} "
+            f"| {label} | {params['phi']:g} | {params['delta_hat']:.3g} "
+            f"| {params['friction']:g} | {'no' if params.get('disordered') else 'yes'} "
+            f"| {t['M']} | {t['n_clusters']} | {_fmt(t['N_u'])} | {_fmt(t['N_open'])} "
+            f"| {_fmt(t['N_crack'])} | {t['area_fraction']:.3f} "
             f"| {row['L_true']:.0f} | {row['L_meas']:.0f} "
             f"| {row['L_err']:+.1%} | {t['interior_crack_length_um']:.0f} / "
             f"{s['interior_crack_length_um']:.0f} | {t['boundary_length_um']:.0f} / "
-            f"{s['boundary_length_um']:.0f} | {_fmt(row['N'])} | {row['N_open_err']:+.0%} "
-            f"| {row['N_err']:+.0%} "
-            f"| {_fmt(row['N_area'])} | {row['shape'][1]}x{row['shape'][0]} | {row['t_sim']:.2f} "
+            f"{s['boundary_length_um']:.0f} | {row['A_err']:+.1%} | {_fmt(row['N'])} "
+            f"| {row['N_crack_err']:+.0%} | {row['N_open_err']:+.0%} | {row['N_err']:+.0%} "
+            f"| {'yes' if ok else 'no'} "
+            f"| {row['shape'][1]}x{row['shape'][0]} | {row['t_sim']:.2f} "
             f"| {row['t_render']:.2f} | {row['t_analyze']:.2f} |")
         print(lines[-1], flush=True)
+    n_dis = sum(1 for lab in passed if lab.startswith("dis"))
+    lines += ["", f"Within both bounds: {len(passed)} of {len(sets)} sets "
+              f"({', '.join(passed) or 'none'}; {n_dis} disordered), N_crack "
+              + (f"{min(kept[k]['N_crack'] for k in passed):.3g} to "
+                 f"{max(kept[k]['N_crack'] for k in passed):.3g}." if passed else "n/a.")]
+    print(lines[-1], flush=True)
 
-    # Robustness: the tests' state (ord-d), ord-b, and the hard shattered ord-a at several
-    # resolutions and at higher noise.
-    for base_label in [k for k in ("ord-d", "ord-b", "ord-a") if k in kept] or [next(iter(kept))]:
+    # Robustness: the tests' state (ord-d), ord-b, the hard shattered ord-a and a
+    # disordered packing (dis-a) at several resolutions and at higher noise.
+    for base_label in ([k for k in ("ord-d", "ord-b", "ord-a", "dis-a") if k in kept]
+                       or [next(iter(kept))]):
         base = kept[base_label]["result"]
         lines += ["", f"## Robustness (state {base_label})", "",
-                  "| px per radius | photons | L_c true [um] | L_c meas [um] | L_c err | N | "
-                  "t_render [s] | t_analyze [s] |", "|---|---|---|---|---|---|---|---|"]
+                  "| px per radius | photons | L_c true [um] | L_c meas [um] | L_c err | N "
+                  "| N / N_crack - 1 | t_render [s] | t_analyze [s] |",
+                  "|---|---|---|---|---|---|---|---|---|"]
         for ppr, photons in ((4, 2000.0), (8, 2000.0), (16, 2000.0), (8, 500.0), (8, 200.0),
                              (4, 200.0)):
             row = loop_one(None, px_per_radius=ppr, photons=photons, result=base)
             lines.append(f"| {ppr} | {photons:g} | {row['L_true']:.0f} | {row['L_meas']:.0f} "
-                         f"| {row['L_err']:+.1%} | {_fmt(row['N'])} | {row['t_render']:.2f} "
+                         f"| {row['L_err']:+.1%} | {_fmt(row['N'])} "
+                         f"| {row['N_crack_err']:+.0%} | {row['t_render']:.2f} "
                          f"| {row['t_analyze']:.2f} |")
             print(lines[-1], flush=True)
 
@@ -147,23 +173,27 @@ def main(argv=None) -> int:
     lines += ["", "## Reading the table", "",
               "- `L_c true`: the renderer's geometric truth (`dem/render.py`): outline length "
               "plus the power-diagram (medial-axis) edges between cracked neighbours.",
+              "- `N_crack` (`dem.crack_size`): the truth's crack length as a cluster size "
+              "with the state's own bead count, `2 sqrt(3) M A_solid / L_eff^2`, `L_eff` = "
+              "interior + outline/2 and `A_solid` the outline's area less the cracks' "
+              "bead-free area; `eta` = bead area / `A_solid`. It is the experiments' `N` "
+              "computed on the simulated state, the DEM observable an image compares with.",
               "- `u = 3M - B` counts every broken bond; `u_open` counts a broken bond only "
               "where its beads ended more than a quarter bead radius apart "
-              "(`dem.OPEN_GAP`): hairline breaks no micrograph resolves count as present. "
-              "`N_u = 12 M^2/u^2`, `N_open = 12 M^2/u_open^2`.",
-              "- `N (from L_c)`: crackvision's `N = 2 sqrt(3) pi eta Rp^4 / (L_eff^2 R^2)` "
+              "(`dem.OPEN_GAP`). `N_u = 12 M^2/u^2`, `N_open = 12 M^2/u_open^2`: bond counts, "
+              "which describe a lattice only. A disordered packing bonds ~4 neighbours per "
+              "bead, so `u` starts near `M` and its `N_u` stays below ~12 whatever the "
+              "cracking (see the N / N_u column).",
+              "- `N (image)`: crackvision's `N = 2 sqrt(3) pi eta Rp^4 / (L_eff^2 R^2)` "
               "with `L_eff = L_c - L_b/2` and `pi Rp^2` the bead-covered (solid) area of "
-              "the packing; `N_area`: its mean-cluster-area estimate.",
+              "the packing; `solid area err`: crackvision's solid area against the truth's.",
               "- Stage times are wall times on this shared 2-core machine, after JIT warm-up.",
-              "- Known remainders: ord-a is shattered into bead-scale fragments joined by "
-              "single bonds, whose open gaps the DEM counts but the image network closes "
-              "only in part; ord-c has long dead-end cracks, each of whose open broken "
-              "bonds the DEM counts where image and truth follow a crack only while its "
-              "faces are far apart in the bond network; in disordered packings "
-              "(about 4 bonds per bead) `u = 3M - B` counts each bead's never-bonded "
-              "neighbours as missing, so their `N_u` and `N_open` stay below about 12 whatever "
-              "the cracking and no bond count compares with an image; dis-b is torn apart "
-              "by wide cracks strewn with loose beads, which are under-read."]
+              "- Known remainders: ord-c and ord-f read rows of enlarged pores beside the "
+              "cracks as short branches (L_c 5-7% long); ord-b's 4.6% long L_c and 3% short "
+              "solid area compound to N -16%; dis-f's solid area reads 8% short (wide "
+              "pores along its dead-end cracks read as crack). dis-b, torn into fragments "
+              "in bead-free background, is read as bead islands (crackvision's "
+              "`islands`, with a warning that sub-2-px gaps go unresolved)."]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -1,13 +1,18 @@
 """The loop: simulate -> render -> analyse. crackvision against the renderer's truth and the DEM.
 
 Bounds (issue 4): crackvision's ``L_c`` within 5% of the renderer's geometric truth, its
-``N`` within 15% of the DEM's cluster size. The DEM side is ``N_open = 12 M^2/u_open^2``,
-the image-side twin of ``N_u`` (a bond that broke but whose beads were pulled back
-within a hairline, a quarter radius, counts as present, as a micrograph shows it); it
-equals ``N_u`` wherever every broken bond opened. A quick subset runs by default; the
-full set (ordered and disordered, ``N`` from about 5 to several hundred) and the
-robustness checks (4, 8, 16 px per bead radius, high noise) are ``slow``.
-``benchmarks/bench_loop.py`` prints the whole table, ``N_u`` included.
+``N`` within 15% of the DEM's cluster size. The DEM side is ``N_crack``
+(:mod:`dem.crack_size`): the state's crack length, measured on its geometry, turned into
+a cluster size with the state's own bead count, i.e. what an experiment's ``N`` is. It
+is the DEM observable an image can be compared with for ordered *and* disordered
+packings: the bond counts ``N_u`` and ``N_open`` describe a lattice only (a disordered
+packing's ~4 bonds per bead leave ``u = 3M - B`` near ``M`` before any crack, so its
+``N_u`` stays below ~12). crackvision is told the drawn bead radius and the packing's
+area fraction (``truth["area_fraction"]``), as a user who knows their packing would be.
+A quick subset runs by default; the full set (ordered and disordered, ``N`` from about
+7 to several hundred) and the robustness checks (4, 8, 16 px per bead radius, high
+noise) are ``slow``. ``benchmarks/bench_loop.py`` prints the whole table, with ``N_u``
+and ``N_open`` beside ``N_crack``.
 """
 
 import math
@@ -34,39 +39,35 @@ SETS = {
     "dis-a": dict(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=13, disordered=True),
     "dis-b": dict(phi=4.0, delta_hat=0.1, friction=0.005, disk_radius=13, disordered=True),
     "dis-c": dict(phi=2.0, delta_hat=0.1, friction=0.003, disk_radius=16, disordered=True),
+    "dis-d": dict(phi=2.0, delta_hat=1 / 34, friction=0.007, disk_radius=13, disordered=True),
+    "dis-e": dict(phi=2.0, delta_hat=0.1, friction=0.002, disk_radius=13, disordered=True),
+    "dis-f": dict(phi=2.0, delta_hat=0.3, friction=0.003, disk_radius=13, disordered=True),
+    "dis-g": dict(phi=4.0, delta_hat=0.3, friction=0.007, disk_radius=13, disordered=True),
+    "dis-h": dict(phi=2.0, delta_hat=0.1, friction=0.015, disk_radius=13, disordered=True),
 }
 QUICK_LENGTH = ["ord-a", "ord-d"]
-QUICK_SIZE = ["ord-d", "ord-e"]
+QUICK_SIZE = ["ord-d", "ord-e", "dis-h"]
 
-_FRAGMENTS = ("shattered into bead-scale fragments joined by single bonds: u_open counts "
-              "every open gap between them, the image's network closes fewer of them "
-              "(N +36%)")
-_DEAD_ENDS = ("long dead-end cracks: the DEM counts each of their open broken bonds, "
-              "the image (and the truth) follows them only where their faces are far "
-              "apart in the bond network (N +44%)")
-_CLOSE = ("L_c 4.6% long and the solid area 2.5% short compound to N -19% (u_open = u "
-          "here; the truth's own L_eff gives N within 6% of N_u)")
-_DISORDERED = ("disordered packings bond only touching beads (~4 bonds per bead), so "
-               "u = 3M - B counts the never-bonded neighbours of every bead as missing "
-               "(u0 ~ M: N_u and N_open stay below ~12): no bond count is comparable with an image "
-               "until the DEM's u is normalised by the packing's own coordination")
-_TORN = ("torn apart by wide cracks strewn with loose beads: the wide cracks are "
-         "under-read (L_c -28%)")
+_PORE_BRANCHES = "rows of enlarged pores next to the cracks read as short branches"
 
 
 def _xfail(label, reason):
     return pytest.param(label, marks=pytest.mark.xfail(reason=reason, strict=False), id=label)
 
 
-FULL_LENGTH = ["ord-a", "ord-b", "ord-d", "ord-e", "dis-a", "dis-c",
-               _xfail("ord-c", "L_c 7% long: rows of enlarged pores next to the cracks "
-                               "read as short branches"),
-               _xfail("ord-f", "L_c 5.2% long (pore branches, as ord-c)"),
-               _xfail("dis-b", _TORN)]
-FULL_SIZE = ["ord-d", "ord-e", "ord-f",
-             _xfail("ord-a", _FRAGMENTS), _xfail("ord-b", _CLOSE), _xfail("ord-c", _DEAD_ENDS),
-             _xfail("dis-a", _DISORDERED), _xfail("dis-b", _DISORDERED),
-             _xfail("dis-c", _DISORDERED)]
+FULL_LENGTH = ["ord-a", "ord-b", "ord-d", "ord-e", "dis-a", "dis-b", "dis-c", "dis-d",
+               "dis-e", "dis-f", "dis-g", "dis-h",
+               _xfail("ord-c", f"L_c 7% long: {_PORE_BRANCHES}"),
+               _xfail("ord-f", f"L_c 5.2% long: {_PORE_BRANCHES}")]
+FULL_SIZE = ["ord-a", "ord-d", "ord-e", "dis-a", "dis-b", "dis-c", "dis-d", "dis-e", "dis-g",
+             "dis-h",
+             _xfail("ord-b", "L_c 4.6% long and the solid area 3.4% short compound to "
+                             "N -16%"),
+             _xfail("ord-c", f"L_c 7% long ({_PORE_BRANCHES}): N -20%"),
+             _xfail("ord-f", f"L_c 5% long ({_PORE_BRANCHES}) and the solid area 4% "
+                             "short: N -18%"),
+             _xfail("dis-f", "the image's solid area is 8% short of the truth's (wide "
+                             "pores along the dead-end cracks read as crack): N -18%")]
 
 _cache = {}
 
@@ -86,20 +87,22 @@ def analyse(state, **kwargs):
     if key not in _analysed:
         r = render(state, bead_radius_um=BEAD_UM, **kwargs)
         a = crackvision.analyze(r.image, spacing=r.truth["pixel_size_um"],
-                                bead_radius=r.truth["bead_radius_um"])
+                                bead_radius=r.truth["bead_radius_um"],
+                                packing_fraction=r.truth["area_fraction"])
         _analysed[key] = (r.truth, a.summary())
     return _analysed[key]
 
 
 def check(truth, measured):
     l_err = measured["crack_length_um"] / truth["crack_length_um"] - 1
-    n_err = measured["N"] / truth["N_open"] - 1
+    n_err = measured["N"] / truth["N_crack"] - 1
     msg = (f"L_c {measured['crack_length_um']:.0f} vs truth {truth['crack_length_um']:.0f} um "
            f"({l_err:+.1%}; interior {measured['interior_crack_length_um']:.0f} vs "
            f"{truth['interior_crack_length_um']:.0f}, boundary "
            f"{measured['boundary_length_um']:.0f} vs {truth['boundary_length_um']:.0f}); "
-           f"N {measured['N']:.3g} vs N_open {truth['N_open']:.3g} ({n_err:+.0%}; "
-           f"N_u {truth['N_u']:.3g})")
+           f"N {measured['N']:.3g} vs N_crack {truth['N_crack']:.3g} ({n_err:+.0%}; "
+           f"N_open {truth['N_open']:.3g}, N_u {truth['N_u']:.3g}; solid area "
+           f"{measured['solid_area_um2']:.4g} vs {truth['solid_area_um2']:.4g} um2)")
     return l_err, n_err, msg
 
 
@@ -113,6 +116,27 @@ def test_truth_matches_the_dem_counts():
     assert 3 * res.M - len(res.bonds) < res.u_open < res.u
     assert t["n_clusters"] == res.n_clusters
     assert t["bead_radius_um"] == pytest.approx(BEAD_UM)
+    assert t["N_crack"] == pytest.approx(res.N_crack, rel=1e-9)
+
+
+@pytest.mark.parametrize("label", ["ord-d", "ord-e"])
+def test_crack_size_tracks_the_open_bond_count_on_a_lattice(label):
+    # On a lattice, a broken bond that opened is about one bead radius of crack, so the
+    # geometric N_crack follows N_open (the bond count less hairline breaks).
+    res = simulate(SETS[label])
+    assert res.N_crack == pytest.approx(res.N_open, rel=0.10)
+
+
+def test_bench_sets_match_the_tests():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_loop.py"
+    spec = importlib.util.spec_from_file_location("bench_loop", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    assert dict(bench.LOOP_SETS) == SETS
+    assert set(bench.QUICK_SETS) == set(QUICK_LENGTH) | set(QUICK_SIZE)
 
 
 @pytest.mark.parametrize("label", QUICK_LENGTH)
@@ -135,11 +159,12 @@ def test_loop_image_frame_beats_the_outline_frame():
     # dried packing; the solid area is what agrees with the DEM.
     res = simulate(SETS["ord-d"])
     r = render(res, px_per_radius=8, bead_radius_um=BEAD_UM)
-    kw = dict(spacing=r.truth["pixel_size_um"], bead_radius=r.truth["bead_radius_um"])
+    kw = dict(spacing=r.truth["pixel_size_um"], bead_radius=r.truth["bead_radius_um"],
+              packing_fraction=r.truth["area_fraction"])
     solid = crackvision.analyze(r.image, **kw).summary()["N"]
     outline = crackvision.analyze(r.image, packing_area="outline", **kw).summary()["N"]
     assert outline > 1.2 * solid
-    assert abs(solid / res.N_open - 1) < abs(outline / res.N_open - 1)
+    assert abs(solid / res.N_crack - 1) < abs(outline / res.N_crack - 1)
 
 
 @pytest.mark.slow
