@@ -8,8 +8,10 @@ Draw a brightfield-like micrograph of a DEM state (a state.npz from
 'crackscale simulate --out DIR') and write it as a 16-bit TIFF whose metadata carry
 the pixel size (OME PhysicalSizeX and the TIFF resolution tags). Beside IMAGE.tif it
 writes IMAGE.truth.json: pixel size, bead radius as drawn, packing radius as imaged,
-the true crack length (interior, boundary and total L_c), the true cluster count, and
-the DEM's u and N_u. The same state and seed give the same image, bit for bit.
+the true crack length (interior, boundary and total L_c), the true cluster count, the
+DEM's u and N_u, and N_crack (the cluster size the true crack length gives, what
+crackvision's N estimates when given the truth's area_fraction). The same state and
+seed give the same image, bit for bit.
 
 examples:
   crackscale render run/state.npz -o run/image.tif
@@ -59,5 +61,7 @@ def run(args) -> int:
               f"(interior {t['interior_crack_length_um']:.6g}, boundary "
               f"{t['boundary_length_um']:.6g}); {t['n_clusters']} clusters; "
               f"u = {t['u']}, N_u = {t['N_u'] if t['N_u'] is None else round(t['N_u'], 3)}, "
-              f"N_open = {t['N_open'] if t['N_open'] is None else round(t['N_open'], 3)}")
+              f"N_open = {t['N_open'] if t['N_open'] is None else round(t['N_open'], 3)}, "
+              f"N_crack = {t['N_crack'] if t['N_crack'] is None else round(t['N_crack'], 3)} "
+              f"(area fraction {t['area_fraction']:.3f})")
     return 0

@@ -17,8 +17,10 @@ shrinkability Phi = (R_wet/R_dry)^3, the wet compression delta_hat = delta_wet/R
 the friction f_fr = F_fr/(2*pi*gamma*R_wet) (H_eff = 1/f_fr) and the packing.
 
 Output: M, bonds, u = 3M - B (missing bonds per monolayer), N_u = 12 M^2/u^2 (size of
-hexagonal clusters tiling the packing), the measured cluster count and mean size, and
-the event count.
+hexagonal clusters tiling the packing), N_crack (the same from the state's geometric
+crack length, as an image measures it: the one to compare with micrographs, and the
+only meaningful one for disordered packings, whose N_u stays below ~12), the measured
+cluster count and mean size, and the event count.
 
 examples:
   crackscale simulate --phi 2 --delta-hat 0.1 --friction 0.05 --disk-radius 13
@@ -136,6 +138,9 @@ def run(args) -> int:
         print(f"u = 3M - B = {s['u']}, N_u = 12 M^2/u^2 = {s['N_u']:.4g}")
         print(f"u_open = {s['u_open']} (hairline breaks counted as present), "
               f"N_open = {s['N_open']:.4g}")
+        print(f"u_crack = {s['u_crack']:.4g} (crack length in bead radii, outline counted "
+              f"half), N_crack = {s['N_crack']:.4g} (area fraction "
+              f"{s['area_fraction']:.3f})")
         print(f"{s['n_clusters']} clusters, mean size {s['mean_cluster_size']:.4g} "
               f"(mass-weighted {s['mass_weighted_cluster_size']:.4g})")
         print(f"Phi={s['phi']:g}, delta_hat={s['delta_hat']:g}, f_fr={s['friction']:g} "
