@@ -97,24 +97,30 @@ def render_report(out: Path, res) -> str:
           + (f" over {res.plan.matched_draws} draws of the uncertain inputs"
              if res.plan.matched_draws else " at the nominal values") + ".", "",
           "| image | class | H_eff | N image | ± | N DEM | ± | ratio | renderer N_u | "
-          "L_c image/truth |",
-          "|---|---|---|---|---|---|---|---|---|---|"]
+          "L_c image/truth | DEM N_crack | N image / N_crack |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in matched.iterrows():
         if not math.isfinite(r["N_dem"]):
             L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
                      f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | n/a (run failed) | | | | "
-                     f"{_f(r['L_c_ratio'])} |")
+                     f"{_f(r['L_c_ratio'])} | | |")
             continue
         L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
                  f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | {_f(r['N_dem'])} | "
                  f"{_f(r['N_dem_err'])} | {_f(r['ratio'])} | {_f(r['truth_N_u'])} | "
-                 f"{_f(r['L_c_ratio'])} |")
+                 f"{_f(r['L_c_ratio'])} | {_f(r.get('N_dem_crack', math.nan))} | "
+                 f"{_f(r['N_image'] / r.get('N_dem_crack', math.nan))} |")
     fin = matched["ratio"].to_numpy(float)
     gm = float(np.exp(np.mean(np.log(fin[np.isfinite(fin)])))) if np.isfinite(fin).any() \
         else math.nan
     lc = matched["L_c_ratio"].to_numpy(float)
     lc = lc[np.isfinite(lc)]
-    L += ["", f"Geometric-mean ratio N_image/N_DEM = {_f(gm)}; "
+    crack = (matched["N_image"] / matched["N_dem_crack"]).to_numpy(float) \
+        if "N_dem_crack" in matched else np.array([])
+    crack = crack[np.isfinite(crack) & (crack > 0)]
+    gm_crack = float(np.exp(np.mean(np.log(crack)))) if crack.size else math.nan
+    L += ["", f"Geometric-mean ratio N_image/N_DEM = {_f(gm)} (against the DEM's "
+          f"crack-length N_crack: {_f(gm_crack)}); "
           f"{int(matched['within_error'].sum())} of {len(matched)} agree within the "
           "combined error bar."
           + (f" Crack length measured in the images over the renderer's geometric truth: "

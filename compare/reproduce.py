@@ -527,7 +527,7 @@ def _with_fit(rows: pd.DataFrame, fit, *, tag="shown") -> pd.DataFrame:
 
 
 def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
-    """Per image: N from the image against N_u of the matched DEM runs."""
+    """Per image: N from the image against N_u (and N_crack) of the matched DEM runs."""
     rows = []
     for i, e in exp.iterrows():
         g = mrows[mrows["owner"] == i]
@@ -544,6 +544,10 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
             "M_dem": int(g["M"].iloc[0]) if n else 0, "ratio": ni / n_dem,
             "within_error": bool(comb > 0 and abs(ni - n_dem) <= comb),
             "truth_N_u": float(e.get("truth_N_u", math.nan)),
+            # the DEM's crack-length cluster size (dem.crack_size), the one an image's N
+            # estimates: separates the image analysis from the bond count's reading
+            "N_dem_crack": (float(pd.to_numeric(g["N_crack"], errors="coerce").mean())
+                            if n and "N_crack" in g else math.nan),
             # crack length measured in the image over the renderer's geometric truth:
             # isolates the image analysis from the N definitions
             "L_c_ratio": float(e.get("L_c_um", math.nan)) / float(e.get("truth_L_c_um",

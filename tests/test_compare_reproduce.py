@@ -98,6 +98,9 @@ def test_report_numbers_match_the_tables(quick):
     assert np.allclose(matched["N_image"], exp["N"])
     for _, r in matched.iterrows():
         assert f"| {_f(r['N_image'])} | {_f(r['N_image_err'])} | {_f(r['N_dem'])} |" in report
+        # The matched runs' crack-length N_crack sits beside N_u, from the same runs.
+        assert f"| {_f(r['N_dem_crack'])} | {_f(r['N_image'] / r['N_dem_crack'])} |" in report
+    assert "N_crack" in sims and np.isfinite(pd.to_numeric(sims["N_crack"])).all()
     fsize = pd.read_csv(out / "finite_size.csv")
     for _, r in fsize.iterrows():
         assert f"| {int(r['M'])} | {bool(r['disordered'])} | {int(r['n_runs'])} | " \
