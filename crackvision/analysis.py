@@ -15,7 +15,7 @@ from . import io as _io
 from .clusters import Clusters, find_clusters
 from .measure import HEX_PACKING_FRACTION, n_from_area, n_from_length
 from .network import Network, build_network, thin
-from .segment import SegmentParams, Segmentation, _close, segment
+from .segment import INNER_PX, SegmentParams, Segmentation, _close, pixel_scale, segment
 
 #: Relative standard uncertainty of the measured ``L_c`` used in ``N_err`` by default:
 #: the accuracy the estimator reaches on the synthetic networks (tests/test_vision_*).
@@ -274,7 +274,7 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
             bead_radius_err=0.0, wet_bead_radius=None, wet_bead_radius_err=0.0,
             packing_radius=None, packing_radius_err=0.0,
             packing_fraction=HEX_PACKING_FRACTION, packing_fraction_err=0.0,
-            packing_area="solid", cracks="auto", packing="auto", threshold=0.5, hysteresis=None, denoise=1.0, spur=3.0,
+            packing_area="solid", cracks="auto", packing="auto", threshold=0.5, hysteresis=None, denoise=None, spur=3.0,
             min_cluster_area=3.0, bridge=8.0, dead_ends=True, length_rel_err=LENGTH_REL_ERR,
             name=None) -> CrackAnalysis:
     """Crack network, ``L_c``, clusters and ``N`` of one micrograph.
@@ -317,8 +317,11 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     hysteresis : float, optional
         Low threshold as a fraction of ``threshold``; default 0.7 with a bead radius
         (pores between beads must stay apart) and 0.5 without (faint cracks join).
-    denoise : float
-        Gaussian denoising [px].
+    denoise : float, optional
+        Gaussian denoising [px]. Default 1 px up to 8 px per bead radius and an eighth
+        of the bead radius above (``segment.pixel_scale``): a fixed 1 px lets finer
+        images resolve gaps between beads that coarser ones blur shut, so ``L_c``
+        would depend on the sampling.
     spur : float
         Spur pruning length, in bead radii (default 3: a bead rim glued to a crack
         makes a spur about one bead diameter long).
@@ -465,10 +468,13 @@ def _separator(seg, net):
             half = cv2.distanceTransform(seg.cracks.view(np.uint8), cv2.DIST_L2, 5)
             to_edge = cv2.distanceTransform(np.pad(seg.packing, 1).view(np.uint8),
                                             cv2.DIST_L2, 5)[1:-1, 1:-1] - 0.5
-        reach = 2 * float(half.max()) + 5
+        k = pixel_scale(seg.scale_px)
+        reach = 2 * float(half.max()) + (INNER_PX + 3) * k  # as network._reach
         mouth = seg.cracks & (to_edge <= reach)
-        # cracks are looked for 2 px inside the outline (segment.py): span that ring
-        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
+        # cracks are looked for INNER_PX (2 px, more above 8 px per bead radius) inside
+        # the outline (segment.py): span that ring
+        side = 2 * int(round(3 * k)) + 1
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (side, side))
         sep |= cv2.dilate(mouth.view(np.uint8), k).astype(bool) & seg.packing
     return sep
 

@@ -37,9 +37,15 @@ Method
 - **Length.** Summing pixel steps (1 or sqrt 2) along a digital path overestimates
   the length of a line at angle ``theta`` by ``cos(theta) + (sqrt(2)-1) sin(theta) - 1``
   (up to 8 %, about 5 % on average). Instead each path is measured as the polygon
-  through every ``chord``-th pixel (default 8) and its end points: the staircase
+  through every ``chord``-th pixel and its end points: the staircase
   error then falls as ``1/chord**2`` (well under 1 %), while the chord error on a
   curve of radius ``R`` is ``chord**2 / (24 R**2)`` (0.1 % at ``R = 30`` px).
+  The chord is 8 px up to 8 px per bead radius and one bead radius above
+  (``CHORD * pixel_scale(s)``, segment.py): a crack between beads wiggles at the bead
+  scale, and a chord fixed in pixels follows wiggles of half a bead radius at 16 px
+  that it cuts across at 8 px (+3 to +6 % of L_c on the loop sets at 16 px).
+- **Pixel-level margins** (how far a crack end may stop short of the outline) scale
+  the same way, as the ring inside the outline where cracks are looked for does.
 """
 
 from __future__ import annotations
@@ -52,6 +58,10 @@ import pandas as pd
 from skimage import draw
 from skimage.morphology import skeletonize
 
+from .segment import INNER_PX, pixel_scale
+
+#: Polygon chord of the length estimator [px] up to 8 px per bead radius (then one bead
+#: radius; see the module docstring).
 CHORD = 8
 #: Least fraction of a bridging line on gap-like pixels (see ``build_network``).
 BRIDGE_FRACTION = 0.6
@@ -104,7 +114,7 @@ def thin(mask) -> np.ndarray:
 
 
 def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 3.0,
-                  spur: float = 3.0, bridge: float = 8.0, chord: int = CHORD,
+                  spur: float = 3.0, bridge: float = 8.0, chord: int | None = None,
                   prune: bool = True, dead_ends: bool = True, gap_like=None,
                   contrast=None, faint: float = 0.0) -> Network:
     """Graph, pruning and corrected lengths of a skeleton.
@@ -123,8 +133,10 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
         Scale ``s`` (imaged bead radius) [px].
     spur : float
         Spur length threshold in units of ``s``.
-    chord : int
-        Pixels between the polygon vertices of the length estimator.
+    chord : int, optional
+        Pixels between the polygon vertices of the length estimator; default
+        ``CHORD * pixel_scale(scale_px)`` (8 px up to 8 px per bead radius, one bead
+        radius above).
     bridge : float
         Longest gap bridged ahead of a free crack end, in units of ``s`` (0: none).
     dead_ends : bool
@@ -152,6 +164,9 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     """
     import skan
 
+    k = pixel_scale(scale_px)
+    if chord is None:
+        chord = int(round(CHORD * k))
     if gap_like is not None:
         gap_like = np.asarray(gap_like, bool)
     sk = np.asarray(skeleton, bool).copy()
@@ -161,32 +176,35 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     # Half width of the crack at each pixel, and distance to the outline/frame edge.
     half_w = _edt(crack)
     to_edge = _edt(np.pad(pack, 1, constant_values=False))[1:-1, 1:-1] - 0.5
+    margin = _MARGIN_PX * k  # see _reach
 
     if prune and sk.any():
         # Short breaks first, before pruning can eat the loose ends.
         sk = _bridge_gaps(skan.Skeleton(sk), sk, half_w, to_edge, pack,
-                          max_gap=max(3.0, 0.5 * scale_px), chord=chord, gap_like=gap_like)
+                          max_gap=max(3.0, 0.5 * scale_px), chord=chord, gap_like=gap_like,
+                          margin=margin)
     sk = _prune(sk, half_w, to_edge, spur_px=spur * scale_px, piece_px=4 * scale_px,
-                loose_px=LOOSE * scale_px, rounds=4 if prune else 0)
+                loose_px=LOOSE * scale_px, rounds=4 if prune else 0, margin=margin)
     if bridge > 0 and sk.any():
         sk = _bridge_gaps(skan.Skeleton(sk), sk, half_w, to_edge, pack,
                           max_gap=bridge * scale_px, chord=chord,
-                          gap_like=gap_like)
+                          gap_like=gap_like, margin=margin)
     if prune and contrast is not None and faint > 0 and sk.any():
         contrast = np.asarray(contrast, np.float32)
         ref = float(np.percentile(contrast[sk], 90))
-        sk = _drop_faint(sk, contrast, half_w, to_edge, level=faint * ref)
+        sk = _drop_faint(sk, contrast, half_w, to_edge, level=faint * ref, margin=margin)
     if not dead_ends and sk.any():
-        sk = _prune(sk, half_w, to_edge, spur_px=np.inf, piece_px=np.inf, rounds=50)
+        sk = _prune(sk, half_w, to_edge, spur_px=np.inf, piece_px=np.inf, rounds=50,
+                    margin=margin)
     if not sk.any():
         return _empty(shape)
     skel = skan.Skeleton(sk)
-    net = _measure(skel, sk, half_w, to_edge, pack, chord)
+    net = _measure(skel, sk, half_w, to_edge, pack, chord, margin=margin)
     net.half_width, net.to_edge = half_w, to_edge
     return net
 
 
-def _prune_rounds(sk, half_w, to_edge, *, rounds, choose):
+def _prune_rounds(sk, half_w, to_edge, *, rounds, choose, margin):
     """Repeatedly remove the skeleton paths that ``choose(skel, info)`` flags.
 
     Each round rebuilds the skan graph, since removing a branch can turn its neighbour
@@ -200,7 +218,7 @@ def _prune_rounds(sk, half_w, to_edge, *, rounds, choose):
         if not sk.any():
             break
         skel = skan.Skeleton(sk)
-        drop = choose(skel, _paths(skel, half_w, to_edge))
+        drop = choose(skel, _paths(skel, half_w, to_edge, margin))
         if not drop.any():
             break
         sk = _wipe_paths(sk, skel, drop)
@@ -208,7 +226,7 @@ def _prune_rounds(sk, half_w, to_edge, *, rounds, choose):
     return thin(sk) if changed else sk
 
 
-def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0):
+def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0, margin):
     """Remove free-ended branches shorter than ``max(spur_px, 3 w_j)`` and isolated
     pieces with a free end shorter than ``piece_px``, repeating up to ``rounds`` times."""
 
@@ -223,10 +241,10 @@ def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0):
                  & (comp_len[info["comp"]] < loose_px))
         return drop
 
-    return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose)
+    return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose, margin=margin)
 
 
-def _drop_faint(sk, contrast, half_w, to_edge, *, level, rounds=3):
+def _drop_faint(sk, contrast, half_w, to_edge, *, level, rounds=3, margin):
     """Remove free-ended branches much fainter than the network (see ``build_network``)."""
 
     def choose(skel, info):
@@ -238,7 +256,7 @@ def _drop_faint(sk, contrast, half_w, to_edge, *, level, rounds=3):
         return _keep_continuation(skel, drop & (info["tips"] == 1), info["raw"]) | (
             drop & (info["tips"] == 2))
 
-    return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose)
+    return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose, margin=margin)
 
 
 def _wipe_paths(sk, skel, drop):
@@ -288,7 +306,7 @@ def _keep_continuation(skel, drop, length):
 
 
 def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord, gap_like=None,
-                 min_fraction=BRIDGE_FRACTION):
+                 min_fraction=BRIDGE_FRACTION, margin):
     """Continue each free crack end straight ahead until it meets the network.
 
     A crack that fades (thin, faint, or broken by noise) leaves a free end pointing
@@ -301,7 +319,7 @@ def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord, gap_like=No
     deg = skel.degrees
     coords = skel.coordinates.astype(float)
     ic = np.round(coords).astype(int)
-    reach = _reach(_path_max(skel, half_w))
+    reach = _reach(_path_max(skel, half_w), margin)
     # Thicken the targets by one pixel so a ray cannot slip between diagonal pixels.
     target = cv2.dilate(sk.view(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     out = sk.copy()
@@ -359,16 +377,23 @@ def _path_max(skel, values):
     return np.maximum.reduceat(v, indptr[:-1]) if v.size else np.zeros(skel.n_paths)
 
 
-def _reach(half_width):
+#: Margin of :func:`_reach` at the reference sampling [px]: the ring inside the outline
+#: where no crack is looked for (segment.py) and 3 px more for blur.
+_MARGIN_PX = INNER_PX + 3.0
+
+
+def _reach(half_width, margin):
     """How far a crack end may stop short of the outline and still meet it [px].
 
     Thinning retracts an end by about the crack half width, and cracks are looked
-    for 2 px inside the outline (segment.py); 3 px more allow for blur.
+    for ``INNER_PX`` (2 px) inside the outline (segment.py); 3 px more allow for blur.
+    Both are pixel-level lengths, so ``margin`` is ``_MARGIN_PX`` (5 px) times
+    ``pixel_scale(s)``, like the ring itself.
     """
-    return 2 * half_width + 5
+    return 2 * half_width + margin
 
 
-def _paths(skel, half_w, to_edge):
+def _paths(skel, half_w, to_edge, margin):
     """Per-path end-point facts used for pruning."""
     indptr, idx = skel.paths.indptr, skel.paths.indices
     src, dst = idx[indptr[:-1]], idx[indptr[1:] - 1]
@@ -378,7 +403,7 @@ def _paths(skel, half_w, to_edge):
     hw = _path_max(skel, half_w)
 
     def at_edge(node):
-        return to_edge[coords[node, 0], coords[node, 1]] <= _reach(hw)
+        return to_edge[coords[node, 0], coords[node, 1]] <= _reach(hw, margin)
 
     tip_s, tip_d = deg[src] == 1, deg[dst] == 1
     free_s, free_d = tip_s & ~at_edge(src), tip_d & ~at_edge(dst)
@@ -396,7 +421,7 @@ def _paths(skel, half_w, to_edge):
     }
 
 
-def _measure(skel, sk, half_w, to_edge, pack, chord):
+def _measure(skel, sk, half_w, to_edge, pack, chord, *, margin):
     """Branch and node tables with corrected lengths (see module docstring)."""
     indptr, idx = skel.paths.indptr, skel.paths.indices
     n_paths = skel.n_paths
@@ -439,7 +464,7 @@ def _measure(skel, sk, half_w, to_edge, pack, chord):
     # Tips at the outline: extend along the local direction up to the outline.
     ext = np.zeros(n_paths)
     ext_lines = []
-    reach = _reach(_path_max(skel, half_w))
+    reach = _reach(_path_max(skel, half_w), margin)
     for end, other_end, sign in ((src, first, +1), (dst, last, -1)):
         tip = deg[end] == 1
         r, c = icoords[end, 0], icoords[end, 1]

@@ -1,11 +1,18 @@
 """Segmentation: the packing region against the background, and the cracks inside it.
 
 Method (all scales in pixels derive from one *scale* ``s``: the imaged bead radius when
-known, else a default of 3 px):
+known, else a default of 3 px). A few constants act at the pixel level (the denoising,
+the smoothing of the level test, the ring left out inside the outline); they were tuned
+at ``REFERENCE_SCALE_PX`` = 8 px per bead radius and grow in proportion to ``s`` above it
+(:func:`pixel_scale`), so that a finer image of the same packing is read like the same
+image at 8 px: with fixed pixel values, narrow necks between pores that the 8 px image
+blurs shut stayed open at 16 px and chains of pores beside the cracks were read as
+branches (L_c +9 to +17 % on disordered packings). Below 8 px they keep their pixel
+values: pixel noise, not the bead scale, sets them there.
 
 1. **Packing region.** The packing is textured (bead rims, bead interiors), the
    bead-free background is smooth. The local standard deviation in a window of side
-   ``2 s + 1`` (after a 1-px Gaussian) is split in two by Otsu's method on its
+   ``2 s + 1`` (after a Gaussian of ``pixel_scale(s)`` px) is split in two by Otsu's method on its
    logarithm; where the two classes differ by less than a factor ``texture_ratio``
    (default 3), e.g. beads too small to show texture, the smoothed gray level (a
    Gaussian of ``2 s``) is split instead. The candidate is closed with a disk of
@@ -18,8 +25,8 @@ known, else a default of 3 px):
    the outside is a sizeable part of the frame, touches the frame edge and has the
    gray level of bead-free background: at the far end of the packing's own levels
    (where its pores and cracks are, ``level_ratio`` 0.6 of the way to its 2nd or 98th
-   percentile, on levels smoothed by a 1-px Gaussian so that shot noise does not
-   widen them) and at least 0.15 of full scale from its median. That test takes the
+   percentile, on levels smoothed by a Gaussian of ``pixel_scale(s)`` px so that shot
+   noise does not widen them) and at least 0.15 of full scale from its median. That test takes the
    packing's median for its beads' level. A packing *shattered* into fragments of a
    few beads is mostly bead-free background (beads on 20-35 % of it), so its median
    is the background's and its true outside fails; a candidate that fails is tried
@@ -51,7 +58,8 @@ known, else a default of 3 px):
    fills the frame, the side of the longer tail of the flattened gray levels.
 4. **Denoising and threshold.** The crack contrast ``d`` (``1 - flat`` for dark,
    ``flat - 1`` for bright cracks) is smoothed with a Gaussian of ``denoise`` px
-   (default 1) and expressed as a fraction of the background contrast ``d_bg`` (the
+   (default ``pixel_scale(s)``: 1 px up to 8 px per bead radius, ``s / 8`` above) and
+   expressed as a fraction of the background contrast ``d_bg`` (the
    median contrast of the outside background near the packing, or the 99.5th
    percentile of ``d`` in a frame-filling packing). Hysteresis thresholding keeps
    pixels above ``threshold`` (default 0.5: halfway between beads and background) and
@@ -76,6 +84,39 @@ from scipy import ndimage
 from skimage import filters
 
 DEFAULT_SCALE_PX = 3.0
+#: Sampling [px per bead radius] at which the pixel-level constants were tuned (the
+#: loop benchmark's images); see :func:`pixel_scale`.
+REFERENCE_SCALE_PX = 8.0
+#: Gaussian denoising of the crack contrast at the reference sampling [px].
+DENOISE_PX = 1.0
+#: Cracks are looked for this far inside the outline at the reference sampling [px]:
+#: partial-volume pixels of the outside would otherwise draw a ring along it.
+INNER_PX = 2.0
+
+
+def pixel_scale(s: float) -> float:
+    """Factor applied to the pixel-level constants at scale ``s``: ``max(1, s / 8)``.
+
+    Blur, noise and the width of the thinnest gap a threshold keeps are fixed in pixels,
+    so the constants that act on them were tuned in pixels, at 8 px per bead radius. At
+    finer sampling the same constants act on a physically finer image: a 1-px Gaussian
+    lets gaps of about 0.15 bead radii reach the threshold at 16 px where they stay shut
+    at 8 px, and a 2-px ring inside the outline is half as wide in bead radii. Scaling
+    them with ``s`` above the reference reads a finer image like the same packing at
+    8 px (an 8 px render upsampled 2x then reads within 2 % of it, where it read up to
+    10 % long). Below the reference the pixel values stay: less denoising than 1 px
+    lets shot noise through at 4 px per bead radius (L_c then swings by +-10 %).
+
+    Parameters
+    ----------
+    s : float
+        Scale (imaged bead radius) [px].
+
+    Returns
+    -------
+    float
+    """
+    return max(1.0, float(s) / REFERENCE_SCALE_PX)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,8 +129,10 @@ class SegmentParams:
         Crack threshold as a fraction of the background contrast (0..1).
     hysteresis : float
         Low threshold as a fraction of ``threshold``.
-    denoise : float
-        Gaussian smoothing of the crack contrast [px].
+    denoise : float or None
+        Gaussian smoothing of the crack contrast [px]; None (default) takes
+        ``DENOISE_PX * pixel_scale(s)``: 1 px up to 8 px per bead radius, an eighth of
+        the bead radius above.
     min_extent : float
         Minimum bounding-box side of a crack component, in units of ``s``.
     texture_ratio : float
@@ -100,7 +143,7 @@ class SegmentParams:
 
     threshold: float = 0.5
     hysteresis: float = 0.5
-    denoise: float = 1.0
+    denoise: float | None = None
     min_extent: float = 4.0
     texture_ratio: float = 3.0
     packing: str = "auto"
@@ -110,7 +153,7 @@ class SegmentParams:
             raise ValueError(f"threshold must lie between 0 and 1, got {self.threshold}")
         if not 0 < self.hysteresis <= 1:
             raise ValueError(f"hysteresis must lie in (0, 1], got {self.hysteresis}")
-        if self.denoise < 0:
+        if self.denoise is not None and self.denoise < 0:
             raise ValueError(f"denoise must be >= 0 px, got {self.denoise}")
         if self.packing not in ("auto", "full"):
             raise ValueError(f"packing must be 'auto' or 'full', got {self.packing!r}")
@@ -196,7 +239,8 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     # pixels are lit.
     illum = illumination(g, packing if beads is None else beads, block=block)
     flat = g / illum
-    smooth = cv2.GaussianBlur(flat, (0, 0), p.denoise) if p.denoise > 0 else flat
+    denoise = p.denoise if p.denoise is not None else DENOISE_PX * pixel_scale(s)
+    smooth = cv2.GaussianBlur(flat, (0, 0), denoise) if denoise > 0 else flat
 
     outside_level = None
     if not fills:
@@ -224,11 +268,13 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     # Cracks are looked for a little inside the outline, where partial-volume pixels
     # of the outside background would otherwise draw a ring along the boundary; the
     # network extends crack ends onto the outline (network.py).
-    inner = _erode(packing, 2.0) if not fills else packing
+    inner = _erode(packing, INNER_PX * pixel_scale(s)) if not fills else packing
     contrast[~inner] = 0
     mask = _hysteresis(contrast, p.hysteresis * p.threshold, p.threshold)
     # A thin crack at threshold breaks into pieces a pixel apart; thinning would keep
-    # the break. Closing with a 3 x 3 square joins them.
+    # the break. Closing with a 3 x 3 square joins them. (Pixel-level, so not scaled
+    # with s: a closing of s/8 px at 16 px per bead radius joins pores across bead
+    # contacts and reads L_c up to 10 % long.)
     mask = cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)).astype(bool)
     mask = remove_specks(mask, min_extent=p.min_extent * s)
     mask = _fill_small_holes(mask, max_area=max(s * s, 4.0))
@@ -283,7 +329,10 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
     """
     step = max(1, min(g.shape) // 512)
     win = int(2 * round(s) + 1)
-    b = cv2.GaussianBlur(g, (0, 0), 1.0)
+    # Shot noise is smoothed at the pixel level, at the reference sampling's scale in
+    # bead radii above it (pixel_scale): with a fixed 1 px the level test read the
+    # same packing (loop set dis-g) as islands at 16 px and not at 8 px.
+    b = cv2.GaussianBlur(g, (0, 0), pixel_scale(s))
     m1 = cv2.blur(b, (win, win))
     m2 = cv2.blur(b * b, (win, win))
     lsd = np.log(np.sqrt(np.maximum(m2 - m1 * m1, 0)) + 1e-6)
