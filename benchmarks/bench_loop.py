@@ -193,7 +193,11 @@ def main(argv=None) -> int:
               "solid area compound to N -16%; dis-f's solid area reads 8% short (wide "
               "pores along its dead-end cracks read as crack). dis-b, torn into fragments "
               "in bead-free background, is read as bead islands (crackvision's "
-              "`islands`, with a warning that sub-2-px gaps go unresolved)."]
+              "`islands`, with a warning that sub-2-px gaps go unresolved).",
+              "- Resolution: at 4 px per radius 6-10% of a disordered packing's true L_c "
+              "(17% of ord-a's) lies in gaps under 2 px, which no image resolves, so the "
+              "disordered states read 6-15% short there; at 16 px they read within 5% "
+              "(crackvision's pixel-level constants grow with the bead radius above 8 px)."]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -66,8 +66,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="find the packing outline (default) or take the whole frame")
     g.add_argument("--threshold", type=float, default=0.5, metavar="F",
                    help="crack threshold, fraction from bead level to background (0.5)")
-    g.add_argument("--denoise", type=float, default=1.0, metavar="PX",
-                   help="Gaussian denoising in pixels (1.0)")
+    g.add_argument("--denoise", type=float, default=None, metavar="PX",
+                   help="Gaussian denoising in pixels (default: 1 px up to 8 px per bead "
+                        "radius, bead radius / 8 above)")
     g = p.add_argument_group("output")
     g.add_argument("--out", metavar="DIR",
                    help="write DIR/<image>_overlay.png per image and DIR/analyze.csv")

@@ -187,12 +187,13 @@ def test_loop_full_cluster_size(label):
 @pytest.mark.parametrize("label, px_per_radius, photons", [
     ("ord-d", 4, 2000), ("ord-d", 8, 2000), ("ord-d", 16, 2000), ("ord-d", 8, 500),
     ("ord-d", 8, 200), ("ord-b", 4, 2000), ("ord-b", 16, 2000), ("ord-b", 8, 500),
+    ("ord-a", 16, 2000), ("dis-a", 16, 2000), ("dis-a", 8, 200), ("dis-h", 16, 2000),
     pytest.param("ord-a", 4, 2000, marks=pytest.mark.xfail(
         reason="the shattered ring's bead-scale fragments blur together at 4 px per "
-               "radius (L_c -8%)", strict=False)),
-    pytest.param("ord-a", 16, 2000, marks=pytest.mark.xfail(
-        reason="at 16 px per radius gap bridging follows lines of touching beads between "
-               "the fragments (L_c +6%)", strict=False))])
+               "radius (L_c -8%; 17% of its truth lies in gaps under 2 px)", strict=False)),
+    pytest.param("dis-a", 4, 2000, marks=pytest.mark.xfail(
+        reason="at 4 px per radius 6% of the disordered packing's L_c lies in gaps "
+               "under 2 px, which no image resolves (L_c -6%)", strict=False))])
 def test_loop_robust_to_resolution_and_noise(label, px_per_radius, photons):
     truth, measured = analyse(simulate(SETS[label]), px_per_radius=px_per_radius,
                               photons=photons)
