@@ -74,6 +74,7 @@ def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=
     return dict(result=result, truth=t, measured=s,
                 L_true=t["crack_length_um"], L_meas=s["crack_length_um"],
                 L_err=s["crack_length_um"] / t["crack_length_um"] - 1.0,
+                L_res_err=rel(s["crack_length_um"], t["resolvable_crack_length_um"]),
                 N_u=t["N_u"], N_open=t["N_open"], N_crack=t["N_crack"], N=s["N"],
                 N_area=s.get("N_area"), N_err=rel(s["N"], t["N_u"]),
                 N_open_err=rel(s["N"], t["N_open"]), N_crack_err=rel(s["N"], t["N_crack"]),
@@ -105,11 +106,11 @@ def main(argv=None) -> int:
              "(`eta`, from the truth). Bounds: "
              f"|L_c error| <= {L_TOL:.0%}, |N/N_crack - 1| <= {N_TOL:.0%}.", "",
              "| set | Phi | delta_hat | f_fr | ordered | M | clusters | N_u | N_open "
-             "| N_crack | eta | L_c true [um] | L_c meas [um] | L_c err "
+             "| N_crack | eta | L_c true [um] | L_c meas [um] | L_c err | vs resolvable "
              "| interior true/meas [um] | boundary true/meas [um] | solid area err "
              "| N (image) | N / N_crack - 1 | N / N_open - 1 | N / N_u - 1 | both bounds "
              "| image | t_sim [s] | t_render [s] | t_analyze [s] |",
-             "|" + "---|" * 26]
+             "|" + "---|" * 27]
     kept, passed = {}, []
     for label, params in sets:
         row = loop_one(params)
@@ -124,7 +125,8 @@ def main(argv=None) -> int:
             f"| {t['M']} | {t['n_clusters']} | {_fmt(t['N_u'])} | {_fmt(t['N_open'])} "
             f"| {_fmt(t['N_crack'])} | {t['area_fraction']:.3f} "
             f"| {row['L_true']:.0f} | {row['L_meas']:.0f} "
-            f"| {row['L_err']:+.1%} | {t['interior_crack_length_um']:.0f} / "
+            f"| {row['L_err']:+.1%} | {row['L_res_err']:+.1%} "
+            f"| {t['interior_crack_length_um']:.0f} / "
             f"{s['interior_crack_length_um']:.0f} | {t['boundary_length_um']:.0f} / "
             f"{s['boundary_length_um']:.0f} | {row['A_err']:+.1%} | {_fmt(row['N'])} "
             f"| {row['N_crack_err']:+.0%} | {row['N_open_err']:+.0%} | {row['N_err']:+.0%} "
@@ -145,14 +147,14 @@ def main(argv=None) -> int:
                        or [next(iter(kept))]):
         base = kept[base_label]["result"]
         lines += ["", f"## Robustness (state {base_label})", "",
-                  "| px per radius | photons | L_c true [um] | L_c meas [um] | L_c err | N "
-                  "| N / N_crack - 1 | t_render [s] | t_analyze [s] |",
-                  "|---|---|---|---|---|---|---|---|---|"]
+                  "| px per radius | photons | L_c true [um] | L_c meas [um] | L_c err "
+                  "| vs resolvable | N | N / N_crack - 1 | t_render [s] | t_analyze [s] |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for ppr, photons in ((4, 2000.0), (8, 2000.0), (16, 2000.0), (8, 500.0), (8, 200.0),
                              (4, 200.0)):
             row = loop_one(None, px_per_radius=ppr, photons=photons, result=base)
             lines.append(f"| {ppr} | {photons:g} | {row['L_true']:.0f} | {row['L_meas']:.0f} "
-                         f"| {row['L_err']:+.1%} | {_fmt(row['N'])} "
+                         f"| {row['L_err']:+.1%} | {row['L_res_err']:+.1%} | {_fmt(row['N'])} "
                          f"| {row['N_crack_err']:+.0%} | {row['t_render']:.2f} "
                          f"| {row['t_analyze']:.2f} |")
             print(lines[-1], flush=True)
@@ -173,6 +175,10 @@ def main(argv=None) -> int:
     lines += ["", "## Reading the table", "",
               "- `L_c true`: the renderer's geometric truth (`dem/render.py`): outline length "
               "plus the power-diagram (medial-axis) edges between cracked neighbours.",
+              "- `vs resolvable`: `L_c meas` against the truth without the cracks narrower "
+              "than 2 px (`resolvable_crack_length_um`), which no image at that sampling "
+              "resolves: the part of the error that the resolution, not the method, sets "
+              "shows as the difference between the two columns.",
               "- `N_crack` (`dem.crack_size`): the truth's crack length as a cluster size "
               "with the state's own bead count, `2 sqrt(3) M A_solid / L_eff^2`, `L_eff` = "
               "interior + outline/2 and `A_solid` the outline's area less the cracks' "

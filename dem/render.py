@@ -40,6 +40,9 @@ Truth lengths (see ``dem/_render_truth.py`` for the construction)
   the cluster-separating cracks only.
 - ``crack_length_um`` = interior + boundary: the total length of the crack network
   including the packing outline, the paper's ``L_c`` (what crackvision estimates).
+- ``resolvable_crack_length_um`` (diagnostic): the same without the cracks whose gap is
+  narrower than ``RESOLVABLE_GAP_PX`` (2 px), which no micrograph at this sampling
+  resolves; the difference is the part of ``L_c`` below the resolution.
 - ``crack_area_um2``: bead-free area of the cracks (a pore that opens onto a crack is
   part of it); ``solid_area_um2`` = outline area less it, the area the beads occupy;
   ``area_fraction`` = bead area / solid area (the ``eta`` that counts beads from area).
@@ -76,6 +79,10 @@ _RIM_WIDTH = 0.13    # rim width [bead radii]
 _FULL_SCALE = 40000.0  # DN of the unvignetted background (16-bit, leaves headroom)
 _OFFSET_DN = 100.0     # camera black level [DN]
 _MAX_PIXELS = 1.2e8
+#: Narrowest surface gap [px] an image resolves as bead-free (blur and threshold): the
+#: ``resolvable_*`` truth lengths leave out cracks narrower than this. It equals
+#: crackvision's ``HAIRLINE_PX`` (tests/test_render_truth.py checks it).
+RESOLVABLE_GAP_PX = 2.0
 
 
 @dataclass(frozen=True)
@@ -329,13 +336,24 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
                          st.bonds[~st.intact], bridge_gap=bridge_gap * mean_r,
                          crack_hops=crack_hops, min_gap=min_crack_gap * mean_r,
                          wide_gap=wide_crack_gap * mean_r)
+    # The same truth without the cracks narrower than an image resolves: how much of
+    # L_c lies below the resolution (a diagnostic; the truth above is the reference).
+    floor = RESOLVABLE_GAP_PX / px_per_unit
+    if floor > min_crack_gap * mean_r:
+        seen = crack_geometry(st.positions, st.radii, st.labels, st.bonds[st.intact],
+                              st.bonds[~st.intact], bridge_gap=bridge_gap * mean_r,
+                              crack_hops=crack_hops, min_gap=floor,
+                              wide_gap=wide_crack_gap * mean_r)["medial_interior_length"]
+    else:
+        seen = geo["medial_interior_length"]
     truth = _truth(st, geo, unit_um=unit_um, pixel_um=pixel_um, mean_r=mean_r, shape=shape,
                    options=dict(px_per_radius=px_per_radius, seed=int(seed), photons=photons,
                                 read_noise=read_noise, blur_px=blur_px, texture=texture,
                                 bead_contrast_spread=bead_contrast_spread, gradient=gradient,
                                 vignetting=vignetting, bridge_gap=bridge_gap, margin=margin,
                                 crack_hops=int(crack_hops), min_crack_gap=min_crack_gap,
-                                wide_crack_gap=wide_crack_gap))
+                                wide_crack_gap=wide_crack_gap),
+                   resolvable_interior=seen)
     return Rendering(image=image, truth=truth, labels=label_image)
 
 
@@ -365,7 +383,7 @@ def _positive(name, value):
     return value
 
 
-def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options):
+def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options, resolvable_interior):
     """The truth dict: lengths in um and px, clusters, DEM counts, provenance."""
     interior = geo["medial_interior_length"] * unit_um
     size = crack_size(geo, st.radii)
@@ -382,6 +400,9 @@ def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options):
         "interior_crack_length_um": interior,
         "boundary_length_um": boundary,
         "centre_line_crack_length_um": geo["interior_length"] * unit_um,
+        "resolvable_crack_length_um": resolvable_interior * unit_um + boundary,
+        "resolvable_interior_crack_length_um": resolvable_interior * unit_um,
+        "resolvable_gap_px": RESOLVABLE_GAP_PX,
         "separating_crack_length_um": geo["separating_length"] * unit_um,
         "n_clusters": int(len(sizes)),
         "cluster_sizes": sorted(sizes.tolist(), reverse=True),

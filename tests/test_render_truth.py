@@ -197,3 +197,25 @@ def test_three_clusters_meet_at_a_junction():
     # longer than three straight radii.
     ratio = t["interior_crack_length_um"] / (3 * t["packing_radius_um"])
     assert 0.97 < ratio < 2 / math.sqrt(3) + 0.03
+
+
+def test_resolvable_length_drops_the_cracks_narrower_than_two_pixels():
+    # split_disk's crack is 0.3 wide between beads of radius 0.6, i.e. half a radius:
+    # 4 px at 8 px per radius (resolved), 1 px at 2 px per radius (not).
+    state, _ = split_disk(gap=0.3)
+    fine = render(state, px_per_radius=8, bead_radius_um=20).truth
+    coarse = render(state, px_per_radius=2, bead_radius_um=20).truth
+    assert fine["resolvable_interior_crack_length_um"] == pytest.approx(
+        fine["interior_crack_length_um"])
+    assert coarse["resolvable_interior_crack_length_um"] == 0.0
+    assert coarse["interior_crack_length_um"] == pytest.approx(fine["interior_crack_length_um"])
+    for t in (fine, coarse):
+        assert t["resolvable_crack_length_um"] == pytest.approx(
+            t["resolvable_interior_crack_length_um"] + t["boundary_length_um"])
+
+
+def test_resolvable_gap_is_crackvisions_hairline():
+    from crackvision.analysis import HAIRLINE_PX
+
+    from dem.render import RESOLVABLE_GAP_PX
+    assert RESOLVABLE_GAP_PX == HAIRLINE_PX
