@@ -63,7 +63,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dem.crack_size import CRACK_RULE, crack_size
+from dem.crack_size import CRACK_RULE, crack_network, crack_size
 from dem.result import OPEN_GAP, hairline_breaks, hexagonal_cluster_size
 
 __all__ = ["Rendering", "render", "write_micrograph", "truth_path", "labels_path"]
@@ -265,7 +265,6 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
     import cv2
 
     from dem._render_kernels import expose, nearest_bead_map, shade
-    from dem._render_truth import crack_geometry
 
     st = _load_state(state)
     px_per_radius = _positive("px_per_radius", px_per_radius)
@@ -332,18 +331,15 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
         lab = np.where(s <= 1.0, idx, -1)
         label_image = np.where(lab >= 0, st.labels[np.maximum(lab, 0)] + 1, 0).astype(np.int32)
 
-    geo = crack_geometry(st.positions, st.radii, st.labels, st.bonds[st.intact],
-                         st.bonds[~st.intact], bridge_gap=bridge_gap * mean_r,
-                         crack_hops=crack_hops, min_gap=min_crack_gap * mean_r,
-                         wide_gap=wide_crack_gap * mean_r)
+    rule = dict(bridge_gap=bridge_gap, crack_hops=crack_hops, min_crack_gap=min_crack_gap,
+                wide_crack_gap=wide_crack_gap)
+    geo = crack_network(st.positions, st.radii, st.labels, st.bonds, st.intact, **rule)
     # The same truth without the cracks narrower than an image resolves: how much of
     # L_c lies below the resolution (a diagnostic; the truth above is the reference).
-    floor = RESOLVABLE_GAP_PX / px_per_unit
-    if floor > min_crack_gap * mean_r:
-        seen = crack_geometry(st.positions, st.radii, st.labels, st.bonds[st.intact],
-                              st.bonds[~st.intact], bridge_gap=bridge_gap * mean_r,
-                              crack_hops=crack_hops, min_gap=floor,
-                              wide_gap=wide_crack_gap * mean_r)["medial_interior_length"]
+    floor = RESOLVABLE_GAP_PX / px_per_radius  # [mean bead radii]
+    if floor > min_crack_gap:
+        seen = crack_network(st.positions, st.radii, st.labels, st.bonds, st.intact,
+                             **{**rule, "min_crack_gap": floor})["medial_interior_length"]
     else:
         seen = geo["medial_interior_length"]
     truth = _truth(st, geo, unit_um=unit_um, pixel_um=pixel_um, mean_r=mean_r, shape=shape,
