@@ -21,7 +21,7 @@ All beads share one modulus ``K(rho)`` (same material, same swelling ratio), so
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 # Solver status codes (``info[1]``).
 CONVERGED = 0
@@ -156,6 +156,37 @@ def csr_forces(pos, radii, indptr, nbr, kind, delta_eq, out):
         out[i, 1] = fy
 
 
+@njit(cache=True, inline="always")
+def _stiffness_row(i, pos, radii, indptr, nbr, kind, delta_eq):
+    """Curvature bound ``D_i`` of one bead (see :func:`stiffness_bound`)."""
+    row = 0.0
+    ri = radii[i]
+    for s in range(indptr[i], indptr[i + 1]):
+        j = nbr[s]
+        rj = radii[j]
+        reff = ri * rj / (ri + rj)
+        dx = pos[i, 0] - pos[j, 0]
+        dy = pos[i, 1] - pos[j, 1]
+        d = np.sqrt(dx * dx + dy * dy)
+        delta = ri + rj - d
+        k_eq = np.sqrt(reff / delta_eq)
+        k = 0.0
+        if delta > 0.0:
+            sq = np.sqrt(delta)
+            if kind[s] == 1:
+                k = np.sqrt(reff) * (1.5 * sq / delta_eq - 0.5 / sq)
+                f = np.sqrt(reff) * sq * (delta / delta_eq - 1.0)
+            else:
+                k = np.sqrt(reff) * 1.5 * sq / delta_eq
+                f = np.sqrt(reff) * sq * delta / delta_eq
+            if d > 0.0:
+                k += abs(f) / d
+        elif kind[s] == 0:
+            continue  # a non-bonded pair apart contributes nothing until it touches
+        row += max(k, k_eq)
+    return 2.0 * row
+
+
 @njit(cache=True)
 def stiffness_bound(pos, radii, indptr, nbr, kind, delta_eq, out_rows):
     """Per-bead curvature bounds ``out_rows (M,)`` [force/R_wet]; returns their maximum.
@@ -172,32 +203,7 @@ def stiffness_bound(pos, radii, indptr, nbr, kind, delta_eq, out_rows):
     """
     best = 0.0
     for i in range(pos.shape[0]):
-        row = 0.0
-        ri = radii[i]
-        for s in range(indptr[i], indptr[i + 1]):
-            j = nbr[s]
-            rj = radii[j]
-            reff = ri * rj / (ri + rj)
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            d = np.sqrt(dx * dx + dy * dy)
-            delta = ri + rj - d
-            k_eq = np.sqrt(reff / delta_eq)
-            k = 0.0
-            if delta > 0.0:
-                sq = np.sqrt(delta)
-                if kind[s] == 1:
-                    k = np.sqrt(reff) * (1.5 * sq / delta_eq - 0.5 / sq)
-                    f = np.sqrt(reff) * sq * (delta / delta_eq - 1.0)
-                else:
-                    k = np.sqrt(reff) * 1.5 * sq / delta_eq
-                    f = np.sqrt(reff) * sq * delta / delta_eq
-                if d > 0.0:
-                    k += abs(f) / d
-            elif kind[s] == 0:
-                continue  # a non-bonded pair apart contributes nothing until it touches
-            row += max(k, k_eq)
-        row *= 2.0
+        row = _stiffness_row(i, pos, radii, indptr, nbr, kind, delta_eq)
         out_rows[i] = row
         if row > best:
             best = row
@@ -241,9 +247,75 @@ def gradient_mapping(pos, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, ou
     return gmax
 
 
-@njit(cache=True)
-def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr, step,
-               tol, max_iter, accelerate, seeds, ref_pos, half_skin, max_move, info):
+
+# Active sets at least this large run their per-bead loops on numba's threads. Each
+# bead's update reads only ``y`` and writes only its own entries, and every reduction
+# (max, restart sum, compaction of the changed list) is done afterwards in one thread
+# in a fixed order, so the result does not depend on the thread count, bit for bit.
+PAR_MIN = 16384
+
+
+@njit(cache=True, inline="always")
+def _bead_update(k, active, y, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr,
+                 max_move, xn, gbuf, rbuf):
+    """Prox-gradient update of bead ``active[k]`` from ``y``: ``xn``, ``|G|``, restart term."""
+    i = active[k]
+    fx, fy = _bead_force(i, y, radii, indptr, nbr, kind, inv_deq)
+    t = step[i]
+    px, py = _prox(y[i, 0], y[i, 1], fx, fy, x0[i, 0], x0[i, 1], t, t * f_fr)
+    xn[i, 0] = px
+    xn[i, 1] = py
+    gx = y[i, 0] - px
+    gy = y[i, 1] - py
+    g = np.sqrt(gx * gx + gy * gy) / t
+    if (fx * fx + fy * fy) * t * t > max_move * max_move:
+        g = np.inf  # step too long for the current stiffness: DIVERGED
+    gbuf[k] = g
+    rbuf[k] = gx * (px - x[i, 0]) + gy * (py - x[i, 1])
+
+
+@njit(cache=True, inline="always")
+def _bead_mapping(k, beads, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr, gbuf):
+    """``|G_i|`` of bead ``beads[k]`` at ``x`` (as :func:`gradient_mapping`)."""
+    i = beads[k]
+    fx, fy = _bead_force(i, x, radii, indptr, nbr, kind, inv_deq)
+    t = step[i]
+    px, py = _prox(x[i, 0], x[i, 1], fx, fy, x0[i, 0], x0[i, 1], t, t * f_fr)
+    gx = (x[i, 0] - px) / t
+    gy = (x[i, 1] - py) / t
+    gbuf[k] = np.sqrt(gx * gx + gy * gy)
+
+
+@njit(cache=True, inline="always")
+def _max_nan(gbuf, n):
+    """Largest of ``gbuf[:n]``, NaN if any is NaN (fixed order, one thread)."""
+    gm = 0.0
+    for k in range(n):
+        g = gbuf[k]
+        if g > gm or g != g:
+            gm = g
+            if g != g:
+                break
+    return gm
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def _mapping_over(beads, n, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr, gbuf):
+    if n >= PAR_MIN:
+        for k in prange(n):
+            _bead_mapping(k, beads, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr,
+                          gbuf)
+    else:
+        for k in range(n):
+            _bead_mapping(k, beads, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr,
+                          gbuf)
+    return _max_nan(gbuf, n)
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def prox_solve(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, tol, max_iter,
+               accelerate, seeds, ref_pos, half_skin, max_move, info, y, xn, gbuf, rbuf,
+               flag, stamp, tstamp, active, changed, touched, epoch, local):
     """Minimise ``U(x) + f_fr * sum_i |x_i - x0_i|`` by (accelerated) proximal gradient.
 
     Parameters
@@ -254,15 +326,13 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
         Anchor: positions at the start of the load increment [R_wet].
     radii, indptr, nbr, kind, delta_eq
         As :func:`csr_forces`.
-    pairs : (P, 2) int64, pair_kind : (P,) int8
-        The same neighbour list as unique pairs (for dense iterations).
     f_fr : float
         Friction threshold [force].
     step : (M,) float64
         Per-bead gradient steps ``t_i = 1/D_i`` [R_wet/force] (:func:`stiffness_bound`).
     tol : float
-        Stop when the max gradient-mapping norm is below this [force]; certified by a
-        full pass over all beads at the final iterate.
+        Stop when the max gradient-mapping norm is below this [force], certified at the
+        final iterate (all beads, or with ``local`` the beads that can have changed).
     max_iter : int
         Iteration cap.
     accelerate : bool
@@ -278,9 +348,25 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
         A gradient step ``t_i |F_i|`` longer than this [R_wet] means the step is too
         long for the current stiffness (a legitimate one is a fraction of an overlap):
         the loop stops with ``DIVERGED`` so the caller can retry with shorter steps.
-    info : (4,) float64
-        Written: iterations, status code, final gradient-mapping norm [force], and the
-        number of bead updates (active-set sizes summed over iterations).
+    info : (5,) float64
+        Written: iterations, status code, final gradient-mapping norm [force] (over the
+        certified beads), bead updates (active-set sizes summed), touched-bead count.
+    y, xn : (M, 2) float64
+        Scratch kept by the caller. With ``local``, ``y`` must equal ``x`` on entry, and
+        does again on exit (only touched rows are written).
+    gbuf, rbuf : (M,) float64; flag : (M,) int8
+        Per-active-bead scratch.
+    stamp, tstamp : (M,) int64; epoch : (2,) int64
+        Marks: ``stamp[i] == epoch[0]`` (this iteration's set), ``tstamp[i] ==
+        epoch[1]`` (touched in this call); the epochs only grow, so no O(M) reset.
+    active, changed, touched : (M,) int64
+        Index lists; on exit ``touched[:info[4]]`` lists every bead whose position
+        (or extrapolated position) was written, in first-touch order.
+    local : bool
+        Certify convergence over the seeds, the touched beads and their neighbours
+        only. Valid when every other bead was certified (``|G| < tol``) at the same
+        radii, ``delta_eq`` and ``f_fr`` with the same contact kinds, and ``x0`` equals
+        the start ``x`` (the relaxation after a bond breaks), see Notes.
 
     Notes
     -----
@@ -289,14 +375,28 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
     bead outside that set has an unchanged force and position, so its update would be
     the identity; stuck beads with ``|F| <= f_fr`` whose neighbourhood is at rest thus
     cost nothing.
+
+    Why the local certificate is a proof. Let bead i be outside the certified set: it
+    was never touched, so ``x_i = x0_i`` (the start), and neither were its neighbours,
+    and its contact kinds did not change (the ends of a broken bond are seeds). So its
+    force ``F_i`` is the one it had at the previous certified equilibrium, where its
+    mapping ``G_i^old`` (anchor ``a``, step ``t``) had ``|G_i^old| < tol``. Anchored at
+    its own position, its mapping now is ``|G_i| = max(|F_i| - f_fr, 0)`` whatever the
+    step. And ``|F_i| - f_fr <= |G_i^old|``: if the old prox left bead i stuck at ``a``,
+    ``|x_i - a + t F_i| <= t f_fr``, so ``|F_i| <= f_fr + |x_i - a|/t = f_fr +
+    |G_i^old|``; otherwise ``G_i^old = f_fr v/|v| - F_i``, and ``| |F_i| - f_fr | <=
+    |F_i - f_fr v/|v||``. Hence ``|G_i| <= |G_i^old| < tol``: re-anchoring never raises
+    a residual, and the bound holds by induction over the events at one radius.
     """
     m = x.shape[0]
-    y = x.copy()
-    xn = np.empty_like(x)
-    force = np.zeros_like(x)
-    stamp = np.full(m, -1, dtype=np.int64)
-    active = np.empty(m, dtype=np.int64)
-    changed = np.empty(m, dtype=np.int64)
+    if not local:
+        for i in range(m):
+            y[i, 0] = x[i, 0]
+            y[i, 1] = x[i, 1]
+    ep = epoch[0]
+    rel = epoch[1] + 1
+    epoch[1] = rel
+    n_touched = 0
     n_changed = seeds.shape[0]
     for k in range(n_changed):
         changed[k] = seeds[k]
@@ -307,53 +407,48 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
     gm = 0.0
     work = 0
     while it < max_iter:
-        # Dense iteration (most beads changed): one scatter pass over the pair list
-        # evaluates each pair once. Sparse iteration: gather forces for the active set
-        # (changed beads and their neighbours) only.
-        dense = 2 * n_changed > m
+        # Dense iteration (most beads changed): every bead. Sparse iteration: the
+        # changed beads and their neighbours only.
+        ep += 1
         n_active = 0
-        if dense:
+        if 2 * n_changed > m:
             n_active = m
             for i in range(m):
                 active[i] = i
-            _scatter_forces(y, radii, pairs, pair_kind, inv_deq, force)
         else:
             for k in range(n_changed):
                 c = changed[k]
-                if stamp[c] != it:
-                    stamp[c] = it
+                if stamp[c] != ep:
+                    stamp[c] = ep
                     active[n_active] = c
                     n_active += 1
                 for s in range(indptr[c], indptr[c + 1]):
                     j = nbr[s]
-                    if stamp[j] != it:
-                        stamp[j] = it
+                    if stamp[j] != ep:
+                        stamp[j] = ep
                         active[n_active] = j
                         n_active += 1
-        gm = 0.0
-        restart = 0.0
-        too_long = False
+        if n_touched < m:
+            for k in range(n_active):
+                i = active[k]
+                if tstamp[i] != rel:
+                    tstamp[i] = rel
+                    touched[n_touched] = i
+                    n_touched += 1
         work += n_active
+        # y is not written until the next loop, so forces and prox can share one.
+        if n_active >= PAR_MIN:
+            for k in prange(n_active):
+                _bead_update(k, active, y, x, x0, radii, indptr, nbr, kind, inv_deq, step,
+                             f_fr, max_move, xn, gbuf, rbuf)
+        else:
+            for k in range(n_active):
+                _bead_update(k, active, y, x, x0, radii, indptr, nbr, kind, inv_deq, step,
+                             f_fr, max_move, xn, gbuf, rbuf)
+        gm = _max_nan(gbuf, n_active)
+        restart = 0.0
         for k in range(n_active):
-            # y is not written until the next loop, so forces and prox can share one.
-            i = active[k]
-            if dense:
-                fx = force[i, 0]
-                fy = force[i, 1]
-            else:
-                fx, fy = _bead_force(i, y, radii, indptr, nbr, kind, inv_deq)
-            t = step[i]
-            if (fx * fx + fy * fy) * t * t > max_move * max_move:
-                too_long = True
-            px, py = _prox(y[i, 0], y[i, 1], fx, fy, x0[i, 0], x0[i, 1], t, t * f_fr)
-            xn[i, 0] = px
-            xn[i, 1] = py
-            gx = y[i, 0] - px
-            gy = y[i, 1] - py
-            g = np.sqrt(gx * gx + gy * gy) / t
-            if g > gm or g != g:
-                gm = g
-            restart += gx * (px - x[i, 0]) + gy * (py - x[i, 1])
+            restart += rbuf[k]
         if accelerate:
             theta_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * theta * theta))
             beta = (theta - 1.0) / theta_new
@@ -363,17 +458,17 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
         else:
             theta_new = 1.0
             beta = 0.0
+        if n_active >= PAR_MIN:
+            for k in prange(n_active):
+                flag[k] = _momentum(active[k], x, y, xn, beta)
+        else:
+            for k in range(n_active):
+                flag[k] = _momentum(active[k], x, y, xn, beta)
         n_changed = 0
         rebuild = False
         for k in range(n_active):
-            i = active[k]
-            yx = xn[i, 0] + beta * (xn[i, 0] - x[i, 0])
-            yy = xn[i, 1] + beta * (xn[i, 1] - x[i, 1])
-            x[i, 0] = xn[i, 0]
-            x[i, 1] = xn[i, 1]
-            if yx != y[i, 0] or yy != y[i, 1]:
-                y[i, 0] = yx
-                y[i, 1] = yy
+            if flag[k]:
+                i = active[k]
                 changed[n_changed] = i
                 n_changed += 1
                 ddx = x[i, 0] - ref_pos[i, 0]
@@ -382,26 +477,69 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, delta_eq, f_fr
                     rebuild = True
         theta = theta_new
         it += 1
-        if too_long or not (gm < 1e12):  # NaN or runaway: the step was too long
+        if not (gm < 1e12):  # NaN, runaway or a too-long step
             status = DIVERGED
             break
         if rebuild:
             status = REBUILD
             break
         if gm < tol:
-            # Certify at x itself, over all beads (the active set only ever skips
-            # beads at rest, but the certificate is cheap and makes it a proof).
-            gm = gradient_mapping(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, xn)
+            # Certify at x itself: over all beads, or (local) over the beads whose
+            # mapping can have changed, the touched ones and their neighbours.
+            if local:
+                ep += 1
+                n_cert = 0
+                for k in range(n_touched):
+                    c = touched[k]
+                    if stamp[c] != ep:
+                        stamp[c] = ep
+                        changed[n_cert] = c
+                        n_cert += 1
+                    for s in range(indptr[c], indptr[c + 1]):
+                        j = nbr[s]
+                        if stamp[j] != ep:
+                            stamp[j] = ep
+                            changed[n_cert] = j
+                            n_cert += 1
+            else:
+                n_cert = m
+                for i in range(m):
+                    changed[i] = i
+            gm = _mapping_over(changed, n_cert, x, x0, radii, indptr, nbr, kind, inv_deq,
+                               step, f_fr, gbuf)
             if gm < tol:
                 status = CONVERGED
                 break
+            # Not there yet: drop the momentum and go on from x, with every bead whose
+            # mapping was checked marked changed.
             theta = 1.0
-            n_changed = m
-            for i in range(m):
+            for k in range(n_touched):
+                i = touched[k]
                 y[i, 0] = x[i, 0]
                 y[i, 1] = x[i, 1]
-                changed[i] = i
+            n_changed = n_cert
+    # Leave y == x (the caller's invariant for the next local call).
+    for k in range(n_touched):
+        i = touched[k]
+        y[i, 0] = x[i, 0]
+        y[i, 1] = x[i, 1]
+    epoch[0] = ep
     info[0] = it
     info[1] = status
     info[2] = gm
     info[3] = work
+    info[4] = n_touched
+
+
+@njit(cache=True, inline="always")
+def _momentum(i, x, y, xn, beta):
+    """Accept ``xn`` for bead i and extrapolate ``y``; True if ``y`` changed."""
+    yx = xn[i, 0] + beta * (xn[i, 0] - x[i, 0])
+    yy = xn[i, 1] + beta * (xn[i, 1] - x[i, 1])
+    x[i, 0] = xn[i, 0]
+    x[i, 1] = xn[i, 1]
+    if yx != y[i, 0] or yy != y[i, 1]:
+        y[i, 0] = yx
+        y[i, 1] = yy
+        return 1
+    return 0

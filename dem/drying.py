@@ -30,7 +30,8 @@ import pandas as pd
 from dem import _kernels as K
 from dem.packing import Packing, lattice_disk, lattice_disk_radius_for_beads
 from dem.params import Params
-from dem.relax import Contacts, relax
+from dem._local import EventRelaxer
+from dem.relax import Contacts, Workspace, relax
 from dem.result import EVENT_COLUMNS, Result, cluster_labels
 
 __all__ = ["simulate", "build_packing", "drying_schedule"]
@@ -93,7 +94,7 @@ def drying_schedule(params: Params) -> np.ndarray:
 class _Run:
     """Mutable state of one run (kept apart from the frozen Params)."""
 
-    def __init__(self, params: Params, packing: Packing, observer):
+    def __init__(self, params: Params, packing: Packing, observer, relaxation="local"):
         self.p = params
         self.observer = observer
         self.wet = np.ascontiguousarray(packing.radii, dtype=np.float64)
@@ -114,6 +115,10 @@ class _Run:
         self._delta = np.empty(len(self.bonds))
         self._last_disp = None
         self._last_drho = 1.0
+        self._last_converged = False
+        self.ws = Workspace(len(self.x))
+        self.local = (EventRelaxer(self.bonds, len(self.x), params.criterion)
+                      if relaxation == "local" else None)
 
     # -- pieces -----------------------------------------------------------------------
     def set_radius(self, rho):
@@ -125,7 +130,7 @@ class _Run:
         p = self.p
         rep = relax(x, x.copy(), self.radii, self.contacts, p.delta_eq(self.rho),
                     p.friction_at(self.rho), tol=p.tol, max_iter=p.max_iter,
-                    accelerate=self.accelerate, seeds=seeds)
+                    accelerate=self.accelerate, seeds=seeds, workspace=self.ws)
         self._count(rep)
         return rep
 
@@ -135,6 +140,7 @@ class _Run:
         self.relaxations += 1
         if not rep.converged:
             self.unconverged += 1
+        self._last_converged = rep.converged
         self.max_residual = max(self.max_residual, rep.residual)
 
     def overstretched(self, x):
@@ -149,30 +155,54 @@ class _Run:
         hit &= self.intact
         return np.flatnonzero(hit), stretch
 
-    def choose(self, hit, stretch):
+    def choose(self, hit, s):
         """Bonds to break now: all of them (batch) or the most overstretched one.
 
-        Ties: every bond within ``tie_tolerance`` of the largest stretch is tied, and
-        the smallest bond index wins (symmetric lattices produce exact ties).
+        ``hit`` sorted bond indices, ``s`` their stretches. Ties: every bond within
+        ``tie_tolerance`` of the largest stretch is tied, and the smallest bond index
+        wins (symmetric lattices produce exact ties).
         """
         if self.p.events == "batch":
             return hit
-        s = stretch[hit]
         tied = hit[s >= s.max() - self.p.tie_tolerance]
         return tied[:1]  # ``hit`` is sorted, so this is the smallest index
 
     def break_until_stable(self):
-        """Event loop at the current radius: break, re-relax, repeat until none is due."""
+        """Event loop at the current radius: break, re-relax, repeat until none is due.
+
+        Called right after a global relaxation of ``self.x``. With the local path each
+        event costs what it touches (``dem._local``); the global path re-checks every
+        bond and re-certifies every bead after each event (the reference).
+        """
+        loc = self.local
+        if loc is not None:
+            p = self.p
+            loc.sync(self.x, self.radii, self.contacts, p.delta_eq(self.rho),
+                     p.friction_at(self.rho), self.intact, self._last_converged)
+        deq = self.p.delta_eq(self.rho)
         while True:
-            hit, stretch = self.overstretched(self.x)
+            if loc is None:
+                hit, stretch = self.overstretched(self.x)
+                s = stretch[hit]
+            else:
+                hit = loc.due()
+                s = 1.0 - loc.delta[hit] / deq
             if len(hit) == 0:
                 return
-            chosen = self.choose(hit, stretch)
+            chosen = self.choose(hit, s)
             for b in chosen:
                 self.contacts.break_bond(b)
                 self.events.append((self.step_index, self.rho, int(b), int(self.bonds[b, 0]),
-                                    int(self.bonds[b, 1]), float(stretch[b])))
-            self.relax(self.x, seeds=np.unique(self.bonds[chosen].ravel()))
+                                    int(self.bonds[b, 1]), float(s[np.searchsorted(hit, b)])))
+            seeds = np.unique(self.bonds[chosen].ravel())
+            if loc is None:
+                self.relax(self.x, seeds=seeds)
+            else:
+                for b in chosen:
+                    loc.broke(b)
+                p = self.p
+                self._count(loc.relax(self.x, seeds, tol=p.tol, max_iter=p.max_iter,
+                                      accelerate=self.accelerate))
 
     def advance(self, rho_new):
         """One drying increment to ``rho_new``, with its events."""
@@ -197,7 +227,7 @@ class _Run:
         p = self.p
         rep = relax(self.x, x0, self.radii, self.contacts, p.delta_eq(self.rho),
                     p.friction_at(self.rho), tol=p.tol, max_iter=p.max_iter,
-                    accelerate=self.accelerate, seeds=None)
+                    accelerate=self.accelerate, seeds=None, workspace=self.ws)
         self._count(rep)
         self._last_disp = self.x - x0
         self._last_drho = drho
@@ -238,7 +268,8 @@ class _Run:
         }
 
 
-def simulate(params: Params, *, progress: bool = False, observer=None) -> Result:
+def simulate(params: Params, *, progress: bool = False, observer=None,
+             relaxation: str = "local", threads: int | None = None) -> Result:
     """Dry the packing of ``params`` from wet to dry, breaking overstretched bonds.
 
     Parameters
@@ -251,6 +282,14 @@ def simulate(params: Params, *, progress: bool = False, observer=None) -> Result
         Called as ``observer(frame)`` after every drying increment (and once for the
         wet state, step 0) with a dict: ``step``, ``rho``, ``positions (M,2)``,
         ``radii (M,)``, ``bonds (B0,2)``, ``intact (B0,)``, ``u``, ``events_so_far``.
+    relaxation : {"local", "global"}
+        How the relaxation after a bond break is done: grown from the broken bond and
+        certified over the beads it touched (default, cost proportional to the event,
+        ``dem._local``), or over every bead with every bond re-checked (the slow
+        reference). Both meet the same force tolerance at every bead.
+    threads : int, optional
+        Numba threads for the large per-bead loops (default: numba's current setting).
+        The result does not depend on it, bit for bit.
 
     Returns
     -------
@@ -264,10 +303,28 @@ def simulate(params: Params, *, progress: bool = False, observer=None) -> Result
     """
     if not isinstance(params, Params):
         raise ValueError(f"params must be a dem.Params, got {type(params).__name__}")
+    if relaxation not in ("local", "global"):
+        raise ValueError(f"relaxation must be 'local' or 'global', got {relaxation!r}")
+    if threads is None:
+        return _simulate(params, progress, observer, relaxation)
+    import numba
+
+    if not isinstance(threads, int) or not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
+        raise ValueError(f"threads must be an integer in 1..{numba.config.NUMBA_NUM_THREADS}"
+                         f", got {threads!r}")
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        return _simulate(params, progress, observer, relaxation)
+    finally:
+        numba.set_num_threads(before)
+
+
+def _simulate(params, progress, observer, relaxation):
     t0 = time.perf_counter()
     packing = build_packing(params)
     schedule = drying_schedule(params)
-    run = _Run(params, packing, observer)
+    run = _Run(params, packing, observer, relaxation)
     initial = run.x.copy()
     run.relax(run.x)  # the wet packing is force balanced by construction; check it
     run.break_until_stable()

@@ -22,7 +22,7 @@ from scipy.spatial import cKDTree
 
 from dem import _kernels as K
 
-__all__ = ["Contacts", "RelaxReport", "relax"]
+__all__ = ["Contacts", "RelaxReport", "Workspace", "relax"]
 
 # Neighbour-list skin [R_wet]: non-bonded pairs closer than R_i + R_j + skin are listed;
 # the list is rebuilt when a bead has moved more than skin/2 since it was built.
@@ -116,8 +116,56 @@ class RelaxReport:
     work: int = 0  # bead updates (active-set sizes summed over iterations)
 
 
+class Workspace:
+    """Scratch arrays of ``_kernels.prox_solve`` for M beads, kept between relaxations.
+
+    Allocating them once instead of per relaxation keeps the cost of a relaxation after
+    one bond break proportional to the beads it touches (``dem._local``).
+    """
+
+    def __init__(self, n):
+        self.n = n
+        self.y = np.zeros((n, 2))
+        self.xn = np.zeros((n, 2))
+        self.gbuf = np.zeros(n)
+        self.rbuf = np.zeros(n)
+        self.flag = np.zeros(n, dtype=np.int8)
+        self.stamp = np.full(n, -1, dtype=np.int64)
+        self.tstamp = np.full(n, -1, dtype=np.int64)
+        self.active = np.zeros(n, dtype=np.int64)
+        self.changed = np.zeros(n, dtype=np.int64)
+        self.touched = np.zeros(n, dtype=np.int64)
+        self.epoch = np.zeros(2, dtype=np.int64)
+        self.info = np.zeros(5)
+
+    def solve(self, x, x0, radii, contacts, delta_eq, f_fr, step, tol, max_iter,
+              accelerate, seeds, max_move, local):
+        """One ``prox_solve`` call; returns ``info`` (iterations, status, residual, work,
+        touched count). ``local`` needs ``self.y == x`` on entry (see ``prox_solve``)."""
+        K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind, delta_eq,
+                     f_fr, step, tol, max_iter, accelerate, seeds, contacts.ref_pos,
+                     0.5 * contacts.skin, max_move, self.info, self.y, self.xn, self.gbuf,
+                     self.rbuf, self.flag, self.stamp, self.tstamp, self.active,
+                     self.changed, self.touched, self.epoch, local)
+        return self.info
+
+    def touched_beads(self):
+        """Beads written by the last solve (a view; copy it to keep it)."""
+        return self.touched[: int(self.info[4])]
+
+
+def free_rows(radii, delta_eq):
+    """Curvature used for beads without any contact [force/R_wet], ``(M,)`` or scalar.
+
+    Such a bead feels no force, so any step is safe; it gets the bound of one bond to an
+    equal bead at ``delta_eq``, ``2 sqrt(R_eff/delta_eq)``, which depends only on the
+    bead (so the local relaxation can compute it per bead).
+    """
+    return 2.0 * np.sqrt(0.5 * radii / delta_eq)
+
+
 def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
-          accelerate=True, seeds=None, per_bead_steps=True) -> RelaxReport:
+          accelerate=True, seeds=None, per_bead_steps=True, workspace=None) -> RelaxReport:
     """Relax ``x`` in place to the friction-limited equilibrium anchored at ``x0``.
 
     Parameters
@@ -135,7 +183,7 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
     f_fr : float
         Friction threshold [force].
     tol : float
-        Gradient-mapping tolerance [force].
+        Gradient-mapping tolerance [force], certified over all beads.
     max_iter : int
         Iteration cap for this relaxation (all restarts together).
     accelerate : bool
@@ -144,6 +192,8 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
         Beads whose force changed since the last equilibrium; default all.
     per_bead_steps : bool
         Step ``1/D_i`` per bead (diagonal majoriser, default) or ``1/max D_i`` for all.
+    workspace : Workspace, optional
+        Scratch arrays to reuse (allocated here if not given).
 
     Returns
     -------
@@ -154,11 +204,11 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
         contacts.build(x, radii)  # radii grew (bisection steps back up): list may miss pairs
     all_beads = np.arange(n, dtype=np.int64)
     seeds = all_beads if seeds is None else np.ascontiguousarray(seeds, dtype=np.int64)
+    ws = workspace if workspace is not None else Workspace(n)
     start = x.copy()
     # A legitimate gradient step moves a bead by a fraction of an overlap; a quarter of
     # the smallest radius is far beyond that (see ``prox_solve``).
     max_move = 0.25 * float(radii.min()) if n else 1.0
-    info = np.zeros(4)
     work = 0
     total = 0
     cut = 1.0
@@ -167,16 +217,14 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
         rows = np.empty(n)
         lip = K.stiffness_bound(x, radii, contacts.indptr, contacts.nbr, contacts.kind,
                                 delta_eq, rows)
-        if lip <= 0:  # no contacts at all: nothing moves, any step will do
-            rows[:] = 1.0
-        elif not per_bead_steps:
+        if not per_bead_steps and lip > 0:
             rows[:] = lip
-        # Beads without contacts feel no force; give them the stiffest step anyway.
-        rows[rows <= 0] = max(lip, 1.0)
+        free = rows <= 0
+        if free.any():
+            rows[free] = free_rows(radii[free], delta_eq)
         step = 1.0 / (rows * cut)
-        K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind,
-                     contacts.pairs, contacts.pair_kind, delta_eq, f_fr, step, tol, max(max_iter - total, 1), accelerate, seeds,
-                     contacts.ref_pos, 0.5 * contacts.skin, max_move, info)
+        info = ws.solve(x, x0, radii, contacts, delta_eq, f_fr, step, tol,
+                        max(max_iter - total, 1), accelerate, seeds, max_move, False)
         total += int(info[0])
         work += int(info[3])
         status = int(info[1])

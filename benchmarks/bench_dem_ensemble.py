@@ -1,0 +1,97 @@
+"""Ensemble check of an engine change: mean broken bonds and N_u over disordered seeds.
+
+Runs ``dem.simulate`` over disordered seeds at a few sizes and writes one JSON line per
+run to ``--out``; ``--compare A.jsonl B.jsonl`` prints the table of means with their
+standard errors for two such files (e.g. today's engine, imported from an exported
+tree with ``PYTHONPATH``, against the current one). Used by ``benchmarks/results/
+dem_scale.md``.
+
+    PYTHONPATH=/tmp/base python benchmarks/bench_dem_ensemble.py --out base.jsonl
+    python benchmarks/bench_dem_ensemble.py --out new.jsonl
+    python benchmarks/bench_dem_ensemble.py --compare base.jsonl new.jsonl
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+
+# (M, seeds): Phi=2, delta_hat=0.1, f_fr=0.01, disordered polydispersity 0.1.
+CASES = ((600, 12), (2000, 8), (10_000, 3))
+PHYSICS = dict(phi=2.0, delta_hat=0.1, friction=0.01, disordered=True)
+
+
+def run_all(out, cases=CASES, **simulate_kw):
+    import dem
+
+    with open(out, "a", encoding="utf-8") as fh:
+        for m, seeds in cases:
+            for seed in range(seeds):
+                t0 = time.perf_counter()
+                r = dem.simulate(dem.Params(beads=m, seed=seed, **PHYSICS), **simulate_kw)
+                s = r.summary()
+                row = {"M": m, "seed": seed, "broken": int(len(r.events)), "u": s["u"],
+                       "N_u": s["N_u"], "wall_s": time.perf_counter() - t0,
+                       "max_residual": float(r.stats["max_residual"]),
+                       "unconverged": int(r.stats["unconverged"])}
+                fh.write(json.dumps(row) + "\n")
+                fh.flush()
+                print(row, flush=True)
+
+
+def _load(path):
+    rows = [json.loads(line) for line in open(path, encoding="utf-8") if line.strip()]
+    return rows
+
+
+def _mean_se(v):
+    v = np.asarray(v, dtype=float)
+    se = v.std(ddof=1) / math.sqrt(len(v)) if len(v) > 1 else float("nan")
+    return v.mean(), se
+
+
+def compare(a_path, b_path, labels=("today", "new")):
+    """Markdown table: per M, mean +- s.e. of broken bonds and N_u in both, and z-scores."""
+    a, b = _load(a_path), _load(b_path)
+    lines = [f"| M | seeds | broken ({labels[0]}) | broken ({labels[1]}) | z | "
+             f"N_u ({labels[0]}) | N_u ({labels[1]}) | z | same broken set |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for m in sorted({r["M"] for r in a}):
+        ra = {r["seed"]: r for r in a if r["M"] == m}
+        rb = {r["seed"]: r for r in b if r["M"] == m}
+        seeds = sorted(set(ra) & set(rb))
+        if not seeds:
+            continue
+        cells = [str(m), str(len(seeds))]
+        for key in ("broken", "N_u"):
+            ma, sa = _mean_se([ra[s][key] for s in seeds])
+            mb, sb = _mean_se([rb[s][key] for s in seeds])
+            z = (mb - ma) / math.sqrt(sa ** 2 + sb ** 2) if sa + sb > 0 else 0.0
+            cells += [f"{ma:.4g} ± {sa:.2g}", f"{mb:.4g} ± {sb:.2g}", f"{z:+.2f}"]
+        same = sum(ra[s]["broken"] == rb[s]["broken"] and ra[s]["u"] == rb[s]["u"]
+                   for s in seeds)
+        cells.append(f"{same}/{len(seeds)} same count")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", help="append one JSON line per run here")
+    ap.add_argument("--compare", nargs=2, metavar=("A", "B"))
+    ap.add_argument("--max-beads", type=int, default=10_000)
+    ap.add_argument("--relaxation", default=None, help="simulate(relaxation=...)")
+    args = ap.parse_args()
+    if args.compare:
+        print(compare(*args.compare))
+        return
+    kw = {} if args.relaxation is None else {"relaxation": args.relaxation}
+    run_all(args.out, [c for c in CASES if c[0] <= args.max_beads], **kw)
+
+
+if __name__ == "__main__":
+    main()
