@@ -74,6 +74,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("output")
     g.add_argument("--out", metavar="DIR",
                    help="write DIR/state.npz (final state) and DIR/summary.json")
+    g.add_argument("--checkpoint-every", type=int, metavar="K",
+                   help="with --out: write the run state to DIR/checkpoint.npz (atomically) "
+                        "every K drying increments; the same command resumes from it after "
+                        "a kill, with the identical final state")
+    g.add_argument("--threads", type=int, metavar="N",
+                   help="numba threads for the large solver loops (default: all cores); "
+                        "results do not depend on it")
     g.add_argument("--json", action="store_true", help="print the summary as one JSON line")
     g.add_argument("--trajectory", metavar="FILE.gsd",
                    help="write the drying frames to a HOOMD-schema GSD file (needs gsd; "
@@ -114,13 +121,25 @@ def run(args) -> int:
         progress = sys.stderr.isatty() and _long_run(params)
     else:
         progress = args.progress == "on"
+    kw = {"threads": args.threads}
+    if args.checkpoint_every is not None:
+        if not args.out:
+            raise ValueError("--checkpoint-every needs --out DIR (the checkpoint is "
+                             "DIR/checkpoint.npz)")
+        if args.trajectory:
+            raise ValueError("--checkpoint-every cannot be combined with --trajectory "
+                             "(a resumed run would miss the frames before the checkpoint)")
+        from pathlib import Path
+
+        kw.update(checkpoint=Path(args.out) / "checkpoint.npz",
+                  checkpoint_every=args.checkpoint_every)
     if args.trajectory:
         from dem.trajectory import TrajectoryWriter
 
         with TrajectoryWriter(args.trajectory, every=args.trajectory_every) as traj:
-            result = dem.simulate(params, progress=progress, observer=traj)
+            result = dem.simulate(params, progress=progress, observer=traj, **kw)
     else:
-        result = dem.simulate(params, progress=progress)
+        result = dem.simulate(params, progress=progress, **kw)
     summary = result.summary()
     if args.out:
         from pathlib import Path

@@ -23,11 +23,13 @@ times ``delta_eq``; it changes the path, not the physics, at ~10x the cost.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from dem import _kernels as K
+from dem import checkpoint as _checkpoint
 from dem.packing import Packing, lattice_disk, lattice_disk_radius_for_beads
 from dem.params import Params
 from dem._local import EventRelaxer
@@ -269,7 +271,8 @@ class _Run:
 
 
 def simulate(params: Params, *, progress: bool = False, observer=None,
-             relaxation: str = "local", threads: int | None = None) -> Result:
+             relaxation: str = "local", threads: int | None = None, checkpoint=None,
+             checkpoint_every: int = 1) -> Result:
     """Dry the packing of ``params`` from wet to dry, breaking overstretched bonds.
 
     Parameters
@@ -290,6 +293,13 @@ def simulate(params: Params, *, progress: bool = False, observer=None,
     threads : int, optional
         Numba threads for the large per-bead loops (default: numba's current setting).
         The result does not depend on it, bit for bit.
+    checkpoint : str or Path, optional
+        Checkpoint file (``dem.checkpoint``). If it exists the run resumes from it
+        (it must be for the same ``params``); the state is written to it, atomically,
+        every ``checkpoint_every`` increments and at the end. The resumed run's final
+        state is the uninterrupted run's, bit for bit.
+    checkpoint_every : int
+        Increments between checkpoints (default 1).
 
     Returns
     -------
@@ -305,8 +315,12 @@ def simulate(params: Params, *, progress: bool = False, observer=None,
         raise ValueError(f"params must be a dem.Params, got {type(params).__name__}")
     if relaxation not in ("local", "global"):
         raise ValueError(f"relaxation must be 'local' or 'global', got {relaxation!r}")
+    if isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, int) \
+            or checkpoint_every < 1:
+        raise ValueError(f"checkpoint_every must be an integer >= 1, got {checkpoint_every!r}")
+    args = (params, progress, observer, relaxation, checkpoint, checkpoint_every)
     if threads is None:
-        return _simulate(params, progress, observer, relaxation)
+        return _simulate(*args)
     import numba
 
     if not isinstance(threads, int) or not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
@@ -315,36 +329,45 @@ def simulate(params: Params, *, progress: bool = False, observer=None,
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        return _simulate(params, progress, observer, relaxation)
+        return _simulate(*args)
     finally:
         numba.set_num_threads(before)
 
 
-def _simulate(params, progress, observer, relaxation):
+def _simulate(params, progress, observer, relaxation, checkpoint=None,
+              checkpoint_every=1):
     t0 = time.perf_counter()
     packing = build_packing(params)
     schedule = drying_schedule(params)
     run = _Run(params, packing, observer, relaxation)
-    initial = run.x.copy()
-    run.relax(run.x)  # the wet packing is force balanced by construction; check it
-    run.break_until_stable()
-    if observer is not None:
-        observer(run.frame())
+    run.initial = run.x.copy()
+    done, elapsed = 0, 0.0
+    if checkpoint is not None and Path(checkpoint).exists():
+        done, elapsed = _checkpoint.load(checkpoint, run)
+    else:
+        run.relax(run.x)  # the wet packing is force balanced by construction; check it
+        run.break_until_stable()
+        if observer is not None:
+            observer(run.frame())
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=len(schedule), unit="incr", desc="drying", leave=False)
+        # tqdm's ETA is the remaining increments at the mean rate so far.
+        bar = tqdm(total=len(schedule), initial=done, unit="incr", desc="drying",
+                   leave=False)
     try:
-        for k, rho in enumerate(schedule, start=1):
+        for k in range(done + 1, len(schedule) + 1):
             run.step_index = k
-            run.advance(float(rho))
+            run.advance(float(schedule[k - 1]))
             if observer is not None:
                 observer(run.frame())
+            if checkpoint is not None and (k % checkpoint_every == 0 or k == len(schedule)):
+                _checkpoint.save(checkpoint, run, k, elapsed + time.perf_counter() - t0)
             if bar is not None:
                 bar.update(1)
-                if k % 64 == 0:
-                    bar.set_postfix(u=3 * len(run.x) - int(run.intact.sum()), refresh=False)
+                bar.set_postfix(events=len(run.events),
+                                u=3 * len(run.x) - int(run.intact.sum()), refresh=False)
     finally:
         if bar is not None:
             bar.close()
@@ -353,9 +376,10 @@ def _simulate(params, progress, observer, relaxation):
     events = pd.DataFrame(run.events, columns=list(EVENT_COLUMNS))
     events = events.astype({"step": np.int64, "rho": np.float64, "bond": np.int64,
                             "i": np.int64, "j": np.int64, "stretch": np.float64})
-    wall = time.perf_counter() - t0
+    wall = elapsed + time.perf_counter() - t0
     return Result(
-        params=params, positions=run.x, radii=run.radii.copy(), initial_positions=initial,
+        params=params, positions=run.x, radii=run.radii.copy(),
+        initial_positions=run.initial,
         wet_radii=run.wet.copy(), bonds=run.bonds, intact=run.intact.copy(),
         labels=cluster_labels(len(run.x), run.bonds, run.intact), events=events,
         iterations=run.iterations, wall_s=wall,
