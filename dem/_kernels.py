@@ -255,12 +255,69 @@ def gradient_mapping(pos, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, ou
 PAR_MIN = 16384
 
 
+@njit(cache=True, parallel=True, nogil=True)
+def _dense_forces(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force, out):
+    """Net force on every bead: each pair once, then a per-bead gather in CSR order.
+
+    Bit for bit the per-bead gather ``_bead_force``: ``_pair`` is symmetric in its two
+    beads, and the second bead's term is the exact negation of the first's.
+    """
+    n_pairs = pairs.shape[0]
+    if n_pairs >= PAR_MIN:
+        for p in prange(n_pairs):
+            _pair_term(p, y, radii, pairs, pair_kind, inv_deq, pair_force)
+    else:
+        for p in range(n_pairs):
+            _pair_term(p, y, radii, pairs, pair_kind, inv_deq, pair_force)
+    m = y.shape[0]
+    if m >= PAR_MIN:
+        for i in prange(m):
+            _gather(i, indptr, slot_ref, n_pairs, pair_force, out)
+    else:
+        for i in range(m):
+            _gather(i, indptr, slot_ref, n_pairs, pair_force, out)
+
+
+@njit(cache=True, inline="always")
+def _pair_term(p, y, radii, pairs, pair_kind, inv_deq, pair_force):
+    i = pairs[p, 0]
+    j = pairs[p, 1]
+    dx = y[i, 0] - y[j, 0]
+    dy = y[i, 1] - y[j, 1]
+    _, _, g = _pair(dx, dy, radii[i], radii[j], float(pair_kind[p]), inv_deq)
+    pair_force[p, 0] = g * dx
+    pair_force[p, 1] = g * dy
+
+
+@njit(cache=True, inline="always")
+def _gather(i, indptr, slot_ref, n_pairs, pair_force, out):
+    fx = 0.0
+    fy = 0.0
+    for s in range(indptr[i], indptr[i + 1]):
+        r = slot_ref[s]
+        if r < n_pairs:
+            fx += pair_force[r, 0]
+            fy += pair_force[r, 1]
+        else:
+            fx += -pair_force[r - n_pairs, 0]
+            fy += -pair_force[r - n_pairs, 1]
+    out[i, 0] = fx
+    out[i, 1] = fy
+
+
 @njit(cache=True, inline="always")
 def _bead_update(k, active, y, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr,
-                 max_move, xn, gbuf, rbuf):
-    """Prox-gradient update of bead ``active[k]`` from ``y``: ``xn``, ``|G|``, restart term."""
+                 max_move, xn, gbuf, rbuf, dense, force):
+    """Prox-gradient update of bead ``active[k]`` from ``y``: ``xn``, ``|G|``, restart term.
+
+    ``dense``: take the force from ``force`` (``_dense_forces``) instead of gathering it.
+    """
     i = active[k]
-    fx, fy = _bead_force(i, y, radii, indptr, nbr, kind, inv_deq)
+    if dense:
+        fx = force[i, 0]
+        fy = force[i, 1]
+    else:
+        fx, fy = _bead_force(i, y, radii, indptr, nbr, kind, inv_deq)
     t = step[i]
     px, py = _prox(y[i, 0], y[i, 1], fx, fy, x0[i, 0], x0[i, 1], t, t * f_fr)
     xn[i, 0] = px
@@ -313,7 +370,8 @@ def _mapping_over(beads, n, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def prox_solve(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, tol, max_iter,
+def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair_force,
+               force, delta_eq, f_fr, step, tol, max_iter,
                accelerate, seeds, ref_pos, half_skin, max_move, info, y, xn, gbuf, rbuf,
                flag, stamp, tstamp, active, changed, touched, epoch, local):
     """Minimise ``U(x) + f_fr * sum_i |x_i - x0_i|`` by (accelerated) proximal gradient.
@@ -326,6 +384,11 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, tol, max_i
         Anchor: positions at the start of the load increment [R_wet].
     radii, indptr, nbr, kind, delta_eq
         As :func:`csr_forces`.
+    pairs : (P, 2) int64, pair_kind : (P,) int8, slot_ref : (S,) int64
+        The same list as unique pairs, and the pair of each CSR slot (``p`` from the
+        pair's first bead, ``P + p`` from its second), for dense iterations.
+    pair_force : (P, 2), force : (M, 2) float64
+        Scratch of dense iterations.
     f_fr : float
         Friction threshold [force].
     step : (M,) float64
@@ -411,7 +474,10 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, tol, max_i
         # changed beads and their neighbours only.
         ep += 1
         n_active = 0
-        if 2 * n_changed > m:
+        dense = 2 * n_changed > m
+        if dense:
+            _dense_forces(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force,
+                          force)
             n_active = m
             for i in range(m):
                 active[i] = i
@@ -440,11 +506,11 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, tol, max_i
         if n_active >= PAR_MIN:
             for k in prange(n_active):
                 _bead_update(k, active, y, x, x0, radii, indptr, nbr, kind, inv_deq, step,
-                             f_fr, max_move, xn, gbuf, rbuf)
+                             f_fr, max_move, xn, gbuf, rbuf, dense, force)
         else:
             for k in range(n_active):
                 _bead_update(k, active, y, x, x0, radii, indptr, nbr, kind, inv_deq, step,
-                             f_fr, max_move, xn, gbuf, rbuf)
+                             f_fr, max_move, xn, gbuf, rbuf, dense, force)
         gm = _max_nan(gbuf, n_active)
         restart = 0.0
         for k in range(n_active):

@@ -24,7 +24,7 @@ __all__ = ["save", "load", "CHECKPOINT_VERSION"]
 
 CHECKPOINT_VERSION = 1
 _CONTACT_ARRAYS = ("indptr", "nbr", "kind", "pairs", "pair_kind", "bond_slots", "bond_pair",
-                   "ref_pos")
+                   "ref_pos", "slot_ref")
 _COUNTERS = ("iterations", "work", "relaxations", "unconverged", "step_index")
 
 
@@ -106,6 +106,7 @@ def load(path, run):
         for k in _CONTACT_ARRAYS:
             setattr(c, k, np.ascontiguousarray(z[f"contacts_{k}"]).copy())
         c.built_rmax = float(z["contacts_built_rmax"])
+        c.pair_force = np.zeros((len(c.pairs), 2))
         for k in _COUNTERS:
             setattr(run, k, int(z[k]))
         run.max_residual = float(z["max_residual"])

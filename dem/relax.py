@@ -89,6 +89,10 @@ class Contacts:
         self.bond_slots[live, 1] = slot_of[n_pairs: n_pairs + len(live)]
         self.pairs = np.ascontiguousarray(pairs)
         self.pair_kind = kind
+        # slot s of the CSR holds pair order[s] (from its first bead) or order[s] - P
+        # (from its second): dense solver iterations evaluate each pair once and gather.
+        self.slot_ref = np.ascontiguousarray(order, dtype=np.int64)
+        self.pair_force = np.zeros((n_pairs, 2))
         self.bond_pair = np.full(len(self.bonds), -1, dtype=np.int64)
         self.bond_pair[live] = np.arange(len(live))
         self.ref_pos = np.ascontiguousarray(positions, dtype=np.float64).copy()
@@ -127,6 +131,7 @@ class Workspace:
         self.n = n
         self.y = np.zeros((n, 2))
         self.xn = np.zeros((n, 2))
+        self.force = np.zeros((n, 2))
         self.gbuf = np.zeros(n)
         self.rbuf = np.zeros(n)
         self.flag = np.zeros(n, dtype=np.int8)
@@ -142,7 +147,9 @@ class Workspace:
               accelerate, seeds, max_move, local):
         """One ``prox_solve`` call; returns ``info`` (iterations, status, residual, work,
         touched count). ``local`` needs ``self.y == x`` on entry (see ``prox_solve``)."""
-        K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind, delta_eq,
+        K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind,
+                     contacts.pairs, contacts.pair_kind, contacts.slot_ref,
+                     contacts.pair_force, self.force, delta_eq,
                      f_fr, step, tol, max_iter, accelerate, seeds, contacts.ref_pos,
                      0.5 * contacts.skin, max_move, self.info, self.y, self.xn, self.gbuf,
                      self.rbuf, self.flag, self.stamp, self.tstamp, self.active,

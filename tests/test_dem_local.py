@@ -124,6 +124,19 @@ def test_solver_is_bit_identical_for_one_and_two_threads():
     assert out[0][1:] == out[1][1:]
 
 
+def test_dense_pair_forces_equal_the_per_bead_gather_bit_for_bit():
+    x, radii, bonds, deq = _shrunk_lattice(radius=8)
+    intact = np.ones(len(bonds), bool)
+    intact[::7] = False  # some broken bonds (Hertz only), listed as non-bonded pairs
+    c = Contacts(bonds, intact, x, radii)
+    gather, dense = np.zeros_like(x), np.zeros_like(x)
+    K.csr_forces(x, radii, c.indptr, c.nbr, c.kind, deq, gather)
+    K._dense_forces(x, radii, c.indptr, c.pairs, c.pair_kind, c.slot_ref, 1.0 / deq,
+                    c.pair_force, dense)
+    np.testing.assert_array_equal(dense, gather)
+    assert np.abs(gather).max() > 1e-3
+
+
 def test_simulate_threads_keyword():
     p = dem.Params(disk_radius=3, **PHYS)
     a, b = dem.simulate(p, threads=1), dem.simulate(p, threads=2)
