@@ -1,30 +1,98 @@
-"""Benchmark 2: 10^4 beads at f_fr=0.01 (target < 60 s), and kernel cost at 10^5 beads.
+"""Benchmark 2: cost of one drying run against the bead count M, and kernel cost.
 
-Kernel cost is given in ns per bond per iteration (one force evaluation of every pair)
-for: the plain numba bond loop with scatter (``_kernels.net_forces``), the CSR gather
-(each pair evaluated from both ends), and one full solver iteration (``prox_solve`` in
-its dense mode: forces, prox, momentum, restart test). Writes
-``benchmarks/results/dem_scale.md``.
+The case of issue 12: ordered lattice disks, Phi=2, delta_hat=0.1, f_fr=0.01, default
+options. Each run is a fresh subprocess (so its peak memory is its own) that prints
+one JSON line: wall and CPU time, events, relaxations, iterations, peak RSS. Runs are
+appended to ``benchmarks/results/dem_scale_runs.jsonl`` as they finish, so a long
+session can be split; ``--report`` writes ``benchmarks/results/dem_scale.md`` from
+them (cost exponents, memory per bead, 1 against 2 threads, today's engine against
+the new one when ``--baseline DIR`` runs were made: DIR is an exported tree of the
+old engine put first on ``PYTHONPATH``).
+
+    python benchmarks/bench_dem_scale.py --beads 613 3259 10969 --threads 1
+    python benchmarks/bench_dem_scale.py --beads 613 3259 --baseline /tmp/base
+    python benchmarks/bench_dem_scale.py --report
+
+Wall time on a shared machine depends on the load (recorded with every run); CPU time
+is the fairer figure and is given beside it.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import math
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import dem  # noqa: E402
-from dem import _kernels as K  # noqa: E402
-from dem.relax import Contacts  # noqa: E402
 from _report import table, write  # noqa: E402
+
+RUNS = HERE / "results" / "dem_scale_runs.jsonl"
+PHYSICS = dict(phi=2.0, delta_hat=0.1, friction=0.01)
+
+_CHILD = r"""
+import json, os, resource, sys, time
+import dem
+kw = json.loads(sys.argv[1])
+th = kw.pop("threads")
+extra = {} if th is None else {"threads": th}
+dem.simulate(dem.Params(disk_radius=2, **kw["physics"]), **extra)  # load the kernels
+p = dem.Params(beads=kw["beads"], **kw["physics"])
+load = os.getloadavg()[0]
+t0, c0 = time.perf_counter(), time.process_time()
+r = dem.simulate(p, **extra)
+wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+s = r.summary()
+print(json.dumps({"M": s["M"], "beads": kw["beads"], "threads": th, "wall_s": wall,
+                  "cpu_s": cpu, "events": s["events"], "relaxations": s["relaxations"],
+                  "iterations": s["iterations"], "increments": s["increments"],
+                  "bead_updates": r.stats["bead_updates"], "u": s["u"], "N_u": s["N_u"],
+                  "max_residual": r.stats["max_residual"],
+                  "unconverged": r.stats["unconverged"],
+                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "load_start": load, "load_end": os.getloadavg()[0],
+                  "engine": os.path.dirname(dem.__file__)}))
+"""
+
+
+def run_case(beads, threads, baseline=None):
+    """One run in a subprocess; returns its JSON record (also appended to RUNS)."""
+    env = dict(os.environ)
+    engine = "new"
+    if baseline:
+        env["PYTHONPATH"] = str(baseline) + os.pathsep + env.get("PYTHONPATH", "")
+        engine = "today"
+        threads = None  # today's engine has no threads keyword (single-threaded)
+    arg = json.dumps({"beads": beads, "threads": threads, "physics": PHYSICS})
+    out = subprocess.run([sys.executable, "-c", _CHILD, arg], env=env, check=True,
+                         capture_output=True, text=True,
+                         cwd=baseline or str(HERE.parent)).stdout
+    rec = json.loads(out.strip().splitlines()[-1])
+    rec["engine_kind"] = engine
+    rec["date"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    RUNS.parent.mkdir(exist_ok=True)
+    with open(RUNS, "a", encoding="utf-8") as fh:
+        fh.write(json.dumps(rec) + "\n")
+    print(rec, flush=True)
+    return rec
 
 
 def kernel_costs(disk_radius=180):
+    """ns per bond for one force pass and one dense solver iteration (~10^5 beads)."""
+    import numba
+    import numpy as np
+
+    import dem
+    from dem import _kernels as K
+    from dem.relax import Contacts, Workspace
+
     pk = dem.lattice_disk(disk_radius, delta_hat=0.1)
     m, b = pk.n_beads, len(pk.bonds)
     rng = np.random.default_rng(0)
@@ -34,66 +102,152 @@ def kernel_costs(disk_radius=180):
     bonded = np.ones(b, bool)
     out = np.zeros_like(x)
     deq = 0.09
-    rows = []
 
-    def timeit(fn, n=30):
-        # Best of 5 CPU-time repeats: the machine is shared, CPU time is the fair figure.
+    def timeit(fn, n=20):
         fn()
         best = np.inf
         for _ in range(5):
-            t0 = time.process_time()
+            t0 = time.perf_counter()
             for _ in range(n):
                 fn()
-            best = min(best, (time.process_time() - t0) / n)
+            best = min(best, (time.perf_counter() - t0) / n)
         return best
 
+    rows = []
     t = timeit(lambda: K.net_forces(x, radii, pk.bonds, bonded, deq, out))
-    rows.append(("bond loop, scatter (net_forces)", m, b, t * 1e3, t / b * 1e9))
+    rows.append(("bond loop, scatter (net_forces)", 1, m, b, t * 1e3, t / b * 1e9))
     t = timeit(lambda: K.csr_forces(x, radii, c.indptr, c.nbr, c.kind, deq, out))
-    rows.append(("CSR gather, both ends (csr_forces)", m, b, t * 1e3, t / b * 1e9))
+    rows.append(("CSR gather, both ends (csr_forces)", 1, m, b, t * 1e3, t / b * 1e9))
     rows_d = np.empty(m)
     K.stiffness_bound(x, radii, c.indptr, c.nbr, c.kind, deq, rows_d)
     steps = 1.0 / rows_d
     seeds = np.arange(m, dtype=np.int64)
-    info = np.zeros(4)
-    iters = 50
+    ws = Workspace(m)
+    iters = 30
+    before = numba.get_num_threads()
+    for th in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+        numba.set_num_threads(th)
 
-    def solve():
-        xx = x.copy()
-        K.prox_solve(xx, x, radii, c.indptr, c.nbr, c.kind, c.pairs, c.pair_kind, deq,
-                     0.0, steps, 1e-300, iters, True, seeds, c.ref_pos, 1e9, 1e9, info)
+        def pair_gather():
+            K._dense_forces(x, radii, c.indptr, c.pairs, c.pair_kind, c.slot_ref, 1.0 / deq,
+                            c.pair_force, out)
 
-    t = timeit(solve, n=1) / iters
-    rows.append(("solver iteration, dense (prox_solve)", m, b, t * 1e3, t / b * 1e9))
-    return table(("kernel", "M", "bonds", "ms / pass", "ns / bond / iteration"), rows)
+        t = timeit(pair_gather)
+        rows.append(("pairs once, then gather (_dense_forces)", th, m, b, t * 1e3,
+                     t / b * 1e9))
+
+        def solve():
+            xx = x.copy()
+            ws.solve(xx, x, radii, c, deq, 0.0, steps, 1e-300, iters, True, seeds, 1e9,
+                     False)
+
+        t = timeit(solve, n=1) / iters
+        rows.append(("solver iteration, dense (prox_solve)", th, m, b, t * 1e3, t / b * 1e9))
+    numba.set_num_threads(before)
+    return table(("kernel", "threads", "M", "bonds", "ms / pass", "ns / bond"), rows)
 
 
-def big_run():
-    rows = []
-    for kw in [dict(beads=10_000)]:
-        p = dem.Params(phi=2.0, delta_hat=0.1, friction=0.01, **kw)
-        dem.simulate(dem.Params(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=2))
-        t0, c0 = time.perf_counter(), time.process_time()
-        r = dem.simulate(p)
-        wall = time.perf_counter() - t0
-        cpu = time.process_time() - c0
-        s = r.summary()
-        rows.append((s["M"], s["bonds_initial"], s["u"], s["N_u"], s["n_clusters"],
-                     s["events"], s["relaxations"], s["iterations"],
-                     r.stats["bead_updates"] / max(s["iterations"], 1), wall, cpu,
-                     cpu / max(r.stats["bead_updates"], 1) * 1e9))
-    return table(("M", "B0", "u", "N_u", "clusters", "events", "relaxations", "iterations",
-                  "mean active beads / iteration", "wall [s]", "CPU [s]",
-                  "CPU ns / bead update"), rows)
+def _load_runs():
+    if not RUNS.exists():
+        return []
+    return [json.loads(line) for line in open(RUNS, encoding="utf-8") if line.strip()]
+
+
+def _latest(runs, kind, threads):
+    """Latest record per M for one engine and thread count."""
+    out = {}
+    for r in runs:
+        if r["engine_kind"] == kind and (kind == "today" or r["threads"] == threads):
+            out[r["M"]] = r
+    return out
+
+
+def _exponent(a, b, key):
+    return math.log(b[key] / a[key]) / math.log(b["M"] / a["M"])
+
+
+def report(issue_note=""):
+    runs = _load_runs()
+    body = ""
+    new1 = _latest(runs, "new", 1)
+    today = _latest(runs, "today", None)
+    hdr = ("M", "wall [s]", "CPU [s]", "events", "relaxations", "iterations",
+           "bead updates / (M x increments)", "peak RSS [MB]", "load avg", "max residual")
+
+    def rows_of(d):
+        return [(r["M"], r["wall_s"], r["cpu_s"], r["events"], r["relaxations"],
+                 r["iterations"], r["bead_updates"] / (r["M"] * max(r["increments"], 1)),
+                 r["peak_rss_mb"], f"{r['load_start']:.1f}-{r['load_end']:.1f}",
+                 r["max_residual"]) for _, r in sorted(d.items())]
+
+    body += ("## The issue's case, new engine, 1 thread\n\nOrdered lattice disks, Phi=2, "
+             "delta_hat=0.1, f_fr=0.01, default options. Each run a fresh process.\n\n")
+    body += table(hdr, rows_of(new1)) + "\n"
+    ms = sorted(new1)
+    if len(ms) >= 2:
+        body += "\nCost exponents d ln t / d ln M (new engine, 1 thread):\n\n"
+        ex = []
+        for a, b in zip(ms, ms[1:]):
+            ex.append((f"{a} -> {b}", _exponent(new1[a], new1[b], "wall_s"),
+                       _exponent(new1[a], new1[b], "cpu_s"),
+                       _exponent(new1[a], new1[b], "iterations")))
+        body += table(("M range", "wall", "CPU", "iterations"), ex) + "\n"
+        big, small = new1[ms[-1]], new1[ms[0]]
+        per_bead = (big["peak_rss_mb"] - small["peak_rss_mb"]) * 1024 * 1024 / (
+            big["M"] - small["M"])
+        body += (f"\nMemory: peak RSS {big['peak_rss_mb']:.0f} MB at M={big['M']}, "
+                 f"{small['peak_rss_mb']:.0f} MB at M={small['M']} (interpreter, numba, "
+                 f"compiled kernels): {per_bead:.0f} bytes per additional bead.\n")
+    if today:
+        body += ("\n## Today's engine against the new one, back to back\n\nSame machine "
+                 "state (each pair of rows run one after the other); today's engine is "
+                 "the tree before issue 12, single-threaded.\n\n")
+        rows = []
+        for m in sorted(today):
+            if m in new1:
+                t, n = today[m], new1[m]
+                rows.append((m, t["wall_s"], n["wall_s"], t["cpu_s"], n["cpu_s"],
+                             t["cpu_s"] / n["cpu_s"], t["events"], n["events"],
+                             t["iterations"], n["iterations"]))
+        body += table(("M", "wall today [s]", "wall new [s]", "CPU today [s]", "CPU new [s]",
+                       "CPU speed-up", "events today", "events new", "iterations today",
+                       "iterations new"), rows) + "\n"
+    new2 = _latest(runs, "new", 2)
+    if new2:
+        body += "\n## 1 against 2 threads (new engine)\n\n"
+        rows = []
+        for m in sorted(new2):
+            if m in new1:
+                a, b = new1[m], new2[m]
+                rows.append((m, a["wall_s"], b["wall_s"], a["cpu_s"], b["cpu_s"],
+                             a["wall_s"] / b["wall_s"],
+                             "yes" if (a["events"], a["iterations"], a["u"]) ==
+                             (b["events"], b["iterations"], b["u"]) else "NO",
+                             f"{b['load_start']:.1f}"))
+        body += table(("M", "wall 1 thr [s]", "wall 2 thr [s]", "CPU 1 thr [s]",
+                       "CPU 2 thr [s]", "wall speed-up", "same events/iterations/u",
+                       "load avg"), rows) + "\n"
+    body += issue_note
+    return body
 
 
 def main():
-    body = "## Kernel cost at ~10^5 beads (lattice disk radius 180)\n\n"
-    body += kernel_costs()
-    print(body, flush=True)
-    body += "\n\n## 10^4 beads, Phi=2, delta_hat=0.1, f_fr=0.01 (ordered lattice)\n\n"
-    body += big_run()
-    write("dem_scale", "DEM benchmark 2: large packings and kernel cost", body)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--beads", type=int, nargs="*", default=[])
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--baseline", help="exported tree of today's engine (runs it instead)")
+    ap.add_argument("--kernels", action="store_true", help="time the kernels too")
+    ap.add_argument("--report", action="store_true", help="write dem_scale.md from the runs")
+    ap.add_argument("--note", default="", help="markdown file appended to the report")
+    args = ap.parse_args()
+    for m in args.beads:
+        run_case(m, args.threads, args.baseline)
+    if args.report:
+        body = report(Path(args.note).read_text() if args.note else "")
+        if args.kernels:
+            body = "## Kernel cost at ~10^5 beads (lattice disk radius 180)\n\n" + \
+                kernel_costs() + "\n\n" + body
+        write("dem_scale", "DEM benchmark 2: cost against the bead count", body)
 
 
 if __name__ == "__main__":

@@ -262,6 +262,16 @@ def _dense_forces(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_fo
     Bit for bit the per-bead gather ``_bead_force``: ``_pair`` is symmetric in its two
     beads, and the second bead's term is the exact negation of the first's.
     """
+    _dense_forces_body(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force,
+                       out)
+
+
+# The threaded bodies are inlined into their callers (rather than called as separate
+# parallel functions): numba's on-disk cache of a function that calls another parallel
+# function is not reliable across processes.
+@njit(cache=True, inline="always")
+def _dense_forces_body(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force,
+                       out):
     n_pairs = pairs.shape[0]
     if n_pairs >= PAR_MIN:
         for p in prange(n_pairs):
@@ -356,7 +366,7 @@ def _max_nan(gbuf, n):
     return gm
 
 
-@njit(cache=True, parallel=True, nogil=True)
+@njit(cache=True, inline="always")
 def _mapping_over(beads, n, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr, gbuf):
     if n >= PAR_MIN:
         for k in prange(n):
@@ -476,7 +486,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         n_active = 0
         dense = 2 * n_changed > m
         if dense:
-            _dense_forces(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force,
+            _dense_forces_body(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force,
                           force)
             n_active = m
             for i in range(m):

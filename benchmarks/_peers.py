@@ -1,0 +1,178 @@
+"""What a user would pick instead of our solver, for a frictionless bonded packing.
+
+- FIRE 2.0 (Guenole et al., Comput. Mater. Sci. 175, 109584, 2020: the minimiser of
+  LAMMPS, HOOMD, ASE and jax-md), written here in numba with its published defaults and
+  the semi-implicit Euler integrator, unit masses;
+- scipy's L-BFGS-B on the total energy.
+
+Both use the same pair law and the same force kernel as the engine
+(``dem._kernels._dense_forces``, on one thread), and stop on the same residual: the largest per-bead
+force norm ``max_i |F_i|`` [force], which for zero friction is the engine's gradient
+mapping. Reference implementations for ``bench_relax_peers.py`` and their tests; not
+used by the engine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from dem import _kernels as K
+
+__all__ = ["fire2", "lbfgs", "max_force", "energy"]
+
+
+@njit(cache=True)
+def _energy(pos, radii, pairs, pair_kind, delta_eq):
+    inv = 1.0 / delta_eq
+    u = 0.0
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        _, e, _ = K._pair(pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1], radii[i], radii[j],
+                          float(pair_kind[p]), inv)
+        u += e
+    return u
+
+
+@njit(cache=True)
+def _pair_gather(x, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force, out):
+    """The engine's dense force evaluation, one thread (``_kernels._dense_forces``)."""
+    for p in range(pairs.shape[0]):
+        K._pair_term(p, x, radii, pairs, pair_kind, inv_deq, pair_force)
+    for i in range(x.shape[0]):
+        K._gather(i, indptr, slot_ref, pairs.shape[0], pair_force, out)
+
+
+def energy(x, radii, contacts, delta_eq):
+    """Total pair energy [energy] of positions ``x (M, 2)``."""
+    return _energy(x, radii, contacts.pairs, contacts.pair_kind, delta_eq)
+
+
+def _forces(x, radii, c, delta_eq, out):
+    _pair_gather(x, radii, c.indptr, c.pairs, c.pair_kind, c.slot_ref, 1.0 / delta_eq,
+                 c.pair_force, out)
+
+
+def max_force(x, radii, contacts, delta_eq):
+    """Largest per-bead net force norm [force]."""
+    f = np.zeros_like(x)
+    _forces(x, radii, contacts, delta_eq, f)
+    return float(np.sqrt((f * f).sum(axis=1)).max()) if len(x) else 0.0
+
+
+@njit(cache=True)
+def _fire2_loop(x, radii, indptr, pairs, pair_kind, slot_ref, pair_force, inv_deq, tol,
+                max_iter, dt, dt_max, dt_min, n_delay, f_inc, f_dec, alpha0, f_alpha,
+                n_neg_max, out_info):
+    m = x.shape[0]
+    v = np.zeros_like(x)
+    f = np.zeros_like(x)
+    _pair_gather(x, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force, f)
+    alpha = alpha0
+    n_pos = 0
+    n_neg = 0
+    evals = 1
+    it = 0
+    fmax = 0.0
+    for i in range(m):
+        fmax = max(fmax, np.sqrt(f[i, 0] ** 2 + f[i, 1] ** 2))
+    while it < max_iter and fmax >= tol:
+        p_dot = 0.0
+        for i in range(m):
+            p_dot += f[i, 0] * v[i, 0] + f[i, 1] * v[i, 1]
+        if p_dot > 0.0:
+            n_pos += 1
+            n_neg = 0
+            if n_pos > n_delay:
+                dt = min(dt * f_inc, dt_max)
+                alpha *= f_alpha
+        else:
+            n_pos = 0
+            n_neg += 1
+            if n_neg > n_neg_max:
+                break
+            if it >= n_delay:  # "initial delay": no slow-down in the first steps
+                if dt * f_dec >= dt_min:
+                    dt *= f_dec
+                alpha = alpha0
+            for i in range(m):  # step back half a step, stop
+                x[i, 0] -= 0.5 * dt * v[i, 0]
+                x[i, 1] -= 0.5 * dt * v[i, 1]
+                v[i, 0] = 0.0
+                v[i, 1] = 0.0
+        # Semi-implicit Euler: v += dt F, mix v towards F, x += dt v.
+        vn = 0.0
+        fn = 0.0
+        for i in range(m):
+            v[i, 0] += dt * f[i, 0]
+            v[i, 1] += dt * f[i, 1]
+            vn += v[i, 0] ** 2 + v[i, 1] ** 2
+            fn += f[i, 0] ** 2 + f[i, 1] ** 2
+        vn = np.sqrt(vn)
+        fn = np.sqrt(fn)
+        mix = alpha * vn / fn if fn > 0.0 else 0.0
+        for i in range(m):
+            v[i, 0] = (1.0 - alpha) * v[i, 0] + mix * f[i, 0]
+            v[i, 1] = (1.0 - alpha) * v[i, 1] + mix * f[i, 1]
+            x[i, 0] += dt * v[i, 0]
+            x[i, 1] += dt * v[i, 1]
+        _pair_gather(x, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force, f)
+        evals += 1
+        it += 1
+        fmax = 0.0
+        for i in range(m):
+            fmax = max(fmax, np.sqrt(f[i, 0] ** 2 + f[i, 1] ** 2))
+    out_info[0] = it
+    out_info[1] = evals
+    out_info[2] = fmax
+
+
+def fire2(x, radii, contacts, delta_eq, *, tol=1e-8, max_iter=1_000_000, dt_max=None):
+    """Relax ``x (M, 2)`` in place with FIRE 2.0; returns ``(iterations, force evals,
+    final max force)``.
+
+    ``dt_max`` defaults to ``1/sqrt(max D_i)`` (``D_i`` the engine's per-bead curvature
+    bound, a bound on the largest Hessian eigenvalue; unit masses, so the MD step is
+    stable below ``2/sqrt(lambda_max)``); ``dt_start = dt_max/10``, ``dt_min =
+    dt_max/50``; N_delay 20, f_inc 1.1, f_dec 0.5, alpha 0.25, f_alpha 0.99,
+    N_P<0,max 2000 (the paper's Table 1).
+    """
+    c = contacts
+    if dt_max is None:
+        rows = np.empty(len(x))
+        lip = K.stiffness_bound(x, radii, c.indptr, c.nbr, c.kind, delta_eq, rows)
+        dt_max = 1.0 / np.sqrt(max(lip, 1e-300))
+    info = np.zeros(3)
+    _fire2_loop(x, radii, c.indptr, c.pairs, c.pair_kind, c.slot_ref, c.pair_force,
+                1.0 / delta_eq, tol, max_iter, 0.1 * dt_max, dt_max, 0.02 * dt_max, 20, 1.1,
+                0.5, 0.25, 0.99, 2000, info)
+    return int(info[0]), int(info[1]), float(info[2])
+
+
+def lbfgs(x, radii, contacts, delta_eq, *, tol=1e-8, max_iter=1_000_000, maxcor=10):
+    """Relax ``x (M, 2)`` in place with scipy L-BFGS-B on the total energy; returns
+    ``(iterations, force evals, final max force, scipy message)``.
+
+    scipy stops on the largest gradient component, so it is given ``tol/sqrt(2)``
+    (which bounds every per-bead norm by ``tol``) and no energy-decrease test
+    (``ftol=0``); it can still stop early when the line search cannot resolve energy
+    changes at float precision (reported in the message).
+    """
+    from scipy.optimize import minimize
+
+    c = contacts
+    f = np.zeros_like(x)
+    evals = [0]
+
+    def fun(z):
+        xx = z.reshape(-1, 2)
+        evals[0] += 1
+        _forces(xx, radii, c, delta_eq, f)
+        return _energy(xx, radii, c.pairs, c.pair_kind, delta_eq), -f.ravel()
+
+    res = minimize(fun, x.ravel().copy(), jac=True, method="L-BFGS-B",
+                   options=dict(maxcor=maxcor, gtol=tol / np.sqrt(2.0), ftol=0.0,
+                                maxiter=max_iter, maxfun=max_iter))
+    x[:] = res.x.reshape(-1, 2)
+    return int(res.nit), evals[0], max_force(x, radii, c, delta_eq), str(res.message)

@@ -1,0 +1,100 @@
+"""Our solver against FIRE 2.0 and scipy L-BFGS on one frictionless bonded packing.
+
+The packing: an ordered lattice disk (~10^5 beads by default), every bond intact,
+shrunk by one radius step (rho 1 -> 0.99) and perturbed by seeded noise, then relaxed
+at zero friction (the case every minimiser handles) to the same residual, the
+largest per-bead force norm below ``tol`` [force]. Reports wall time, iterations,
+force evaluations (ours: bead updates / M, since its active set may skip beads) and
+the final residual. Writes ``benchmarks/results/relax_peers.md``.
+
+    python benchmarks/bench_relax_peers.py [--disk-radius 166] [--tol 1e-8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import dem  # noqa: E402
+from dem.relax import Contacts, relax  # noqa: E402
+import _peers  # noqa: E402
+from _report import table, write  # noqa: E402
+
+
+def problem(disk_radius, seed=0, rho=0.99, noise=2e-3):
+    """Start positions, radii, bonds and delta_eq of the benchmark packing."""
+    pk = dem.lattice_disk(disk_radius, delta_hat=0.1)
+    rng = np.random.default_rng(seed)
+    x = pk.positions + rng.normal(0.0, noise, pk.positions.shape)
+    return x, pk.radii * rho, pk.bonds, 0.1 * rho ** 6.75
+
+
+def run_all(disk_radius, tol, solvers=("ours", "fire2", "lbfgs"), threads=1):
+    import numba
+
+    numba.set_num_threads(threads)
+    x0, radii, bonds, deq = problem(disk_radius)
+    small = problem(3)
+    rows, finals = [], {}
+    for name in solvers:
+        for warm in (small, None):  # compile on a tiny case first, then time
+            xs, rs, bs, ds = warm if warm is not None else (x0, radii, bonds, deq)
+            x = xs.copy()
+            c = Contacts(bs, np.ones(len(bs), bool), x, rs)
+            t0 = time.perf_counter()
+            if name == "ours":
+                rep = relax(x, xs.copy(), rs, c, ds, 0.0, tol=tol, max_iter=10_000_000)
+                its, evals, note = rep.iterations, rep.work / len(x), (
+                    "converged" if rep.converged else "NOT converged")
+            elif name == "fire2":
+                its, evals, _ = _peers.fire2(x, rs, c, ds, tol=tol)
+                note = ""
+            else:
+                its, evals, _, note = _peers.lbfgs(x, rs, c, ds, tol=tol)
+            wall = time.perf_counter() - t0
+        res = _peers.max_force(x, radii, c, deq)
+        finals[name] = x
+        rows.append([name, len(x), its, evals, wall, res, res < tol, note])
+    best = min(r[4] for r in rows if r[6] and r[0] != "ours") if any(
+        r[6] for r in rows if r[0] != "ours") else float("nan")
+    ours = next(r for r in rows if r[0] == "ours")
+    for r in rows:
+        r.insert(5, r[4] / ours[4])
+    hdr = ("solver", "M", "iterations", "force evaluations", "wall [s]", "wall / ours",
+           "final max |F_i|", "reached tol", "note")
+    out = table(hdr, [tuple(r) for r in rows])
+    # The same minimum? Compare bond overlaps (rigid motions are free at zero friction).
+    i, j = bonds.T
+    ov = {k: radii[i] + radii[j] - np.linalg.norm(v[i] - v[j], axis=1) for k, v in finals.items()}
+    diffs = [(k, float(np.abs(ov[k] - ov["ours"]).max())) for k in ov if k != "ours"]
+    out += "\n\nLargest bond-overlap difference to ours [R_wet]: " + ", ".join(
+        f"{k} {d:.2e}" for k, d in diffs)
+    if np.isfinite(best):
+        out += f"\n\nFastest peer that reached the tolerance: {best:.3g} s, " \
+               f"{best / ours[4]:.3g} x ours."
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--disk-radius", type=float, default=166)
+    ap.add_argument("--tol", type=float, default=1e-8)
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args()
+    body = (f"Lattice disk of radius {args.disk_radius:g} spacings, delta_hat 0.1, radius "
+            f"step rho 1 -> 0.99, position noise 2e-3 (seed 0), zero friction, tolerance "
+            f"{args.tol:g} on max_i |F_i|, {args.threads} thread(s). Force evaluations of "
+            f"ours: bead updates / M (its active set skips beads at rest).\n\n")
+    body += run_all(args.disk_radius, args.tol, threads=args.threads)
+    write("relax_peers", "Relaxation: our solver against FIRE 2.0 and L-BFGS", body)
+
+
+if __name__ == "__main__":
+    main()

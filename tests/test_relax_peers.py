@@ -1,0 +1,52 @@
+"""The peers' references of ``benchmarks/bench_relax_peers.py`` (FIRE 2.0, L-BFGS)."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+
+import _peers  # noqa: E402
+from dem import lattice_disk  # noqa: E402
+from dem.relax import Contacts, relax  # noqa: E402
+
+SOLVERS = {"fire2": _peers.fire2, "lbfgs": _peers.lbfgs}
+
+
+@pytest.mark.parametrize("name", sorted(SOLVERS))
+@pytest.mark.parametrize("start", [0.3, 1.4])
+def test_two_bonded_beads_settle_at_delta_eq(name, start):
+    # Two free bonded beads: F = sqrt(R_eff d)(d/deq - 1) vanishes at d = deq only
+    # (and apart, where nothing acts: above d = 5/3 deq the pair energy is positive, so a
+    # long first L-BFGS step can legitimately land there; starts stay below that).
+    deq = 0.05
+    x = np.array([[0.0, 0.0], [2.0 - start * deq, 0.0]])
+    radii = np.ones(2)
+    c = Contacts(np.array([[0, 1]]), np.ones(1, bool), x, radii)
+    SOLVERS[name](x, radii, c, deq, tol=1e-11)
+    assert 2.0 - np.linalg.norm(x[1] - x[0]) == pytest.approx(deq, rel=1e-9)
+    np.testing.assert_allclose(x.mean(axis=0), [1.0 - start * deq / 2, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(SOLVERS))
+def test_small_lattice_reaches_our_minimum(name):
+    # 37-bead disk shrunk by 2% and perturbed: all three reach max|F| < tol and the same
+    # bond overlaps (rigid motions are free at zero friction, overlaps are not). A
+    # lattice has a stress-free state, so at zero friction every bond ends at delta_eq.
+    pk = lattice_disk(3, delta_hat=0.1)
+    radii = pk.radii * 0.98
+    deq = 0.1 * 0.98 ** 6.75
+    start = pk.positions + 1e-3 * np.sin(np.arange(pk.positions.size)).reshape(-1, 2)
+    ours = start.copy()
+    c = Contacts(pk.bonds, np.ones(len(pk.bonds), bool), ours, radii)
+    assert relax(ours, start.copy(), radii, c, deq, 0.0, tol=1e-10).converged
+    x = start.copy()
+    SOLVERS[name](x, radii, c, deq, tol=1e-10)
+    assert _peers.max_force(x, radii, c, deq) < 1e-10
+    i, j = pk.bonds.T
+    ov = lambda z: radii[i] + radii[j] - np.linalg.norm(z[i] - z[j], axis=1)  # noqa: E731
+    np.testing.assert_allclose(ov(x), ov(ours), atol=1e-9)
+    assert abs(ov(start) - deq).max() > 1e-3  # a real relaxation
+    np.testing.assert_allclose(ov(x), deq, atol=1e-9)
