@@ -46,7 +46,7 @@ def test_atomic_output_gives_ordinary_permissions(tmp_path):
 
 
 def test_missing_optional_package_is_a_usage_error(monkeypatch, capsys):
-    import compare._cmd_simulate as cmd
+    import compare.cli.simulate as cmd
 
     def run_without_gsd(args):
         raise ModuleNotFoundError("No module named 'gsd'", name="gsd")

@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 
 import compare
-from compare._report import _f
+from compare.reproduce.report import _f
 from compare.reproduce import PLANS, aggregate_seeds, default_data_dir, find_metadata
 from compare.tables import read_table
 

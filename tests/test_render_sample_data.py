@@ -9,7 +9,7 @@ import tifffile
 
 from dem.render import truth_path
 
-DATA = Path(__file__).resolve().parents[1] / "sample_data"
+DATA = Path(__file__).resolve().parents[1] / "compare" / "data"
 META = DATA / "metadata.csv"
 
 pytestmark = pytest.mark.skipif(not META.is_file(), reason="sample data not generated")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from _sweep_helpers import CRASH_SEED, FAIL_SEED, fake_run
-from compare import _catalog
+from compare.sweep import catalog as _catalog
 from compare.sweep import run_key, run_sweep
 from compare.tables import read_table
 

@@ -1,6 +1,7 @@
 """The ``crackscale`` command line: argparse subcommands over the library functions.
 
-Each subcommand lives in its own module ``compare/_cmd_<name>.py`` that defines
+Each subcommand lives in its own module ``compare/cli/<name>.py`` (an older-style
+``compare/_cmd_<name>.py`` is found too) that defines
 
 - ``HELP``: one line for the subcommand list,
 - ``DESCRIPTION``: the longer ``--help`` text,
@@ -19,11 +20,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
+import pkgutil
 import sys
 
-# Order is the order shown in ``crackscale --help``.
+# Order is the order shown in ``crackscale --help``; subcommand modules found beyond
+# these follow in alphabetical order.
 SUBCOMMANDS = ("analyze", "simulate", "render", "collapse", "sweep", "reproduce")
+_OLD_PREFIX = "_cmd_"  # compare/_cmd_<name>.py, the layout before compare/cli/
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -37,11 +40,22 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"error: {message} (see '{self.prog} --help')\n")
 
 
+def _command_names() -> dict[str, str]:
+    """``subcommand -> module name``: every ``compare/cli/<name>.py`` without a leading
+    underscore and every ``compare/_cmd_<name>.py``, in ``--help`` order."""
+    import compare
+
+    found = {m.name: f"{__name__}.{m.name}" for m in pkgutil.iter_modules(__path__)
+             if not m.name.startswith("_")}
+    for m in pkgutil.iter_modules(compare.__path__):
+        if m.name.startswith(_OLD_PREFIX):
+            found.setdefault(m.name[len(_OLD_PREFIX):], f"compare.{m.name}")
+    order = [n for n in SUBCOMMANDS if n in found] + sorted(set(found) - set(SUBCOMMANDS))
+    return {name: found[name] for name in order}
+
+
 def _command_modules():
-    for name in SUBCOMMANDS:
-        module_name = f"compare._cmd_{name}"
-        if importlib.util.find_spec(module_name) is None:
-            continue  # subcommand not built yet
+    for name, module_name in _command_names().items():
         yield name, importlib.import_module(module_name)
 
 

@@ -8,8 +8,8 @@ Each run is written to its own directory ``OUT/<key>`` (``key`` a hash of its fu
 parameters, :func:`run_key`), atomically; finished runs are skipped when the sweep is
 run again, so a sweep that was killed is completed by running it again. The run table
 ``OUT/runs.csv`` (and ``runs.parquet`` with pyarrow) is rebuilt from every finished run
-directory under ``OUT``. Layout: :mod:`compare._catalog`; configuration files:
-:mod:`compare._sweep_config`; back ends: :mod:`compare._executors`.
+directory under ``OUT``. Layout: :mod:`compare.sweep.catalog`; configuration files:
+:mod:`compare.sweep.config`; back ends: :mod:`compare.sweep.executors`.
 """
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from compare import _catalog, _executors, _runner
-from compare._catalog import run_key as _key_of_dict
-from compare._sweep_config import expand_config, load_config
+from compare.sweep import catalog as _catalog, executors as _executors, runner as _runner
+from compare.sweep.catalog import run_key as _key_of_dict
+from compare.sweep.config import expand_config, load_config
 
 __all__ = ["run_sweep", "SweepSummary", "load_config", "expand_config", "run_key",
            "rebuild_table"]

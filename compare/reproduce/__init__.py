@@ -136,8 +136,10 @@ PLANS = {
 
 
 def default_data_dir() -> Path:
-    """``sample_data/`` next to the ``compare`` package (the repository root)."""
-    return Path(compare.__file__).resolve().parents[1] / "sample_data"
+    """The embedded sample data folder, installed with the package (:mod:`compare.data`)."""
+    from compare import data
+
+    return data.sample_dir()
 
 
 @dataclass
@@ -497,7 +499,7 @@ def reproduce(out, *, mode: str = "quick", data=None, workers=None, progress=Non
     done(st, f"{sum(1 for f in res.files if f.suffix in ('.png', '.pdf'))} figure files")
 
     res.wall_s = time.perf_counter() - t_all
-    from compare._report import render_report
+    from compare.reproduce.report import render_report
 
     report = render_report(out, res)
     make_readable(write_text_atomic(out / "report.md", report))

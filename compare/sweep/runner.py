@@ -16,7 +16,7 @@ import time
 import traceback
 from pathlib import Path
 
-from compare import _catalog
+from compare.sweep import catalog as _catalog
 
 # Thread-count variables of the numeric libraries; each pool worker gets its share of
 # the cores so that N workers do not each start a thread per core.
@@ -101,7 +101,7 @@ def execute_run(key: str, params: dict, out: str, run_fn=None,
     Parameters
     ----------
     key : str
-        Run name (:func:`compare._catalog.run_key` of ``params``).
+        Run name (:func:`compare.sweep.catalog.run_key` of ``params``).
     params : dict
         ``dem.Params.to_dict()`` of the run.
     out : str

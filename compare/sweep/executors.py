@@ -19,7 +19,7 @@ import multiprocessing
 import os
 import uuid
 
-from compare import _runner
+from compare.sweep import runner as _runner
 
 
 def available_cores() -> int:
@@ -37,7 +37,7 @@ def _mp_context():
     ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
     if ctx.get_start_method() == "forkserver":
         # Import (and warm) the heavy modules once in the server; workers fork from it.
-        ctx.set_forkserver_preload(["compare._runner", "compare._pool_preload"])
+        ctx.set_forkserver_preload(["compare.sweep.runner", "compare.sweep._pool_preload"])
     return ctx
 
 

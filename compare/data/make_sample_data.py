@@ -1,6 +1,6 @@
 """Regenerate the embedded sample data: synthetic micrographs of simulated packings.
 
-    python sample_data/make_sample_data.py [--out sample_data] [--check]
+    python compare/data/make_sample_data.py [--out compare/data] [--check]
 
 For each of the paper's three Fig. 1 bead classes and each height ``H`` below, this
 runs the DEM (``dem.simulate``) for a 2D cross-section with friction ``f_fr = 0.02/H``
@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE.parents[1]))
 
 import dem  # noqa: E402
 
