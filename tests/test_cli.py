@@ -57,3 +57,46 @@ def test_missing_optional_package_is_a_usage_error(monkeypatch, capsys):
     assert status == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error:") and "gsd" in err[0]
+
+
+def _one_error_line(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:"), err
+    return err[0]
+
+
+def test_missing_gsd_through_the_real_trajectory_writer_exits_2(tmp_path, monkeypatch,
+                                                                 capsys):
+    # dem.trajectory raises a plain ImportError (not ModuleNotFoundError) with the hint.
+    monkeypatch.setitem(sys.modules, "gsd", None)
+    monkeypatch.setitem(sys.modules, "gsd.hoomd", None)
+    status = main(["simulate", "--phi", "2", "--delta-hat", "0.1", "--friction", "0.05",
+                   "--disk-radius", "2", "--trajectory", str(tmp_path / "x.gsd")])
+    assert status == 2
+    line = _one_error_line(capsys)
+    assert "gsd" in line and "pip install" in line and "internal" not in line
+
+
+def test_missing_distributed_through_the_real_executor_exits_2(tmp_path, monkeypatch,
+                                                               capsys):
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    config = tmp_path / "s.toml"
+    config.write_text('[sweep]\nphi = [2.0]\n[fixed]\ndelta_hat = 0.1\nfriction = 0.05\n'
+                      'disk_radius = 2\n')
+    status = main(["sweep", str(config), "--out", str(tmp_path / "out"),
+                   "--scheduler", "tcp://127.0.0.1:1", "--no-progress"])
+    assert status == 2
+    line = _one_error_line(capsys)
+    assert "distributed" in line and "pip install" in line and "internal" not in line
+
+
+def test_an_import_error_inside_crackscale_is_a_bug_not_a_usage_error(monkeypatch, capsys):
+    import compare.cli.simulate as cmd
+
+    def broken(args):
+        raise ImportError("cannot import name 'nothing' from 'dem.params'", name="dem.params")
+
+    monkeypatch.setattr(cmd, "run", broken)
+    status = main(["simulate", "--phi", "2", "--delta-hat", "0.1", "--friction", "0.05",
+                   "--disk-radius", "5"])
+    assert status == 1 and "internal ImportError" in _one_error_line(capsys)

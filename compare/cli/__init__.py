@@ -96,11 +96,16 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
-    except ModuleNotFoundError as exc:  # an optional extra that is not installed
+    except ImportError as exc:
         if args.debug:
             raise
-        print(f"error: {_one_line(exc)}; install the matching extra, e.g. "
-              f"pip install 'crackscale[all]'", file=sys.stderr)
+        if _is_internal(exc):
+            return _internal_error(exc)
+        # An optional extra that is not installed (gsd, distributed, pyarrow).
+        text = _one_line(exc)
+        if "pip install" not in text:
+            text += "; install the matching extra, e.g. pip install 'crackscale[all]'"
+        print(f"error: {text}", file=sys.stderr)
         return EXIT_USAGE
     except (ValueError, OSError) as exc:
         if args.debug:
@@ -110,9 +115,22 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # a bug, not bad input: say so, still on one line
         if args.debug:
             raise
-        print(f"error: internal {type(exc).__name__}: {_one_line(exc)} (rerun with --debug)",
-              file=sys.stderr)
-        return EXIT_FAILURE
+        return _internal_error(exc)
+
+
+def _internal_error(exc: BaseException) -> int:
+    print(f"error: internal {type(exc).__name__}: {_one_line(exc)} (rerun with --debug)",
+          file=sys.stderr)
+    return EXIT_FAILURE
+
+
+_OWN_PACKAGES = ("compare", "dem", "crackvision")
+
+
+def _is_internal(exc: ImportError) -> bool:
+    """True for an ImportError inside crackscale itself (a bug: a module or name of
+    ours that is not there); False for a missing optional package."""
+    return (exc.name or "").split(".")[0] in _OWN_PACKAGES
 
 
 def _one_line(exc: BaseException) -> str:
