@@ -168,3 +168,41 @@ def test_table_is_kept_current_during_a_sweep_and_odd_directories_are_skipped(
     with pytest.warns(RuntimeWarning, match="abcdefabcdef"):
         compare.sweep.rebuild_table(out)
     assert sorted(read_table(out / "runs.csv")["run"]) == sorted(s.keys)
+
+
+def _params_with_new_field(name="new_option", default=0.5):
+    """``dem.Params`` as it would be after someone adds a field with a default."""
+    import dataclasses
+
+    import dem
+
+    return dataclasses.make_dataclass("Params", [(name, float, dataclasses.field(
+        default=default))], bases=(dem.Params,), frozen=True)
+
+
+def test_a_catalog_is_fully_reused_after_a_new_defaulted_params_field(tmp_path,
+                                                                      monkeypatch):
+    import dem
+
+    out = tmp_path / "out"
+    before = run_sweep(config([0, 1, 2]), out, workers=1, run_fn=fake_run, progress=False)
+    assert before.done == 3
+    monkeypatch.setattr(dem, "Params", _params_with_new_field())
+    assert "new_option" in dem.Params(**BASE).to_dict()
+    after = run_sweep(config([0, 1, 2]), out, workers=1, run_fn=fake_run, progress=False)
+    assert (after.done, after.skipped, after.failed) == (0, 3, 0)
+    assert after.keys == before.keys and run_dirs(out) == sorted(before.keys)
+    # The new field away from its default is a different run.
+    assert run_key({**BASE, "new_option": 0.7}) not in before.keys
+    assert run_key({**BASE, "new_option": 0.5}) == run_key(BASE)
+
+
+def test_runs_named_by_an_older_key_form_are_renamed_and_reused(tmp_path):
+    out = tmp_path / "out"
+    first = run_sweep(config([0, 1]), out, workers=1, run_fn=fake_run, progress=False)
+    old_names = ["0123456789ab", "ba9876543210"]  # as if hashed by an older key form
+    for key, old in zip(first.keys, old_names):
+        os.rename(out / key, out / old)
+    again = run_sweep(config([0, 1]), out, workers=1, run_fn=fake_run, progress=False)
+    assert (again.done, again.skipped) == (0, 2)
+    assert run_dirs(out) == sorted(first.keys)

@@ -244,6 +244,7 @@ def run_sweep(runs_or_config, out, *, workers=None, scheduler=None, progress=Non
     out.mkdir(parents=True, exist_ok=True)
     with _catalog.sweep_lock(out):
         _catalog.clean_stale(out)
+        _catalog.migrate(out)
         finished = _catalog.finished_keys(out)
         todo = [k for k in tasks if k not in finished]
         tally = _Tally(out, skipped=len(tasks) - len(todo))

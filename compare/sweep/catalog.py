@@ -32,12 +32,14 @@ from pathlib import Path
 
 from compare._cliutil import to_jsonable
 
-__all__ = ["run_key", "is_finished", "finished_keys", "clean_stale", "sweep_lock",
+__all__ = ["run_key", "migrate", "is_finished", "finished_keys", "clean_stale", "sweep_lock",
            "new_temp_dir", "commit_run", "write_error", "read_run"]
 
 # Part of the hashed payload: bump it if the canonical form ever changes, so that old
-# and new catalogs never share a name for different parameter sets.
-_KEY_VERSION = 1
+# and new catalogs never share a name for different parameter sets (:func:`migrate`
+# renames the runs of an older catalog). 1: every Params field; 2: fields at their
+# default left out, so that a new field with a default keeps every existing name.
+_KEY_VERSION = 2
 KEY_LENGTH = 12
 _KEY_RE = re.compile(rf"^[0-9a-f]{{{KEY_LENGTH}}}$")
 _TMP_PREFIX = ".tmp-"
@@ -66,23 +68,61 @@ def _canonical_value(value):
     return str(value)
 
 
+def _param_defaults() -> dict:
+    """``field -> canonical default`` of the ``dem.Params`` fields that have one."""
+    import dataclasses
+
+    import dem
+
+    return {f.name: _canonical_value(f.default) for f in dataclasses.fields(dem.Params)
+            if f.default is not dataclasses.MISSING}
+
+
 def run_key(params: dict) -> str:
     """Stable name of a run: the first 12 hex digits of sha256 of its canonical parameters.
+
+    Only what changes the result is hashed: a field at its ``dem.Params`` default is left
+    out, so adding a field with a default (that reproduces the old behaviour) keeps the
+    name of every existing run.
 
     Parameters
     ----------
     params : dict
-        ``dem.Params.to_dict()`` of the run (all fields, defaults included).
+        ``dem.Params.to_dict()`` of the run (missing fields count as their default).
 
     Returns
     -------
     str
         12 lowercase hex digits; equal for parameter sets that differ only in the
-        spelling of numbers (``2`` and ``2.0``) or in key order.
+        spelling of numbers (``2`` and ``2.0``), in key order, or in whether a field at
+        its default is spelled out.
     """
-    payload = {"v": _KEY_VERSION, "params": _canonical_value(dict(params))}
+    defaults = _param_defaults()
+    canonical = {str(k): _canonical_value(v) for k, v in dict(params).items()}
+    kept = {k: v for k, v in canonical.items() if k not in defaults or v != defaults[k]}
+    payload = {"v": _KEY_VERSION, "params": kept}
     text = json.dumps(payload, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:KEY_LENGTH]
+
+
+def migrate(out: Path) -> int:
+    """Rename finished runs whose directory name is not the :func:`run_key` of their
+    ``params.json`` (a catalog written with an older key form), so they are reused.
+
+    Call it only while holding :func:`sweep_lock`. A run whose new name is taken already
+    is left as it is. Returns the number of directories renamed.
+    """
+    n = 0
+    for key in sorted(finished_keys(out)):
+        try:
+            params = json.loads((Path(out) / key / "params.json").read_text())
+        except (OSError, ValueError):
+            continue  # not ours to judge: read_run reports it when the table is built
+        new = run_key(params)
+        if new != key and not (Path(out) / new).exists():
+            os.rename(Path(out) / key, Path(out) / new)
+            n += 1
+    return n
 
 
 def is_finished(out: Path, key: str) -> bool:
