@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from compare.fit import PAPER_C, VARIABLES, collapse_variable, sweep_exponent, theory_exponents
+from compare.law import M_DEFAULT, PAPER_C, VARIABLES, collapse_variable, theory_exponents
+from compare.regression import sweep_exponent
 from compare.tables import aggregate_seeds, make_readable, with_dem_size
 
 #: Okabe-Ito colours: distinguishable in colour-blind vision and in gray print.
@@ -107,7 +108,7 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
     -------
     matplotlib.axes.Axes
     """
-    m = m if m is not None else (fit.m if fit is not None else 9 / 4)
+    m = m if m is not None else (fit.m if fit is not None else M_DEFAULT)
     if dem_size is None:
         dem_size = getattr(fit, "dem_size", "N_u")
     sym = DEM_SIZE_LABELS.get(dem_size, dem_size)
@@ -174,7 +175,7 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
     return ax
 
 
-def _sweep_rows(table: pd.DataFrame, variable: str) -> pd.DataFrame:
+def sweep_rows(table: pd.DataFrame, variable: str) -> pd.DataFrame:
     """Simulation rows belonging to the sweep over ``variable``.
 
     Uses a ``sweep`` column when present (tags joined by ``+`` for a run in several
@@ -195,12 +196,12 @@ def _sweep_rows(table: pd.DataFrame, variable: str) -> pd.DataFrame:
     return pd.concat(keep) if keep else sim.iloc[:0]
 
 
-def plot_sweeps(table: pd.DataFrame, *, m: float = 9 / 4, axes=None):
+def plot_sweeps(table: pd.DataFrame, *, m: float = M_DEFAULT, axes=None):
     """Three panels like the paper's Fig. 2d-f: ``N`` against ``H_eff``, ``Phi``, ``delta_hat``.
 
     One parameter varies per panel; each series (same other parameters, ordered filled /
     disordered open) is drawn with its points joined, and the panel's pooled log-log slope
-    (one intercept per series, :func:`compare.fit.sweep_exponent`) is drawn and quoted
+    (one intercept per series, :func:`compare.regression.sweep_exponent`) is drawn and quoted
     against the theory exponent.
 
     Returns
@@ -216,7 +217,7 @@ def plot_sweeps(table: pd.DataFrame, *, m: float = 9 / 4, axes=None):
                                      layout="constrained")
         fig = axes[0].figure
         for ax, var in zip(axes, ("H_eff", "Phi", "delta_hat")):
-            rows = _sweep_rows(table, var)
+            rows = sweep_rows(table, var)
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_xlabel(LABELS[var])
@@ -263,7 +264,7 @@ def plot_sweeps(table: pd.DataFrame, *, m: float = 9 / 4, axes=None):
                             alpha=0.7, zorder=1)
                     ax.plot(xv, y0 * (xv / x0) ** th[var], ":", color="0.35", lw=0.9,
                             zorder=1)
-            _plain_log_ticks(ax, _sweep_rows(table, var)[var].unique())
+            _plain_log_ticks(ax, sweep_rows(table, var)[var].unique())
             ax.legend(loc="best", fontsize=5)
     return fig
 

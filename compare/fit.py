@@ -30,135 +30,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-from scipy import optimize, stats
 
-#: Order of the exponents everywhere (design-matrix columns after the intercept).
-VARIABLES = ("delta_hat", "Phi", "H_eff")
-
-#: The paper's fitted prefactor and its coefficient of determination (own definition of N).
-PAPER_C = 3.39
-PAPER_R2 = 0.98
+from compare.law import (C_DEFINITION, M_DEFAULT, PAPER_C, PAPER_R2, VARIABLES,  # noqa: F401
+                         c_definition, collapse_variable, theory_exponents)
+from compare.regression import check_positive, log_sigma, sweep_exponent, t_quantile, wls  # noqa: F401
 
 #: Fewest rows for which the free-fit intervals come from the bootstrap.
 MIN_BOOTSTRAP_ROWS = 10
 
-#: How ``C`` is defined here (for reports and figure legends), with the default DEM ``N``.
-C_DEFINITION = ("N = C * delta_hat^(2/3) * Phi^-(2m/3+2/9) * H_eff^(4/3), with N = N_u = "
-                "12 M^2/u^2 for simulations and N from the crack length for images; "
-                "C from a log-space least-squares fit")
-
-
-def c_definition(dem_size: str = "N_u") -> str:
-    """:data:`C_DEFINITION` for the DEM observable ``dem_size`` taken as the simulations' N.
-
-    ``"N_u"`` gives :data:`C_DEFINITION` itself (reports written before the choice
-    existed keep their text).
-    """
-    from compare.tables import DEM_SIZES
-
-    if dem_size == "N_u":
-        return C_DEFINITION
-    if dem_size not in DEM_SIZES:
-        raise ValueError(f"dem_size must be one of {', '.join(DEM_SIZES)}, got {dem_size!r}")
-    return C_DEFINITION.replace("N = N_u = 12 M^2/u^2",
-                                f"N = {dem_size} ({DEM_SIZES[dem_size]})")
-
-
-def theory_exponents(m: float = 9 / 4) -> dict[str, float]:
-    """The eq. 5 exponents for stiffening exponent ``m``: ``{delta_hat, Phi, H_eff}``."""
-    return {"delta_hat": 2.0 / 3.0, "Phi": -(2.0 * m / 3.0 + 2.0 / 9.0), "H_eff": 4.0 / 3.0}
-
-
-def collapse_variable(table: pd.DataFrame, *, m: float = 9 / 4) -> np.ndarray:
-    """``x = delta_hat**(2/3) * Phi**(-(2m/3+2/9)) * H_eff**(4/3)`` per row, shape (n,)."""
-    th = theory_exponents(m)
-    return np.exp(sum(th[v] * np.log(table[v].to_numpy(float)) for v in VARIABLES))
-
-
 # ----------------------------------------------------------------------------- input
-
-def _check_positive(table: pd.DataFrame, cols) -> None:
-    for col in cols:
-        if col not in table.columns:
-            raise ValueError(f"table lacks the column {col!r} needed for the collapse")
-        vals = pd.to_numeric(table[col], errors="coerce").to_numpy(float)
-        bad = ~(np.isfinite(vals) & (vals > 0))
-        if bad.any():
-            labels = (table["label"].astype(str) if "label" in table else
-                      pd.Series(table.index.astype(str), index=table.index))
-            which = ", ".join(labels[bad].iloc[:3])
-            more = f" and {bad.sum() - 3} more" if bad.sum() > 3 else ""
-            raise ValueError(f"column {col!r} must be finite and positive; "
-                             f"{bad.sum()} row(s) are not ({which}{more})")
-
-
-def _log_sigma(table: pd.DataFrame) -> np.ndarray:
-    """Stated log-space uncertainty of N per row (0 where unknown)."""
-    if "N_err" not in table.columns:
-        return np.zeros(len(table))
-    err = pd.to_numeric(table["N_err"], errors="coerce").to_numpy(float)
-    if np.any(err[np.isfinite(err)] < 0):
-        raise ValueError("column 'N_err' has negative values")
-    err = np.where(np.isfinite(err), err, 0.0)
-    return err / table["N"].to_numpy(float)
-
-
-# ----------------------------------------------------------------------------- solver
-
-@dataclass(frozen=True)
-class _LinFit:
-    beta: np.ndarray        # (p,)
-    cov: np.ndarray         # (p, p)
-    dof: int
-    tau: float              # common log-space scatter added to the stated errors
-    sigma: np.ndarray       # (n,) total log-space sigma used as weights (nan for OLS)
-
-
-def _wls(X: np.ndarray, y: np.ndarray, s_meas: np.ndarray) -> _LinFit:
-    """Least squares of ``y`` on ``X`` with variances ``s_meas**2 + tau**2``, tau fitted."""
-    n, p = X.shape
-    dof = n - p
-    if np.linalg.matrix_rank(X) < p:
-        raise ValueError("the table does not vary enough to fit these exponents "
-                         "(design matrix is rank deficient)")
-
-    def solve(w):
-        sw = np.sqrt(w)
-        beta, *_ = np.linalg.lstsq(X * sw[:, None], y * sw, rcond=None)
-        return beta
-
-    def chi2(tau2):
-        w = 1.0 / (s_meas**2 + tau2)
-        r = y - X @ solve(w)
-        return float(np.sum(w * r**2))
-
-    if not np.any(s_meas > 0):  # no stated errors: ordinary least squares
-        beta = solve(np.ones(n))
-        rss = float(np.sum((y - X @ beta) ** 2))
-        s2 = rss / dof if dof > 0 else np.nan
-        cov = s2 * np.linalg.inv(X.T @ X)
-        return _LinFit(beta, cov, dof, math.sqrt(s2) if dof > 0 else np.nan, np.full(n, np.nan))
-
-    if dof <= 0:
-        tau2 = 0.0 if np.all(s_meas > 0) else 1e-300
-    elif np.all(s_meas > 0) and chi2(0.0) <= dof:
-        tau2 = 0.0  # stated errors already explain the scatter
-    else:
-        hi = max(float(np.var(y)), 1e-12)
-        while chi2(hi) > dof:
-            hi *= 10.0
-        f = lambda t: chi2(t) - dof  # noqa: E731 - one-liner for brentq
-        lo = 1e-300
-        tau2 = lo if f(lo) <= 0 else optimize.brentq(f, lo, hi, xtol=1e-14 * hi, rtol=1e-12)
-    w = 1.0 / (s_meas**2 + tau2)
-    beta = solve(w)
-    cov = np.linalg.inv(X.T @ (X * w[:, None]))
-    return _LinFit(beta, cov, dof, math.sqrt(tau2), 1.0 / np.sqrt(w))
-
-
-def _t(level: float, dof: int) -> float:
-    return float(stats.t.ppf(0.5 + level / 2.0, dof)) if dof > 0 else math.inf
-
 
 # ----------------------------------------------------------------------------- results
 
@@ -287,7 +167,7 @@ def _r2(y, yhat) -> float:
     return 1.0 - ss_res / ss_tot
 
 
-def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
+def collapse(table: pd.DataFrame, *, m: float = M_DEFAULT, level: float = 0.95,
              n_boot: int = 2000, seed: int = 0, dem_size: str = "N_u") -> CollapseFit:
     """Fit the scaling law to a run table.
 
@@ -349,8 +229,8 @@ def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
         sim = table[table["source"].astype(str) == "simulation"] if "source" in table \
             else table
         if len(sim):
-            _check_positive(sim, (dem_size,))
-    _check_positive(table, ("N", *VARIABLES))
+            check_positive(sim, (dem_size,))
+    check_positive(table, ("N", *VARIABLES))
     if len(table) < 1:
         raise ValueError("the table has no rows to fit")
     if "m" in table.columns:
@@ -364,13 +244,13 @@ def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
     y = np.log(table["N"].to_numpy(float))
     L = np.column_stack([np.log(table[v].to_numpy(float)) for v in VARIABLES])  # (n, 3)
     theta = np.array([th[v] for v in VARIABLES])
-    s_meas = _log_sigma(table)
+    s_meas = log_sigma(table)
     n = len(y)
 
     # Fixed exponents: one parameter, ln C.
-    fixed = _wls(np.ones((n, 1)), y - L @ theta, s_meas)
+    fixed = wls(np.ones((n, 1)), y - L @ theta, s_meas)
     lnC, se = float(fixed.beta[0]), math.sqrt(max(float(fixed.cov[0, 0]), 0.0))
-    tq = _t(level, fixed.dof)
+    tq = t_quantile(level, fixed.dof)
     C_ci = (math.exp(lnC - tq * se), math.exp(lnC + tq * se)) if math.isfinite(tq * se) \
         else (0.0, math.inf)
     yhat = lnC + L @ theta
@@ -386,8 +266,8 @@ def collapse(table: pd.DataFrame, *, m: float = 9 / 4, level: float = 0.95,
     held = [k for k in range(3) if not varies[k]]
     y_free = y - L[:, held] @ theta[held]
     X = np.column_stack([np.ones(n), L[:, free_idx]])
-    free = _wls(X, y_free, s_meas)
-    tq_free = _t(level, free.dof)
+    free = wls(X, y_free, s_meas)
+    tq_free = t_quantile(level, free.dof)
     se_free = np.sqrt(np.clip(np.diag(free.cov), 0.0, None))
     # Percentile bootstrap needs enough rows to resample meaningfully; below
     # MIN_BOOTSTRAP_ROWS (or 3 rows per parameter) the analytic interval is reported.
@@ -446,38 +326,3 @@ def _bootstrap(X, y, sigma, n_boot: int, seed: int) -> np.ndarray:
     return np.array(out)
 
 
-def sweep_exponent(table: pd.DataFrame, variable: str, *, group_by=None,
-                   level: float = 0.95) -> dict:
-    """Slope of ``ln N`` against ``ln variable``, one intercept per group.
-
-    Used for the one-at-a-time sweeps (paper Fig. 2d-f): rows in a group share every
-    parameter but ``variable`` (by default grouped on the other two variables and on
-    ``disordered``/``M`` where present), so the common slope is that variable's exponent.
-
-    Returns
-    -------
-    dict
-        ``value``, ``ci`` (Student t, analytic), ``n_points``, ``n_groups``.
-    """
-    if variable not in VARIABLES:
-        raise ValueError(f"variable must be one of {VARIABLES}, got {variable!r}")
-    _check_positive(table, ("N", variable))
-    if group_by is None:
-        group_by = [v for v in VARIABLES if v != variable]
-        group_by += [c for c in ("disordered", "M") if c in table.columns]
-    keys = table[list(group_by)].round(12).astype(str).agg("|".join, axis=1) \
-        if group_by else pd.Series("", index=table.index)
-    codes, uniq = pd.factorize(keys)
-    G = np.eye(len(uniq))[codes]
-    x = np.log(table[variable].to_numpy(float))
-    X = np.column_stack([x, G])
-    y = np.log(table["N"].to_numpy(float))
-    if len(y) < X.shape[1] + 1:
-        raise ValueError(f"sweep over {variable} has {len(y)} rows; need at least "
-                         f"{X.shape[1] + 1} to fit a slope with a confidence interval")
-    fit = _wls(X, y, _log_sigma(table))
-    s = math.sqrt(max(float(fit.cov[0, 0]), 0.0))
-    tq = _t(level, fit.dof)
-    b = float(fit.beta[0])
-    return {"value": b, "ci": [b - tq * s, b + tq * s], "n_points": len(y),
-            "n_groups": len(uniq)}

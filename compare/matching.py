@@ -21,6 +21,7 @@ import math
 import numpy as np
 from scipy import stats
 
+from compare.law import M_DEFAULT
 from compare.tables import EXPERIMENT_FRICTION
 
 #: Range of ``delta_hat`` that the DEM handles (model.md §1); draws are truncated to it.
@@ -37,7 +38,7 @@ def _get(row, *names, default=None):
     raise ValueError(f"experiment row lacks {names[0]!r}")
 
 
-def match_experiment(row, *, friction: float | None = None, m: float = 9 / 4) -> dict:
+def match_experiment(row, *, friction: float | None = None, m: float = M_DEFAULT) -> dict:
     """DEM parameter values (``dem.Params`` keywords) that match one experiment.
 
     Parameters
@@ -86,7 +87,7 @@ def _truncnorm(rng, mean, sd, lo, hi, n):
 
 
 def sample_matches(row, n: int, *, rng=None, friction: float | None = None,
-                   m: float = 9 / 4) -> list[dict]:
+                   m: float = M_DEFAULT) -> list[dict]:
     """``n`` matched parameter sets with the row's uncertain inputs drawn at random.
 
     ``Phi`` ~ N(Phi, Phi_err) truncated to ``>= 1``; ``delta_wet`` and ``R_wet`` ~ normal

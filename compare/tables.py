@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from compare.law import DEM_SIZES, M_DEFAULT  # noqa: F401 - DEM_SIZES is public here too
+
 #: Columns every run table has.
 REQUIRED_COLUMNS = ("source", "label", "Phi", "delta_hat", "H_eff", "m", "N")
 
@@ -39,15 +41,6 @@ OPTIONAL_COLUMNS = (
 )
 
 SOURCES = ("experiment", "simulation")
-
-#: DEM observables that can serve as the simulations' ``N`` in a collapse
-#: (:func:`with_dem_size`), with what each measures. ``N_u`` is what
-#: :func:`simulation_row` puts in ``N``.
-DEM_SIZES = {
-    "N_u": "12 M^2/u^2, u = 3M - B missing bonds",
-    "N_open": "12 M^2/u_open^2, hairline breaks counted as bonds",
-    "N_crack": "2 sqrt(3) M A_solid/L_eff^2, from the crack length as for images",
-}
 
 #: Summary keys copied into simulation rows when the summary has them (older summaries
 #: lack the crack-length ones; their rows then have no such column, NaN once mixed).
@@ -250,7 +243,7 @@ def simulation_row(result, *, params=None, label: str | None = None,
         friction = float(merged["friction"])
     except KeyError as exc:
         raise ValueError(f"simulation summary lacks {exc.args[0]!r}") from None
-    m = float(merged.get("m", 9 / 4))
+    m = float(merged.get("m", M_DEFAULT))
     h_eff = float(merged.get("H_eff", math.inf if friction == 0 else 1.0 / friction))
     M = int(s["M"]) if "M" in s else np.nan
     u = float(s["u"]) if "u" in s else np.nan
@@ -426,7 +419,7 @@ def experiment_row(summary, meta_row, *, label: str | None = None) -> dict:
     row = {
         "source": "experiment",
         "label": label or f"{g.get('bead_class') or 'exp'} {Path(str(g['image'])).stem}",
-        "Phi": float(g["Phi"]), "delta_hat": dh, "H_eff": h / f_fr, "m": 9 / 4,
+        "Phi": float(g["Phi"]), "delta_hat": dh, "H_eff": h / f_fr, "m": M_DEFAULT,
         "N": float(s["N"]), "Phi_err": float(g.get("Phi_err", np.nan)),
         "delta_hat_err": dh * math.hypot(sd / d, sr / r),
         "H_eff_err": sh / f_fr, "N_err": float(s.get("N_err", np.nan)),

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from compare.law import LAW_TEXT, M_DEFAULT
+
 HELP = "fit the scaling law to run tables and draw the collapse"
-DESCRIPTION = """\
-Fit N = C delta_hat^(2/3) Phi^-(2m/3+2/9) H_eff^(4/3) (Cho & Datta 2019, eq. 5) to the
-rows of one or more run tables (CSV or Parquet, architecture.md schema): C for the theory
-exponents with its confidence interval, the collapse quality r2 (R^2 of ln N about the
+DESCRIPTION = f"""\
+Fit N = C * {LAW_TEXT} (Cho & Datta 2019, eq. 5)
+to the rows of one or more run tables (CSV or Parquet, architecture.md schema): C for
+the theory exponents with its confidence interval, the collapse quality r2 (R^2 of ln N about the
 collapse line), and a free fit of the three exponents with bootstrap intervals.
 
 With --json, one JSON object on stdout (keys C, r2, n_points, exponents, theory, ...);
@@ -26,7 +28,7 @@ def add_arguments(p) -> None:
     p.add_argument("-o", "--output", metavar="FIGURE",
                    help="write the collapse figure here (PNG, plus a PDF beside it)")
     p.add_argument("--json", action="store_true", help="print the fit as one JSON object")
-    p.add_argument("--m", type=float, default=9 / 4, help="stiffening exponent (default 9/4)")
+    p.add_argument("--m", type=float, default=M_DEFAULT, help="stiffening exponent (default 9/4)")
     p.add_argument("--source", choices=("all", "simulation", "experiment"), default="all",
                    help="fit only these rows (all rows are drawn; default all)")
     p.add_argument("--all-rows", action="store_true",

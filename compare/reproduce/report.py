@@ -14,8 +14,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from compare.reproduce import BASE, MAX_N_FRACTION
+from compare.law import C_DEFINITION, PAPER_C, PAPER_R2
+from compare.reproduce.plans import BASE, MAX_N_FRACTION
 from compare.tables import read_table
+
 
 def _f(x, digits=4) -> str:
     """Format a number as everywhere in the report (the tests parse with the same rule)."""
@@ -30,8 +32,6 @@ def _ci(ci) -> str:
 
 def render_report(out: Path, res) -> str:
     """``report.md`` from the fits and the tables written in ``out``."""
-    from compare.fit import C_DEFINITION, PAPER_C, PAPER_R2
-
     fits = res.fits
     fs = fits["simulations"]
     matched = read_table_plain(out / "matched.csv")
@@ -42,7 +42,7 @@ def render_report(out: Path, res) -> str:
          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
          f"{len(sims)} sweep runs, disk radius {res.plan.disk_radius} "
          f"(M = {int(sims['M'].max())} ordered), {os.cpu_count()} cores. "
-         "The micrographs in `sample_data/` are synthetic (rendered DEM states), not the "
+         "The micrographs in `compare/data/` are synthetic (rendered DEM states), not the "
          "paper's photographs.", "",
          "## Scaling law, fitted to the simulations", "",
          f"`{C_DEFINITION}`.", "",

@@ -1,0 +1,139 @@
+"""What each mode of ``crackscale reproduce`` runs: the sweep centre, the plans, the run lists.
+
+A :class:`Plan` is data only; :func:`sweep_runs`, :func:`finite_size_runs` and
+:func:`gallery_runs` turn it into the DEM parameter dicts that the ``dem`` stage runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+#: Centre of the sweeps (reduced units): the paper's ``Phi = 2``, ``delta_hat = 0.1``,
+#: with ``f_fr = 0.0125`` (``H_eff = 80``) rather than the paper's 0.05. At 0.05 our
+#: engine cracks a 613-bead disk down to ``N_u ~ 3``, so that the ``Phi`` and
+#: ``delta_hat`` sweeps would run into the fully-cracked floor (``N_u = 4/3``); at
+#: 0.0125 they span ``N_u ~ 3 - 100``.
+BASE = {"phi": 2.0, "delta_hat": 0.1, "friction": 0.0125}
+
+#: The packing of the paper's Fig. 2a-c (M = 613), the largest used for the gallery.
+GALLERY_DISK_RADIUS = 13
+
+#: Rows with ``N > M * MAX_N_FRACTION`` (too few clusters for the packing: finite-size
+#: dominated; for images ``M`` is the imaged packing's bead count) or simulations with
+#: every bond broken (``N_u = 4/3`` whatever the parameters) are drawn but not fitted.
+MAX_N_FRACTION = 0.2
+
+
+def fit_mask(table: pd.DataFrame) -> np.ndarray:
+    """Rows usable in the fit (see :data:`MAX_N_FRACTION`).
+
+    Image rows use the imaged packing's bead count as ``M``
+    (``compare.tables.experiment_row``); rows without ``M`` are kept.
+    """
+    sim = (table["source"] == "simulation").to_numpy()
+    ok = np.ones(len(table), bool)
+    if "bonds_intact" in table:
+        ok &= ~(sim & (pd.to_numeric(table["bonds_intact"], errors="coerce") <= 0).to_numpy())
+    if "M" in table:
+        M = pd.to_numeric(table["M"], errors="coerce").to_numpy(float)
+        with np.errstate(invalid="ignore"):
+            ok &= ~(table["N"].to_numpy(float) > MAX_N_FRACTION * M)
+    return ok
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What one mode of :func:`reproduce` runs.
+
+    Attributes
+    ----------
+    name : str
+    disk_radius : int
+        Lattice-disk radius of the sweep packings [lattice spacings] (13 -> M = 613).
+    seeds : tuple of int
+        Seeds of the disordered packings at every sweep point (ordered packings are
+        deterministic and run once).
+    frictions, phis, delta_hats : tuple of float
+        Sweep values of ``f_fr`` (``H_eff = 1/f_fr``), ``Phi`` and ``delta_hat``; each
+        sweep varies one and holds the others at :data:`BASE`.
+    finite_size_radii : tuple of int
+        Disk radii of the finite-size series at the base point (ordered + seeds).
+    matched_disk_radius : int
+        Disk radius of the simulations matched to the images.
+    matched_draws : int
+        Draws of the uncertain image inputs per image (0: nominal values only).
+    n_boot : int
+        Bootstrap resamples of the free fits.
+    images : int or None
+        Analyse at most this many images (None: all).
+    """
+
+    name: str
+    disk_radius: int
+    seeds: tuple
+    frictions: tuple
+    phis: tuple
+    delta_hats: tuple
+    finite_size_radii: tuple
+    matched_disk_radius: int
+    matched_draws: int
+    n_boot: int
+    images: int | None = None
+    gallery: bool = True
+
+
+PLANS = {
+    # Test-suite mode (hidden option): the smallest thing that exercises every stage.
+    "tiny": Plan("tiny", disk_radius=6, seeds=(1,), frictions=(0.05, 0.025, 0.0125),
+                 phis=(1.25, 1.5, 2.0), delta_hats=(0.05, 0.1, 0.2),
+                 finite_size_radii=(5, 6), matched_disk_radius=6, matched_draws=0,
+                 n_boot=200, images=3, gallery=True),
+    # The README's first command: < 3 min on two cores.
+    # (matched runs, here and in "full", at disk radius 16: the size of the packings the
+    # sample images were rendered from, M = 931)
+    "quick": Plan("quick", disk_radius=13, seeds=(1,),
+                  frictions=(0.05, 0.025, 0.0125, 0.00625),
+                  phis=(1.25, 1.5, 2.0, 3.0, 4.0), delta_hats=(0.025, 0.05, 0.1, 0.2, 0.4),
+                  finite_size_radii=(8, 13, 18), matched_disk_radius=16, matched_draws=0,
+                  n_boot=1000),
+    # Large packings (N << M), repeated seeds, finite-size series; < 1 h on two cores.
+    "full": Plan("full", disk_radius=30, seeds=(1, 2, 3),
+                 frictions=(0.05, 0.025, 0.0125, 0.00625, 0.003125),
+                 phis=(1.25, 1.5, 2.0, 3.0, 4.0, 6.0),
+                 delta_hats=(0.0125, 0.025, 0.05, 0.1, 0.2, 0.4),
+                 finite_size_radii=(5, 9, 13, 20, 30, 45), matched_disk_radius=16,
+                 matched_draws=3, n_boot=2000),
+}
+
+
+def sweep_runs(plan: Plan) -> list[tuple[str, dict]]:
+    """``(sweep, params)`` for Fig. 2d-f: ordered and disordered at each sweep value."""
+    out = []
+    geoms = [{"disordered": False, "seed": 0}] + [{"disordered": True, "seed": s}
+                                                  for s in plan.seeds]
+    for var, key, vals in (("H_eff", "friction", plan.frictions), ("Phi", "phi", plan.phis),
+                           ("delta_hat", "delta_hat", plan.delta_hats)):
+        for v in vals:
+            for g in geoms:
+                out.append((var, {**BASE, key: v, "disk_radius": plan.disk_radius, **g}))
+    return out
+
+
+def finite_size_runs(plan: Plan) -> list[dict]:
+    geoms = [{"disordered": False, "seed": 0}] + [{"disordered": True, "seed": s}
+                                                  for s in plan.seeds]
+    return [{**BASE, "disk_radius": r, **g} for r in plan.finite_size_radii for g in geoms]
+
+
+def gallery_runs(plan: Plan) -> list[dict]:
+    """Fig. 2a-c: low Phi; high Phi; high Phi with less compression (M <= 613).
+
+    At the paper's ``f_fr = 0.05`` (and at ``Phi = 8.5``) our packings break into single
+    beads, which shows nothing; the gallery uses the sweeps' friction and ``Phi = 4``.
+    """
+    cases = [{**BASE, "phi": 2.0}, {**BASE, "phi": 4.0},
+             {**BASE, "phi": 4.0, "delta_hat": 0.025}]
+    return [{**c, "disk_radius": min(plan.disk_radius, GALLERY_DISK_RADIUS)} for c in cases]

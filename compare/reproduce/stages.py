@@ -1,0 +1,302 @@
+"""Stages 2-4 of ``reproduce``: the DEM runs, the collapse fits, the figures.
+
+Each stage function writes its tables or figures into ``out``, adds their paths to
+``res.files`` and returns what the next stages need and its one-line summary.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from compare.fit import collapse
+from compare.reproduce._ui import bar, say
+from compare.reproduce.plans import (Plan, finite_size_runs, fit_mask, gallery_runs,
+                                     sweep_runs)
+from compare.tables import (aggregate_seeds, make_readable, order_columns, read_table,
+                            write_tables)
+
+
+# ----------------------------------------------------------------------------- stage 2: DEM
+
+def _matched_runs(exp: pd.DataFrame, plan: Plan) -> tuple[list[dict], list]:
+    """DEM runs matched to each image (nominal, or ``plan.matched_draws`` draws), and the
+    image index each belongs to."""
+    from compare.matching import match_experiment, sample_matches
+
+    mruns, owner = [], []
+    for i, row in exp.iterrows():
+        draws = (sample_matches(row, plan.matched_draws, rng=1000 + i)
+                 if plan.matched_draws else [match_experiment(row)])
+        for d in draws:
+            d = {k: v for k, v in d.items() if k not in ("H_eff", "draw")}
+            mruns.append({**d, "disk_radius": plan.matched_disk_radius})
+            owner.append(i)
+    return mruns, owner
+
+
+def dem_stage(plan: Plan, exp: pd.DataFrame, out: Path, res, *, workers,
+              progress) -> tuple[None, str]:
+    """Every DEM run in one pool (matched, sweeps, finite size, gallery), the costliest
+    first so that no core idles at the end of a stage; writes ``matched``,
+    ``simulations`` and ``finite_size``."""
+    mruns, owner = _matched_runs(exp, plan)
+    tagged = sweep_runs(plan)
+    fs = finite_size_runs(plan)
+    gallery = gallery_runs(plan) if plan.gallery else []
+    groups = [mruns, [p for _, p in tagged], fs, gallery]
+    rows, dsum = _run([r for g in groups for r in g], out / "runs", workers=workers,
+                      progress=progress)
+    res.failed += dsum.failed
+    parts, at = [], 0
+    for g in groups:
+        parts.append(rows.iloc[at:at + len(g)].reset_index(drop=True))
+        at += len(g)
+    mrows, head, tail, _ = parts
+
+    mrows["owner"] = owner
+    matched = _matched_table(exp, mrows[mrows["N"].notna()])
+    res.files += write_tables(matched, out / "matched", schema=False)
+    ratio = np.exp(np.nanmean(np.log(matched["N_image"] / matched["N_dem"])))
+
+    ok = head["N"].notna().to_numpy()
+    srows = _merge_sweep_tags(head[ok], [t for (t, _), k in zip(tagged, ok) if k])
+    srows["fitted"] = fit_mask(srows)
+    res.files += write_tables(srows, out / "simulations")
+    fsize = _finite_size_table(tail[tail["N"].notna()])
+    res.files += write_tables(fsize, out / "finite_size", schema=False)
+    return None, (f"{dsum.total} DEM runs ({dsum.done} new, {dsum.skipped} reused, "
+            f"{dsum.failed} failed): {len(mruns)} matched to the images (N_image/N_DEM "
+            f"geometric mean {ratio:.3g}), {len(srows)} in the sweeps (M = "
+            f"{int(srows['M'].min())}-{int(srows['M'].max())}, N_u "
+            f"{srows['N'].min():.3g}-{srows['N'].max():.3g}), {len(fs)} finite-size")
+
+
+def _params(d: dict) -> dict:
+    """Full ``dem.Params`` dict (defaults filled in) so run keys are canonical."""
+    import dem
+
+    return dem.Params(**d).to_dict()
+
+
+def _run(runs: list[dict], catalog: Path, *, workers, progress) -> tuple[pd.DataFrame, object]:
+    """Run (or find finished) ``runs`` in the sweep catalog; rows indexed by run key."""
+    from compare.sweep import run_key, run_sweep
+
+    runs = [_params(r) for r in runs]
+    # submit the costliest first (cost grows with bead count and with Phi, which sets
+    # how many bonds break); results are returned in the caller's order
+    order = sorted(runs, key=lambda r: -_cost(r))
+    summary = run_sweep(order, catalog, workers=workers, progress=progress)
+    if not summary.ok:  # carry on without them; the report lists them
+        for key, msg in summary.failures.items():
+            print(f"warning: DEM run {key} failed: {msg} (see {catalog / key}/error.json)",
+                  file=sys.stderr)
+    keys = [run_key(r) for r in runs]
+    path = catalog / "runs.csv"
+    if not path.is_file():
+        raise RuntimeError(f"every DEM run failed, e.g. {next(iter(summary.failures.values()))}")
+    table = read_table(path).set_index("run", drop=False)
+    # failed runs give all-NaN rows, in place, so positions still match ``runs``
+    return table.reindex(keys), summary
+
+
+def _cost(p: dict) -> float:
+    """Rough relative cost of a DEM run, for scheduling only."""
+    r = p.get("disk_radius") or math.sqrt(p.get("beads") or 1)
+    return r * r * (1.0 + p["phi"]) * (1.0 + 0.01 / p["delta_hat"])
+
+
+def _merge_sweep_tags(rows: pd.DataFrame, tags: list[str]) -> pd.DataFrame:
+    """One row per run; ``sweep`` lists every sweep the run belongs to, joined by '+'."""
+    rows = rows.copy()
+    rows["sweep"] = tags
+    agg = rows.groupby("run", sort=False)["sweep"].agg(lambda s: "+".join(dict.fromkeys(s)))
+    uniq = rows.drop_duplicates("run").copy()
+    uniq["sweep"] = agg.loc[uniq["run"]].to_numpy()
+    return uniq.reset_index(drop=True)
+
+
+# ----------------------------------------------------------------------------- stage 3: collapse
+
+def _fits(sim_fit_rows, exp_fit_rows, plan: Plan, *, progress, quiet) -> dict:
+    """The collapse of the simulations (first), then of all rows, the images, and the
+    ordered and disordered simulations alone (skipped, with a line, when not fittable)."""
+    fits = {"simulations": collapse(sim_fit_rows, n_boot=plan.n_boot, seed=0)}
+    dis = sim_fit_rows["disordered"].astype(bool)
+    others = (("all", pd.concat([sim_fit_rows, exp_fit_rows], ignore_index=True)),
+              ("images", exp_fit_rows), ("ordered", sim_fit_rows[~dis]),
+              ("disordered", sim_fit_rows[dis]))
+    for name, tab in bar(others, total=len(others), desc="collapse", enabled=progress,
+                         unit="fit"):
+        try:
+            fits[name] = collapse(tab, n_boot=plan.n_boot, seed=0)
+        except ValueError as exc:
+            say(f"[collapse] {name}: not fitted ({exc})", quiet)
+    return fits
+
+
+def _collapse_table(fit_sim, sim_mean, exp_back) -> pd.DataFrame:
+    """The fitted simulation rows, then those not fitted and the images, each with the
+    collapse variable and residual about the simulations' fit."""
+    table = fit_sim.table.copy()
+    table["fit"] = "simulations"
+    excluded = _with_fit(sim_mean[~sim_mean["fitted"]], fit_sim, tag="excluded")
+    images = pd.concat([_with_fit(exp_back[exp_back["fitted"]], fit_sim, tag="images"),
+                        _with_fit(exp_back[~exp_back["fitted"]], fit_sim,
+                                  tag="images-excluded")], ignore_index=True)
+    return order_columns(pd.concat([table, excluded, images], ignore_index=True))
+
+
+def _sweep_slopes(sims: pd.DataFrame) -> dict:
+    """Each one-at-a-time sweep's own exponent (None where it cannot be fitted)."""
+    from compare.figures import sweep_rows
+    from compare.regression import sweep_exponent
+
+    slopes = {}
+    for var in ("H_eff", "Phi", "delta_hat"):
+        try:
+            slopes[var] = sweep_exponent(sweep_rows(sims[sims["fitted"]], var), var)
+        except ValueError:
+            slopes[var] = None
+    return slopes
+
+
+def collapse_stage(plan: Plan, out: Path, res, *, progress, quiet):
+    """Fit the tables as written; writes ``collapse_table`` and ``collapse.json``.
+
+    Returns ``((sims, both, fit_sim), line)``: the simulations table, the table drawn
+    in the collapse figure (seed means and images), the simulations' fit, and the
+    stage line.
+    """
+    from compare._cliutil import to_jsonable, write_text_atomic
+
+    sims = read_table(out / "simulations.csv")
+    exp_back = read_table(out / "experiments.csv")
+    exp_back["fitted"] = fit_mask(exp_back)
+    sim_mean = aggregate_seeds(sims)
+    sim_mean["fitted"] = fit_mask(sim_mean)
+    n_out = int((~sim_mean["fitted"]).sum())
+    both = order_columns(pd.concat([sim_mean, exp_back], ignore_index=True))
+    fits = _fits(sim_mean[sim_mean["fitted"]], exp_back[exp_back["fitted"]], plan,
+                 progress=progress, quiet=quiet)
+    fit_sim = fits["simulations"]
+    res.files += write_tables(_collapse_table(fit_sim, sim_mean, exp_back),
+                              out / "collapse_table")
+    res.fits = {k: f.to_dict() for k, f in fits.items()}
+    res.fits["sweeps"] = _sweep_slopes(sims)
+    make_readable(write_text_atomic(out / "collapse.json",
+                                    json.dumps(to_jsonable(res.fits), indent=1)))
+    res.files.append(out / "collapse.json")
+    e = fit_sim.exponents
+    line = (f"simulations ({fit_sim.n_points} fitted, {n_out} excluded): "
+            f"C = {fit_sim.C:.3g}, r2 = {fit_sim.r2:.3f}; free exponents "
+            f"{e['delta_hat'].value:.2f}, {e['Phi'].value:.2f}, {e['H_eff'].value:.2f} "
+            f"(theory {', '.join(f'{x.theory:.2f}' for x in e.values())})")
+    return (sims, both, fit_sim), line
+
+
+def _with_fit(rows: pd.DataFrame, fit, *, tag="shown") -> pd.DataFrame:
+    """Rows not fitted, with the collapse variable and residual about the fit."""
+    from compare.fit import collapse_variable
+
+    e = rows.copy()
+    if len(e) == 0:
+        return e
+    e["x"] = collapse_variable(e, m=fit.m)
+    e["residual"] = np.log(e["N"]) - np.log(fit.C * e["x"])
+    e["fit"] = tag
+    return e
+
+
+def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
+    """Per image: N from the image against N_u (and N_crack) of the matched DEM runs."""
+    rows = []
+    for i, e in exp.iterrows():
+        g = mrows[mrows["owner"] == i]
+        n = len(g)
+        n_dem = float(g["N"].mean()) if n else math.nan
+        n_dem_err = float(g["N"].std(ddof=1)) if n > 1 else math.nan
+        ni, ne = float(e["N"]), float(e["N_err"])
+        comb = math.hypot(ne if math.isfinite(ne) else 0.0,
+                          n_dem_err if math.isfinite(n_dem_err) else 0.0)
+        rows.append({
+            "image": e["image"], "bead_class": e.get("bead_class", ""), "Phi": e["Phi"],
+            "delta_hat": e["delta_hat"], "H_eff": e["H_eff"], "N_image": ni,
+            "N_image_err": ne, "N_dem": n_dem, "N_dem_err": n_dem_err, "n_runs": n,
+            "M_dem": int(g["M"].iloc[0]) if n else 0, "ratio": ni / n_dem,
+            "within_error": bool(comb > 0 and abs(ni - n_dem) <= comb),
+            "truth_N_u": float(e.get("truth_N_u", math.nan)),
+            # the DEM's crack-length cluster size (dem.crack_size), the one an image's N
+            # estimates: separates the image analysis from the bond count's reading
+            "N_dem_crack": (float(pd.to_numeric(g["N_crack"], errors="coerce").mean())
+                            if n and "N_crack" in g else math.nan),
+            # crack length measured in the image over the renderer's geometric truth:
+            # isolates the image analysis from the N definitions
+            "L_c_ratio": float(e.get("L_c_um", math.nan)) / float(e.get("truth_L_c_um",
+                                                                         math.nan)),
+        })
+    return pd.DataFrame(rows)
+
+
+def _finite_size_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per packing size and geometry: mean N_u over seeds, its standard error, N_u/M."""
+    from compare.tables import packing_size
+
+    rows = rows.assign(_size=packing_size(rows))
+    out = []
+    for (_, dis), g in rows.groupby(["_size", "disordered"], sort=True):
+        n = len(g)
+        M = float(g["M"].mean())
+        out.append({"M": int(round(M)), "disordered": bool(dis), "n_runs": n,
+                    "N": float(g["N"].mean()),
+                    "N_err": float(g["N"].std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan,
+                    "N_over_M": float(g["N"].mean() / M),
+                    "mean_cluster_size": float(g["mean_cluster_size"].mean())
+                    if "mean_cluster_size" in g else math.nan})
+    return pd.DataFrame(out)
+
+
+# ----------------------------------------------------------------------------- stage 4: figures
+
+def figures_stage(plan: Plan, out: Path, res, sims, both, fit_sim, *,
+                  progress) -> tuple[None, str]:
+    """Collapse, sweeps and (for plans with one) gallery figures, PNG and PDF."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from compare.figures import plot_collapse, plot_sweeps, save_figure
+
+    jobs = [("collapse", lambda: plot_collapse(both, fit_sim).figure),
+            ("sweeps", lambda: plot_sweeps(sims))]
+    if plan.gallery:
+        jobs.append(("gallery", lambda: _gallery(plan, out / "runs")))
+    for name, make in bar(jobs, total=len(jobs), desc="figures", enabled=progress,
+                          unit="fig"):
+        fig = make()
+        res.files += save_figure(fig, out / "figures" / f"{name}.png")
+        plt.close(fig)
+    return None, f"{sum(1 for f in res.files if f.suffix in ('.png', '.pdf'))} figure files"
+
+
+def _gallery(plan: Plan, catalog: Path):
+    """The gallery figure from the (finished) gallery runs in the catalog."""
+    import dem
+
+    from compare.figures import plot_gallery
+    from compare.sweep import run_key
+
+    runs = gallery_runs(plan)
+    states = [catalog / run_key(_params(r)) / "state.npz" for r in runs]
+    results = [dem.load_result(p) for p in states if p.is_file()]
+    return plot_gallery(results, titles=[
+        f"({'abc'[k]}) $\\Phi$={r.params.phi:g}, $\\hat\\delta$={r.params.delta_hat:g}, "
+        f"$f_{{fr}}$={r.params.friction:g}\n$N_u$={r.N_u:.1f}, M={r.M}, "
+        f"{r.n_clusters} clusters" for k, r in enumerate(results)])
