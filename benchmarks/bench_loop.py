@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 
 import crackvision  # noqa: E402
 import dem  # noqa: E402
-from dem.render import render  # noqa: E402
+from dem.rendering import render  # noqa: E402
 
 # (label, Params keywords). Spans N from a few to a few hundred, ordered and disordered;
 # tests/test_render_loop.py runs the same sets (test_bench_sets_match_the_tests).
@@ -173,7 +173,7 @@ def main(argv=None) -> int:
               f"best {min(times):.3f} s, median {np.median(times):.3f} s of 5 (target < 1 s)."]
     print(lines[-1])
     lines += ["", "## Reading the table", "",
-              "- `L_c true`: the renderer's geometric truth (`dem/render.py`): outline length "
+              "- `L_c true`: the renderer's geometric truth (`dem/rendering.py`): outline length "
               "plus the power-diagram (medial-axis) edges between cracked neighbours.",
               "- `vs resolvable`: `L_c meas` against the truth without the cracks narrower "
               "than 2 px (`resolvable_crack_length_um`), which no image at that sampling "

@@ -17,7 +17,7 @@ import pandas as pd
 
 from compare.law import M_DEFAULT, PAPER_C, VARIABLES, collapse_variable, theory_exponents
 from compare.regression import sweep_exponent
-from compare.tables import aggregate_seeds, make_readable, with_dem_size
+from compare.tables import aggregate_seeds, with_dem_size
 
 #: Okabe-Ito colours: distinguishable in colour-blind vision and in gray print.
 COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
@@ -65,7 +65,7 @@ def save_figure(fig, path, *, pdf: bool = True) -> list[Path]:
 
     Written atomically, so a reader never sees a partial image.
     """
-    from dem._fileio import atomic_output
+    from _crackscale_io import atomic_output
 
     path = Path(path)
     if path.suffix.lower() not in (".png", ".pdf", ".svg"):
@@ -75,7 +75,7 @@ def save_figure(fig, path, *, pdf: bool = True) -> list[Path]:
     for target in targets:
         with atomic_output(target) as tmp:
             fig.savefig(tmp, format=target.suffix[1:])
-        out.append(make_readable(target))
+        out.append(target)
     return out
 
 

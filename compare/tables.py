@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from _crackscale_io import make_readable, to_jsonable  # noqa: F401 - make_readable: old name
 from compare.law import DEM_SIZES, M_DEFAULT  # noqa: F401 - DEM_SIZES is public here too
 
 #: Columns every run table has.
@@ -138,16 +139,6 @@ def read_tables(paths) -> pd.DataFrame:
     return order_columns(pd.concat(frames, ignore_index=True))
 
 
-def make_readable(path) -> Path:
-    """Give a file written by the atomic writer (mkstemp: mode 0600) the umask's mode."""
-    import os
-
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(path, 0o666 & ~mask)
-    return Path(path)
-
-
 def write_table(df: pd.DataFrame, path, *, schema: bool = True) -> Path:
     """Write a run table atomically; the suffix picks the format (``.csv``/``.parquet``).
 
@@ -158,7 +149,7 @@ def write_table(df: pd.DataFrame, path, *, schema: bool = True) -> Path:
     Path
         ``path``.
     """
-    from dem._fileio import atomic_output
+    from _crackscale_io import atomic_output
 
     path = Path(path)
     if schema:
@@ -171,7 +162,7 @@ def write_table(df: pd.DataFrame, path, *, schema: bool = True) -> Path:
                 raise ValueError(f"writing {path.name} needs pyarrow ({exc})") from None
         else:
             df.to_csv(tmp, index=False, float_format="%.10g")
-    return make_readable(path)
+    return path
 
 
 def write_tables(df: pd.DataFrame, stem, *, schema: bool = True) -> list[Path]:
@@ -268,7 +259,7 @@ def simulation_row(result, *, params=None, label: str | None = None,
             row[key] = np.nan if s[key] is None else float(s[key])
     if sweep is not None:
         row["sweep"] = sweep
-    row["params_json"] = json.dumps(p, sort_keys=True, default=_json_default) if p else ""
+    row["params_json"] = json.dumps(to_jsonable(p), sort_keys=True) if p else ""
     row["version"] = _version()
     return row
 
@@ -331,14 +322,6 @@ def with_dem_size(table: pd.DataFrame, dem_size: str = "N_u") -> pd.DataFrame:
     out["N"] = n
     out["N_err"] = n_err
     return out
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, Path):
-        return str(value)
-    return repr(value)
 
 
 # Accepted spellings of the metadata table's columns (first is canonical).

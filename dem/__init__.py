@@ -7,7 +7,7 @@ Reduced units throughout: length ``R_wet``, force ``2*pi*gamma*R_wet``, energy
 from dem.drying import simulate
 from dem.packing import Packing, lattice_disk, lattice_disk_radius_for_beads
 from dem.params import Params
-from dem.render import Rendering, render, write_micrograph
+from dem.rendering import Rendering, render, write_micrograph
 from dem.result import OPEN_GAP, Result, hairline_breaks, load_result
 
 __all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads",

@@ -13,7 +13,7 @@ way an experiment does, on the state's geometry, so that simulations of any pack
 compare with micrographs:
 
 - ``L_eff = L_interior + L_boundary / 2`` [R_wet]: the interior crack length (power-
-  diagram edges between cracked neighbours, :func:`dem._render_truth.crack_geometry`,
+  diagram edges between cracked neighbours, :func:`dem.geometry.crack_geometry`,
   the renderer's truth) plus half the packing outline (the outline borders one
   cluster, an interior crack two).
 - ``A_solid`` [R_wet**2]: the area the beads occupy, the packing outline's area less
@@ -68,9 +68,9 @@ def crack_network(positions, radii, labels, bonds, intact, **rule):
     Returns
     -------
     dict
-        What :func:`dem._render_truth.crack_geometry` returns.
+        What :func:`dem.geometry.crack_geometry` returns.
     """
-    from dem._render_truth import crack_geometry
+    from dem.geometry import crack_geometry
 
     unknown = set(rule) - set(CRACK_RULE)
     if unknown:

@@ -21,7 +21,7 @@ import pandas as pd
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from dem._fileio import atomic_output
+from dem._fileio import atomic_output, to_jsonable
 from dem.params import Params
 
 __all__ = ["Result", "load_result", "cluster_labels", "hairline_breaks", "OPEN_GAP"]
@@ -290,8 +290,8 @@ class Result:
             "bonds": self.bonds, "intact": self.intact, "labels": self.labels,
             "iterations": np.int64(self.iterations), "wall_s": np.float64(self.wall_s),
             "params_json": np.array(json.dumps(self.params.to_dict())),
-            "summary_json": np.array(json.dumps(_jsonable(self.summary()))),
-            "stats_json": np.array(json.dumps(_jsonable(self.stats))),
+            "summary_json": np.array(json.dumps(to_jsonable(self.summary()))),
+            "stats_json": np.array(json.dumps(to_jsonable(self.stats))),
         }
         for col in EVENT_COLUMNS:
             arrays[f"events_{col}"] = self.events[col].to_numpy()
@@ -330,17 +330,6 @@ class Result:
         fig.savefig(buf, format="png")
         plt.close(fig)
         return buf.getvalue()
-
-
-def _jsonable(d):
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, (np.generic,)):
-            v = v.item()
-        if isinstance(v, float) and not math.isfinite(v):
-            v = None
-        out[k] = v
-    return out
 
 
 def load_result(path) -> Result:

@@ -28,16 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
+from dem._fileio import make_readable
+
 __all__ = ["TrajectoryWriter"]
 
 # Extra room around the packing in the box, as a fraction of its half width: OVITO
 # draws the box, and beads on the edge should not touch it.
 _BOX_MARGIN = 0.05
-
-# mkstemp creates private files; the finished trajectory gets the usual permissions.
-_UMASK = os.umask(0)
-os.umask(_UMASK)
-
 
 def _import_gsd_hoomd():
     try:
@@ -149,7 +146,7 @@ class TrajectoryWriter:
         if discard or self.frames_written == 0:
             self._tmp.unlink(missing_ok=True)
         else:
-            os.chmod(self._tmp, 0o666 & ~_UMASK)
+            make_readable(self._tmp)
             os.replace(self._tmp, self.path)
 
     def __enter__(self):

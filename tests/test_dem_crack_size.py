@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import dem
-from dem._render_truth import _bead_free_area, crack_geometry
+from dem.geometry import _bead_free_area, crack_geometry
 from dem.crack_size import CRACK_RULE, crack_network, crack_size
-from dem.render import _load_state, render
+from dem.rendering import _load_state, render
 
 from test_render_truth import chord, split_disk
 

@@ -2,6 +2,8 @@
 light ``dem`` (no plotting library behind ``dem.simulate``)."""
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -16,6 +18,7 @@ def _modules() -> dict[str, Path]:
             if parts[-1] == "__init__":
                 parts = parts[:-1]
             found[".".join(parts)] = path
+    found["_crackscale_io"] = ROOT / "_crackscale_io.py"  # the shared write path
     return found
 
 
@@ -78,8 +81,28 @@ def test_no_import_cycle_between_modules():
 
 
 def test_dem_and_crackvision_never_import_each_other():
-    for module, deps in _graph().items():
+    graph = _graph()
+    assert graph["_crackscale_io"] == set()  # below all three packages
+    for module, deps in graph.items():
         top = module.split(".")[0]
         other = {"dem": "crackvision", "crackvision": "dem"}.get(top)
         assert not any(d.split(".")[0] in (other, "compare") for d in deps if other), (
             f"{module} imports {sorted(deps)}")
+
+
+def test_a_simulation_does_not_import_matplotlib():
+    # Every sweep worker simulates and summarises (N_crack needs the packing geometry);
+    # none of that may load a plotting library.
+    code = ("import sys, dem; r = dem.simulate(dem.Params(phi=2.0, delta_hat=0.1, "
+            "friction=0.05, disk_radius=3)); r.summary(); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'matplotlib'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip().splitlines()[-1]
+    assert out == "[]"
+
+
+def test_dem_render_is_the_renderer_function_and_its_module_is_dem_rendering():
+    import dem
+    import dem.rendering
+
+    assert callable(dem.render) and dem.render is dem.rendering.render

@@ -11,7 +11,7 @@ import dem
 from compare.cli import main
 from dem._render_kernels import (expose, expose_reference, nearest_bead_map,
                                  nearest_bead_map_reference, shade, shade_reference)
-from dem.render import labels_path, render, truth_path
+from dem.rendering import labels_path, render, truth_path
 
 
 def split_state(radius=6, gap=0.4):

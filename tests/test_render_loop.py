@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import dem
-from dem.render import render
+from dem.rendering import render
 
 crackvision = pytest.importorskip("crackvision")
 

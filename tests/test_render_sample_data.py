@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 import tifffile
 
-from dem.render import truth_path
+from dem.rendering import truth_path
 
 DATA = Path(__file__).resolve().parents[1] / "compare" / "data"
 META = DATA / "metadata.csv"

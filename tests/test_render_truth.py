@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import dem
-from dem._render_truth import crack_geometry, inside_lengths
-from dem.render import _load_state, render
+from dem.geometry import crack_geometry, inside_lengths
+from dem.rendering import _load_state, render
 
 SPACING = 2.0 - 0.05  # lattice_disk(delta_hat=0.05): neighbour distance [R_wet]
 
@@ -217,5 +217,5 @@ def test_resolvable_length_drops_the_cracks_narrower_than_two_pixels():
 def test_resolvable_gap_is_crackvisions_hairline():
     from crackvision.analysis import HAIRLINE_PX
 
-    from dem.render import RESOLVABLE_GAP_PX
+    from dem.rendering import RESOLVABLE_GAP_PX
     assert RESOLVABLE_GAP_PX == HAIRLINE_PX

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from _sweep_helpers import CRASH_SEED, FAIL_SEED, fake_run
+from _crackscale_io import current_umask
 from compare.sweep import catalog as _catalog
 from compare.sweep import run_key, run_sweep
 from compare.tables import read_table
@@ -42,7 +43,7 @@ def test_sweep_writes_one_complete_directory_per_run_and_the_table(tmp_path):
     assert sorted(table["run"]) == sorted(s.keys)
     assert set(table["source"]) == {"simulation"} and list(table["seed"]) == [0, 1, 2]
     assert (out / "runs.parquet").is_file()
-    assert (out / "runs.csv").stat().st_mode & 0o444 == 0o444 & ~_catalog._UMASK
+    assert (out / "runs.csv").stat().st_mode & 0o444 == 0o444 & ~current_umask()
     assert len(read_table(out / "runs.parquet")) == 3
     assert "3 done, 0 skipped, 0 failed" in s.line()
     assert sorted(s.table()["run"]) == sorted(s.keys)

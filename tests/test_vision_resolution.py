@@ -28,7 +28,7 @@ import crackvision
 import dem
 from crackvision.analysis import HAIRLINE_PX
 from crackvision.segment import pixel_scale
-from dem.render import render
+from dem.rendering import render
 
 BEAD_UM = 25.0
 L_TOL = 0.05

@@ -26,7 +26,7 @@ import dem
 from crackvision.analysis import HAIRLINE_PX
 from crackvision.synthetic import voronoi_packing
 from dem.drying import build_packing
-from dem.render import render
+from dem.rendering import render
 
 PX_PER_RADIUS = 8
 BEAD_UM = 25.0

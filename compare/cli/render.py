@@ -42,7 +42,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     from compare._cliutil import print_json
-    from dem.render import render, truth_path
+    from dem.rendering import render, truth_path
 
     bead_radius = args.bead_radius_um
     if bead_radius is None and args.wet_radius_um is None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 HELP = "one DEM drying run of a bead packing (dem.simulate)"
@@ -107,7 +106,8 @@ def _long_run(params) -> bool:
 
 def run(args) -> int:
     import dem
-    from compare._cliutil import print_json, to_jsonable, write_text_atomic
+    from _crackscale_io import write_json_atomic
+    from compare._cliutil import print_json
 
     params = _params(args)
     if args.progress == "auto":
@@ -127,8 +127,7 @@ def run(args) -> int:
 
         out = Path(args.out)
         result.save(out / "state.npz")
-        write_text_atomic(out / "summary.json",
-                          json.dumps(to_jsonable(summary), indent=2) + "\n")
+        write_json_atomic(out / "summary.json", summary, indent=2)
     if args.json:
         print_json(summary)
     else:

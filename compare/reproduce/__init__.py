@@ -38,7 +38,7 @@ from compare.reproduce.images import analyse_images, find_metadata
 from compare.reproduce.plans import (BASE, MAX_N_FRACTION, PLANS, Plan,  # noqa: F401
                                      finite_size_runs, fit_mask, gallery_runs, sweep_runs)
 from compare.reproduce.report import render_report
-from compare.tables import aggregate_seeds, make_readable, write_tables  # noqa: F401
+from compare.tables import aggregate_seeds, write_tables  # noqa: F401
 
 __all__ = ["reproduce", "Outcome", "PLANS", "Plan", "default_data_dir", "find_metadata",
            "analyse_images", "fit_mask"]
@@ -148,10 +148,10 @@ def _write_report(out: Path, res) -> None:
     from compare._cliutil import write_text_atomic
 
     report = render_report(out, res)
-    make_readable(write_text_atomic(out / "report.md", report))
+    write_text_atomic(out / "report.md", report)
     res.files.append(out / "report.md")
     summary = {"mode": res.plan.name, "wall_s": res.wall_s,
                "stages": [{"name": s.name, "wall_s": s.wall_s, "line": s.line}
                           for s in res.stages],
                "files": [os.path.relpath(f, out) for f in res.files]}
-    make_readable(write_text_atomic(out / "summary.json", json.dumps(summary, indent=1)))
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=1))

@@ -40,7 +40,7 @@ def _bead_radius_um(meta_row, image_path: Path):
 
 def _truth(image_path: Path) -> dict:
     """The renderer's ground truth beside a synthetic image (``IMAGE.truth.json``)."""
-    from dem.render import truth_path
+    from dem.rendering import truth_path
 
     p = truth_path(image_path)
     return json.loads(p.read_text()) if p.is_file() else {}

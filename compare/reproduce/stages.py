@@ -18,8 +18,7 @@ from compare.fit import collapse
 from compare.reproduce._ui import bar, say
 from compare.reproduce.plans import (Plan, finite_size_runs, fit_mask, gallery_runs,
                                      sweep_runs)
-from compare.tables import (aggregate_seeds, make_readable, order_columns, read_table,
-                            write_tables)
+from compare.tables import aggregate_seeds, order_columns, read_table, write_tables
 
 
 # ----------------------------------------------------------------------------- stage 2: DEM
@@ -190,8 +189,7 @@ def collapse_stage(plan: Plan, out: Path, res, *, progress, quiet):
                               out / "collapse_table")
     res.fits = {k: f.to_dict() for k, f in fits.items()}
     res.fits["sweeps"] = _sweep_slopes(sims)
-    make_readable(write_text_atomic(out / "collapse.json",
-                                    json.dumps(to_jsonable(res.fits), indent=1)))
+    write_text_atomic(out / "collapse.json", json.dumps(to_jsonable(res.fits), indent=1))
     res.files.append(out / "collapse.json")
     e = fit_sim.exponents
     line = (f"simulations ({fit_sim.n_points} fitted, {n_out} excluded): "

@@ -173,10 +173,7 @@ def rebuild_table(out) -> tuple[Path, ...]:
     order = [c for c in ("Phi", "delta_hat", "H_eff", "M", "disordered", "seed", "run")
              if c in df.columns]
     df = df.sort_values(order, kind="stable").reset_index(drop=True)
-    paths = tuple(write_tables(df, out / "runs"))
-    for path in paths:  # the atomic writer leaves its temporary file's private mode
-        _catalog.make_readable(path)
-    return paths
+    return tuple(write_tables(df, out / "runs"))
 
 
 def _progress_bar(total: int, initial: int, enabled):

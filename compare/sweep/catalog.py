@@ -30,7 +30,7 @@ import traceback
 import uuid
 from pathlib import Path
 
-from compare._cliutil import to_jsonable
+from _crackscale_io import make_readable, to_jsonable
 
 __all__ = ["run_key", "migrate", "is_finished", "finished_keys", "clean_stale", "sweep_lock",
            "new_temp_dir", "commit_run", "write_error", "read_run"]
@@ -45,11 +45,6 @@ _KEY_RE = re.compile(rf"^[0-9a-f]{{{KEY_LENGTH}}}$")
 _TMP_PREFIX = ".tmp-"
 _TRASH_PREFIX = ".trash-"
 LOCK_NAME = ".sweep.lock"
-
-# Temporary files are created private (mkstemp: 0600); a catalog is for others to
-# read, so finished files get the usual permissions of this process's umask.
-_UMASK = os.umask(0)
-os.umask(_UMASK)
 
 
 def _canonical_value(value):
@@ -197,11 +192,6 @@ def new_temp_dir(out: Path, key: str) -> Path:
     return path
 
 
-def make_readable(path: Path) -> None:
-    """Give ``path`` the permissions this process's umask allows (mkstemp makes 0600)."""
-    os.chmod(path, 0o666 & ~_UMASK)
-
-
 def _fsync_path(path: Path) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:
@@ -230,7 +220,7 @@ def commit_run(tmp: Path, out: Path, key: str) -> str:
     """
     final = Path(out) / key
     for f in tmp.iterdir():
-        if f.is_file():
+        if f.is_file():  # whatever wrote it (a test's run_fn too), a catalog is to be read
             make_readable(f)
         _fsync_path(f)
     for _ in range(5):  # a concurrent writer can make a step fail; retry from the top

@@ -1,9 +1,11 @@
-"""Ground truth of a rendered state: packing outline, crack network and their lengths.
+"""Packing geometry of a state: triangulation, outline, crack network and their lengths.
 
-Private; :func:`dem.render` calls :func:`crack_geometry`. All lengths here are in the
-state's own units (whatever ``positions`` and ``radii`` are in); the renderer converts.
+:func:`crack_geometry` is used by :func:`dem.crack_size.crack_network` (``N_crack`` of
+every result) and by :func:`dem.render` (the image's ground truth). No plotting here,
+so a simulation never loads matplotlib. All lengths are in the state's own units
+(whatever ``positions`` and ``radii`` are in); the renderer converts.
 
-Definitions (documented for users in ``dem/render.py`` and DEVELOPERS.md)
+Definitions (documented for users in :mod:`dem.rendering` and DEVELOPERS.md)
 ------------------------------------------------------------------------
 *Packing outline*: take the regular (power-weighted Delaunay) triangulation of the bead
 centres, keep the triangles whose three edges all have a surface gap
@@ -34,13 +36,47 @@ paper measures on its thinned images (crack network including the packing outlin
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.path import Path as _MplPath
+from numba import njit
 from scipy.spatial import ConvexHull, QhullError
 
 ARC_STEP = np.pi / 90.0  # outline arcs sampled every 2 degrees: perimeter error < 1e-4
 # Largest perimeter / (2 pi sqrt(area/pi)) accepted for the outline before its bridge is
 # widened (a lattice disk's outline is about 1.03; a hexagon's 1.05).
 MAX_ROUNDNESS = 1.2
+
+
+# --------------------------------------------------------------------------- polygons
+
+@njit(cache=True)
+def _crossing_parity(points, poly, inside):  # pragma: no cover - compiled
+    # Even-odd rule with a ray towards +x. The same comparisons, in the same floating-
+    # point operations, as matplotlib's Path.contains_points (which this replaces, so
+    # that dem needs no plotting library): points on an edge fall the same way.
+    k = poly.shape[0]
+    for i in range(points.shape[0]):
+        tx, ty = points[i, 0], points[i, 1]
+        flag = False
+        for e in range(k):
+            x0, y0 = poly[e, 0], poly[e, 1]
+            x1, y1 = poly[(e + 1) % k, 0], poly[(e + 1) % k, 1]
+            above0, above1 = y0 >= ty, y1 >= ty
+            if above0 != above1 and (((y1 - ty) * (x0 - x1) >= (x1 - tx) * (y0 - y1))
+                                     == above1):
+                flag = not flag
+        inside[i] = flag
+
+
+def points_in_polygon(points, polygon) -> np.ndarray:
+    """Which ``points`` (N, 2) lie inside the closed ``polygon`` (K, 2); (N,) bool.
+
+    Even-odd rule; the last vertex joins the first.
+    """
+    points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+    polygon = np.ascontiguousarray(polygon, dtype=np.float64).reshape(-1, 2)
+    inside = np.zeros(len(points), dtype=np.bool_)
+    if len(polygon) and len(points):
+        _crossing_parity(points, polygon, inside)
+    return inside
 
 
 # --------------------------------------------------------------------------- triangulation
@@ -199,10 +235,10 @@ def packing_outlines(centres, radii, simplices, *, bridge_gap):
              if len(loop) >= 3 and _signed_area(centres[loop]) > 0]  # outer (holes are CW)
     # Holes are filled, so an island inside another loop's hole (a cluster cut off by a
     # crack wider than bridge_gap) is interior, not a second outline.
-    paths = [_MplPath(centres[loop]) for loop in loops]
+    polys = [centres[loop] for loop in loops]
     loops = [loop for k, loop in enumerate(loops)
-             if not any(paths[m].contains_point(centres[loop[0]]) for m in range(len(loops))
-                        if m != k)]
+             if not any(points_in_polygon(centres[loop[0]], polys[m])[0]
+                        for m in range(len(loops)) if m != k)]
     return [_offset_loop(loop, centres, radii) for loop in loops], loops
 
 
@@ -226,14 +262,13 @@ def inside_lengths(a, b, polygons, *, chunk=2_000_000):
     out = np.zeros(len(a))
     if len(a) == 0:
         return out
-    paths = [_MplPath(p) for p in polygons]
     p0 = np.concatenate(polygons, axis=0)
     p1 = np.concatenate([np.roll(p, -1, axis=0) for p in polygons], axis=0)
 
     def inside(points):
         hit = np.zeros(len(points), dtype=bool)
-        for path in paths:
-            hit |= path.contains_points(points)
+        for poly in polygons:
+            hit |= points_in_polygon(points, poly)
         return hit
 
     d = b - a
@@ -357,7 +392,7 @@ def _crack_area(centres, radii, simplices, cut, centre_loops, mouth_gaps, mouth_
         centroid = centres[simplices[rows]].mean(axis=1)
         inside = np.zeros(len(rows), dtype=bool)
         for loop in centre_loops:
-            inside |= _MplPath(loop).contains_points(centroid)
+            inside |= points_in_polygon(centroid, loop)
         inner = float(_bead_free_area(centres, radii, simplices[rows[inside]]).sum())
     mouths = float(np.dot(np.clip(mouth_gaps, 0.0, None), mouth_lengths))
     return inner + mouths
@@ -481,32 +516,8 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     radii = np.ascontiguousarray(radii, dtype=float)
     labels = np.asarray(labels)
     n = len(centres)
-    bridge_gap_start = bridge_gap
-    simplices = neighbours = None
-    if n == 3 and _signed_area(centres) != 0.0:
-        # One triangle (qhull needs four points for the lifted hull).
-        order = [0, 1, 2] if _signed_area(centres) > 0 else [0, 2, 1]
-        simplices, neighbours = np.array([order]), -np.ones((1, 3), dtype=np.int64)
-    elif n >= 4:
-        try:
-            simplices, neighbours = regular_triangulation(centres, radii)
-        except ValueError:  # all centres on one line: the outline is the disks' hull
-            simplices = neighbours = None
-    # A packing torn apart by cracks wider than bridge_gap is still one (disk-shaped)
-    # packing with one outline: widen the bridge until one outline holds nearly all
-    # beads and is not much longer than a circle of its area (it would otherwise run
-    # down into the wide cracks).
-    while True:
-        outlines, loops = packing_outlines(centres, radii, simplices, bridge_gap=bridge_gap)
-        if not loops or bridge_gap >= 8 * bridge_gap_start:
-            break
-        big = int(np.argmax([_signed_area(p) for p in outlines]))
-        held = _MplPath(centres[loops[big]]).contains_points(centres).sum() + len(loops[big])
-        roundness = polygon_perimeter(outlines[big]) / (
-            2 * np.sqrt(np.pi * _signed_area(outlines[big])))
-        if held >= 0.9 * n and roundness <= MAX_ROUNDNESS:
-            break
-        bridge_gap *= 1.5
+    simplices, neighbours = _triangulate(centres, radii)
+    outlines, loops, bridge_gap = _outline(centres, radii, simplices, bridge_gap)
     out = {
         "outlines": outlines, "bridge_gap": bridge_gap,
         "boundary_length": sum(polygon_perimeter(p) for p in outlines),
@@ -530,6 +541,58 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     if simplices is None or not loops:
         return out
 
+    cracked = _crack_rule(centres, radii, labels, loops, intact_pairs, broken_pairs,
+                          crack_hops=crack_hops, min_gap=min_gap, wide_gap=wide_gap)
+    out.update(_centre_line(centres, radii, simplices, outlines, loops, cracked, span))
+    out.update(_medial_axis(centres, radii, simplices, neighbours, outlines, cracked, span))
+    return out
+
+
+def _triangulate(centres, radii):
+    """``(simplices, neighbours)`` of :func:`regular_triangulation`; one triangle for three
+    beads (qhull needs four points for the lifted hull); None for fewer beads or all
+    centres on one line (the outline is then the disks' hull)."""
+    n = len(centres)
+    if n == 3 and _signed_area(centres) != 0.0:
+        order = [0, 1, 2] if _signed_area(centres) > 0 else [0, 2, 1]
+        return np.array([order]), -np.ones((1, 3), dtype=np.int64)
+    if n >= 4:
+        try:
+            return regular_triangulation(centres, radii)
+        except ValueError:
+            pass
+    return None, None
+
+
+def _outline(centres, radii, simplices, bridge_gap):
+    """``(outlines, loops, bridge_gap used)``: :func:`packing_outlines` with the bridge
+    widened as :func:`crack_geometry` describes.
+
+    A packing torn apart by cracks wider than bridge_gap is still one (disk-shaped)
+    packing with one outline: widen the bridge until one outline holds nearly all beads
+    and is not much longer than a circle of its area (it would otherwise run down into
+    the wide cracks).
+    """
+    bridge_gap_start = bridge_gap
+    while True:
+        outlines, loops = packing_outlines(centres, radii, simplices, bridge_gap=bridge_gap)
+        if not loops or bridge_gap >= 8 * bridge_gap_start:
+            break
+        big = int(np.argmax([_signed_area(p) for p in outlines]))
+        held = points_in_polygon(centres, centres[loops[big]]).sum() + len(loops[big])
+        roundness = polygon_perimeter(outlines[big]) / (
+            2 * np.sqrt(np.pi * _signed_area(outlines[big])))
+        if held >= 0.9 * len(centres) and roundness <= MAX_ROUNDNESS:
+            break
+        bridge_gap *= 1.5
+    return outlines, loops, bridge_gap
+
+
+def _crack_rule(centres, radii, labels, loops, intact_pairs, broken_pairs, *, crack_hops,
+                min_gap, wide_gap):
+    """``cracked(i, j, separating_only=False) -> bool array``: which neighbour pairs
+    (index arrays of any shape) have a crack between them (rule: :func:`crack_geometry`)."""
+    n = len(centres)
     reach = _within_hops(n, intact_pairs, crack_hops)
     broken = np.asarray(broken_pairs, dtype=np.int64).reshape(-1, 2)
     all_bonds = np.concatenate([np.asarray(intact_pairs, np.int64).reshape(-1, 2), broken])
@@ -564,6 +627,13 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
                 between |= wide
         return between.reshape(shape)
 
+    return cracked
+
+
+def _centre_line(centres, radii, simplices, outlines, loops, cracked, span) -> dict:
+    """Centre-line lengths (all cracks, and separating ones only), segments, gaps and
+    the crack area."""
+    out = {}
     centre_loops = [centres[loop] for loop in loops]
     edge_i, edge_j = simplices[:, [1, 2, 0]], simplices[:, [2, 0, 1]]
     for key, only in (("separating_length", True), ("interior_length", False)):
@@ -578,8 +648,12 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     out["crack_gap_weights"] = np.concatenate([inner, mouth])
     out["crack_area"] = _crack_area(centres, radii, simplices, cut, centre_loops,
                                     rg, mouth)
+    return out
 
-    # Diagnostic: the exact medial axis of the gaps (power-diagram edges of cracked pairs).
+
+def _medial_axis(centres, radii, simplices, neighbours, outlines, cracked, span) -> dict:
+    """The truth: the exact medial axis of the gaps (power-diagram edges of cracked
+    pairs), clipped to the outline; empty dict when nothing is cracked."""
     ei, ej, et, eo, eopp = _edge_table(simplices, neighbours)
     pc = _power_centres(centres, radii, simplices)
     da, db = pc[et].copy(), pc[np.maximum(eo, 0)].copy()
@@ -588,7 +662,7 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
         da[hull], db[hull] = _outward_rays(centres, ei[hull], ej[hull], eopp[hull], pc[et[hull]],
                                            span)
     sel = cracked(ei, ej)
-    if sel.any():
-        out["medial_interior_length"] = float(inside_lengths(da[sel], db[sel], outlines).sum())
-        out["medial_segments"] = np.stack([da[sel], db[sel]], axis=1)
-    return out
+    if not sel.any():
+        return {}
+    return {"medial_interior_length": float(inside_lengths(da[sel], db[sel], outlines).sum()),
+            "medial_segments": np.stack([da[sel], db[sel]], axis=1)}

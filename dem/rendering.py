@@ -10,7 +10,7 @@ Frames (model.md section 6): the image shows the state as it is, i.e. the dried 
 at their final radii and positions. ``bead_radius_um`` is the mean bead radius *as
 drawn*; ``packing_radius_um`` is ``sqrt(area / pi)`` of the packing *as imaged*.
 
-Truth lengths (see ``dem/_render_truth.py`` for the construction)
+Truth lengths (see :mod:`dem.geometry` for the construction)
 ----------------------------------------------------------------
 - ``boundary_length_um``: length of the packing outline, the boundary of the region
   obtained by joining outer beads whose surface gap is below ``bridge_gap`` (default 4
@@ -262,32 +262,62 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
     >>> r.image.dtype, r.truth["n_clusters"], round(r.truth["interior_crack_length_um"], 6)
     (dtype('uint16'), 1, 0.0)
     """
-    import cv2
-
-    from dem._render_kernels import expose, nearest_bead_map, shade
-
     st = _load_state(state)
     px_per_radius = _positive("px_per_radius", px_per_radius)
     mean_r = float(st.radii.mean())
+    unit_um = _unit_um(mean_r, bead_radius_um, wet_radius_um)
+    _check_options(photons=photons, read_noise=read_noise, blur_px=blur_px, texture=texture,
+                   bead_contrast_spread=bead_contrast_spread, gradient=gradient,
+                   vignetting=vignetting, margin=margin, bridge_gap=bridge_gap)
+    px_per_unit = px_per_radius / mean_r
+    shape, cx, cy, rad = _frame(st, px_per_unit, px_per_radius, margin, shape)
+    image, s, idx = _draw(shape, cx, cy, rad, px_per_radius, seed=seed, photons=photons,
+                          read_noise=read_noise, blur_px=blur_px, texture=texture,
+                          bead_contrast_spread=bead_contrast_spread, gradient=gradient,
+                          vignetting=vignetting)
+    label_image = None
+    if labels:  # a pixel belongs to a bead when its centre lies inside the disk
+        lab = np.where(s <= 1.0, idx, -1)
+        label_image = np.where(lab >= 0, st.labels[np.maximum(lab, 0)] + 1, 0).astype(np.int32)
+
+    rule = dict(bridge_gap=bridge_gap, crack_hops=crack_hops, min_crack_gap=min_crack_gap,
+                wide_crack_gap=wide_crack_gap)
+    geo, seen = _crack_networks(st, rule, px_per_radius)
+    truth = _truth(st, geo, unit_um=unit_um, pixel_um=unit_um / px_per_unit, mean_r=mean_r,
+                   shape=shape,
+                   options=dict(px_per_radius=px_per_radius, seed=int(seed), photons=photons,
+                                read_noise=read_noise, blur_px=blur_px, texture=texture,
+                                bead_contrast_spread=bead_contrast_spread, gradient=gradient,
+                                vignetting=vignetting, bridge_gap=bridge_gap, margin=margin,
+                                crack_hops=int(crack_hops), min_crack_gap=min_crack_gap,
+                                wide_crack_gap=wide_crack_gap),
+                   resolvable_interior=seen)
+    return Rendering(image=image, truth=truth, labels=label_image)
+
+
+def _unit_um(mean_r, bead_radius_um, wet_radius_um) -> float:
+    """Micrometres per unit of the state's lengths, from exactly one of the two radii."""
     if (bead_radius_um is None) == (wet_radius_um is None):
         raise ValueError("give exactly one of bead_radius_um (as drawn) and wet_radius_um")
     if bead_radius_um is not None:
-        unit_um = _positive("bead_radius_um", bead_radius_um) / mean_r
-    else:
-        unit_um = _positive("wet_radius_um", wet_radius_um)
-    for name, value in (("photons", photons),):
-        _positive(name, value)
-    for name, value in (("read_noise", read_noise), ("blur_px", blur_px), ("texture", texture),
-                        ("bead_contrast_spread", bead_contrast_spread), ("gradient", gradient),
-                        ("vignetting", vignetting), ("margin", margin), ("bridge_gap", bridge_gap)):
+        return _positive("bead_radius_um", bead_radius_um) / mean_r
+    return _positive("wet_radius_um", wet_radius_um)
+
+
+def _check_options(*, photons, **nonnegative) -> None:
+    _positive("photons", photons)
+    for name, value in nonnegative.items():
         if not (np.isfinite(value) and value >= 0):
             raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-    if vignetting >= 1 or gradient >= 1:
+    if nonnegative["vignetting"] >= 1 or nonnegative["gradient"] >= 1:
         raise ValueError("gradient and vignetting must be below 1")
-    px_per_unit = px_per_radius / mean_r
-    pixel_um = unit_um / px_per_unit
 
-    # Frame: packing centred; pixel (i, j) centred at (row, col) = (i, j).
+
+def _frame(st, px_per_unit, px_per_radius, margin, shape):
+    """Image shape and the beads in pixels: centres ``cx``, ``cy`` and radii, (M,) each.
+
+    The packing is centred; pixel (i, j) is centred at (row, col) = (i, j).
+    """
     lo = (st.positions - st.radii[:, None]).min(axis=0)
     hi = (st.positions + st.radii[:, None]).max(axis=0)
     centre = 0.5 * (lo + hi)
@@ -304,6 +334,19 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
     cx = np.ascontiguousarray((st.positions[:, 0] - centre[0]) * px_per_unit + (shape[1] - 1) / 2)
     cy = np.ascontiguousarray((centre[1] - st.positions[:, 1]) * px_per_unit + (shape[0] - 1) / 2)
     rad = np.ascontiguousarray(st.radii * px_per_unit)
+    return shape, cx, cy, rad
+
+
+def _draw(shape, cx, cy, rad, px_per_radius, *, seed, photons, read_noise, blur_px,
+          texture, bead_contrast_spread, gradient, vignetting):
+    """The 16-bit image, and the per-pixel nearest-bead distance ``s`` and index ``idx``.
+
+    Random draws in a fixed order from one generator (texture, bead gains, gradient
+    direction, noise), so the same seed gives the same image bytes.
+    """
+    import cv2
+
+    from dem._render_kernels import expose, nearest_bead_map, shade
 
     reach = 1.0
     s = np.full(shape, np.float32(3.0 + reach / rad.min()), dtype=np.float32)
@@ -312,7 +355,7 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
 
     rng = np.random.default_rng(seed)
     tex = _texture(rng, shape, max(0.25 * px_per_radius, 0.7))
-    bead_gain = (1.0 + bead_contrast_spread * rng.standard_normal(st.M)).astype(np.float32)
+    bead_gain = (1.0 + bead_contrast_spread * rng.standard_normal(len(rad))).astype(np.float32)
     trans = np.empty(shape, dtype=np.float32)
     shade(s, idx, rad.astype(np.float32), bead_gain, tex, texture, _T_BEAD, _T_CENTRE, _T_RIM,
           _RIM_WIDTH, _T_BACKGROUND, trans)
@@ -325,32 +368,21 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
     expose(trans, noise, gradient / (2 * half_diag) * math.cos(angle),
            gradient / (2 * half_diag) * math.sin(angle), vignetting / half_diag ** 2,
            float(photons), float(read_noise), _FULL_SCALE / photons, _OFFSET_DN, image)
+    return image, s, idx
 
-    label_image = None
-    if labels:  # a pixel belongs to a bead when its centre lies inside the disk
-        lab = np.where(s <= 1.0, idx, -1)
-        label_image = np.where(lab >= 0, st.labels[np.maximum(lab, 0)] + 1, 0).astype(np.int32)
 
-    rule = dict(bridge_gap=bridge_gap, crack_hops=crack_hops, min_crack_gap=min_crack_gap,
-                wide_crack_gap=wide_crack_gap)
+def _crack_networks(st, rule, px_per_radius):
+    """The truth's crack network, and its interior medial length without the cracks
+    narrower than an image at this sampling resolves (a diagnostic: how much of L_c
+    lies below the resolution; the full truth is the reference)."""
     geo = crack_network(st.positions, st.radii, st.labels, st.bonds, st.intact, **rule)
-    # The same truth without the cracks narrower than an image resolves: how much of
-    # L_c lies below the resolution (a diagnostic; the truth above is the reference).
     floor = RESOLVABLE_GAP_PX / px_per_radius  # [mean bead radii]
-    if floor > min_crack_gap:
+    if floor > rule["min_crack_gap"]:
         seen = crack_network(st.positions, st.radii, st.labels, st.bonds, st.intact,
                              **{**rule, "min_crack_gap": floor})["medial_interior_length"]
     else:
         seen = geo["medial_interior_length"]
-    truth = _truth(st, geo, unit_um=unit_um, pixel_um=pixel_um, mean_r=mean_r, shape=shape,
-                   options=dict(px_per_radius=px_per_radius, seed=int(seed), photons=photons,
-                                read_noise=read_noise, blur_px=blur_px, texture=texture,
-                                bead_contrast_spread=bead_contrast_spread, gradient=gradient,
-                                vignetting=vignetting, bridge_gap=bridge_gap, margin=margin,
-                                crack_hops=int(crack_hops), min_crack_gap=min_crack_gap,
-                                wide_crack_gap=wide_crack_gap),
-                   resolvable_interior=seen)
-    return Rendering(image=image, truth=truth, labels=label_image)
+    return geo, seen
 
 
 def _texture(rng, shape, sigma):
@@ -482,7 +514,7 @@ def write_micrograph(rendering: Rendering, path, *, labels: bool | None = None,
     """
     import tifffile
 
-    from dem._fileio import atomic_output
+    from dem._fileio import atomic_output, write_json_atomic
 
     path = Path(path)
     if path.suffix.lower() not in (".tif", ".tiff"):
@@ -505,8 +537,7 @@ def write_micrograph(rendering: Rendering, path, *, labels: bool | None = None,
             lab = rendering.labels.astype(np.uint32)
             tifffile.imwrite(tmp, lab, ome=True, metadata={**ome, "UUID": _content_uuid(lab, px)},
                              **kw)
-    with atomic_output(truth_path(path)) as tmp:
-        tmp.write_text(json.dumps(_jsonable(rendering.truth), indent=1) + "\n", encoding="utf-8")
+    write_json_atomic(truth_path(path), rendering.truth, indent=1)
     return path
 
 
@@ -518,16 +549,3 @@ def _content_uuid(array, pixel_um):
 
     digest = hashlib.sha256(np.ascontiguousarray(array).tobytes() + repr(pixel_um).encode())
     return str(uuid.UUID(bytes=digest.digest()[:16], version=5))
-
-
-def _jsonable(value):
-    """Plain JSON types (dem must not import compare's helper); NaN/inf become null."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
