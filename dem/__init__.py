@@ -2,14 +2,41 @@
 
 Reduced units throughout: length ``R_wet``, force ``2*pi*gamma*R_wet``, energy
 ``2*pi*gamma*R_wet**2`` (see ``../shared/design/model.md``).
+
+Public names (imported on first use, so that ``import dem.params`` and the command
+line's ``--help`` do not load numba)::
+
+    dem.Params(...); dem.simulate(params) -> dem.Result; dem.load_result(path)
+    dem.render(state, ...) -> dem.Rendering; dem.write_micrograph(rendering, path)
+    dem.lattice_disk(...), dem.lattice_disk_radius_for_beads(...), dem.Packing
+    dem.hairline_breaks(...), dem.OPEN_GAP
 """
 
-from dem.drying import simulate
-from dem.packing import Packing, lattice_disk, lattice_disk_radius_for_beads
-from dem.params import Params
-from dem.rendering import Rendering, render, write_micrograph
-from dem.result import OPEN_GAP, Result, hairline_breaks, load_result
+import importlib
+
+_EXPORTS = {
+    "simulate": "dem.drying",
+    "Packing": "dem.packing", "lattice_disk": "dem.packing",
+    "lattice_disk_radius_for_beads": "dem.packing",
+    "Params": "dem.params",
+    "Rendering": "dem.rendering", "render": "dem.rendering",
+    "write_micrograph": "dem.rendering",
+    "OPEN_GAP": "dem.result", "Result": "dem.result", "hairline_breaks": "dem.result",
+    "load_result": "dem.result",
+}
 
 __all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads",
            "Params", "simulate", "Result", "load_result", "hairline_breaks", "OPEN_GAP",
            "render", "Rendering", "write_micrograph"]
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value  # later look-ups skip this function
+        return value
+    raise AttributeError(f"module 'dem' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + __all__)

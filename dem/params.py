@@ -8,15 +8,27 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass, fields
 
-__all__ = ["Params", "params_from_dimensional"]
+__all__ = ["Params", "params_from_dimensional", "CHOICES", "STIFFENING_EXPONENT",
+           "field_help"]
+
+#: The paper's stiffening exponent ``m`` (``K ~ R**(-3m)``, Hertzian beads): the default.
+STIFFENING_EXPONENT = 9.0 / 4.0
 
 _SCHEDULES = ("volume", "radius")
 _EVENT_MODES = ("one", "batch", "bisection")
 _CRITERIA = ("contact_loss", "max_tension")
 _SOLVERS = ("fista", "proximal")
+_PREDICTORS = ("none", "secant")
 _FRICTION_SCALINGS = ("constant", "radius")
+
+#: The allowed values of each choice field of :class:`Params` (the command line offers
+#: them as its choices).
+CHOICES = {"schedule": _SCHEDULES, "events": _EVENT_MODES, "criterion": _CRITERIA,
+           "solver": _SOLVERS, "predictor": _PREDICTORS,
+           "friction_scaling": _FRICTION_SCALINGS}
 
 
 def _finite(name, value, *, low=None, high=None, low_open=False, high_open=False):
@@ -125,7 +137,7 @@ class Params:
     phi: float
     delta_hat: float
     friction: float
-    m: float = 9.0 / 4.0
+    m: float = STIFFENING_EXPONENT
     disk_radius: float | None = None
     beads: int | None = None
     disordered: bool = False
@@ -174,7 +186,7 @@ class Params:
                                                self.bisection_tolerance, low=0.0,
                                                low_open=True))
         _choice("solver", self.solver, _SOLVERS)
-        _choice("predictor", self.predictor, ("secant", "none"))
+        _choice("predictor", self.predictor, _PREDICTORS)
         s(self, "tol", _finite("tol", self.tol, low=0.0, low_open=True))
         s(self, "max_iter", _integer("max_iter", self.max_iter, low=1))
         if not isinstance(self.rebond, bool):
@@ -221,7 +233,26 @@ class Params:
         return dataclasses.replace(self, **changes)
 
 
-def params_from_dimensional(*, gamma, K_wet, R_wet, R_dry, F_fr, m=9.0 / 4.0, **options):
+def field_help() -> dict[str, str]:
+    """``field -> first sentence of its description`` in the :class:`Params` docstring,
+    as plain text (markup removed): the command line's help, written once."""
+    doc = Params.__doc__.split("----------\n", 1)[1]
+    out, name = {}, None
+    for line in doc.splitlines():
+        head = re.match(r"^    (\w+) : ", line)
+        if head:
+            name = head.group(1)
+            out[name] = ""
+        elif name and line.startswith("        "):
+            out[name] += " " + line.strip()
+    plain = {k: re.sub(r"\*\*(\w+)\*\*", r"\1", v.replace("``", "")).strip()
+             for k, v in out.items()}
+    # a sentence ends at a full stop followed by a capital (not at "i.e. d_rho")
+    return {k: re.split(r"(?<=\.)\s+(?=[A-Z])", v, maxsplit=1)[0] for k, v in plain.items()}
+
+
+def params_from_dimensional(*, gamma, K_wet, R_wet, R_dry, F_fr, m=STIFFENING_EXPONENT,
+                            **options):
     """Build :class:`Params` from dimensional inputs (any consistent unit system).
 
     Parameters

@@ -6,6 +6,7 @@ import sys
 
 import pytest
 
+import dem
 from compare.cli import main
 
 KEYS = {"M", "bonds_initial", "bonds_intact", "u", "N_u", "n_clusters", "mean_cluster_size",
@@ -61,3 +62,40 @@ def test_human_summary_and_help(capsys):
         main(["simulate", "--help"])
     assert exc.value.code == 0
     assert "--delta-hat" in capsys.readouterr().out
+
+
+def test_simulate_offers_every_params_field_with_its_default_and_choices():
+    import argparse
+    import dataclasses
+
+    from compare.cli import build_parser
+    from dem.params import CHOICES
+
+    sub = next(a for a in build_parser()._actions
+               if isinstance(a, argparse._SubParsersAction)).choices["simulate"]
+    options = {a.dest: a for a in sub._actions}
+    for f in dataclasses.fields(dem.Params):
+        assert f.name in options, f"--{f.name.replace('_', '-')} missing"
+        opt = options[f.name]
+        if f.default is dataclasses.MISSING:
+            assert opt.required
+        else:
+            assert opt.default == f.default, f.name
+        assert tuple(opt.choices or ()) == tuple(CHOICES.get(f.name, ())), f.name
+        assert opt.help, f.name
+
+
+def test_simulate_options_build_the_params_the_library_would():
+    from compare.cli import build_parser
+    from compare.cli.simulate import _params
+
+    args = build_parser().parse_args(
+        ["simulate", "--phi", "2", "--delta-hat", "0.1", "--friction", "0.05",
+         "--disk-radius", "3", "--predictor", "secant", "--friction-scaling", "radius",
+         "--tie-tolerance", "1e-6", "--bisection-tolerance", "0.01"])
+    assert _params(args) == dem.Params(
+        phi=2.0, delta_hat=0.1, friction=0.05, disk_radius=3.0, predictor="secant",
+        friction_scaling="radius", tie_tolerance=1e-6, bisection_tolerance=0.01)
+    bare = build_parser().parse_args(["simulate", "--phi", "2", "--delta-hat", "0.1",
+                                      "--friction", "0.05", "--beads", "7"])
+    assert _params(bare) == dem.Params(phi=2.0, delta_hat=0.1, friction=0.05, beads=7)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 HELP = "one DEM drying run of a bead packing (dem.simulate)"
@@ -28,48 +29,34 @@ examples:
 """
 
 
+#: Option groups of the Params fields, in --help order; fields not named here (any
+#: added later too) go under the last group.
+_GROUPS = (("physics (dimensionless groups)", ("phi", "delta_hat", "friction", "m")),
+           ("packing", ("beads", "disk_radius", "disordered", "seed", "polydispersity")),
+           ("drying, events and solver", ()))
+_SIZE = ("beads", "disk_radius")  # exactly one, a mutually exclusive pair
+_METAVARS = {"beads": "M", "disk_radius": "R", "seed": "S", "polydispersity": "P"}
+_TYPES = {"float": float, "int": int, "str": str}
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("physics (dimensionless groups)")
-    g.add_argument("--phi", type=float, required=True, metavar="F",
-                   help="shrinkability Phi = R_wet^3/R_dry^3 (>= 1)")
-    g.add_argument("--delta-hat", type=float, required=True, metavar="F",
-                   help="wet compression delta_wet/R_wet, in (0, 1)")
-    g.add_argument("--friction", type=float, required=True, metavar="F",
-                   help="substrate friction threshold F_fr/(2 pi gamma R_wet) (>= 0)")
-    g.add_argument("--m", type=float, default=9 / 4, metavar="F",
-                   help="stiffening exponent, K ~ R^(-3m) (default 9/4)")
-    g = p.add_argument_group("packing")
-    size = g.add_mutually_exclusive_group(required=True)
-    size.add_argument("--beads", type=int, metavar="M",
-                      help="bead count (ordered: nearest lattice disk; disordered: exact)")
-    size.add_argument("--disk-radius", type=float, metavar="R",
-                      help="packing radius in lattice spacings (5, 13, 15 -> 91, 613, 823)")
-    g.add_argument("--disordered", action="store_true",
-                   help="disordered polydisperse packing instead of the triangular lattice")
-    g.add_argument("--seed", type=int, default=0, metavar="S",
-                   help="random seed of the disordered packing (default 0)")
-    g.add_argument("--polydispersity", type=float, default=0.1, metavar="P",
-                   help="disordered radii uniform in [1-P, 1+P] (default 0.1)")
-    g = p.add_argument_group("drying, events and solver")
-    g.add_argument("--schedule", choices=("volume", "radius"), default="volume",
-                   help="bead volume (default) or radius linear in the increment count")
-    g.add_argument("--n-steps", type=int, default=100, metavar="N",
-                   help="base increments from wet to dry (default 100)")
-    g.add_argument("--max-overlap-step", type=float, default=0.1, metavar="F",
-                   help="adaptive cap: overlap change per increment as a fraction of "
-                        "delta_eq (default 0.1)")
-    g.add_argument("--events", choices=("one", "batch", "bisection"), default="one",
-                   help="break the most overstretched bond and re-relax (default), all "
-                        "at once, or bisect the load of the first break")
-    g.add_argument("--criterion", choices=("contact_loss", "max_tension"),
-                   default="contact_loss",
-                   help="break at delta <= 0 (default) or delta < delta_eq/3")
-    g.add_argument("--solver", choices=("fista", "proximal"), default="fista",
-                   help="accelerated (default) or plain proximal gradient")
-    g.add_argument("--tol", type=float, default=1e-8, metavar="F",
-                   help="gradient-mapping tolerance in force units (default 1e-8)")
-    g.add_argument("--max-iter", type=int, default=200_000, metavar="N",
-                   help="iteration cap per relaxation (default 200000)")
+    """One option per ``dem.Params`` field, with its default, choices and the first
+    sentence of its docstring as help; then the output options."""
+    import dataclasses
+
+    from dem.params import CHOICES, Params, field_help
+
+    helps = field_help()
+    fields = {f.name: f for f in dataclasses.fields(Params)}
+    grouped = {n for _, names in _GROUPS for n in names}
+    for title, names in _GROUPS:
+        if not names:  # the last group: every field not placed above
+            names = tuple(n for n in fields if n not in grouped)
+        g = p.add_argument_group(title)
+        size = g.add_mutually_exclusive_group(required=True) if _SIZE[0] in names else None
+        for name in names:
+            _add_field(size if name in _SIZE else g, fields[name], helps.get(name, ""),
+                       CHOICES.get(name))
     g = p.add_argument_group("output")
     g.add_argument("--out", metavar="DIR",
                    help="write DIR/state.npz (final state) and DIR/summary.json")
@@ -84,16 +71,38 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "run is long)")
 
 
+def _add_field(group, field, help_text: str, choices) -> None:
+    """The option ``--field-name`` of one Params field (``field.type`` is its annotation
+    as text, e.g. ``"float | None"``)."""
+    import dataclasses
+
+    flag = "--" + field.name.replace("_", "-")
+    kind = field.type.split(" ")[0]
+    help_text = help_text.replace("%", "%%")
+    if field.default is dataclasses.MISSING:
+        kw = {"required": True}
+    else:
+        kw = {"default": field.default}
+        if field.default is not None and field.default is not False \
+                and not re.search(r"\bdefault\b", help_text):
+            help_text += " (default %(default)s)"
+    if kind == "bool":
+        action = argparse.BooleanOptionalAction if field.default else "store_true"
+        group.add_argument(flag, action=action, help=help_text, **kw)
+        return
+    if choices:
+        kw["choices"] = choices
+    else:
+        kw["metavar"] = _METAVARS.get(field.name, "F" if kind == "float" else "N")
+    group.add_argument(flag, type=_TYPES[kind], help=help_text, **kw)
+
+
 def _params(args):
+    import dataclasses
+
     from dem import Params
 
-    return Params(
-        phi=args.phi, delta_hat=args.delta_hat, friction=args.friction, m=args.m,
-        beads=args.beads, disk_radius=args.disk_radius, disordered=args.disordered,
-        seed=args.seed, polydispersity=args.polydispersity, schedule=args.schedule,
-        n_steps=args.n_steps, max_overlap_step=args.max_overlap_step, events=args.events,
-        criterion=args.criterion, solver=args.solver, tol=args.tol, max_iter=args.max_iter,
-    )
+    return Params(**{f.name: getattr(args, f.name) for f in dataclasses.fields(Params)})
 
 
 def _long_run(params) -> bool:
