@@ -110,7 +110,7 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
     """
     m = m if m is not None else (fit.m if fit is not None else M_DEFAULT)
     if dem_size is None:
-        dem_size = getattr(fit, "dem_size", "N_u")
+        dem_size = fit.dem_size if fit is not None else "N_u"
     sym = DEM_SIZE_LABELS.get(dem_size, dem_size)
     with print_style():
         own_axes = ax is None

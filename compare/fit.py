@@ -32,7 +32,8 @@ import numpy as np
 import pandas as pd
 
 from compare.law import (C_DEFINITION, M_DEFAULT, PAPER_C, PAPER_R2, VARIABLES,  # noqa: F401
-                         c_definition, collapse_variable, theory_exponents)
+                         c_definition, collapse_variable, m_from_phi_exponent,
+                         theory_exponents)
 from compare.regression import check_positive, log_sigma, sweep_exponent, t_quantile, wls  # noqa: F401
 
 #: Fewest rows for which the free-fit intervals come from the bootstrap.
@@ -215,6 +216,43 @@ def collapse(table: pd.DataFrame, *, m: float = M_DEFAULT, level: float = 0.95,
     >>> round(collapse(t, n_boot=0).C, 6)
     3.0
     """
+    table = _checked_table(table, m=m, level=level, dem_size=dem_size)
+    th = theory_exponents(m)
+    y = np.log(table["N"].to_numpy(float))
+    L = np.column_stack([np.log(table[v].to_numpy(float)) for v in VARIABLES])  # (n, 3)
+    theta = np.array([th[v] for v in VARIABLES])
+    s_meas = log_sigma(table)
+
+    # Fixed exponents: one parameter, ln C.
+    fixed = wls(np.ones((len(y), 1)), y - L @ theta, s_meas)
+    lnC, se = float(fixed.beta[0]), math.sqrt(max(float(fixed.cov[0, 0]), 0.0))
+    tq = t_quantile(level, fixed.dof)
+    C_ci = (math.exp(lnC - tq * se), math.exp(lnC + tq * se)) if math.isfinite(tq * se) \
+        else (0.0, math.inf)
+    yhat = lnC + L @ theta
+    resid = y - yhat
+
+    free, X, y_free, exps, boot = _free_fit(y, L, theta, s_meas, level=level,
+                                            n_boot=n_boot, seed=seed)
+    b_phi = exps["Phi"]
+    m_free = Exponent("m", m_from_phi_exponent(b_phi.value),
+                      tuple(sorted(m_from_phi_exponent(q) for q in b_phi.ci)),
+                      tuple(sorted(m_from_phi_exponent(q) for q in b_phi.ci_analytic)),
+                      m, free=b_phi.free)
+
+    table["x"] = np.exp(L @ theta)
+    table["residual"] = resid
+    return CollapseFit(
+        C=math.exp(lnC), C_ci=C_ci, r2=_r2(y, yhat), n_points=len(y), m=m, theory=th,
+        exponents=exps, C_free=math.exp(float(free.beta[0])), m_free=m_free,
+        r2_free=_r2(y_free, X @ free.beta), tau=fixed.tau,
+        residuals=pd.Series(resid, index=table.index, name="residual"), table=table,
+        level=level, n_boot=n_boot if boot is not None else 0, dem_size=dem_size)
+
+
+def _checked_table(table, *, m: float, level: float, dem_size: str) -> pd.DataFrame:
+    """A copy of ``table`` with the DEM observable ``dem_size`` as the simulations' N,
+    checked for everything :func:`collapse` needs (its ``Raises`` section)."""
     if not isinstance(table, pd.DataFrame):
         raise ValueError(f"collapse needs a pandas DataFrame, got {type(table).__name__}")
     if not (0.0 < level < 1.0):
@@ -239,24 +277,13 @@ def collapse(table: pd.DataFrame, *, m: float = M_DEFAULT, level: float = 0.95,
         if tm.size and np.any(np.abs(tm - m) > 1e-9):
             raise ValueError(f"table rows have m = {sorted(set(np.round(tm, 6)))}, but the "
                              f"collapse was asked for m = {m:g}; pass m= or split the table")
-    table = table.copy()
-    th = theory_exponents(m)
-    y = np.log(table["N"].to_numpy(float))
-    L = np.column_stack([np.log(table[v].to_numpy(float)) for v in VARIABLES])  # (n, 3)
-    theta = np.array([th[v] for v in VARIABLES])
-    s_meas = log_sigma(table)
+    return table.copy()
+
+
+def _free_fit(y, L, theta, s_meas, *, level: float, n_boot: int, seed: int):
+    """Free fit of ``ln C`` and the exponents of the variables that vary (the others held
+    at theory); returns ``(fit, X, y_free, exponents, bootstrap coefficients or None)``."""
     n = len(y)
-
-    # Fixed exponents: one parameter, ln C.
-    fixed = wls(np.ones((n, 1)), y - L @ theta, s_meas)
-    lnC, se = float(fixed.beta[0]), math.sqrt(max(float(fixed.cov[0, 0]), 0.0))
-    tq = t_quantile(level, fixed.dof)
-    C_ci = (math.exp(lnC - tq * se), math.exp(lnC + tq * se)) if math.isfinite(tq * se) \
-        else (0.0, math.inf)
-    yhat = lnC + L @ theta
-    resid = y - yhat
-
-    # Free fit over the variables that vary; the others are held at theory.
     varies = [np.ptp(L[:, k]) > 1e-12 for k in range(3)]
     free_idx = [k for k in range(3) if varies[k]]
     p = 1 + len(free_idx)
@@ -284,21 +311,7 @@ def collapse(table: pd.DataFrame, *, m: float = M_DEFAULT, level: float = 0.95,
     for k in held:
         exps[VARIABLES[k]] = Exponent(VARIABLES[k], float(theta[k]), (math.nan, math.nan),
                                       (math.nan, math.nan), float(theta[k]), free=False)
-    exps = {v: exps[v] for v in VARIABLES}
-    b_phi = exps["Phi"]
-    m_free = Exponent("m", -1.5 * (b_phi.value + 2.0 / 9.0),
-                      tuple(sorted(-1.5 * (q + 2.0 / 9.0) for q in b_phi.ci)),
-                      tuple(sorted(-1.5 * (q + 2.0 / 9.0) for q in b_phi.ci_analytic)),
-                      m, free=b_phi.free)
-
-    table["x"] = np.exp(L @ theta)
-    table["residual"] = resid
-    return CollapseFit(
-        C=math.exp(lnC), C_ci=C_ci, r2=_r2(y, yhat), n_points=n, m=m, theory=th,
-        exponents=exps, C_free=math.exp(float(free.beta[0])), m_free=m_free,
-        r2_free=_r2(y_free, X @ free.beta), tau=fixed.tau,
-        residuals=pd.Series(resid, index=table.index, name="residual"), table=table,
-        level=level, n_boot=n_boot if boot is not None else 0, dem_size=dem_size)
+    return free, X, y_free, {v: exps[v] for v in VARIABLES}, boot
 
 
 def _bootstrap(X, y, sigma, n_boot: int, seed: int) -> np.ndarray:

@@ -63,6 +63,12 @@ def theory_exponents(m: float = M_DEFAULT) -> dict[str, float]:
     return {"delta_hat": 2.0 / 3.0, "Phi": -(2.0 * m / 3.0 + 2.0 / 9.0), "H_eff": 4.0 / 3.0}
 
 
+def m_from_phi_exponent(b: float) -> float:
+    """The stiffening exponent ``m`` whose theory ``Phi`` exponent is ``b`` (inverse of
+    ``b = -(2m/3 + 2/9)``)."""
+    return -1.5 * (b + 2.0 / 9.0)
+
+
 def collapse_variable(table: pd.DataFrame, *, m: float = M_DEFAULT) -> np.ndarray:
     """``x = delta_hat**(2/3) * Phi**(-(2m/3+2/9)) * H_eff**(4/3)`` per row, shape (n,)."""
     th = theory_exponents(m)

@@ -140,11 +140,3 @@ def sample_matches(row, n: int, *, rng=None, friction: float | None = None,
         out.append({"phi": float(phi[i]), "delta_hat": float(dh[i]), "friction": float(f2d),
                     "m": m, "H_eff": 1.0 / f2d, "draw": i})
     return out
-
-
-def to_params(match: dict, **geometry):
-    """A ``dem.Params`` from a match dict plus geometry (``disk_radius`` or ``beads``, ...)."""
-    import dem
-
-    keys = {k: v for k, v in match.items() if k not in ("H_eff", "draw")}
-    return dem.Params(**keys, **geometry)

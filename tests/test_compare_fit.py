@@ -189,3 +189,13 @@ def test_sweep_exponent_pools_groups():
     assert s["n_groups"] == 2
     assert s["ci"][0] < s["value"] < s["ci"][1]
     assert s["value"] == pytest.approx(1.3, abs=0.05)
+
+
+def test_the_default_stiffening_exponent_is_the_simulations_default():
+    import dataclasses
+
+    import dem
+    from compare.law import M_DEFAULT
+
+    m = next(f for f in dataclasses.fields(dem.Params) if f.name == "m")
+    assert m.default == M_DEFAULT == 9 / 4

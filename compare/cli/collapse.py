@@ -46,11 +46,11 @@ def add_arguments(p) -> None:
 
 def format_fit(fit) -> str:
     """A few lines of text summarising a CollapseFit."""
-    from compare.tables import DEM_SIZES
+    from compare.law import DEM_SIZES, PAPER_C
 
     lo, hi = fit.C_ci
-    dem_size = getattr(fit, "dem_size", "N_u")
-    lines = [f"C = {fit.C:.4g}  [{lo:.4g}, {hi:.4g}]  ({fit.level:.0%} CI; paper 3.39, "
+    dem_size = fit.dem_size
+    lines = [f"C = {fit.C:.4g}  [{lo:.4g}, {hi:.4g}]  ({fit.level:.0%} CI; paper {PAPER_C}, "
              f"other N definition)",
              f"r2 = {fit.r2:.4f} (R^2 of ln N about the collapse line), n = {fit.n_points}",
              f"DEM N = {dem_size} ({DEM_SIZES.get(dem_size, '?')})",
@@ -69,7 +69,7 @@ def run(args) -> int:
     from compare.fit import collapse
     from compare.tables import read_table, read_tables, with_dem_size
 
-    dem_size = getattr(args, "dem_size", "N_u")
+    dem_size = args.dem_size
     if dem_size != "N_u":
         # name the file that lacks the column: after concatenation it is only NaNs
         for path in args.tables:
