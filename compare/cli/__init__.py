@@ -1,6 +1,7 @@
 """The ``crackscale`` command line: argparse subcommands over the library functions.
 
-Each subcommand lives in its own module ``compare/_cmd_<name>.py`` that defines
+Each subcommand lives in its own module ``compare/cli/<name>.py`` (an older-style
+``compare/_cmd_<name>.py`` is found too) that defines
 
 - ``HELP``: one line for the subcommand list,
 - ``DESCRIPTION``: the longer ``--help`` text,
@@ -19,11 +20,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
+import pkgutil
 import sys
 
-# Order is the order shown in ``crackscale --help``.
+# Order is the order shown in ``crackscale --help``; subcommand modules found beyond
+# these follow in alphabetical order.
 SUBCOMMANDS = ("analyze", "simulate", "render", "collapse", "sweep", "reproduce")
+_OLD_PREFIX = "_cmd_"  # compare/_cmd_<name>.py, the layout before compare/cli/
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -37,11 +40,22 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"error: {message} (see '{self.prog} --help')\n")
 
 
+def _command_names() -> dict[str, str]:
+    """``subcommand -> module name``: every ``compare/cli/<name>.py`` without a leading
+    underscore and every ``compare/_cmd_<name>.py``, in ``--help`` order."""
+    import compare
+
+    found = {m.name: f"{__name__}.{m.name}" for m in pkgutil.iter_modules(__path__)
+             if not m.name.startswith("_")}
+    for m in pkgutil.iter_modules(compare.__path__):
+        if m.name.startswith(_OLD_PREFIX):
+            found.setdefault(m.name[len(_OLD_PREFIX):], f"compare.{m.name}")
+    order = [n for n in SUBCOMMANDS if n in found] + sorted(set(found) - set(SUBCOMMANDS))
+    return {name: found[name] for name in order}
+
+
 def _command_modules():
-    for name in SUBCOMMANDS:
-        module_name = f"compare._cmd_{name}"
-        if importlib.util.find_spec(module_name) is None:
-            continue  # subcommand not built yet
+    for name, module_name in _command_names().items():
         yield name, importlib.import_module(module_name)
 
 
@@ -60,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(
             name,
             help=module.HELP,
-            description=getattr(module, "DESCRIPTION", module.HELP),
+            description=module.DESCRIPTION,
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -82,11 +96,16 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
-    except ModuleNotFoundError as exc:  # an optional extra that is not installed
+    except ImportError as exc:
         if args.debug:
             raise
-        print(f"error: {_one_line(exc)}; install the matching extra, e.g. "
-              f"pip install 'crackscale[all]'", file=sys.stderr)
+        if _is_internal(exc):
+            return _internal_error(exc)
+        # An optional extra that is not installed (gsd, distributed, pyarrow).
+        text = _one_line(exc)
+        if "pip install" not in text:
+            text += "; install the matching extra, e.g. pip install 'crackscale[all]'"
+        print(f"error: {text}", file=sys.stderr)
         return EXIT_USAGE
     except (ValueError, OSError) as exc:
         if args.debug:
@@ -96,9 +115,22 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # a bug, not bad input: say so, still on one line
         if args.debug:
             raise
-        print(f"error: internal {type(exc).__name__}: {_one_line(exc)} (rerun with --debug)",
-              file=sys.stderr)
-        return EXIT_FAILURE
+        return _internal_error(exc)
+
+
+def _internal_error(exc: BaseException) -> int:
+    print(f"error: internal {type(exc).__name__}: {_one_line(exc)} (rerun with --debug)",
+          file=sys.stderr)
+    return EXIT_FAILURE
+
+
+_OWN_PACKAGES = ("compare", "dem", "crackvision")
+
+
+def _is_internal(exc: ImportError) -> bool:
+    """True for an ImportError inside crackscale itself (a bug: a module or name of
+    ours that is not there); False for a missing optional package."""
+    return (exc.name or "").split(".")[0] in _OWN_PACKAGES
 
 
 def _one_line(exc: BaseException) -> str:

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from compare.law import LAW_TEXT, M_DEFAULT
+
 HELP = "fit the scaling law to run tables and draw the collapse"
-DESCRIPTION = """\
-Fit N = C delta_hat^(2/3) Phi^-(2m/3+2/9) H_eff^(4/3) (Cho & Datta 2019, eq. 5) to the
-rows of one or more run tables (CSV or Parquet, architecture.md schema): C for the theory
-exponents with its confidence interval, the collapse quality r2 (R^2 of ln N about the
+DESCRIPTION = f"""\
+Fit N = C * {LAW_TEXT} (Cho & Datta 2019, eq. 5)
+to the rows of one or more run tables (CSV or Parquet, architecture.md schema): C for
+the theory exponents with its confidence interval, the collapse quality r2 (R^2 of ln N about the
 collapse line), and a free fit of the three exponents with bootstrap intervals.
 
 With --json, one JSON object on stdout (keys C, r2, n_points, exponents, theory, ...);
@@ -26,7 +28,7 @@ def add_arguments(p) -> None:
     p.add_argument("-o", "--output", metavar="FIGURE",
                    help="write the collapse figure here (PNG, plus a PDF beside it)")
     p.add_argument("--json", action="store_true", help="print the fit as one JSON object")
-    p.add_argument("--m", type=float, default=9 / 4, help="stiffening exponent (default 9/4)")
+    p.add_argument("--m", type=float, default=M_DEFAULT, help="stiffening exponent (default 9/4)")
     p.add_argument("--source", choices=("all", "simulation", "experiment"), default="all",
                    help="fit only these rows (all rows are drawn; default all)")
     p.add_argument("--all-rows", action="store_true",
@@ -44,11 +46,11 @@ def add_arguments(p) -> None:
 
 def format_fit(fit) -> str:
     """A few lines of text summarising a CollapseFit."""
-    from compare.tables import DEM_SIZES
+    from compare.law import DEM_SIZES, PAPER_C
 
     lo, hi = fit.C_ci
-    dem_size = getattr(fit, "dem_size", "N_u")
-    lines = [f"C = {fit.C:.4g}  [{lo:.4g}, {hi:.4g}]  ({fit.level:.0%} CI; paper 3.39, "
+    dem_size = fit.dem_size
+    lines = [f"C = {fit.C:.4g}  [{lo:.4g}, {hi:.4g}]  ({fit.level:.0%} CI; paper {PAPER_C}, "
              f"other N definition)",
              f"r2 = {fit.r2:.4f} (R^2 of ln N about the collapse line), n = {fit.n_points}",
              f"DEM N = {dem_size} ({DEM_SIZES.get(dem_size, '?')})",
@@ -67,7 +69,7 @@ def run(args) -> int:
     from compare.fit import collapse
     from compare.tables import read_table, read_tables, with_dem_size
 
-    dem_size = getattr(args, "dem_size", "N_u")
+    dem_size = args.dem_size
     if dem_size != "N_u":
         # name the file that lacks the column: after concatenation it is only NaNs
         for path in args.tables:

@@ -8,8 +8,8 @@ Each run is written to its own directory ``OUT/<key>`` (``key`` a hash of its fu
 parameters, :func:`run_key`), atomically; finished runs are skipped when the sweep is
 run again, so a sweep that was killed is completed by running it again. The run table
 ``OUT/runs.csv`` (and ``runs.parquet`` with pyarrow) is rebuilt from every finished run
-directory under ``OUT``. Layout: :mod:`compare._catalog`; configuration files:
-:mod:`compare._sweep_config`; back ends: :mod:`compare._executors`.
+directory under ``OUT``. Layout: :mod:`compare.sweep.catalog`; configuration files:
+:mod:`compare.sweep.config`; back ends: :mod:`compare.sweep.executors`.
 """
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from compare import _catalog, _executors, _runner
-from compare._catalog import run_key as _key_of_dict
-from compare._sweep_config import expand_config, load_config
+from compare.sweep import catalog as _catalog, executors as _executors, runner as _runner
+from compare.sweep.catalog import run_key as _key_of_dict
+from compare.sweep.config import expand_config, load_config
 
 __all__ = ["run_sweep", "SweepSummary", "load_config", "expand_config", "run_key",
            "rebuild_table"]
@@ -173,10 +173,7 @@ def rebuild_table(out) -> tuple[Path, ...]:
     order = [c for c in ("Phi", "delta_hat", "H_eff", "M", "disordered", "seed", "run")
              if c in df.columns]
     df = df.sort_values(order, kind="stable").reset_index(drop=True)
-    paths = tuple(write_tables(df, out / "runs"))
-    for path in paths:  # the atomic writer leaves its temporary file's private mode
-        _catalog.make_readable(path)
-    return paths
+    return tuple(write_tables(df, out / "runs"))
 
 
 def _progress_bar(total: int, initial: int, enabled):
@@ -244,6 +241,7 @@ def run_sweep(runs_or_config, out, *, workers=None, scheduler=None, progress=Non
     out.mkdir(parents=True, exist_ok=True)
     with _catalog.sweep_lock(out):
         _catalog.clean_stale(out)
+        _catalog.migrate(out)
         finished = _catalog.finished_keys(out)
         todo = [k for k in tasks if k not in finished]
         tally = _Tally(out, skipped=len(tasks) - len(todo))
