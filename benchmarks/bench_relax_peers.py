@@ -36,7 +36,8 @@ def problem(disk_radius, seed=0, rho=0.99, noise=2e-3):
     return x, pk.radii * rho, pk.bonds, 0.1 * rho ** 6.75
 
 
-def run_all(disk_radius, tol, solvers=("ours", "fire2", "lbfgs"), threads=1):
+def run_all(disk_radius, tol, solvers=("ours", "fire2", "lbfgs"), threads=1,
+            lbfgs_max_iter=1_000_000):
     import numba
 
     numba.set_num_threads(threads)
@@ -57,7 +58,8 @@ def run_all(disk_radius, tol, solvers=("ours", "fire2", "lbfgs"), threads=1):
                 its, evals, _ = _peers.fire2(x, rs, c, ds, tol=tol)
                 note = ""
             else:
-                its, evals, _, note = _peers.lbfgs(x, rs, c, ds, tol=tol)
+                its, evals, _, note = _peers.lbfgs(x, rs, c, ds, tol=tol,
+                                                   max_iter=lbfgs_max_iter)
             wall = time.perf_counter() - t0
         res = _peers.max_force(x, radii, c, deq)
         finals[name] = x
@@ -87,12 +89,17 @@ def main():
     ap.add_argument("--disk-radius", type=float, default=166)
     ap.add_argument("--tol", type=float, default=1e-8)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--lbfgs-max-iter", type=int, default=1_000_000,
+                    help="cap on L-BFGS iterations (its per-iteration cost is large)")
     args = ap.parse_args()
     body = (f"Lattice disk of radius {args.disk_radius:g} spacings, delta_hat 0.1, radius "
             f"step rho 1 -> 0.99, position noise 2e-3 (seed 0), zero friction, tolerance "
             f"{args.tol:g} on max_i |F_i|, {args.threads} thread(s). Force evaluations of "
             f"ours: bead updates / M (its active set skips beads at rest).\n\n")
-    body += run_all(args.disk_radius, args.tol, threads=args.threads)
+    if args.lbfgs_max_iter < 1_000_000:
+        body += f"L-BFGS capped at {args.lbfgs_max_iter} iterations.\n\n"
+    body += run_all(args.disk_radius, args.tol, threads=args.threads,
+                    lbfgs_max_iter=args.lbfgs_max_iter)
     write("relax_peers", "Relaxation: our solver against FIRE 2.0 and L-BFGS", body)
 
 

@@ -271,7 +271,7 @@ class _Run:
 
 
 def simulate(params: Params, *, progress: bool = False, observer=None,
-             relaxation: str = "local", threads: int | None = None, checkpoint=None,
+             relaxation: str = "local", threads: int | None = 1, checkpoint=None,
              checkpoint_every: int = 1) -> Result:
     """Dry the packing of ``params`` from wet to dry, breaking overstretched bonds.
 
@@ -290,9 +290,10 @@ def simulate(params: Params, *, progress: bool = False, observer=None,
         certified over the beads it touched (default, cost proportional to the event,
         ``dem._local``), or over every bead with every bond re-checked (the slow
         reference). Both meet the same force tolerance at every bead.
-    threads : int, optional
-        Numba threads for the large per-bead loops (default: numba's current setting).
-        The result does not depend on it, bit for bit.
+    threads : int or None
+        Numba threads for the per-bead loops of large active sets (default 1: runs are
+        usually many at once on shared cores, where threads wait on each other; None:
+        numba's current setting). The result does not depend on it, bit for bit.
     checkpoint : str or Path, optional
         Checkpoint file (``dem.checkpoint``). If it exists the run resumes from it
         (it must be for the same ``params``); the state is written to it, atomically,

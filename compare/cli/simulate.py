@@ -64,8 +64,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --out: write the run state to DIR/checkpoint.npz (atomically) "
                         "every K drying increments; the same command resumes from it after "
                         "a kill, with the identical final state")
-    g.add_argument("--threads", type=int, metavar="N",
-                   help="numba threads for the large solver loops (default: all cores); "
+    g.add_argument("--threads", type=int, default=1, metavar="N",
+                   help="numba threads for the solver loops of large packings (default 1); "
                         "results do not depend on it")
     g.add_argument("--json", action="store_true", help="print the summary as one JSON line")
     g.add_argument("--trajectory", metavar="FILE.gsd",
