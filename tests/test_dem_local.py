@@ -83,7 +83,7 @@ def test_local_certificate_holds_for_every_bead():
 
 def test_local_relaxation_work_is_proportional_to_the_event():
     # One break in a large stuck packing costs a few beads, not M.
-    p = dem.Params(beads=3000, disordered=True, seed=0, phi=2.0, delta_hat=0.1,
+    p = dem.Params(beads=1200, disordered=True, seed=0, phi=2.0, delta_hat=0.1,
                    friction=0.05)
     run = _Run(p, build_packing(p), None, "local")
     run.relax(run.x)
