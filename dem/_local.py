@@ -115,9 +115,12 @@ class EventRelaxer:
         Bead count M.
     criterion : {"contact_loss", "max_tension"}
         Break criterion (``Params.criterion``).
+    workspace : dem.relax.Workspace, optional
+        Solver scratch to share with the run's global relaxations (which leave
+        ``workspace.y`` equal to the positions, as the local solve needs).
     """
 
-    def __init__(self, bonds, n, criterion):
+    def __init__(self, bonds, n, criterion, workspace=None):
         self.n = n
         self.bonds = bonds
         self.criterion = CONTACT_LOSS if criterion == "contact_loss" else MAX_TENSION
@@ -126,7 +129,7 @@ class EventRelaxer:
         self.inc_bond = np.ascontiguousarray(order // 2, dtype=np.int64)
         self.inc_ptr = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(np.bincount(ends, minlength=n), out=self.inc_ptr[1:])
-        self.ws = Workspace(n)
+        self.ws = workspace if workspace is not None else Workspace(n)
         self.anchor = np.zeros((n, 2))
         self.rows = np.zeros(n)
         self.step = np.zeros(n)

@@ -119,7 +119,7 @@ class _Run:
         self._last_drho = 1.0
         self._last_converged = False
         self.ws = Workspace(len(self.x))
-        self.local = (EventRelaxer(self.bonds, len(self.x), params.criterion)
+        self.local = (EventRelaxer(self.bonds, len(self.x), params.criterion, self.ws)
                       if relaxation == "local" else None)
 
     # -- pieces -----------------------------------------------------------------------
