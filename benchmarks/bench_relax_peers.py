@@ -89,6 +89,8 @@ def main():
     ap.add_argument("--disk-radius", type=float, default=166)
     ap.add_argument("--tol", type=float, default=1e-8)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--solvers", nargs="+", default=["ours", "fire2", "lbfgs"],
+                    choices=["ours", "fire2", "lbfgs"])
     ap.add_argument("--lbfgs-max-iter", type=int, default=1_000_000,
                     help="cap on L-BFGS iterations (its per-iteration cost is large)")
     args = ap.parse_args()
@@ -98,9 +100,10 @@ def main():
             f"ours: bead updates / M (its active set skips beads at rest).\n\n")
     if args.lbfgs_max_iter < 1_000_000:
         body += f"L-BFGS capped at {args.lbfgs_max_iter} iterations.\n\n"
-    body += run_all(args.disk_radius, args.tol, threads=args.threads,
+    body += run_all(args.disk_radius, args.tol, solvers=args.solvers, threads=args.threads,
                     lbfgs_max_iter=args.lbfgs_max_iter)
-    write("relax_peers", "Relaxation: our solver against FIRE 2.0 and L-BFGS", body)
+    name = "relax_peers" if args.disk_radius == 166 else f"relax_peers_r{args.disk_radius:g}"
+    write(name, "Relaxation: our solver against FIRE 2.0 and L-BFGS", body)
 
 
 if __name__ == "__main__":
