@@ -58,7 +58,7 @@ def compare(a_path, b_path, labels=("today", "new")):
     """Markdown table: per M, mean +- s.e. of broken bonds and N_u in both, and z-scores."""
     a, b = _load(a_path), _load(b_path)
     lines = [f"| M | seeds | broken ({labels[0]}) | broken ({labels[1]}) | z | "
-             f"N_u ({labels[0]}) | N_u ({labels[1]}) | z | same broken set |",
+             f"N_u ({labels[0]}) | N_u ({labels[1]}) | z | seeds with equal broken count and u |",
              "|---|---|---|---|---|---|---|---|---|"]
     for m in sorted({r["M"] for r in a}):
         ra = {r["seed"]: r for r in a if r["M"] == m}
@@ -74,7 +74,7 @@ def compare(a_path, b_path, labels=("today", "new")):
             cells += [f"{ma:.4g} ± {sa:.2g}", f"{mb:.4g} ± {sb:.2g}", f"{z:+.2f}"]
         same = sum(ra[s]["broken"] == rb[s]["broken"] and ra[s]["u"] == rb[s]["u"]
                    for s in seeds)
-        cells.append(f"{same}/{len(seeds)} same count")
+        cells.append(f"{same}/{len(seeds)}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
