@@ -192,12 +192,14 @@ def report(issue_note=""):
                        _exponent(new1[a], new1[b], "cpu_s"),
                        _exponent(new1[a], new1[b], "iterations")))
         body += table(("M range", "wall", "CPU", "iterations"), ex) + "\n"
-        big, small = new1[ms[-1]], new1[ms[0]]
+        # The two largest runs: the fixed part (interpreter, numba, kernels loaded from
+        # the cache; a run that compiled them peaks higher) cancels.
+        big, small = new1[ms[-1]], new1[ms[-2]]
         per_bead = (big["peak_rss_mb"] - small["peak_rss_mb"]) * 1024 * 1024 / (
             big["M"] - small["M"])
         body += (f"\nMemory: peak RSS {big['peak_rss_mb']:.0f} MB at M={big['M']}, "
-                 f"{small['peak_rss_mb']:.0f} MB at M={small['M']} (interpreter, numba, "
-                 f"compiled kernels): {per_bead:.0f} bytes per additional bead.\n")
+                 f"{small['peak_rss_mb']:.0f} MB at M={small['M']}: {per_bead:.0f} bytes "
+                 f"per additional bead.\n")
     if today:
         body += ("\n## Today's engine against the new one, back to back\n\nSame machine "
                  "state (each pair of rows run one after the other); today's engine is "
