@@ -56,9 +56,9 @@ import cv2
 import numpy as np
 import pandas as pd
 from skimage import draw
-from skimage.morphology import skeletonize
 
 from .segment import INNER_PX, pixel_scale
+from .skeleton import path_graph, rethin, thin
 
 #: Polygon chord of the length estimator [px] up to 8 px per bead radius (then one bead
 #: radius; see the module docstring).
@@ -106,11 +106,6 @@ class Network:
     def raw_length_px(self) -> float:
         """Uncorrected pixel-step length, for comparison [px]."""
         return float(self.branches["raw_length_px"].sum()) if len(self.branches) else 0.0
-
-
-def thin(mask) -> np.ndarray:
-    """Lee thinning of a binary mask, (H, W) bool -> (H, W) bool."""
-    return skeletonize(np.asarray(mask, bool), method="lee").astype(bool)
 
 
 def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 3.0,
@@ -162,8 +157,6 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     -------
     Network
     """
-    import skan
-
     k = pixel_scale(scale_px)
     if chord is None:
         chord = int(round(CHORD * k))
@@ -180,13 +173,13 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
 
     if prune and sk.any():
         # Short breaks first, before pruning can eat the loose ends.
-        sk = _bridge_gaps(skan.Skeleton(sk), sk, half_w, to_edge, pack,
+        sk = _bridge_gaps(path_graph(sk), sk, half_w, to_edge, pack,
                           max_gap=max(3.0, 0.5 * scale_px), chord=chord, gap_like=gap_like,
                           margin=margin)
     sk = _prune(sk, half_w, to_edge, spur_px=spur * scale_px, piece_px=4 * scale_px,
                 loose_px=LOOSE * scale_px, rounds=4 if prune else 0, margin=margin)
     if bridge > 0 and sk.any():
-        sk = _bridge_gaps(skan.Skeleton(sk), sk, half_w, to_edge, pack,
+        sk = _bridge_gaps(path_graph(sk), sk, half_w, to_edge, pack,
                           max_gap=bridge * scale_px, chord=chord,
                           gap_like=gap_like, margin=margin)
     if prune and contrast is not None and faint > 0 and sk.any():
@@ -198,7 +191,7 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
                     margin=margin)
     if not sk.any():
         return _empty(shape)
-    skel = skan.Skeleton(sk)
+    skel = path_graph(sk)
     net = _measure(skel, sk, half_w, to_edge, pack, chord, margin=margin)
     net.half_width, net.to_edge = half_w, to_edge
     return net
@@ -211,19 +204,16 @@ def _prune_rounds(sk, half_w, to_edge, *, rounds, choose, margin):
     into a new spur. Stops when nothing is flagged or after ``rounds`` rounds; a junction
     pixel left with one neighbour is a 1-pixel stub, removed by the final rethinning.
     """
-    import skan
-
-    changed = False
+    start = sk
     for _ in range(rounds):
         if not sk.any():
             break
-        skel = skan.Skeleton(sk)
+        skel = path_graph(sk)
         drop = choose(skel, _paths(skel, half_w, to_edge, margin))
         if not drop.any():
             break
         sk = _wipe_paths(sk, skel, drop)
-        changed = True
-    return thin(sk) if changed else sk
+    return rethin(sk, sk != start) if sk is not start else sk
 
 
 def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0, margin):
@@ -361,7 +351,7 @@ def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord, gap_like=No
                     continue
             out[rr[ok], cc[ok]] = True
             done.add(tip)
-    return thin(out) if out is not sk else out
+    return rethin(out, out & ~sk) if out is not sk else out
 
 
 def _edt(mask):

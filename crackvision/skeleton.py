@@ -1,0 +1,138 @@
+"""Skeleton primitives shared by the network passes: Lee thinning, local rethinning,
+and the skan path graph built without skan's per-pixel Python loop.
+
+A 16-megapixel crack image has a few hundred thousand skeleton pixels; the pruning,
+gap bridging and faint-branch passes of network.py each need the path graph again
+and, after removing or drawing a few lines, a thinned skeleton again. Two costs of
+doing that naively are removed here, with results identical to the naive route:
+
+- :func:`path_graph` builds the same graph as ``skan.Skeleton`` (skan's pixel graph,
+  junction clusters reduced to their minimum spanning tree, paths between nodes of
+  degree other than 2), but selects the junction-junction edges with array masks,
+  where ``skan.csr._mst_junctions`` loops in Python over every non-junction pixel
+  (about 0.2 us per pixel, half of skan's time on such images).
+- :func:`rethin` thins again only windows around the pixels that changed: a
+  Lee-thinned skeleton is stable under thinning, so only pixels near a change can
+  be deleted, and deletions spread at most a few pixels along a one-pixel line.
+  Each window is thinned with a margin of ``RETHIN_MARGIN`` px whose result is
+  discarded (pixels at a crop's edge see a false background beyond it).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy import sparse
+from scipy.sparse import csgraph
+from skimage.morphology import skeletonize
+
+#: Margin [px] around a changed pixel within which rethinning may delete pixels, and
+#: again around each window that is thinned (its result there is discarded).
+RETHIN_MARGIN = 6
+
+
+def thin(mask) -> np.ndarray:
+    """Lee thinning of a binary mask, (H, W) bool -> (H, W) bool."""
+    return skeletonize(np.asarray(mask, bool), method="lee").astype(bool)
+
+
+def rethin(sk, changed, *, margin: int = RETHIN_MARGIN) -> np.ndarray:
+    """``thin(sk)`` for a Lee-thinned skeleton changed at the pixels ``changed``.
+
+    Parameters
+    ----------
+    sk : (H, W) ndarray of bool
+        A skeleton that was Lee-thinned before pixels were set or cleared.
+    changed : (H, W) ndarray of bool
+        The pixels set or cleared since.
+    margin : int
+        See ``RETHIN_MARGIN``.
+
+    Returns
+    -------
+    (H, W) ndarray of bool
+        Equal to ``thin(sk)`` (checked on the test and benchmark images).
+    """
+    if not changed.any():
+        return sk
+    h, w = sk.shape
+    side = 2 * margin + 1
+    near = cv2.dilate(changed.view(np.uint8), np.ones((side, side), np.uint8))
+    n, _, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
+    out = sk.copy()
+    for x, y, bw, bh, _ in stats[1:]:
+        # the window where thinning may act, and the crop with its own margin
+        r0, r1, c0, c1 = y, y + bh, x, x + bw
+        a0, a1 = max(0, r0 - margin), min(h, r1 + margin)
+        b0, b1 = max(0, c0 - margin), min(w, c1 + margin)
+        t = thin(sk[a0:a1, b0:b1])
+        out[r0:r1, c0:c1] = t[r0 - a0:r1 - a0, c0 - b0:c1 - b0]
+    return out
+
+
+class SkeletonGraph:
+    """The parts of ``skan.Skeleton`` that network.py uses, built faster.
+
+    Attributes
+    ----------
+    graph : scipy.sparse.csr_matrix, shape (N, N)
+        Pixel adjacency with step lengths (1 or sqrt 2) as values.
+    coordinates : (N, 2) ndarray
+        Row and column of each skeleton pixel.
+    paths : scipy.sparse.csr_matrix, shape (P, N)
+        ``paths[i, j]`` set when pixel ``j`` lies on path ``i`` (end points included).
+    n_paths : int
+    degrees : (N,) ndarray of int
+    skeleton_shape : tuple
+    """
+
+    def __init__(self, sk):
+        from skan.csr import PathGraph, pixel_graph
+
+        sk = np.asarray(sk, bool)
+        graph, pixels = pixel_graph(sk, mask=sk, connectivity=2, spacing=np.ones(2))
+        graph = _mst_junctions(graph)
+        self._pg = PathGraph.from_graph(adj=graph,
+                                        node_coordinates=np.transpose(np.unravel_index(pixels, sk.shape)))
+        self.graph = graph
+        self.coordinates = self._pg.node_coordinates
+        self.paths = self._pg.paths
+        self.n_paths = self.paths.shape[0]
+        self.degrees = np.diff(graph.indptr)
+        self.skeleton_shape = sk.shape
+
+    def path(self, index):
+        """Pixel ids of path ``index``, end points included."""
+        a, b = self.paths.indptr[index:index + 2]
+        return self.paths.indices[a:b]
+
+    def path_lengths(self):
+        """Pixel-step length of each path [px], shape (P,)."""
+        return self._pg.distances
+
+
+def path_graph(sk):
+    """Path graph of a skeleton image: a :class:`SkeletonGraph`, or a ``skan.Skeleton``
+    with a skan that lacks ``PathGraph`` (before 0.12); the two hold the same paths."""
+    try:
+        return SkeletonGraph(sk)
+    except ImportError:
+        import skan
+
+        return skan.Skeleton(np.asarray(sk, bool))
+
+
+def _mst_junctions(g):
+    """``skan.csr._mst_junctions`` with array masks: the edges between junction pixels
+    (degree 3 or more) are reduced to their minimum spanning tree."""
+    deg = np.diff(g.indptr)
+    rows = np.repeat(np.arange(g.shape[0]), deg)
+    keep = (deg[rows] >= 3) & (deg[g.indices] >= 3)
+    # Same edge order as skan's (a CSC -> CSR round trip sorts the indices), so the
+    # spanning tree picks the same edge among equal weights.
+    jj = sparse.csr_matrix((g.data[keep], g.indices[keep],
+                            np.r_[0, np.cumsum(np.bincount(rows[keep], minlength=g.shape[0]))]),
+                           shape=g.shape).tocsc().tocsr()
+    jj.eliminate_zeros()
+    mst = csgraph.minimum_spanning_tree(jj)
+    return g - (jj - (mst + mst.T))
