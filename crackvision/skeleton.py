@@ -39,6 +39,11 @@ def thin(mask) -> np.ndarray:
 def rethin(sk, changed, *, margin: int = RETHIN_MARGIN) -> np.ndarray:
     """``thin(sk)`` for a Lee-thinned skeleton changed at the pixels ``changed``.
 
+    The windows around the changes (each with its margin) are laid side by side, a
+    blank gutter apart, in one mosaic that is thinned in one call: thinning decides
+    from 3 x 3 neighbourhoods, so windows a gutter apart do not see each other, and
+    one call on the mosaic costs a fraction of thousands of small calls.
+
     Parameters
     ----------
     sk : (H, W) ndarray of bool
@@ -58,15 +63,31 @@ def rethin(sk, changed, *, margin: int = RETHIN_MARGIN) -> np.ndarray:
     h, w = sk.shape
     side = 2 * margin + 1
     near = cv2.dilate(changed.view(np.uint8), np.ones((side, side), np.uint8))
-    n, _, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
-    out = sk.copy()
+    _, _, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
+    boxes = []  # (crop rows, crop cols, window rows, window cols)
     for x, y, bw, bh, _ in stats[1:]:
-        # the window where thinning may act, and the crop with its own margin
-        r0, r1, c0, c1 = y, y + bh, x, x + bw
-        a0, a1 = max(0, r0 - margin), min(h, r1 + margin)
-        b0, b1 = max(0, c0 - margin), min(w, c1 + margin)
-        t = thin(sk[a0:a1, b0:b1])
-        out[r0:r1, c0:c1] = t[r0 - a0:r1 - a0, c0 - b0:c1 - b0]
+        a0, a1 = max(0, y - margin), min(h, y + bh + margin)
+        b0, b1 = max(0, x - margin), min(w, x + bw + margin)
+        boxes.append((a0, a1, b0, b1, y, y + bh, x, x + bw))
+    # Shelf packing: tallest first, rows of crops up to `width` px wide.
+    gutter = 2
+    width = max(256, min(w, 2048))
+    boxes.sort(key=lambda b: b[0] - b[1])
+    place, r, c, row_h = [], 0, 0, 0
+    for b in boxes:
+        bh, bw = b[1] - b[0], b[3] - b[2]
+        if c and c + bw > width:
+            r, c, row_h = r + row_h + gutter, 0, 0
+        place.append((r, c))
+        c += bw + gutter
+        row_h = max(row_h, bh)
+    mosaic = np.zeros((r + row_h, max(width, max(b[3] - b[2] for b in boxes))), bool)
+    for (a0, a1, b0, b1, *_), (r, c) in zip(boxes, place):
+        mosaic[r:r + a1 - a0, c:c + b1 - b0] = sk[a0:a1, b0:b1]
+    mosaic = thin(mosaic)
+    out = sk.copy()
+    for (a0, _, b0, _, r0, r1, c0, c1), (r, c) in zip(boxes, place):
+        out[r0:r1, c0:c1] = mosaic[r + r0 - a0:r + r1 - a0, c + c0 - b0:c + c1 - b0]
     return out
 
 
@@ -87,10 +108,10 @@ class SkeletonGraph:
     """
 
     def __init__(self, sk):
-        from skan.csr import PathGraph, pixel_graph
+        from skan.csr import PathGraph
 
         sk = np.asarray(sk, bool)
-        graph, pixels = pixel_graph(sk, mask=sk, connectivity=2, spacing=np.ones(2))
+        graph, pixels = _pixel_graph(sk)
         graph = _mst_junctions(graph)
         self._pg = PathGraph.from_graph(adj=graph,
                                         node_coordinates=np.transpose(np.unravel_index(pixels, sk.shape)))
@@ -120,6 +141,28 @@ def path_graph(sk):
         import skan
 
         return skan.Skeleton(np.asarray(sk, bool))
+
+
+#: Neighbour offsets (row, col) in skan's order: by distance, a stable sort of the
+#: 3 x 3 neighbourhood in raster order.
+_OFFSETS = np.array([(-1, 0), (0, -1), (0, 1), (1, 0), (-1, -1), (-1, 1), (1, -1), (1, 1)])
+
+
+def _pixel_graph(sk):
+    """``skan.csr.pixel_graph(sk, mask=sk, connectivity=2)``: the same COO entries in
+    the same order, with a lookup image where skan maps ids through a hash table."""
+    padded = np.pad(sk, 1)
+    wp = padded.shape[1]
+    nodes_padded = np.flatnonzero(padded)
+    n = nodes_padded.size
+    lut = np.full(padded.size, -1, np.int32)
+    lut[nodes_padded] = np.arange(n, dtype=np.int32)
+    nb = lut[nodes_padded[:, None] + (_OFFSETS[:, 0] * wp + _OFFSETS[:, 1])[None, :]]
+    ok = nb >= 0
+    dist = np.broadcast_to(np.hypot(_OFFSETS[:, 0], _OFFSETS[:, 1]), nb.shape)
+    rows = np.repeat(np.arange(n), ok.sum(axis=1))
+    graph = sparse.coo_matrix((dist[ok], (rows, nb[ok].astype(np.int64))), shape=(n, n)).tocsr()
+    return graph, np.flatnonzero(sk)
 
 
 def _mst_junctions(g):
