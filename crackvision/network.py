@@ -241,12 +241,22 @@ def _drop_faint(sk, contrast, half_w, to_edge, *, level, rounds=3, margin):
         indptr, idx = skel.paths.indptr, skel.paths.indices
         rc = np.round(skel.coordinates[idx]).astype(int)
         v = contrast[rc[:, 0], rc[:, 1]]
-        med = np.array([np.median(v[a:b]) for a, b in zip(indptr[:-1], indptr[1:])])
+        med = _path_median(indptr, v)
         drop = (info["free_tips"] >= 1) & (med < level)
         return _keep_continuation(skel, drop & (info["tips"] == 1), info["raw"]) | (
             drop & (info["tips"] == 2))
 
     return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose, margin=margin)
+
+
+def _path_median(indptr, v):
+    """Median of ``v`` over each path (``v`` listed path by path, ``indptr`` as in
+    CSR), as ``np.median`` per path gives it: one sort for all paths."""
+    n = np.diff(indptr)
+    pid = np.repeat(np.arange(n.size), n)
+    sv = v[np.lexsort((v, pid))]
+    lo, hi = indptr[:-1] + (n - 1) // 2, indptr[:-1] + n // 2
+    return (sv[lo] + sv[hi]) / v.dtype.type(2)
 
 
 def _wipe_paths(sk, skel, drop):
@@ -315,10 +325,12 @@ def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord, gap_like=No
     out = sk.copy()
     h, w = sk.shape
     t = np.arange(0.5, max_gap + 0.5, 0.5)
-    for p in range(skel.n_paths):
+    # Only paths with a free end can be continued: pick them first.
+    ends_at = np.stack([idx[indptr[:-1]], idx[indptr[1:] - 1]])
+    free = (deg[ends_at] == 1) & (to_edge[ic[ends_at, 0], ic[ends_at, 1]] > reach)
+    cand = np.flatnonzero(free.any(axis=0) & (np.diff(indptr) >= 3))
+    for p in cand:
         path = idx[indptr[p]:indptr[p + 1]]
-        if path.size < 3:
-            continue
         n = path.size - 1
         # The end's direction over the last `chord` pixels, then over three times as
         # many (an end that hooks, e.g. into a bead rim, points astray at first).

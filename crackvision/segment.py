@@ -512,10 +512,9 @@ def refine_outline(coarse, background_like, s: float):
     win = 2 * round(s) + 1
     band = coarse & ~_erode(coarse, win + 2)
     grow = (background_like & band) | ~coarse
-    lab, _ = _label(grow)
-    out_labels = np.unique(lab[~coarse])
-    is_out = np.zeros(int(lab.max()) + 1, bool)
-    is_out[out_labels] = True
+    lab, n = _label(grow)
+    is_out = np.zeros(n + 1, bool)
+    is_out[lab[~coarse]] = True
     is_out[0] = False
     outside = is_out[lab]
     mask = coarse & ~outside

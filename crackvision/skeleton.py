@@ -61,14 +61,20 @@ def rethin(sk, changed, *, margin: int = RETHIN_MARGIN) -> np.ndarray:
     if not changed.any():
         return sk
     h, w = sk.shape
-    side = 2 * margin + 1
-    near = cv2.dilate(changed.view(np.uint8), np.ones((side, side), np.uint8))
-    _, _, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
+    # Windows: groups of changed pixels found on a grid of `cell`-px cells (cheap on
+    # a large frame), widened by the margin where thinning may act.
+    cell = 8
+    rr, cc = np.nonzero(changed)
+    grid = np.zeros((h // cell + 1, w // cell + 1), np.uint8)
+    grid[rr // cell, cc // cell] = 1
+    _, _, stats, _ = cv2.connectedComponentsWithStats(grid, connectivity=8)
     boxes = []  # (crop rows, crop cols, window rows, window cols)
     for x, y, bw, bh, _ in stats[1:]:
-        a0, a1 = max(0, y - margin), min(h, y + bh + margin)
-        b0, b1 = max(0, x - margin), min(w, x + bw + margin)
-        boxes.append((a0, a1, b0, b1, y, y + bh, x, x + bw))
+        r0, r1 = max(0, y * cell - margin), min(h, (y + bh) * cell + margin)
+        c0, c1 = max(0, x * cell - margin), min(w, (x + bw) * cell + margin)
+        a0, a1 = max(0, r0 - margin), min(h, r1 + margin)
+        b0, b1 = max(0, c0 - margin), min(w, c1 + margin)
+        boxes.append((a0, a1, b0, b1, r0, r1, c0, c1))
     # Shelf packing: tallest first, rows of crops up to `width` px wide.
     gutter = 2
     width = max(256, min(w, 2048))
