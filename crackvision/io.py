@@ -9,7 +9,10 @@ colour is converted to luminance. The pixel size [um] is looked up, in this orde
 
 A TIFF whose ``ResolutionUnit`` is "none" and has no ImageJ unit, and any PNG/JPEG
 (whose dots-per-inch are a printing hint, not a property of the microscope), carry no
-pixel size: results are then in pixels only.
+pixel size: results are then in pixels only. So does a plain TIFF whose tags are an
+image editor's default, 72 or 96 dots per inch (352.8 or 264.6 um per pixel, never a
+micrograph's scale): it is read with a warning (``Micrograph.warnings``) unless the
+caller trusts the tags (``trust_resolution_tags=True``) or gives the pixel size.
 """
 
 from __future__ import annotations
@@ -34,6 +37,9 @@ _UNIT_UM = {
     "in": 25400.0, "inch": 25400.0, "pm": 1e-6,
 }
 
+#: Resolution [dots per inch] that image editors write when they know no scale.
+EDITOR_DPI = (72.0, 96.0)
+
 # Pixel sizes along x and y may differ by this relative amount before we refuse.
 _ANISOTROPY_TOL = 1e-3
 
@@ -55,6 +61,8 @@ class Micrograph:
         File name, or ``"<array>"`` for an in-memory image.
     dtype : str
         Data type of the stored pixels (``"uint16"``, ...).
+    warnings : tuple of str
+        One-line caveats about the reading (e.g. resolution tags ignored).
     """
 
     pixels: np.ndarray
@@ -62,6 +70,7 @@ class Micrograph:
     pixel_size_source: str
     name: str
     dtype: str
+    warnings: tuple = ()
 
 
 def unit_to_um(unit: str) -> float:
@@ -124,7 +133,8 @@ def to_gray(array) -> np.ndarray:
     return a
 
 
-def read_image(path, *, pixel_size_um: float | None = None) -> Micrograph:
+def read_image(path, *, pixel_size_um: float | None = None,
+               trust_resolution_tags: bool = False) -> Micrograph:
     """Read a micrograph from a TIFF, PNG or JPEG file.
 
     Parameters
@@ -133,6 +143,10 @@ def read_image(path, *, pixel_size_um: float | None = None) -> Micrograph:
         Image file.
     pixel_size_um : float, optional
         Pixel size [um]; overrides any metadata.
+    trust_resolution_tags : bool
+        Take plain TIFF resolution tags of 72 or 96 dots per inch (``EDITOR_DPI``) as
+        the pixel size; by default they are an image editor's default and mean "no
+        pixel size" (with a warning).
 
     Returns
     -------
@@ -157,10 +171,19 @@ def read_image(path, *, pixel_size_um: float | None = None) -> Micrograph:
     else:
         data, dtype = _read_pillow(path)
         size, source = None, "none"
+    notes = ()
     if pixel_size_um is not None:
         size, source = check_pixel_size(pixel_size_um), "argument"
+    elif source == "tiff-dpi":
+        if trust_resolution_tags:
+            source = "tiff"
+        else:
+            notes = (f"resolution tags of {25400.0 / size:g} dpi are an image editor's "
+                     "default, not a scale: results in pixels (give --pixel-size UM, or "
+                     "--trust-resolution-tags to use them)",)
+            size, source = None, "none"
     return Micrograph(pixels=to_gray(data), pixel_size_um=size, pixel_size_source=source,
-                      name=path.name, dtype=dtype)
+                      name=path.name, dtype=dtype, warnings=notes)
 
 
 def check_pixel_size(value) -> float:
@@ -229,7 +252,9 @@ def _tiff_pixel_size(tif) -> tuple[float | None, str]:
     if xres and per:
         sx = per / xres
         sy = per / yres if yres else sx
-        return _square(sx, sy), "tiff"
+        # an editor's default dpi: read_image decides whether to trust it
+        default = runit == 2 and any(abs(xres - d) < 1e-6 * d for d in EDITOR_DPI)
+        return _square(sx, sy), "tiff-dpi" if default else "tiff"
     return None, "none"
 
 

@@ -335,15 +335,20 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
     b = cv2.GaussianBlur(g, (0, 0), pixel_scale(s))
     m1 = cv2.blur(b, (win, win))
     m2 = cv2.blur(b * b, (win, win))
-    lsd = np.log(np.sqrt(np.maximum(m2 - m1 * m1, 0)) + 1e-6)
-    sub = lsd[::step, ::step]
+
+    def lsd(k):  # log local deviation on every k-th pixel (all that is used of it)
+        a, a2 = m1[::k, ::k], m2[::k, ::k]
+        return np.log(np.sqrt(np.maximum(a2 - a * a, 0)) + 1e-6)
+
+    sub = lsd(step)
+    f = max(1, int(s // 3))  # the coarse mask is cleaned at 1/f resolution
     candidates = []
     try:
         t = filters.threshold_otsu(sub)
         hi_cls, lo_cls = sub[sub > t], sub[sub <= t]
         if (lo_cls.size >= 0.02 * sub.size and hi_cls.size
                 and np.median(hi_cls) - np.median(lo_cls) >= np.log(texture_ratio)):
-            candidates.append(lsd > t)
+            candidates.append(lsd(f) > t)
     except ValueError:
         pass
 
@@ -356,18 +361,17 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
             return None
         hi = sm > t
         edge_hi = np.concatenate([hi[0], hi[-1], hi[:, 0], hi[:, -1]]).mean()
-        return ~hi if edge_hi >= 0.5 else hi
+        return (~hi if edge_hi >= 0.5 else hi)[::f, ::f]
 
     candidates.append(intensity_candidate)
     # Gray levels for the acceptance test, lightly denoised: shot noise widens the
     # packing's percentiles and would fail a true outline at high noise.
     gs = b[::step, ::step]
-    f = max(1, int(s // 3))  # the coarse mask is cleaned at 1/f resolution
     for cand in candidates:
-        cand = cand() if callable(cand) else cand
+        cand = cand() if callable(cand) else cand  # both at 1/f resolution
         if cand is None:
             continue
-        for mask in _clean_region(cand[::f, ::f], s / f):
+        for mask in _clean_region(cand, s / f):
             if f > 1:
                 mask = cv2.resize(mask.view(np.uint8), (g.shape[1], g.shape[0]),
                                   interpolation=cv2.INTER_NEAREST).astype(bool)

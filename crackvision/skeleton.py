@@ -32,8 +32,21 @@ RETHIN_MARGIN = 6
 
 
 def thin(mask) -> np.ndarray:
-    """Lee thinning of a binary mask, (H, W) bool -> (H, W) bool."""
-    return skeletonize(np.asarray(mask, bool), method="lee").astype(bool)
+    """Lee thinning of a binary mask, (H, W) bool -> (H, W) bool.
+
+    Only the bounding box of the mask (with a blank margin) is thinned: thinning
+    visits the foreground pixels in raster order and decides from their 3 x 3
+    neighbourhoods, so the result is the same, at the cost of the box alone.
+    """
+    mask = np.asarray(mask, bool)
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    out = np.zeros(mask.shape, bool)
+    if rows.size == 0:
+        return out
+    r0, r1 = max(0, rows[0] - 2), min(mask.shape[0], rows[-1] + 3)
+    c0, c1 = max(0, cols[0] - 2), min(mask.shape[1], cols[-1] + 3)
+    out[r0:r1, c0:c1] = skeletonize(mask[r0:r1, c0:c1], method="lee").astype(bool)
+    return out
 
 
 def rethin(sk, changed, *, margin: int = RETHIN_MARGIN) -> np.ndarray:
