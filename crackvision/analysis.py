@@ -12,6 +12,7 @@ import pandas as pd
 from skimage import measure as skmeasure
 
 from . import io as _io
+from . import region as _region
 from .clusters import Clusters, find_clusters
 from .measure import HEX_PACKING_FRACTION, n_from_area, n_from_length
 from .network import Network, build_network, thin
@@ -35,6 +36,9 @@ OUTLINE_ENVELOPE = 4.0
 #: gaps below it within 7 % at 4 and 8 px per bead radius (tests/test_vision_shattered.py
 #: checks one).
 HAIRLINE_PX = 2.0
+#: Fewer beads per cluster than this, in a packing not read as islands, is warned
+#: about: bead rims and pores read as cracks give such values.
+IMPLAUSIBLE_N = 3.0
 
 
 def _um_or_none(px, size, power=1):
@@ -75,7 +79,10 @@ class CrackAnalysis:
         (``"solid"``, ``"imaged"`` or ``"given"``), and their values [px].
     warnings : list of str
         Caveats about this reading (empty when there are none), e.g. a packing read as
-        bead islands (segment.py), whose hairline gaps the image cannot resolve.
+        bead islands (segment.py), whose hairline gaps the image cannot resolve, or a
+        packing region that looks wrong (region.py).
+    roi : (r0, c0, r1, c1) or None
+        The crop analysed, when one was asked for; ``image`` and every mask are of it.
     """
 
     name: str
@@ -93,6 +100,7 @@ class CrackAnalysis:
     N_area_err: float | None
     radii: dict
     warnings: list = dataclasses.field(default_factory=list)
+    roi: tuple | None = None
 
     # ---- numbers in pixels -------------------------------------------------------
     @property
@@ -227,6 +235,8 @@ class CrackAnalysis:
             "mean_cluster_area_px2": (float(self.clusters.areas_px.mean())
                                       if self.n_clusters else None),
             "islands": self.segmentation.islands,
+            "region": self.segmentation.region_source,
+            "roi": list(self.roi) if self.roi is not None else None,
             "warnings": list(self.warnings),
         }
 
@@ -237,7 +247,7 @@ class CrackAnalysis:
         lw = line_width if line_width is not None else max(0, min(self.image.shape) // 800)
         return overlay_rgb(self.image, self.network.skeleton, outline=self.outline,
                            cluster_labels=self.clusters.labels if clusters else None,
-                           line_width=lw)
+                           line_width=lw, region=self.segmentation.region)
 
     def save_overlay(self, path, *, clusters: bool = True) -> Path:
         """Write the overlay as a PNG file (atomically); returns the path."""
@@ -276,7 +286,8 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
             packing_fraction=HEX_PACKING_FRACTION, packing_fraction_err=0.0,
             packing_area="solid", cracks="auto", packing="auto", threshold=0.5, hysteresis=None, denoise=None, spur=3.0,
             min_cluster_area=3.0, bridge=8.0, dead_ends=True, length_rel_err=LENGTH_REL_ERR,
-            name=None) -> CrackAnalysis:
+            name=None, roi=None, packing_circle=None, mask=None,
+            trust_resolution_tags=False) -> CrackAnalysis:
     """Crack network, ``L_c``, clusters and ``N`` of one micrograph.
 
     Parameters
@@ -335,6 +346,24 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
         Relative standard uncertainty of ``L_c`` entering ``N_err``.
     name : str, optional
         Name reported for an array input.
+    roi : (r0, c0, r1, c1), optional
+        Analyse only rows ``r0:r1`` and columns ``c0:c1`` [px] (results and overlay
+        then refer to that crop; the packing is looked for inside it).
+    packing_circle : (cx, cy, r), optional
+        The packing is this disk: centre column ``cx``, centre row ``cy``, radius
+        ``r`` [px, full-image coordinates]. Its outline is refined onto the
+        outermost beads and the crack polarity is read inside it.
+    mask : array_like or str or Path, optional
+        The packing is the nonzero region of this mask image (same shape as the
+        image, or as the roi crop when ``roi`` is given), or of a mask file.
+    trust_resolution_tags : bool
+        Take a TIFF's 72 or 96 dpi resolution tags as its pixel size; by default they
+        are an image editor's default and mean "no pixel size" (with a warning).
+
+    Without ``packing_circle`` or ``mask``, a packing found touching the frame edge
+    or not compact (the apparatus in view) is looked for again as a compact packing
+    amid clutter (region.py), and the summary's ``warnings`` say when the reading
+    still looks wrong.
 
     Returns
     -------
@@ -356,13 +385,26 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     True
     """
     if isinstance(image_or_path, (str, Path)):
-        mg = _io.read_image(image_or_path, pixel_size_um=spacing)
+        mg = _io.read_image(image_or_path, pixel_size_um=spacing,
+                            trust_resolution_tags=trust_resolution_tags)
     else:
         size = _io.check_pixel_size(spacing) if spacing is not None else None
         mg = _io.Micrograph(pixels=_io.to_gray(image_or_path), pixel_size_um=size,
                             pixel_size_source="argument" if size else "none",
                             name=name or "<array>", dtype=str(np.asarray(image_or_path).dtype))
     px = mg.pixel_size_um
+    pixels = mg.pixels
+    if isinstance(mask, (str, Path)):
+        mask = _io.read_image(mask).pixels
+    if roi is not None:
+        r0, c0, r1, c1 = _region.crop_box(roi, pixels.shape)
+        pixels = pixels[r0:r1, c0:c1]
+        if packing_circle is not None:  # full-image coordinates -> the crop's
+            cx, cy, rr = packing_circle
+            packing_circle = (float(cx) - c0, float(cy) - r0, rr)
+        if mask is not None and np.shape(mask) == mg.pixels.shape:
+            mask = np.asarray(mask)[r0:r1, c0:c1]
+    given = _region.given_region(pixels.shape, packing_circle=packing_circle, mask=mask)
 
     def to_px(value, what):
         if value is None:
@@ -392,7 +434,7 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
         # a higher low threshold keeps hysteresis from joining them into cracks.
         hysteresis = 0.7 if r_img is not None else 0.5
     params = SegmentParams(threshold=threshold, denoise=denoise, packing=packing, hysteresis=hysteresis)
-    seg = segment(mg.pixels, scale_px=r_img, cracks=cracks, params=params)
+    seg = segment(pixels, scale_px=r_img, cracks=cracks, params=params, region=given)
     s = seg.scale_px
     skel = thin(seg.cracks)
     net = build_network(skel, crack_mask=seg.cracks, packing=seg.packing, scale_px=s, spur=spur,
@@ -403,10 +445,12 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     clu = find_clusters(seg.packing, _separator(seg, net), min_area_px=min_area)
     boundary, outline = _outline(seg.packing, envelope=OUTLINE_ENVELOPE * s) if not seg.fills_frame else (0.0, np.zeros_like(seg.packing))
 
-    res = CrackAnalysis(name=mg.name, image=mg.pixels, pixel_size_um=px,
+    res = CrackAnalysis(name=mg.name, image=pixels, pixel_size_um=px,
                         pixel_size_source=mg.pixel_size_source, segmentation=seg, network=net,
                         clusters=clu, boundary_length_px=boundary, outline=outline,
-                        N=None, N_err=None, N_area=None, N_area_err=None, radii={})
+                        N=None, N_err=None, N_area=None, N_area_err=None, radii={},
+                        warnings=list(mg.warnings),
+                        roi=None if roi is None else (r0, c0, r1, c1))
     if seg.islands:
         # A gap between beads narrower than about two pixels shows no background level
         # once blurred, so beads that nearly touch read as one island, while the
@@ -421,6 +465,14 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
             f"({HAIRLINE_PX / s:.2g} bead radii here) are not resolved, so beads that "
             "nearly touch count as one island and L_c reads low where such gaps are "
             "many")
+    if seg.region_source == "detected":
+        res.warnings.append(
+            "the packing was found as a compact region amid clutter (frame, clamps, "
+            f"background): radius {res.packing_radius_px:.0f} px; check the overlay, or "
+            "give --packing-circle or --mask")
+    if not seg.islands:  # a shattered packing is mostly background between islands
+        res.warnings += _region.region_warnings(seg.packing, seg.cracks, fills_frame=seg.fills_frame,
+                                                source=seg.region_source)
     R = r_wet if r_wet is not None else r_img
     if R is None:
         return res
@@ -446,6 +498,11 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
                                          boundary_length=res.boundary_length_px,
                                          crack_length_err=length_rel_err * L, packing_radius_err=Rp_err,
                                          bead_radius_err=R_err, packing_fraction_err=packing_fraction_err)
+    if res.N is not None and res.N < IMPLAUSIBLE_N and not seg.islands:
+        res.warnings.append(
+            f"N = {res.N:.2g} beads per cluster: implausibly much crack for a packing "
+            "that is not shattered (bead texture read as cracks?); check --cracks, "
+            "--threshold and the packing region on the overlay")
     if clu.count:
         a = clu.areas_px
         sem = float(a.std(ddof=1) / math.sqrt(a.size)) if a.size > 1 else float(a.mean())

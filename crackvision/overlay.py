@@ -10,7 +10,7 @@ import numpy as np
 
 
 def overlay_rgb(gray, skeleton, *, outline=None, cluster_labels=None, line_width: int = 0,
-                alpha: float = 0.35, seed: int = 0) -> np.ndarray:
+                alpha: float = 0.35, seed: int = 0, region=None) -> np.ndarray:
     """Compose the overlay image.
 
     Parameters
@@ -29,6 +29,9 @@ def overlay_rgb(gray, skeleton, *, outline=None, cluster_labels=None, line_width
         Opacity of the cluster tint.
     seed : int
         Seed of the cluster colours.
+    region : (H, W) ndarray of bool, optional
+        The packing region given or detected (before its outline was refined): its
+        edge is drawn in yellow, under the red lines.
 
     Returns
     -------
@@ -46,6 +49,15 @@ def overlay_rgb(gray, skeleton, *, outline=None, cluster_labels=None, line_width
         tint = colours[cluster_labels]
         m = cluster_labels > 0
         rgb[m] = (1 - alpha) * rgb[m] + alpha * tint[m]
+    if region is not None:
+        import cv2
+
+        r = np.ascontiguousarray(region, np.uint8)
+        edge = r.astype(bool) & ~cv2.erode(r, np.ones((3, 3), np.uint8)).astype(bool)
+        if line_width > 0:
+            k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * line_width + 1,) * 2)
+            edge = cv2.dilate(edge.view(np.uint8), k).astype(bool)
+        rgb[edge] = (1.0, 0.85, 0.0)
     lines = np.asarray(skeleton, bool)
     if outline is not None:
         lines = lines | np.asarray(outline, bool)

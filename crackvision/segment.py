@@ -83,6 +83,8 @@ import numpy as np
 from scipy import ndimage
 from skimage import filters
 
+from . import region as _region
+
 DEFAULT_SCALE_PX = 3.0
 #: Sampling [px per bead radius] at which the pixel-level constants were tuned (the
 #: loop benchmark's images); see :func:`pixel_scale`.
@@ -92,6 +94,9 @@ DENOISE_PX = 1.0
 #: Cracks are looked for this far inside the outline at the reference sampling [px]:
 #: partial-volume pixels of the outside would otherwise draw a ring along it.
 INNER_PX = 2.0
+#: Band inside a detected packing region (region.py) where background-like pixels
+#: connected to the outside are removed, as a fraction of its radius.
+DETECTED_BAND = 0.15
 
 
 def pixel_scale(s: float) -> float:
@@ -182,6 +187,12 @@ class Segmentation:
     islands : bool
         True when the packing was read as islands of beads in mostly bead-free
         background (a shattered packing; see :func:`find_packing`).
+    region_source : str
+        How the packing region was chosen: ``"auto"`` (:func:`find_packing`),
+        ``"full"``, ``"detected"`` (a compact packing amid clutter, region.py), or
+        ``"given"`` (a circle or mask from the caller).
+    region : (H, W) ndarray of bool or None
+        The detected or given region before the outline was refined (for drawing).
     """
 
     packing: np.ndarray
@@ -192,10 +203,12 @@ class Segmentation:
     background_contrast: float
     scale_px: float
     islands: bool = False
+    region_source: str = "auto"
+    region: np.ndarray | None = dataclasses.field(default=None, repr=False)
 
 
 def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
-            params: SegmentParams | None = None) -> Segmentation:
+            params: SegmentParams | None = None, region=None) -> Segmentation:
     """Find the packing and the crack pixels in a gray micrograph.
 
     Parameters
@@ -207,6 +220,11 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     cracks : {"auto", "bright", "dark"}
         Crack polarity relative to the beads.
     params : SegmentParams, optional
+    region : (H, W) ndarray of bool, optional
+        The packing region, given by the caller (region.py): no outline search; the
+        outline is refined onto the outermost beads, and the polarity is read inside
+        it. Without it, a packing found touching the frame edge or not compact is
+        looked for again as a compact packing amid clutter (region.py).
 
     Returns
     -------
@@ -229,10 +247,22 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
         g = g - lo
     g = g / max(float(np.percentile(g, 99.9)), 1e-12)
 
-    if p.packing == "full":
-        packing, fills, beads = np.ones(g.shape, bool), True, None
+    source = "given"
+    if region is not None:
+        packing, fills, beads = np.asarray(region, bool), False, None
+    elif p.packing == "full":
+        packing, fills, beads, source = np.ones(g.shape, bool), True, None, "full"
     else:
-        packing, fills, beads = find_packing(g, s, texture_ratio=p.texture_ratio)
+        parts = local_moments(g, s)
+        packing, fills, beads = find_packing(g, s, texture_ratio=p.texture_ratio, parts=parts)
+        source = "auto"
+        if beads is None:
+            # With the apparatus in view (frame, clamps, background), part of it can be
+            # read as packing: a compact packing amid it that the region found does not
+            # match is the packing.
+            found = _region.find_compact_packing(g, s, parts=parts, against=packing)
+            if found is not None:
+                packing, fills, region, source = found, False, found, "detected"
     block = int(np.clip(8 * s, 16, max(16, min(g.shape) // 4)))
     # Beads -> 1: the packing's block medians are its beads' level, unless the beads
     # are islands in mostly bead-free background (find_packing); then only the bead
@@ -251,10 +281,18 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
         near = (d_out > win) & (d_out <= 3 * s + win)
         if near.sum() > 50:
             outside_level = float(np.median(smooth[near]))
-    polarity = cracks if cracks != "auto" else _polarity(smooth[packing], outside_level)
+    # A detected or given region: the polarity from the packing's own levels (its
+    # surroundings may be clutter); the ring outside it still gives the background
+    # level when it lies on the cracks' side.
+    inside_only = region is not None
+    polarity = cracks if cracks != "auto" else _polarity(
+        smooth[packing], None if inside_only else outside_level)
     d = (1 - smooth) if polarity == "dark" else (smooth - 1)
+    d_ring = None
     if outside_level is not None:
-        d_bg = (1 - outside_level) if polarity == "dark" else (outside_level - 1)
+        d_ring = (1 - outside_level) if polarity == "dark" else (outside_level - 1)
+    if d_ring is not None and not (inside_only and d_ring <= 1e-3):
+        d_bg = d_ring
     else:
         d_bg = float(np.percentile(d[packing], 99.5))
     if not d_bg > 1e-3:
@@ -262,7 +300,11 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
                          "differ from the packing (try --cracks bright or dark)")
     contrast = (d / d_bg).astype(np.float32)
     if not fills:
-        packing = refine_outline(packing, contrast > p.threshold, s)
+        # A detected region is coarse, and may hold the background between the rim
+        # and a nearby clamp: refine it over a wider band.
+        band = (max(2 * round(s) + 3, DETECTED_BAND * np.sqrt(np.count_nonzero(packing) / np.pi))
+                if source == "detected" else None)
+        packing = refine_outline(packing, contrast > p.threshold, s, band=band)
         if not packing.any():
             raise ValueError("no packing found in the image")
     # Cracks are looked for a little inside the outline, where partial-volume pixels
@@ -281,11 +323,23 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     mask &= inner
     return Segmentation(packing=packing, cracks=mask, fills_frame=fills, polarity=polarity,
                         contrast=contrast, background_contrast=float(d_bg), scale_px=s,
-                        islands=beads is not None)
+                        islands=beads is not None, region_source=source,
+                        region=None if region is None else np.asarray(region, bool))
+
+
+def local_moments(g, s: float):
+    """Lightly denoised gray levels and their local mean and mean square in a window
+    of side ``2 s + 1``: (b, m1, m2), each (H, W) float32."""
+    win = int(2 * round(s) + 1)
+    # Shot noise is smoothed at the pixel level, at the reference sampling's scale in
+    # bead radii above it (pixel_scale): with a fixed 1 px the level test read the
+    # same packing (loop set dis-g) as islands at 16 px and not at 8 px.
+    b = cv2.GaussianBlur(g, (0, 0), pixel_scale(s))
+    return b, cv2.blur(b, (win, win)), cv2.blur(b * b, (win, win))
 
 
 def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float = 0.6,
-                 min_step: float = 0.15):
+                 min_step: float = 0.15, parts=None):
     """Packing mask and whether it fills the frame (see the module docstring).
 
     Two candidates are tried in turn: the textured region (local deviation split by
@@ -328,13 +382,7 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
         The bead pixels of a packing read as islands, None otherwise.
     """
     step = max(1, min(g.shape) // 512)
-    win = int(2 * round(s) + 1)
-    # Shot noise is smoothed at the pixel level, at the reference sampling's scale in
-    # bead radii above it (pixel_scale): with a fixed 1 px the level test read the
-    # same packing (loop set dis-g) as islands at 16 px and not at 8 px.
-    b = cv2.GaussianBlur(g, (0, 0), pixel_scale(s))
-    m1 = cv2.blur(b, (win, win))
-    m2 = cv2.blur(b * b, (win, win))
+    b, m1, m2 = parts if parts is not None else local_moments(g, s)
 
     def lsd(k):  # log local deviation on every k-th pixel (all that is used of it)
         a, a2 = m1[::k, ::k], m2[::k, ::k]
@@ -491,7 +539,7 @@ def _clean_region(cand, s):
     return out
 
 
-def refine_outline(coarse, background_like, s: float):
+def refine_outline(coarse, background_like, s: float, *, band: float | None = None):
     """Move the texture-based outline onto the outermost bead pixels.
 
     The local deviation smears the packing outward by about half a window. Pixels
@@ -508,13 +556,16 @@ def refine_outline(coarse, background_like, s: float):
         Pixels whose gray level is that of the bead-free background.
     s : float
         Scale [px].
+    band : float, optional
+        Width of the band inside the coarse outline where background-like pixels
+        are removed [px]; default ``2 s + 3``, the local-deviation window's overreach.
 
     Returns
     -------
     (H, W) ndarray of bool
     """
     win = 2 * round(s) + 1
-    band = coarse & ~_erode(coarse, win + 2)
+    band = coarse & ~_erode(coarse, win + 2 if band is None else band)
     grow = (background_like & band) | ~coarse
     lab, n = _label(grow)
     is_out = np.zeros(n + 1, bool)

@@ -94,7 +94,7 @@ def voronoi_packing(shape=(1024, 1024), *, n_cells: int = 30, packing_radius: fl
                     bead_radius: float = 6.0, crack_width=(2.0, 8.0), cracks: str = "bright",
                     blur: float = 1.0, noise: float = 0.02, gradient: float = 0.3,
                     vignetting: float = 0.15, rim: float = 0.25, pixel_size_um: float | None = None,
-                    dtype="uint16", seed=None) -> SyntheticPacking:
+                    dtype="uint16", seed=None, grown: float = 1.0) -> SyntheticPacking:
     """Render a disk of beads cut by a Voronoi crack network.
 
     Parameters
@@ -127,6 +127,11 @@ def voronoi_packing(shape=(1024, 1024), *, n_cells: int = 30, packing_radius: fl
         Output type; uint16 uses 0..65535 for gray levels 0..1.2.
     seed : int or numpy.random.Generator, optional
         Random generator or seed.
+    grown : float
+        Fraction of the crack segments drawn (0..1), those nearest the disk centre
+        first: a network growing from the centre, frame by frame, for one seed (0: an
+        uncracked packing). ``segments`` holds the drawn ones; ``cell_labels`` stays
+        that of the whole network.
 
     Returns
     -------
@@ -142,6 +147,12 @@ def voronoi_packing(shape=(1024, 1024), *, n_cells: int = 30, packing_radius: fl
     segments = _clipped_voronoi_edges(seeds, center, radius)
     lo, hi = (crack_width, crack_width) if np.isscalar(crack_width) else crack_width
     widths = rng.uniform(lo, hi, len(segments))
+    if grown < 1:
+        if not 0 <= grown <= 1:
+            raise ValueError(f"grown must lie in [0, 1], got {grown}")
+        order = np.argsort(np.linalg.norm(segments.mean(axis=1) - center, axis=1), kind="stable")
+        keep = np.sort(order[:int(round(grown * len(segments)))])
+        segments, widths = segments[keep].reshape(-1, 2, 2), widths[keep]
 
     rows, cols = np.mgrid[0:h, 0:w].astype(np.float32)
     inside = (rows - center[0]) ** 2 + (cols - center[1]) ** 2 <= radius ** 2
@@ -273,3 +284,68 @@ def _point_segment_distance(rr, cc, p0, p1):
     L2 = float(d @ d)
     t = np.clip(((rr - p0[0]) * d[0] + (cc - p0[1]) * d[1]) / L2, 0, 1) if L2 > 0 else 0.0
     return np.hypot(rr - (p0[0] + t * d[0]), cc - (p0[1] + t * d[1]))
+
+
+def apparatus(image, *, center, radius, cracks: str = "bright", gap: float = 20.0,
+              seed=None) -> np.ndarray:
+    """Paint a drying cell's apparatus around a rendered packing (for tests).
+
+    Around the disk of :func:`voronoi_packing` (which should leave a wide margin):
+    a dark (bright-crack images) or bright frame bar near the image edge with a
+    textured mount beyond it, three textured clamps reaching from the frame to
+    within ``gap`` of the packing's rim, text-like marks in the corners and a strong
+    background gradient across the whole image.
+
+    Parameters
+    ----------
+    image : (H, W) ndarray of uint16
+        A micrograph from :func:`voronoi_packing` (gray 0..1.2 mapped to 0..65535).
+    center : (2,) array_like
+        Disk centre (row, col) [px].
+    radius : float
+        Disk radius [px].
+    cracks : {"bright", "dark"}
+        The image's crack polarity (the frame is drawn on the other side).
+    gap : float
+        Distance between the clamps' ends and the packing's rim [px].
+    seed : int, optional
+
+    Returns
+    -------
+    (H, W) ndarray of uint16
+    """
+    rng = np.random.default_rng(seed)
+    img = image.astype(np.float32) / 65535 * 1.2
+    h, w = img.shape
+    rows, cols = np.mgrid[0:h, 0:w].astype(np.float32)
+    r = np.hypot(rows - center[0], cols - center[1])
+    free = r > radius + 2  # never paint on the packing
+    bar = 0.08 if cracks == "bright" else 0.95
+    t = max(6, int(0.05 * min(h, w)))  # frame bar width
+    m = max(3, int(0.03 * min(h, w)))  # mount beyond it
+    mount = np.zeros((h, w), bool)
+    mount[:m], mount[-m:], mount[:, :m], mount[:, -m:] = True, True, True, True
+    frame = np.zeros((h, w), bool)
+    frame[m:m + t], frame[h - m - t:h - m] = True, True
+    frame[:, m:m + t], frame[:, w - m - t:w - m] = True, True
+    frame &= ~mount
+    rough = ndimage.gaussian_filter(rng.standard_normal((h, w)).astype(np.float32), 2.0)
+    rough *= 0.12 / max(float(rough.std()), 1e-9)
+    img[mount & free] = 0.5 + rough[mount & free]
+    img[frame & free] = bar + 0.3 * rough[frame & free]
+    # clamps: textured bars from the frame to the packing's rim
+    for ang in rng.uniform(0, 2 * np.pi, 3):
+        d = np.array([np.sin(ang), np.cos(ang)])
+        along = (rows - center[0]) * d[0] + (cols - center[1]) * d[1]
+        across = np.abs(-(rows - center[0]) * d[1] + (cols - center[1]) * d[0])
+        clamp = (along > 0) & (across < 0.06 * min(h, w)) & (r > radius + gap) & ~mount
+        img[clamp] = 0.35 + 2 * rough[clamp]
+    # text-like marks: short strokes in the corners inside the frame
+    for cr, cc in ((m + t + 10, m + t + 10), (m + t + 10, w - m - t - 60), (h - m - t - 25, m + t + 10)):
+        for k in range(6):
+            r0, c0 = cr + rng.integers(0, 12), cc + 8 * k
+            img[r0:r0 + 12, c0:c0 + 2] = bar
+            img[r0:r0 + 2, c0:c0 + 6] = bar
+    light = 0.6 + 0.4 * cols / max(w - 1, 1)
+    img = img * light
+    return np.clip(img / 1.2 * 65535, 0, 65535).round().astype(np.uint16)

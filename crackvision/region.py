@@ -1,0 +1,263 @@
+"""Where the packing is, on photographs with the apparatus in view.
+
+A photograph of a drying packing often shows more than the packing: the cell's
+frame, clamps, a background with a gradient, labels. The texture and level tests of
+segment.py then take part of that clutter for packing (a region far larger than the
+packing, reaching the frame edge) and the crack levels are read against the wrong
+"outside". This module gives the packing region three ways:
+
+- **given**: a circle ``(cx, cy, r)`` [px, x = column, y = row] or a mask image
+  (nonzero = packing), see :func:`given_region`;
+- **detected**: :func:`find_compact_packing` looks for a compact packing amid
+  clutter: the textured region (local deviation split by Otsu, as segment.py does)
+  and the two sides of the smoothed gray level, each closed over crack mouths and
+  filled, then opened with disks of growing radius (2 % up to 16 % of the frame side)
+  so that clamps, frame bars and marks narrower than the disk come off; the largest
+  component that does not reach the frame edge, covers at least ``MIN_AREA`` of the
+  frame and is compact (solidity, area over convex-hull area, at least ``COMPACT``)
+  is the packing. Textured candidates are preferred: a packing is textured, plates
+  and backgrounds are smooth;
+- the rectangle ``roi`` of :func:`crop_box` restricts the whole analysis to a crop.
+
+:func:`region_warnings` says when a reading looks wrong: a packing that touches the
+frame edge, one that is not compact, or one that holds implausibly much "crack".
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from skimage import filters
+
+#: Least solidity (area / convex-hull area) of a compact packing.
+COMPACT = 0.9
+#: Least area of a detected packing, as a fraction of the frame.
+MIN_AREA = 0.03
+#: Crack area above this fraction of the packing is implausible for a packing that
+#: is not yet shattered (a dense dried packing shows 5-15 %).
+CRACK_AREA_WARN = 0.3
+#: A detected region overlapping the region found by segment.py by less than this
+#: (intersection over union) replaces it.
+SAME = 0.8
+#: How much more of a detected region than of the region found must be textured
+#: for the detected one to replace it (see ``find_compact_packing``).
+TEXTURED = 0.2
+#: Largest hole filled in a candidate region, as a fraction of the frame.
+HOLE = 0.02
+#: Side of the coarse grid the detection works on [px].
+DETECT_SIDE = 512
+
+
+def crop_box(roi, shape):
+    """Validate a rectangle ``(r0, c0, r1, c1)`` [px; rows r0:r1, columns c0:c1].
+
+    Returns
+    -------
+    tuple of int
+        The rectangle, inside the frame.
+
+    Raises
+    ------
+    ValueError
+        When it is not four numbers, is empty, or lies outside the frame.
+    """
+    try:
+        r0, c0, r1, c1 = (int(round(float(v))) for v in roi)
+    except (TypeError, ValueError):
+        raise ValueError(f"roi must be four numbers r0, c0, r1, c1 (pixels), got {roi!r}") from None
+    h, w = shape
+    if not (0 <= r0 < r1 <= h and 0 <= c0 < c1 <= w):
+        raise ValueError(f"roi rows {r0}:{r1}, columns {c0}:{c1} is empty or leaves the "
+                         f"{h} x {w} image")
+    if min(r1 - r0, c1 - c0) < 3:
+        raise ValueError(f"roi rows {r0}:{r1}, columns {c0}:{c1} is too small to analyse")
+    return r0, c0, r1, c1
+
+
+def given_region(shape, *, packing_circle=None, mask=None) -> np.ndarray | None:
+    """The packing region the caller gives, (H, W) bool, or None.
+
+    Parameters
+    ----------
+    shape : (int, int)
+        Image shape.
+    packing_circle : (float, float, float), optional
+        ``(cx, cy, r)``: centre column, centre row and radius [px].
+    mask : array_like or str or Path, optional
+        Mask image of the same shape (nonzero = packing), or a file holding one.
+
+    Raises
+    ------
+    ValueError
+        For both at once, a bad circle, a mask of another shape, or an empty region.
+    """
+    if packing_circle is not None and mask is not None:
+        raise ValueError("give either a packing circle or a mask, not both")
+    h, w = shape
+    if packing_circle is not None:
+        try:
+            cx, cy, r = (float(v) for v in packing_circle)
+        except (TypeError, ValueError):
+            raise ValueError("packing circle must be three numbers cx, cy, r (pixels), "
+                             f"got {packing_circle!r}") from None
+        if not all(map(math.isfinite, (cx, cy, r))) or r <= 0:
+            raise ValueError(f"packing circle needs a finite centre and a positive radius, "
+                             f"got {packing_circle!r}")
+        yy, xx = np.ogrid[:h, :w]
+        region = (xx - cx) ** 2 + (yy - cy) ** 2 <= r * r
+        what = f"packing circle ({cx:g}, {cy:g}, {r:g})"
+    elif mask is not None:
+        if isinstance(mask, (str, bytes)) or hasattr(mask, "__fspath__"):
+            from .io import read_image
+
+            m = read_image(mask).pixels
+            what = f"mask {mask}"
+        else:
+            m = np.asarray(mask)
+            what = "mask"
+        if m.shape != (h, w):
+            raise ValueError(f"{what} is {m.shape[0]} x {m.shape[1]} pixels, the image "
+                             f"{h} x {w}")
+        region = m > 0
+    else:
+        return None
+    if np.count_nonzero(region) < 16:
+        raise ValueError(f"{what} holds no part of the {h} x {w} image")
+    return region
+
+
+def touches_frame(mask) -> bool:
+    """Whether a region reaches the frame edge."""
+    return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
+
+
+def solidity(mask) -> float:
+    """Area over convex-hull area of the largest component of ``mask`` (1 for a disk)."""
+    step = max(1, max(mask.shape) // DETECT_SIDE)
+    m = np.ascontiguousarray(mask[::step, ::step], np.uint8)
+    contours, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return 0.0
+    c = max(contours, key=cv2.contourArea)
+    hull = cv2.contourArea(cv2.convexHull(c))
+    return float(cv2.contourArea(c) / hull) if hull > 0 else 0.0
+
+
+def overlap(a, b) -> float:
+    """Intersection over union of two masks (on a coarse grid)."""
+    step = max(1, max(a.shape) // DETECT_SIDE)
+    a, b = a[::step, ::step], b[::step, ::step]
+    union = np.count_nonzero(a | b)
+    return np.count_nonzero(a & b) / union if union else 1.0
+
+
+def find_compact_packing(g, s: float, *, parts=None, against=None) -> np.ndarray | None:
+    """A compact packing amid clutter (see the module docstring), (H, W) bool or None.
+
+    Parameters
+    ----------
+    g : (H, W) ndarray of float32
+        Gray levels, full scale about 1.
+    s : float
+        Scale (bead radius) [px].
+    parts : tuple, optional
+        ``segment.local_moments(g, s)``, when already computed.
+    against : (H, W) ndarray of bool, optional
+        A packing region found otherwise (segment.py). The compact region is then
+        returned only if it differs from it (overlap under ``SAME``) and is the more
+        textured by ``TEXTURED`` at least (share of its pixels on the textured side
+        of the Otsu split): a region found with a large smooth part (a plate, the
+        background inside a frame) is not the packing, while on a noisy image whose
+        background is as textured as the packing the region found stays.
+    """
+    from .segment import _close, _fill_small_holes, _open, local_moments
+
+    h, w = g.shape
+    f = max(1, int(math.ceil(max(h, w) / DETECT_SIDE)))
+    _, m1, m2 = parts if parts is not None else local_moments(g, s)
+    m1, m2 = m1[::f, ::f], m2[::f, ::f]
+    lsd = np.log(np.sqrt(np.maximum(m2 - m1 * m1, 0)) + 1e-6)
+    # the gray level smoothed over about two bead radii, from a subsampled image
+    sm = cv2.GaussianBlur(np.ascontiguousarray(g[::f, ::f]), (0, 0), max(2 * s / f, 1.0))
+    candidates = []
+    for feature in (lsd, sm):
+        try:
+            t = filters.threshold_otsu(feature)
+        except ValueError:
+            continue
+        candidates.append([feature > t] if feature is lsd else [feature > t, feature <= t])
+    try:
+        t_tex = filters.threshold_otsu(lsd)
+    except ValueError:
+        return None
+    side = min(m1.shape)
+    close_r = max(2 * s / f, 2.0)
+    for group in candidates:  # texture first, then either gray level
+        best, best_area = None, 0
+        for cand in group:
+            # fill the packing's cracks, not the inside of a frame drawn all round
+            filled = _fill_small_holes(_close(cand, close_r), max_area=HOLE * cand.size)
+            for frac in (0.02, 0.04, 0.08, 0.16):
+                opened = _open(filled, max(1.0, frac * side))
+                n, lab, stats, _ = cv2.connectedComponentsWithStats(opened.view(np.uint8), connectivity=8)
+                for k in range(1, n):
+                    x, y, bw, bh, area = stats[k]
+                    if area < MIN_AREA * opened.size or area <= best_area:
+                        continue
+                    if x == 0 or y == 0 or x + bw >= opened.shape[1] or y + bh >= opened.shape[0]:
+                        continue  # reaches the frame edge: frame, clamp or background
+                    comp = lab == k
+                    if solidity(comp) >= COMPACT:
+                        best, best_area = comp, area
+        if best is not None:
+            # Stubs of clutter still attached (clamp ends, a frame corner) come off
+            # with an opening of a quarter of the region's radius, which leaves a
+            # disk as it is.
+            trimmed = _open(best, 0.25 * math.sqrt(best_area / math.pi))
+            if trimmed.any():
+                n, lab = cv2.connectedComponents(trimmed.view(np.uint8), connectivity=8)
+                best = lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
+            if against is not None:
+                other = against[::f, ::f][:best.shape[0], :best.shape[1]]
+                textured = lsd > t_tex
+                share = [np.count_nonzero(textured & m) / max(np.count_nonzero(m), 1)
+                         for m in (best, other)]
+                if overlap(best, other) >= SAME or share[0] - share[1] < TEXTURED:
+                    return None
+            full = cv2.resize(best.view(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST)
+            return full.astype(bool)
+    return None
+
+
+def region_warnings(packing, cracks, *, fills_frame: bool, source: str) -> list[str]:
+    """One-line warnings about a packing reading (empty when it looks sound).
+
+    Parameters
+    ----------
+    packing, cracks : (H, W) ndarray of bool
+        The packing region and its crack pixels.
+    fills_frame : bool
+        Whether the packing was taken to fill the frame (no outline).
+    source : str
+        How the region was chosen (``"auto"``, ``"detected"``, ``"circle"``, ...).
+    """
+    out = []
+    if not fills_frame and source in ("auto", "detected"):
+        if touches_frame(packing):
+            out.append("the packing found touches the frame edge: the image may show "
+                       "clutter around it (frame, clamps, background); check the overlay, "
+                       "or give --roi, --packing-circle or --mask")
+        sol = solidity(packing)
+        if sol < COMPACT:
+            out.append(f"the packing found is not compact (solidity {sol:.2f}, a disk "
+                       "gives 1): it may include clutter; check the overlay, or give "
+                       "--roi, --packing-circle or --mask")
+    area = np.count_nonzero(packing)
+    frac = np.count_nonzero(cracks) / area if area else 0.0
+    if frac > CRACK_AREA_WARN:
+        out.append(f"{frac:.0%} of the packing reads as crack, implausibly much for a "
+                   "packing that is not shattered: check the crack polarity (--cracks), "
+                   "the threshold and the packing region on the overlay")
+    return out
