@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -22,9 +23,19 @@ The pixel size comes from --pixel-size or the image metadata (OME-TIFF, ImageJ, 
 resolution tags). Without one, results are in pixels only; --bead-radius and
 --packing-radius (micrometres) then need --pixel-size.
 
+TIFF resolution tags of 72 or 96 dpi are an image editor's default, not a scale: they
+are ignored (with a warning) unless --trust-resolution-tags is given.
+
+Photographs with the apparatus in view (cell frame, clamps, background): a packing
+found touching the frame edge, or with a large smooth part, is looked for again as a
+compact packing amid the clutter; warnings on stderr say when the reading still
+looks wrong. --roi, --packing-circle or --mask say where the packing is; the overlay
+draws the region used in yellow.
+
 examples:
   crackscale analyze packing.tif --bead-radius 40 --json
   crackscale analyze imgs/*.png --pixel-size 2.5 --bead-radius 59 --out results/
+  crackscale analyze cell.png --bead-radius-px 6 --packing-circle 512,480,310
 """
 
 #: Run-table columns written per image (architecture.md); unknown ones stay empty.
@@ -69,11 +80,33 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--denoise", type=float, default=None, metavar="PX",
                    help="Gaussian denoising in pixels (default: 1 px up to 8 px per bead "
                         "radius, bead radius / 8 above)")
+    g = p.add_argument_group("region (photographs with the apparatus in view)")
+    g.add_argument("--roi", type=_numbers(4, "R0,C0,R1,C1"), metavar="R0,C0,R1,C1",
+                   help="analyse only rows R0:R1 and columns C0:C1 (pixels)")
+    g.add_argument("--packing-circle", type=_numbers(3, "CX,CY,R"), metavar="CX,CY,R",
+                   help="the packing is this disk: centre column, centre row, radius (pixels)")
+    g.add_argument("--mask", metavar="FILE",
+                   help="the packing is the nonzero region of this mask image (same size)")
+    g.add_argument("--trust-resolution-tags", action="store_true",
+                   help="take TIFF resolution tags of 72 or 96 dpi as the pixel size")
     g = p.add_argument_group("output")
     g.add_argument("--out", metavar="DIR",
                    help="write DIR/<image>_overlay.png per image and DIR/analyze.csv")
     g.add_argument("--json", action="store_true", help="print one JSON object per image")
     g.add_argument("--label", metavar="TEXT", help="run-table label (default: image stem)")
+
+
+def _numbers(n: int, form: str):
+    """argparse type: ``n`` comma-separated finite numbers."""
+    def parse(text: str):
+        try:
+            vals = tuple(float(v) for v in text.split(","))
+        except ValueError:
+            vals = ()
+        if len(vals) != n or not all(math.isfinite(v) for v in vals):
+            raise argparse.ArgumentTypeError(f"expected {form} ({n} numbers), got {text!r}")
+        return vals
+    return parse
 
 
 def _kwargs(args) -> dict:
@@ -87,7 +120,9 @@ def _kwargs(args) -> dict:
                                   else HEX_PACKING_FRACTION),
                 packing_fraction_err=args.packing_fraction_err,
                 packing_area=args.packing_area, cracks=args.cracks,
-                packing=args.packing, threshold=args.threshold, denoise=args.denoise)
+                packing=args.packing, threshold=args.threshold, denoise=args.denoise,
+                roi=args.roi, packing_circle=args.packing_circle, mask=args.mask,
+                trust_resolution_tags=args.trust_resolution_tags)
 
 
 def _row(summary: dict, label: str) -> dict:
@@ -112,6 +147,8 @@ def run(args) -> int:
     for p in paths:  # fail before any work on a path that cannot be read
         if not p.exists():
             raise FileNotFoundError(f"no such image file: {p}")
+    if args.mask and not Path(args.mask).exists():
+        raise FileNotFoundError(f"no such mask file: {args.mask}")
     kwargs = _kwargs(args)
     out = Path(args.out) if args.out else None
     rows = []

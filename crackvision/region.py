@@ -36,8 +36,8 @@ COMPACT = 0.9
 #: Least area of a detected packing, as a fraction of the frame.
 MIN_AREA = 0.03
 #: Crack area above this fraction of the packing is implausible for a packing that
-#: is not yet shattered (a dense dried packing shows 5-15 %).
-CRACK_AREA_WARN = 0.3
+#: is not yet shattered (the synthetic cracked packings of the tests read 8-15 %).
+CRACK_AREA_WARN = 0.25
 #: A detected region overlapping the region found by segment.py by less than this
 #: (intersection over union) replaces it.
 SAME = 0.8

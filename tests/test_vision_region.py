@@ -1,0 +1,143 @@
+"""Photographs with the apparatus in view: packing detection amid clutter, given
+regions (circle, mask, roi), warnings, and the TIFF editor-default dpi rule."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tifffile
+
+import crackvision
+from crackvision.synthetic import apparatus, voronoi_packing
+
+SHAPE, RP, R = (480, 600), 150.0, 4.0
+
+
+def _cell(cracks, grown, seed=5):
+    s = voronoi_packing(SHAPE, n_cells=8, packing_radius=RP, bead_radius=R, crack_width=(2, 5),
+                        cracks=cracks, seed=seed, grown=grown)
+    return s, apparatus(s.image, center=s.center, radius=RP, cracks=cracks, seed=1)
+
+
+@pytest.mark.parametrize("cracks", ["bright", "dark"])
+def test_packing_found_amid_clutter_and_growth_is_monotone(cracks):
+    # Frame bar, mount, clamps, marks and a gradient around the packing: the texture
+    # and level tests alone take the background inside the frame for the packing.
+    lengths = []
+    for grown in (0.0, 0.5, 1.0):
+        s, img = _cell(cracks, grown)
+        res = crackvision.analyze(img, bead_radius_px=R)
+        assert res.segmentation.region_source == "detected"
+        assert res.segmentation.polarity == cracks
+        assert res.packing_radius_px == pytest.approx(RP, rel=0.02)
+        assert any("amid clutter" in w for w in res.warnings)
+        if grown == 0:
+            # uncracked: nearly no interior crack (under 5 % of the outline length)
+            assert res.interior_crack_length_px < 0.05 * s.boundary_length_px
+            assert res.n_clusters == 1
+        else:
+            assert res.interior_crack_length_px == pytest.approx(s.interior_length_px, rel=0.08)
+        lengths.append(res.crack_length_px)
+    assert lengths == sorted(lengths)  # cracks were only added
+
+
+def test_given_circle_mask_and_roi_agree():
+    s, img = _cell("bright", 1.0)
+    cy, cx = s.center
+    circ = crackvision.analyze(img, bead_radius_px=R, packing_circle=(cx, cy, RP + 6))
+    assert circ.segmentation.region_source == "given"
+    # the given circle overreaches by 6 px: the outline is moved onto the beads
+    assert circ.packing_radius_px == pytest.approx(RP, rel=0.01)
+    assert circ.interior_crack_length_px == pytest.approx(s.interior_length_px, rel=0.08)
+    yy, xx = np.mgrid[:SHAPE[0], :SHAPE[1]]
+    mask = (xx - cx) ** 2 + (yy - cy) ** 2 <= (RP + 6) ** 2
+    by_mask = crackvision.analyze(img, bead_radius_px=R, mask=mask.astype(np.uint8) * 255)
+    assert by_mask.crack_length_px == pytest.approx(circ.crack_length_px, rel=1e-9)
+    # roi: the same as analysing the crop; a circle is given in full-image coordinates
+    box = (40, 100, 440, 500)
+    in_roi = crackvision.analyze(img, bead_radius_px=R, roi=box, packing_circle=(cx, cy, RP + 6))
+    crop = crackvision.analyze(img[40:440, 100:500], bead_radius_px=R,
+                               packing_circle=(cx - 100, cy - 40, RP + 6))
+    assert in_roi.roi == box and in_roi.image.shape == (400, 400)
+    assert in_roi.crack_length_px == pytest.approx(crop.crack_length_px, rel=1e-12)
+    assert in_roi.summary()["roi"] == list(box)
+    # the region is drawn (yellow) on the overlay
+    rgb = circ.overlay(clusters=False)
+    assert np.any(np.all(rgb == (255, 217, 0), axis=-1))
+
+
+def test_bad_regions_are_one_line_value_errors():
+    img = _cell("bright", 1.0)[1]
+    for kw in ({"roi": (10, 10, 5, 50)}, {"roi": (0, 0, 900, 50)}, {"roi": "abc"},
+               {"packing_circle": (1, 2)}, {"packing_circle": (10, 10, -3)},
+               {"packing_circle": (-500, -500, 10)}, {"mask": np.ones((5, 5))},
+               {"packing_circle": (300, 240, 100), "mask": np.ones(SHAPE)}):
+        with pytest.raises(ValueError):
+            crackvision.analyze(img, bead_radius_px=R, **kw)
+
+
+def test_warnings_frame_edge_and_implausible_crack():
+    # a packing cut by the frame edge, no clutter: said so
+    s = voronoi_packing((300, 300), n_cells=6, packing_radius=170, bead_radius=R, seed=3)
+    res = crackvision.analyze(s.image, bead_radius_px=R)
+    assert any("touches the frame edge" in w for w in res.warnings)
+    # far too low a threshold reads the bead texture of an uncracked packing as cracks
+    s = voronoi_packing((300, 300), n_cells=6, bead_radius=R, seed=3, grown=0.0)
+    res = crackvision.analyze(s.image, bead_radius_px=R, threshold=0.03)
+    assert any("implausibly much" in w for w in res.warnings), res.warnings
+    # and a clean reading says nothing
+    s = voronoi_packing((300, 300), n_cells=6, bead_radius=R, seed=3)
+    assert crackvision.analyze(s.image, bead_radius_px=R).warnings == []
+
+
+@pytest.mark.parametrize("dpi, default", [(72.0, True), (96.0, True), (300.0, False)])
+def test_editor_default_dpi_is_no_pixel_size(tmp_path, dpi, default):
+    s = voronoi_packing((200, 200), n_cells=4, bead_radius=R, seed=2)
+    p = tmp_path / "edited.tif"
+    tifffile.imwrite(p, s.image, resolution=(dpi, dpi), resolutionunit="INCH")
+    mg = crackvision.read_image(p)
+    if default:
+        assert mg.pixel_size_um is None and mg.pixel_size_source == "none"
+        assert len(mg.warnings) == 1 and "dpi" in mg.warnings[0]
+        res = crackvision.analyze(p, bead_radius_px=R)
+        assert res.pixel_size_um is None and any("dpi" in w for w in res.warnings)
+    else:
+        assert mg.pixel_size_um == pytest.approx(25400 / dpi) and not mg.warnings
+    trusted = crackvision.read_image(p, trust_resolution_tags=True)
+    assert trusted.pixel_size_um == pytest.approx(25400 / dpi) and not trusted.warnings
+    given = crackvision.analyze(p, bead_radius_px=R, spacing=1.5)
+    assert given.pixel_size_um == 1.5 and not any("dpi" in w for w in given.warnings)
+    # 72 pixels per centimetre is a scale someone set, not an editor's default
+    q = tmp_path / "cm.tif"
+    tifffile.imwrite(q, s.image, resolution=(dpi, dpi), resolutionunit="CENTIMETER")
+    assert crackvision.read_image(q).pixel_size_um == pytest.approx(1e4 / dpi)
+
+
+# ---- real photographs amid synthetic clutter ------------------------------------
+
+DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "real-cracks"
+PHOTO = DATA / "craquelure_ge230.jpg"
+
+
+@pytest.mark.skipif(not PHOTO.is_file(), reason=f"real crack photographs not found in {DATA}")
+def test_real_photograph_disk_found_amid_clutter():
+    # A disk cut from a real craquelure photograph (dark cracks), set on a dark
+    # background in a cell with a bright frame, clamps and marks: found within 3 %,
+    # and its network reads as with the disk given.
+    photo = crackvision.read_image(PHOTO).pixels[::2, ::2]
+    if photo.shape[0] > photo.shape[1]:
+        photo = photo.T  # landscape
+    photo = photo / np.percentile(photo, 99) * 0.7
+    h, w, rp = 560, 720, 200.0
+    canvas = np.full((h, w), 0.06, np.float32)
+    yy, xx = np.mgrid[:h, :w]
+    disk = (yy - h / 2) ** 2 + (xx - w / 2) ** 2 <= rp ** 2
+    r0, c0 = (photo.shape[0] - h) // 2, (photo.shape[1] - w) // 2
+    canvas[disk] = photo[r0:r0 + h, c0:c0 + w][disk]
+    img = np.clip(canvas / 1.2 * 65535, 0, 65535).astype(np.uint16)
+    img = apparatus(img, center=(h / 2, w / 2), radius=rp, cracks="dark", seed=4)
+    found = crackvision.analyze(img)
+    assert found.segmentation.region_source == "detected"
+    assert found.packing_radius_px == pytest.approx(rp, rel=0.03)
+    given = crackvision.analyze(img, packing_circle=(w / 2, h / 2, rp))
+    assert found.interior_crack_length_px == pytest.approx(given.interior_crack_length_px, rel=0.05)
