@@ -4,7 +4,9 @@ Method
 ------
 - **Thinning** with ``skimage.morphology.skeletonize(method="lee")``: it keeps
   lines at every angle, where the default (Zhang) thinning erodes 45-degree lines.
-- **Graph** with ``skan.Skeleton``: paths between junction and tip pixels.
+- **Graph**: skan's path graph (paths between junction and tip pixels), built by
+  ``skeleton.path_graph`` (the same graph, faster); after a pass removes or draws
+  lines, only the windows around the change are thinned again (``skeleton.rethin``).
 - **Breaks.** Before pruning, line ends are continued straight ahead by up to
   ``max(3, s/2)`` px to meet the network (a thin crack dipping below the threshold
   for a few pixels), so that pruning cannot eat the loose ends.
@@ -200,8 +202,8 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
 def _prune_rounds(sk, half_w, to_edge, *, rounds, choose, margin):
     """Repeatedly remove the skeleton paths that ``choose(skel, info)`` flags.
 
-    Each round rebuilds the skan graph, since removing a branch can turn its neighbour
-    into a new spur. Stops when nothing is flagged or after ``rounds`` rounds; a junction
+    Each round rebuilds the path graph (cheap: skeleton.py), since removing a branch
+    can turn its neighbour into a new spur. Stops when nothing is flagged or after ``rounds`` rounds; a junction
     pixel left with one neighbour is a 1-pixel stub, removed by the final rethinning.
     """
     start = sk

@@ -44,6 +44,10 @@ SAME = 0.8
 #: How much more of a detected region than of the region found must be textured
 #: for the detected one to replace it (see ``find_compact_packing``).
 TEXTURED = 0.2
+#: Least area of a detected region, as a fraction of the region it would replace
+#: (clutter taken for packing enlarged it 2-3 times in the cases seen; a small
+#: textured patch inside a packing with wide smooth cracks is not the packing).
+MIN_SHARE = 0.2
 #: Largest hole filled in a candidate region, as a fraction of the frame.
 HOLE = 0.02
 #: Side of the coarse grid the detection works on [px].
@@ -224,7 +228,8 @@ def find_compact_packing(g, s: float, *, parts=None, against=None) -> np.ndarray
                 textured = lsd > t_tex
                 share = [np.count_nonzero(textured & m) / max(np.count_nonzero(m), 1)
                          for m in (best, other)]
-                if overlap(best, other) >= SAME or share[0] - share[1] < TEXTURED:
+                if (overlap(best, other) >= SAME or share[0] - share[1] < TEXTURED
+                        or best_area < MIN_SHARE * np.count_nonzero(other)):
                     return None
             full = cv2.resize(best.view(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST)
             return full.astype(bool)

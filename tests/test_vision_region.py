@@ -83,11 +83,14 @@ def test_warnings_frame_edge_and_implausible_crack():
     assert any("touches the frame edge" in w for w in res.warnings)
     # far too low a threshold reads the bead texture of an uncracked packing as cracks
     s = voronoi_packing((300, 300), n_cells=6, bead_radius=R, seed=3, grown=0.0)
-    res = crackvision.analyze(s.image, bead_radius_px=R, threshold=0.03)
+    res = crackvision.analyze(s.image, bead_radius_px=R, threshold=0.01)
     assert any("implausibly much" in w for w in res.warnings), res.warnings
-    # and a clean reading says nothing
-    s = voronoi_packing((300, 300), n_cells=6, bead_radius=R, seed=3)
-    assert crackvision.analyze(s.image, bead_radius_px=R).warnings == []
+    # and clean readings say nothing (also of a small packing with wide smooth cracks,
+    # whose bead texture is not taken for a packing amid clutter)
+    for shape, n, seed in (((300, 300), 6, 3), ((200, 200), 4, 2)):
+        s = voronoi_packing(shape, n_cells=n, bead_radius=R, seed=seed)
+        res = crackvision.analyze(s.image, bead_radius_px=R)
+        assert res.segmentation.region_source == "auto" and res.warnings == []
 
 
 @pytest.mark.parametrize("dpi, default", [(72.0, True), (96.0, True), (300.0, False)])
@@ -141,3 +144,58 @@ def test_real_photograph_disk_found_amid_clutter():
     assert found.packing_radius_px == pytest.approx(rp, rel=0.03)
     given = crackvision.analyze(img, packing_circle=(w / 2, h / 2, rp))
     assert found.interior_crack_length_px == pytest.approx(given.interior_crack_length_px, rel=0.05)
+
+
+# ---- CLI -------------------------------------------------------------------------
+
+def _cli(*args):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "compare", "analyze", *map(str, args)],
+                          capture_output=True, text=True)
+
+
+def test_cli_region_flags(tmp_path):
+    import json
+
+    s = voronoi_packing((200, 200), n_cells=4, bead_radius=R, seed=2)
+    p = tmp_path / "p.tif"
+    tifffile.imwrite(p, s.image, resolution=(72.0, 72.0), resolutionunit="INCH")
+    cy, cx = s.center
+    proc = _cli(p, "--bead-radius-px", R, "--json", "--packing-circle",
+                f"{cx},{cy},{s.packing_radius_px + 4}")
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads(proc.stdout)
+    assert d["region"] == "given" and d["pixel_size_um"] is None
+    warn = [line for line in proc.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warn) == 1 and "72 dpi" in warn[0]
+    proc = _cli(p, "--bead-radius-px", R, "--json", "--trust-resolution-tags", "--roi", "0,0,200,200")
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads(proc.stdout)
+    assert d["pixel_size_um"] == pytest.approx(352.777, rel=1e-4) and d["roi"] == [0, 0, 200, 200]
+    assert "warning" not in proc.stderr
+
+
+SLOW = pytest.mark.slow  # each case starts a Python process (seconds on a busy CI)
+
+
+@pytest.mark.parametrize("flags", [["--roi", "1,2,3"], pytest.param(["--roi", "0,0,a,5"], marks=SLOW),
+                                   ["--roi", "50,50,10,10"],
+                                   pytest.param(["--packing-circle", "1,2"], marks=SLOW),
+                                   ["--packing-circle", "5,5,-1"],
+                                   pytest.param(["--packing-circle", "nan,1,2"], marks=SLOW),
+                                   pytest.param(["--mask", "missing.png"], marks=SLOW),
+                                   ["--mask", "small.png"]])
+def test_cli_bad_region_values_exit_2_with_one_line(tmp_path, flags):
+    from PIL import Image
+
+    s = voronoi_packing((128, 128), n_cells=3, bead_radius=R, seed=2)
+    p = tmp_path / "p.png"
+    Image.fromarray((s.image // 256).astype(np.uint8)).save(p)
+    Image.fromarray(np.full((10, 10), 255, np.uint8)).save(tmp_path / "small.png")
+    flags = [str(tmp_path / f) if f.endswith(".png") else f for f in flags]
+    proc = _cli(p, "--bead-radius-px", R, *flags)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and "Traceback" not in proc.stderr
