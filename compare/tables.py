@@ -21,6 +21,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from _crackscale_io import make_readable, to_jsonable  # noqa: F401 - make_readable: old name
+from compare.law import DEM_SIZES, M_DEFAULT  # noqa: F401 - DEM_SIZES is public here too
+
 #: Columns every run table has.
 REQUIRED_COLUMNS = ("source", "label", "Phi", "delta_hat", "H_eff", "m", "N")
 
@@ -39,15 +42,6 @@ OPTIONAL_COLUMNS = (
 )
 
 SOURCES = ("experiment", "simulation")
-
-#: DEM observables that can serve as the simulations' ``N`` in a collapse
-#: (:func:`with_dem_size`), with what each measures. ``N_u`` is what
-#: :func:`simulation_row` puts in ``N``.
-DEM_SIZES = {
-    "N_u": "12 M^2/u^2, u = 3M - B missing bonds",
-    "N_open": "12 M^2/u_open^2, hairline breaks counted as bonds",
-    "N_crack": "2 sqrt(3) M A_solid/L_eff^2, from the crack length as for images",
-}
 
 #: Summary keys copied into simulation rows when the summary has them (older summaries
 #: lack the crack-length ones; their rows then have no such column, NaN once mixed).
@@ -145,16 +139,6 @@ def read_tables(paths) -> pd.DataFrame:
     return order_columns(pd.concat(frames, ignore_index=True))
 
 
-def make_readable(path) -> Path:
-    """Give a file written by the atomic writer (mkstemp: mode 0600) the umask's mode."""
-    import os
-
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(path, 0o666 & ~mask)
-    return Path(path)
-
-
 def write_table(df: pd.DataFrame, path, *, schema: bool = True) -> Path:
     """Write a run table atomically; the suffix picks the format (``.csv``/``.parquet``).
 
@@ -165,7 +149,7 @@ def write_table(df: pd.DataFrame, path, *, schema: bool = True) -> Path:
     Path
         ``path``.
     """
-    from dem._fileio import atomic_output
+    from _crackscale_io import atomic_output
 
     path = Path(path)
     if schema:
@@ -178,7 +162,7 @@ def write_table(df: pd.DataFrame, path, *, schema: bool = True) -> Path:
                 raise ValueError(f"writing {path.name} needs pyarrow ({exc})") from None
         else:
             df.to_csv(tmp, index=False, float_format="%.10g")
-    return make_readable(path)
+    return path
 
 
 def write_tables(df: pd.DataFrame, stem, *, schema: bool = True) -> list[Path]:
@@ -250,7 +234,7 @@ def simulation_row(result, *, params=None, label: str | None = None,
         friction = float(merged["friction"])
     except KeyError as exc:
         raise ValueError(f"simulation summary lacks {exc.args[0]!r}") from None
-    m = float(merged.get("m", 9 / 4))
+    m = float(merged.get("m", M_DEFAULT))
     h_eff = float(merged.get("H_eff", math.inf if friction == 0 else 1.0 / friction))
     M = int(s["M"]) if "M" in s else np.nan
     u = float(s["u"]) if "u" in s else np.nan
@@ -275,7 +259,7 @@ def simulation_row(result, *, params=None, label: str | None = None,
             row[key] = np.nan if s[key] is None else float(s[key])
     if sweep is not None:
         row["sweep"] = sweep
-    row["params_json"] = json.dumps(p, sort_keys=True, default=_json_default) if p else ""
+    row["params_json"] = json.dumps(to_jsonable(p), sort_keys=True) if p else ""
     row["version"] = _version()
     return row
 
@@ -338,14 +322,6 @@ def with_dem_size(table: pd.DataFrame, dem_size: str = "N_u") -> pd.DataFrame:
     out["N"] = n
     out["N_err"] = n_err
     return out
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, Path):
-        return str(value)
-    return repr(value)
 
 
 # Accepted spellings of the metadata table's columns (first is canonical).
@@ -426,7 +402,7 @@ def experiment_row(summary, meta_row, *, label: str | None = None) -> dict:
     row = {
         "source": "experiment",
         "label": label or f"{g.get('bead_class') or 'exp'} {Path(str(g['image'])).stem}",
-        "Phi": float(g["Phi"]), "delta_hat": dh, "H_eff": h / f_fr, "m": 9 / 4,
+        "Phi": float(g["Phi"]), "delta_hat": dh, "H_eff": h / f_fr, "m": M_DEFAULT,
         "N": float(s["N"]), "Phi_err": float(g.get("Phi_err", np.nan)),
         "delta_hat_err": dh * math.hypot(sd / d, sr / r),
         "H_eff_err": sh / f_fr, "N_err": float(s.get("N_err", np.nan)),

@@ -7,9 +7,9 @@ import pandas as pd
 import pytest
 import tifffile
 
-from dem.render import truth_path
+from dem.rendering import truth_path
 
-DATA = Path(__file__).resolve().parents[1] / "sample_data"
+DATA = Path(__file__).resolve().parents[1] / "compare" / "data"
 META = DATA / "metadata.csv"
 
 pytestmark = pytest.mark.skipif(not META.is_file(), reason="sample data not generated")
