@@ -220,9 +220,13 @@ def find_compact_packing(g, s: float, *, parts=None, against=None) -> np.ndarray
             # with an opening of a quarter of the region's radius, which leaves a
             # disk as it is.
             trimmed = _open(best, 0.25 * math.sqrt(best_area / math.pi))
-            if trimmed.any():
-                n, lab = cv2.connectedComponents(trimmed.view(np.uint8), connectivity=8)
-                best = lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
+            if not trimmed.any():
+                return None
+            n, lab = cv2.connectedComponents(trimmed.view(np.uint8), connectivity=8)
+            best = lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
+            if np.count_nonzero(best) < 0.5 * best_area:
+                return None  # mostly stubs and necks: not a compact packing
+            best_area = np.count_nonzero(best)
             if against is not None:
                 other = against[::f, ::f][:best.shape[0], :best.shape[1]]
                 textured = lsd > t_tex

@@ -46,6 +46,11 @@ values: pixel noise, not the bead scale, sets them there.
    then moved onto the outermost bead pixels: background-like pixels near it that
    connect to the outside are removed, and a closing of radius ``2 s`` runs the
    outline straight across crack mouths.
+   With the apparatus in view (cell frame, clamps, a background inside the frame)
+   the region so found can be part of the clutter; a compact, more textured region
+   amid it (region.py) then replaces it, with a wider refining band. A region the
+   caller gives (circle or mask) replaces the search; the polarity is then read from
+   the packing's own levels.
 2. **Flattening.** The illumination of the packing is the median gray level of the
    packing pixels in blocks of side ``block = clip(8 s, 16, min(H, W)/4)``, filled
    outward, smoothed over one block and interpolated back; the image is divided by
@@ -223,8 +228,9 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     region : (H, W) ndarray of bool, optional
         The packing region, given by the caller (region.py): no outline search; the
         outline is refined onto the outermost beads, and the polarity is read inside
-        it. Without it, a packing found touching the frame edge or not compact is
-        looked for again as a compact packing amid clutter (region.py).
+        it. Without it, the region found is checked against a compact packing
+        amid clutter (``region.find_compact_packing``), which replaces it when the
+        region found holds a large smooth part that the compact one leaves out.
 
     Returns
     -------
