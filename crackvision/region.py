@@ -197,7 +197,7 @@ def find_compact_packing(g, s: float, *, parts=None, against=None) -> np.ndarray
     except ValueError:
         return None
     side = min(m1.shape)
-    close_r = max(2 * s / f, 2.0)
+    close_r = max(s / f, 1.0)  # a bead radius: crack mouths, not the gap to a clamp
     for group in candidates:  # texture first, then either gray level
         best, best_area = None, 0
         for cand in group:
