@@ -4,11 +4,16 @@
 >>> res = crackvision.analyze("packing.tif", bead_radius=40.0)      # doctest: +SKIP
 >>> res.summary()["crack_length_um"], res.N, res.N_err               # doctest: +SKIP
 
-``crackvision.synthetic`` makes synthetic micrographs with exact ground truth.
+``crackvision.analyze_many(paths, workers=...)`` analyses many images in worker
+processes into one table; ``crackvision.analyze_stack(path)`` a time-lapse stack frame
+by frame into a time series. ``crackvision.synthetic`` makes synthetic micrographs with exact ground truth.
 This package never imports ``dem`` or ``compare``.
 """
 
 from .analysis import CrackAnalysis, analyze
+from .batch import analyze_many
 from .io import read_image
+from .timelapse import StackAnalysis, analyze_stack
 
-__all__ = ["analyze", "CrackAnalysis", "read_image"]
+__all__ = ["analyze", "CrackAnalysis", "read_image", "analyze_many", "analyze_stack",
+           "StackAnalysis"]

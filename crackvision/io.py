@@ -194,16 +194,26 @@ def _read_pillow(path: Path):
 def _read_tiff(path: Path):
     import tifffile
 
+    from .stack import read_layout
+
     try:
         with tifffile.TiffFile(path) as tif:
-            series = tif.series[0]
-            data = series.asarray()
-            if data.ndim > 3 or (data.ndim == 3 and data.shape[-1] not in (3, 4)
-                                 and data.shape[0] not in (1, 3, 4)):
-                data = tif.pages[0].asarray()  # a stack: analyse its first plane
-            size, source = _tiff_pixel_size(tif)
+            try:
+                layout = read_layout(tif, path.name)
+            except ValueError as exc:  # a z-stack, several channels, ...
+                stack = str(exc)
+            else:
+                stack = None if layout.n_frames == 1 else (
+                    f"{path.name} is a stack of {layout.n_frames} frames (axes "
+                    f"{layout.axes}); analyse it frame by frame with "
+                    "crackvision.analyze_stack or crackscale analyze --stack")
+            if stack is None:
+                data = tif.series[0].asarray()
+                size, source = _tiff_pixel_size(tif)
     except (tifffile.TiffFileError, ValueError, IndexError, KeyError) as exc:
         raise ValueError(f"{path.name} is not a readable TIFF image ({exc})") from None
+    if stack is not None:  # not one image: never analyse one plane of it silently
+        raise ValueError(stack)
     return data, size, source, str(data.dtype)
 
 
