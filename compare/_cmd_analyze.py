@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -22,9 +23,26 @@ The pixel size comes from --pixel-size or the image metadata (OME-TIFF, ImageJ, 
 resolution tags). Without one, results are in pixels only; --bead-radius and
 --packing-radius (micrometres) then need --pixel-size.
 
+Many images are analysed in worker processes (--workers; default every core for more
+than 3 images) with a progress bar; the results come in the order given. A file that
+cannot be analysed is reported as 'error: FILE: message' on stderr, the others go on,
+and the exit status is then 2.
+
+Time-lapse stacks (multi-page TIFF, ImageJ hyperstack, OME-TIFF with a T axis) are
+found by their metadata and analysed frame by frame; --stack forces that reading (a
+single image is then a one-frame series). With --out they write
+DIR/<stem>_timeseries.csv (frame, time_s from the metadata, L_c, clusters, N, solid
+area), DIR/<stem>_timeseries.png (L_c, N and the cluster count against time) and
+DIR/<stem>_contact_sheet.png (overlays of chosen frames). A stack along another axis
+(a z-stack, channels) is refused unless that axis is named with --stack-axis.
+'crackscale timeseries' draws such a table beside a DEM trajectory.
+
 examples:
   crackscale analyze packing.tif --bead-radius 40 --json
   crackscale analyze imgs/*.png --pixel-size 2.5 --bead-radius 59 --out results/
+  crackscale analyze runs/*.tif --workers 8 --bead-radius 40 --out results/
+  crackscale analyze drying.tif --bead-radius 40 --frames 0:200:10 --out results/
+  crackscale analyze zstack.tif --stack-axis Z --bead-radius 40 --out results/
 """
 
 #: Run-table columns written per image (architecture.md); unknown ones stay empty.
@@ -74,6 +92,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="write DIR/<image>_overlay.png per image and DIR/analyze.csv")
     g.add_argument("--json", action="store_true", help="print one JSON object per image")
     g.add_argument("--label", metavar="TEXT", help="run-table label (default: image stem)")
+    g.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes (default: 1 for up to 3 images or frames, else "
+                        "every core)")
+    g = p.add_argument_group("time-lapse stacks")
+    g.add_argument("--stack", action="store_true",
+                   help="read every TIFF as a stack, frame by frame (stacks with a time "
+                        "axis are found without it)")
+    g.add_argument("--stack-axis", metavar="AXIS",
+                   help="the frame axis of a stack that is not a time series, e.g. Z "
+                        "(implies --stack)")
+    g.add_argument("--frames", metavar="LIST",
+                   help="frames to analyse, e.g. 0,5,10 or 0:100:10 (default all; implies "
+                        "--stack)")
+    g.add_argument("--sheet-frames", metavar="LIST",
+                   help="frames on the contact sheet (default up to 12 of the analysed "
+                        "frames, evenly spread)")
 
 
 def _kwargs(args) -> dict:
@@ -105,37 +139,148 @@ def _row(summary: dict, label: str) -> dict:
 
 
 def run(args) -> int:
-    import crackvision
-    from compare._cliutil import print_json
-
     paths = [Path(p) for p in args.images]
-    for p in paths:  # fail before any work on a path that cannot be read
-        if not p.exists():
-            raise FileNotFoundError(f"no such image file: {p}")
     kwargs = _kwargs(args)
     out = Path(args.out) if args.out else None
-    rows = []
-    iterator = paths
-    if len(paths) > 1 and sys.stderr.isatty():
-        from tqdm import tqdm
+    as_stack = bool(args.stack or args.stack_axis or args.frames or args.sheet_frames)
+    kinds = {p: _kind(p, as_stack) for p in paths}
+    images = [p for p in paths if kinds[p] == "image"]
+    if len(paths) == 1 and images:
+        return _run_single(paths[0], args, kwargs, out)
+    failed = 0
+    for p in paths:  # refused stacks first, each on its own line
+        if kinds[p] not in ("image", "stack"):
+            _error(p, kinds[p], single=len(paths) == 1)
+            failed += 1
+    if images:
+        failed += _run_images(images, args, kwargs, out)
+    for p in paths:
+        if kinds[p] == "stack":
+            failed += _run_stack(p, args, kwargs, out, single=len(paths) == 1)
+    return 2 if failed else 0
 
-        iterator = tqdm(paths, desc="images", unit="img", file=sys.stderr)
-    for p in iterator:
-        res = crackvision.analyze(p, **kwargs)
-        summary = res.summary()
-        summary["image"] = str(p)
+
+def _kind(path: Path, as_stack: bool) -> str:
+    """``"image"``, ``"stack"`` or the message refusing a stack."""
+    from crackvision.stack import StackRefused, is_tiff, stack_layout
+
+    if as_stack:
+        return "stack"
+    if not is_tiff(path):
+        return "image"
+    try:
+        return "stack" if stack_layout(path).is_stack else "image"
+    except StackRefused as exc:
+        return " ".join(str(exc).split())
+    except (ValueError, OSError):
+        return "image"  # unreadable: analyze says why, on its own line
+
+
+def _error(path, message: str, *, single: bool = False) -> None:
+    if single:  # as the CLI frame words it for one input
+        print(f"error: {message}", file=sys.stderr)
+    else:
+        print(f"error: {path}: {message}", file=sys.stderr)
+
+
+def _bar_wanted() -> bool:
+    return sys.stderr.isatty()
+
+
+def _report(summary: dict, args, name: str) -> None:
+    from compare._cliutil import print_json
+
+    for warning in summary.get("warnings", []):
+        print(f"warning: {name}: {warning}", file=sys.stderr)
+    if args.json:
+        print_json(summary)
+    elif not args.out:
+        print(_text(summary))
+
+
+def _run_single(p: Path, args, kwargs, out) -> int:
+    """One image, in this process; errors go to the CLI frame (one line, exit 2)."""
+    import crackvision
+
+    if not p.exists():
+        raise FileNotFoundError(f"no such image file: {p}")
+    res = crackvision.analyze(p, **kwargs)
+    summary = res.summary()
+    summary["image"] = str(p)
+    _report(summary, args, p.name)
+    if out:
+        res.save_overlay(out / f"{p.stem}_overlay.png")
+        _write_csv(out / "analyze.csv", [_row(summary, args.label or p.stem)])
+    return 0
+
+
+def _run_images(paths, args, kwargs, out) -> int:
+    """Many images in worker processes; returns the number that failed."""
+    from crackvision.batch import analyze_one, check_workers, error_text, run_tasks
+
+    workers = check_workers(args.workers, len(paths))
+    tasks = [(p, kwargs, out / f"{p.stem}_overlay.png" if out else None) for p in paths]
+
+    def died(task, exc):
+        return {"image": str(task[0]), "summary": None,
+                "error": f"worker process died ({error_text(exc)})"}
+
+    rows, failed = [], 0
+    for p, r in zip(paths, run_tasks(analyze_one, tasks, workers=workers,
+                                     progress=_bar_wanted(), on_error=died)):
+        if r["error"] is not None:
+            _error(p, r["error"])
+            failed += 1
+            continue
+        _report(r["summary"], args, p.name)
+        if out:
+            rows.append(_row(r["summary"], args.label or p.stem))
+    if out and rows:
+        _write_csv(out / "analyze.csv", rows)
+    return failed
+
+
+def _run_stack(p: Path, args, kwargs, out, *, single: bool) -> int:
+    """One stack frame by frame; returns 1 if it or any frame failed."""
+    import crackvision
+    from compare._cliutil import print_json
+    from crackvision.stack import parse_frames
+
+    frames = parse_frames(args.frames) if args.frames else None
+    sheet = parse_frames(args.sheet_frames) if args.sheet_frames else None
+    try:
+        sa = crackvision.analyze_stack(p, frames=frames, stack_axis=args.stack_axis,
+                                       workers=args.workers, progress=_bar_wanted(),
+                                       sheet_frames=sheet, **kwargs)
+    except (ValueError, OSError) as exc:
+        if single:
+            raise
+        _error(p, " ".join(str(exc).split()))
+        return 1
+    failed = 0
+    for row, summary in zip(sa.table.itertuples(index=False), sa.summaries):
+        name = f"{p}[{row.frame}]"
+        if summary is None:
+            _error(name, row.error)
+            failed = 1
+            continue
+        summary["image"] = name
+        summary["frame"] = int(row.frame)
+        summary["time_s"] = None if not math.isfinite(row.time_s) else float(row.time_s)
         for warning in summary.get("warnings", []):
-            print(f"warning: {p.name}: {warning}", file=sys.stderr)
+            print(f"warning: {p.name}[{row.frame}]: {warning}", file=sys.stderr)
         if args.json:
             print_json(summary)
         elif not out:
-            print(_text(summary))
-        if out:
-            res.save_overlay(out / f"{p.stem}_overlay.png")
-            rows.append(_row(summary, args.label or p.stem))
+            t = f" t = {row.time_s:.6g} s" if math.isfinite(row.time_s) else ""
+            print(_text(summary).replace(f"{name}:", f"{name}{t}:", 1))
     if out:
-        _write_csv(out / "analyze.csv", rows)
-    return 0
+        written = sa.save(out, stem=p.stem)
+        if not args.json:
+            print(f"{p}: {len(sa.table)} frames (axis {sa.layout.axis or '-'}, "
+                  f"times {sa.layout.time_source}); wrote "
+                  + ", ".join(str(w) for w in written))
+    return failed
 
 
 def _text(s: dict) -> str:

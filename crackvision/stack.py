@@ -46,6 +46,11 @@ _TIME_UNIT_S = {"s": 1.0, "sec": 1.0, "second": 1.0, "seconds": 1.0,
                 "h": 3600.0, "hr": 3600.0, "hour": 3600.0, "hours": 3600.0}
 
 
+class StackRefused(ValueError):
+    """A stack that is not read as a time series without more information (the
+    message says what to name), or has no such axis."""
+
+
 @dataclasses.dataclass(frozen=True)
 class StackLayout:
     """What a TIFF holds, read from its metadata (no pixels).
@@ -108,7 +113,7 @@ def read_layout(tif, name: str, *, axis: str | None = None) -> StackLayout:
 
     Raises
     ------
-    ValueError
+    StackRefused (a ValueError)
         The stack is not a time series and ``axis`` is not given, ``axis`` is not one
         of the file's axes, or more than one axis has several planes.
     """
@@ -124,19 +129,19 @@ def read_layout(tif, name: str, *, axis: str | None = None) -> StackLayout:
     if axis is not None:
         axis = str(axis).strip().upper()
         if len(axis) != 1 or axis not in axes or axis in PLANE_AXES:
-            raise ValueError(f"{name} has no stack axis {axis!r}: its axes are {axes} "
+            raise StackRefused(f"{name} has no stack axis {axis!r}: its axes are {axes} "
                              f"(shape {shape})")
         others = [(a, n) for a, n in stacked if a != axis]
         if others:
-            raise ValueError(f"{name} has more planes along {', '.join(a for a, _ in others)} "
+            raise StackRefused(f"{name} has more planes along {', '.join(a for a, _ in others)} "
                              f"as well as {axis} (axes {axes}, shape {shape}); split it into "
                              f"single-axis stacks first")
     elif len(stacked) > 1:
-        raise ValueError(f"{name} has several stack axes ({what}; axes {axes}); split it into "
+        raise StackRefused(f"{name} has several stack axes ({what}; axes {axes}); split it into "
                          "one time series per channel or plane first")
     elif stacked and stacked[0][0] not in TIME_AXES:
         a, n = stacked[0]
-        raise ValueError(f"{name} is a stack of {n} planes along {a} "
+        raise StackRefused(f"{name} is a stack of {n} planes along {a} "
                          f"({AXIS_WORDS.get(a, 'axis ' + a)}, axes {axes}), not a time series; "
                          f"name the axis to analyse its planes one by one "
                          f"(stack_axis='{a}', --stack-axis {a})")

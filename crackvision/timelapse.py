@@ -154,6 +154,13 @@ def analyze_stack(path, *, frames=None, stack_axis: str | None = None, workers=N
         source = layout.pixel_size_source
     else:
         source = "argument" if kwargs.get("spacing") is not None else "none"
+    if kwargs.get("spacing") is None:
+        # say it once for the stack, not once per frame
+        given = [k for k in ("bead_radius", "wet_bead_radius", "packing_radius")
+                 if kwargs.get(k) is not None]
+        if given:
+            raise ValueError(f"{given[0].replace('_', ' ')} was given in um but {path.name} "
+                             "has no pixel size (give spacing=... / --pixel-size UM)")
     workers = _batch.check_workers(workers, len(chosen))
     # a few tasks per worker: the file is opened once per task
     n_tasks = len(chosen) if workers == 1 else min(len(chosen), 4 * workers)
