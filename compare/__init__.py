@@ -6,6 +6,7 @@ Public names (imported on first use, so that the command line starts fast)::
     compare.read_table(path); compare.write_table(df, path)
     compare.experiment_rows(analyses, metadata); compare.simulation_row(result)
     compare.match_experiment(row)
+    compare.predict(fit, phi=2, delta_wet_um=3, r_wet_um=60, height=8)   # -> Prediction
 """
 
 import importlib
@@ -17,6 +18,7 @@ _EXPORTS = {
     "simulation_row": "compare.tables", "aggregate_seeds": "compare.tables",
     "with_dem_size": "compare.tables",
     "match_experiment": "compare.matching", "sample_matches": "compare.matching",
+    "predict": "compare.prediction", "Prediction": "compare.prediction",
 }
 
 __all__ = list(_EXPORTS)

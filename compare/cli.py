@@ -23,7 +23,8 @@ import importlib.util
 import sys
 
 # Order is the order shown in ``crackscale --help``.
-SUBCOMMANDS = ("analyze", "simulate", "render", "collapse", "sweep", "reproduce")
+SUBCOMMANDS = ("analyze", "simulate", "render", "collapse", "sweep", "reproduce", "predict",
+               "timeseries")
 
 EXIT_OK = 0
 EXIT_FAILURE = 1

@@ -256,6 +256,9 @@ class CollapseFit:
             "paper": {"C": PAPER_C, "r2": PAPER_R2},
             "residuals": [{"label": str(lab), "residual": float(r)} for lab, r in
                           zip(self.table.get("label", self.table.index), self.residuals)],
+            # the fitted domain, so that predictions outside it can warn (compare.predict)
+            "ranges": {v: [float(self.table[v].min()), float(self.table[v].max())]
+                       for v in VARIABLES},
         }
 
     def plot(self, ax=None, **kwargs):
