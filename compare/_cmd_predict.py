@@ -30,7 +30,7 @@ examples:
 """
 
 #: CLI option -> predict() input name.
-_OPTIONS = (("--phi", "phi", "stiffness ratio Phi = K_wet/K_dry"),
+_OPTIONS = (("--phi", "phi", "shrinkability Phi = R_wet^3/R_dry^3"),
             ("--delta-wet-um", "delta_wet_um", "wet capillary bridge extent delta_wet [um]"),
             ("--r-wet-um", "r_wet_um", "wet bead radius R_wet [um]"),
             ("--height", "height", "packing height H [bead monolayers]"),

@@ -279,7 +279,7 @@ def _law_inputs(inputs: dict) -> dict:
 
     have = set(inputs)
     if "phi" not in have:
-        raise ValueError("predict needs phi (the stiffness ratio Phi)")
+        raise ValueError("predict needs phi (the shrinkability Phi = R_wet^3/R_dry^3)")
     if "delta_hat" in have and have & {"delta_wet_um", "r_wet_um"}:
         raise ValueError("give delta_hat or delta_wet_um with r_wet_um, not both")
     if "delta_hat" not in have and not {"delta_wet_um", "r_wet_um"} <= have:
