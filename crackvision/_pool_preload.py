@@ -8,6 +8,11 @@ shows up in the analyses, where it is reported.
 """
 
 try:
+    import cv2
+
+    # before any OpenCV call: a thread pool started here would be inherited half-dead by
+    # the forked workers, and their first parallel OpenCV call (or setNumThreads) hangs
+    cv2.setNumThreads(1)
     from crackvision.analysis import analyze
     from crackvision.synthetic import voronoi_packing
 

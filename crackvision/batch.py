@@ -50,7 +50,8 @@ def check_workers(workers, n_tasks: int) -> int:
 def _init_worker() -> None:
     import cv2
 
-    cv2.setNumThreads(1)  # one core per worker process
+    if cv2.getNumThreads() != 1:  # one core per worker process
+        cv2.setNumThreads(1)
 
 
 def error_text(exc: BaseException) -> str:
@@ -171,7 +172,7 @@ def analyze_many(paths, *, workers=None, progress: bool = False, overlay_dir=Non
     pandas.DataFrame
         One row per path, in the order given: ``image``, the :meth:`CrackAnalysis.summary`
         keys (``N_radii`` as ``N_radii_bead``/``N_radii_packing``, ``warnings`` joined by
-        ``"; "``), and ``error`` (None, or the one-line message of a file that could not
+        ``"; "``), and ``error`` (missing, i.e. NaN, or the one-line message of a file that could not
         be analysed; its other columns are then empty). Rows equal the single-image
         summaries: same code, same arguments, deterministic.
 

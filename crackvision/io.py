@@ -194,10 +194,10 @@ def _read_pillow(path: Path):
 def _read_tiff(path: Path):
     import tifffile
 
-    from .stack import read_layout
+    from .stack import quiet_tifffile, read_layout
 
     try:
-        with tifffile.TiffFile(path) as tif:
+        with quiet_tifffile(), tifffile.TiffFile(path) as tif:
             try:
                 layout = read_layout(tif, path.name)
             except ValueError as exc:  # a z-stack, several channels, ...

@@ -21,7 +21,9 @@ Times [s] come from the metadata where present: ImageJ ``finterval`` (with its
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import logging
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -219,9 +221,23 @@ def open_tiff(path):
 
     path = _existing(path)
     try:
-        return tifffile.TiffFile(path)
+        with quiet_tifffile():
+            return tifffile.TiffFile(path)
     except tifffile.TiffFileError as exc:
         raise ValueError(f"{path.name} is not a readable TIFF image ({exc})") from None
+
+
+@contextlib.contextmanager
+def quiet_tifffile():
+    """Silence tifffile's log warnings about a malformed file while opening it: the
+    file is then refused with one error line of ours, or read as it is."""
+    log = logging.getLogger("tifffile")
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
 
 
 def read_frame(tif, layout: StackLayout, index: int) -> np.ndarray:
