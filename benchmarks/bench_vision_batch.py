@@ -3,9 +3,10 @@
 ``--images`` synthetic 16-bit micrographs (``voronoi_packing``, bead radius 8 px, 40
 cells) written as TIFF files, analysed once in this process (``workers=1``, after one
 warm-up image: skan's numba compilation is not counted) and then with 2, 4, ... worker
-processes up to the cores available. The pool rows include starting the pool: the
-fork server's one compilation of skan's kernels (``crackvision/_pool_preload.py``) and
-the workers' start. Every row's table must equal the sequential one (checked).
+processes up to the cores available. The first pool of a process starts the fork
+server, which compiles skan's kernels once (``crackvision/_pool_preload.py``): that
+one-time cost is timed on its own (two tiny images), and the rows after it include only
+each pool's worker start. Every row's table must equal the sequential one (checked).
 
     python benchmarks/bench_vision_batch.py [--images 16] [--size 1024]
 """
@@ -45,6 +46,9 @@ def main(argv=None):
             tifffile.imwrite(p, s.image)
             paths.append(p)
         crackvision.analyze(paths[0], bead_radius_px=8)  # compile skan's kernels here
+        t0 = time.perf_counter()
+        crackvision.analyze_many(paths[:2], workers=2, bead_radius_px=8)
+        start = time.perf_counter() - t0
         rows, ref = [], None
         counts = [1] + [w for w in (2, 4, 8, 16, 32) if w <= cores]
         for w in counts:
@@ -57,7 +61,9 @@ def main(argv=None):
             rows.append((w, wall, wall / len(paths), base / wall, "yes" if same else "NO"))
             assert df["error"].isna().all()
         body = (f"{args.images} images of {args.size}x{args.size} px, bead radius 8 px, "
-                f"{cores} cores available.\n\n"
+                f"{cores} cores available. First pool of the process (fork server start "
+                f"and its one compilation of skan's kernels, two images): {start:.3g} s, "
+                "not in the rows below.\n\n"
                 + table(("workers", "wall s", "s/image", "speed-up", "table equal"), rows))
     write("vision_batch", "crackvision.analyze_many: wall time against workers", body)
     return pd.DataFrame(rows)

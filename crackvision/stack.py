@@ -30,8 +30,6 @@ from pathlib import Path
 
 import numpy as np
 
-from . import io as _io
-
 #: Axes read as a time series without being named (module docstring).
 TIME_AXES = "TIQ"
 #: Axes of one plane: rows, columns, colour samples.
@@ -74,10 +72,9 @@ class StackLayout:
         Time of each frame [s] from the metadata, None when not given.
     time_source : str
         ``"imagej"``, ``"ome"`` or ``"none"``.
-    pixel_size_um : float or None
-        Pixel size from the metadata [um] (crackvision.io rules).
-    pixel_size_source : str
-        ``"ome"``, ``"imagej"``, ``"tiff"`` or ``"none"``.
+
+    The pixel size is crackvision.io's business (``_tiff_pixel_size``): this module
+    reads only the stack's shape and times, so that crackvision.io can use it.
     """
 
     name: str
@@ -87,8 +84,6 @@ class StackLayout:
     n_frames: int
     times_s: np.ndarray | None
     time_source: str
-    pixel_size_um: float | None
-    pixel_size_source: str
     _multi_series: bool = False
 
     @property
@@ -151,10 +146,9 @@ def read_layout(tif, name: str, *, axis: str | None = None) -> StackLayout:
         axis = stacked[0][0]
     n = shape[axes.index(axis)] if axis is not None else 1
     times, tsource = (_times(tif, axis, n) if axis == "T" else (None, "none"))
-    size, psource = _io._tiff_pixel_size(tif)
     return StackLayout(name=name, axes=axes, shape=shape, axis=axis if n > 1 else None,
                        n_frames=int(n), times_s=times, time_source=tsource,
-                       pixel_size_um=size, pixel_size_source=psource, _multi_series=multi)
+                       _multi_series=multi)
 
 
 def stack_layout(path, *, axis: str | None = None) -> StackLayout:
@@ -200,8 +194,9 @@ def iter_frames(path, frames=None, *, axis: str | None = None):
     Yields
     ------
     index : int
-    pixels : (H, W) ndarray of float32
-        The frame as a gray image (:func:`crackvision.io.to_gray`).
+    pixels : ndarray
+        The plane as stored, (H, W) or (H, W, samples) (:func:`crackvision.analyze`
+        and :func:`crackvision.io.to_gray` take either).
     """
     with open_tiff(path) as tif:
         layout = read_layout(tif, Path(path).name, axis=axis)
@@ -241,12 +236,11 @@ def quiet_tifffile():
 
 
 def read_frame(tif, layout: StackLayout, index: int) -> np.ndarray:
-    """Frame ``index`` (0-based, along ``layout.axis``) of an open TIFF as a gray image.
+    """Frame ``index`` (0-based, along ``layout.axis``) of an open TIFF, as stored.
 
     Returns
     -------
-    (H, W) ndarray of float32
-        :func:`crackvision.io.to_gray` of the plane.
+    ndarray, (H, W) or (H, W, samples)
     """
     if layout._multi_series:
         data = tif.series[index].asarray()
@@ -254,7 +248,7 @@ def read_frame(tif, layout: StackLayout, index: int) -> np.ndarray:
         data = tif.series[0].asarray(key=index)
     else:
         data = tif.series[0].asarray()
-    return _io.to_gray(data)
+    return data
 
 
 def select_frames(frames, n_frames: int, *, name: str = "stack") -> list[int]:
@@ -322,7 +316,15 @@ def _time_unit_s(unit, default: float = 1.0) -> float:
 
 
 def _times(tif, axis: str, n: int):
-    """Frame times [s] along ``axis`` from ImageJ or OME metadata, or (None, "none")."""
+    """Frame times [s] along ``axis`` from ImageJ or OME metadata, or (None, "none")
+    (also for a time unit we do not know: the frames are still read)."""
+    try:
+        return _metadata_times(tif, n)
+    except (ValueError, TypeError):
+        return None, "none"
+
+
+def _metadata_times(tif, n: int):
     if tif.is_ome and tif.ome_metadata:
         t = _ome_times(tif.ome_metadata, n)
         if t is not None:

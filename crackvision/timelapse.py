@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from . import batch as _batch
+from . import io as _io
 from . import stack as _stack
 
 #: Most frames on a default contact sheet (evenly spread, first and last included).
@@ -42,7 +43,7 @@ class StackAnalysis:
     name : str
         File name of the stack.
     layout : crackvision.stack.StackLayout
-        Axes, frame count, times and pixel size from the metadata.
+        Axes, frame count and times from the metadata.
     table : pandas.DataFrame
         One row per analysed frame (:data:`TABLE_COLUMNS`, ``warnings``, ``error``):
         ``frame`` index along the frame axis, ``time_s`` from the metadata (NaN when
@@ -137,7 +138,9 @@ def analyze_stack(path, *, frames=None, stack_axis: str | None = None, workers=N
     if not _stack.is_tiff(path):
         raise ValueError(f"{path.name} is not a TIFF file; stacks are read from TIFF "
                          "(multi-page, ImageJ hyperstack or OME-TIFF)")
-    layout = _stack.stack_layout(path, axis=stack_axis)
+    with _stack.open_tiff(path) as tif:
+        layout = _stack.read_layout(tif, path.name, axis=stack_axis)
+        size, source = _io._tiff_pixel_size(tif)
     chosen = _stack.select_frames(frames, layout.n_frames, name=path.name)
     if sheet_frames is None:
         pick = np.unique(np.round(np.linspace(0, len(chosen) - 1,
@@ -149,9 +152,8 @@ def analyze_stack(path, *, frames=None, stack_axis: str | None = None, workers=N
         if missing:
             raise ValueError(f"contact-sheet frames {missing} are not among the analysed frames")
     kwargs = dict(analyze_kwargs)
-    if kwargs.get("spacing") is None and layout.pixel_size_um is not None:
-        kwargs["spacing"] = layout.pixel_size_um
-        source = layout.pixel_size_source
+    if kwargs.get("spacing") is None and size is not None:
+        kwargs["spacing"] = size  # the stack's, from its metadata (crackvision.io rules)
     else:
         source = "argument" if kwargs.get("spacing") is not None else "none"
     if kwargs.get("spacing") is None:
@@ -273,6 +275,7 @@ def plot_timeseries(table: pd.DataFrame, *, axes=None, label: str | None = None,
     ndarray of 3 matplotlib axes
     """
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     if axes is None:
         _, axes = plt.subplots(3, 1, sharex=True, figsize=(6.4, 7.2), constrained_layout=True)
@@ -285,7 +288,9 @@ def plot_timeseries(table: pd.DataFrame, *, axes=None, label: str | None = None,
     axes[0].set_ylabel("L_c [um]" if um else "L_c [px]")
     N = pd.to_numeric(table["N"], errors="coerce")
     if N.notna().any():
-        axes[1].plot(x, N, **kw)
+        err = pd.to_numeric(table.get("N_err", np.nan), errors="coerce")
+        axes[1].errorbar(x, N, yerr=err if np.any(np.isfinite(err)) else None,
+                         capsize=2, **kw)
         axes[1].set_yscale("log")
     else:
         axes[1].text(0.5, 0.5, "N needs a bead radius", transform=axes[1].transAxes,
@@ -293,6 +298,7 @@ def plot_timeseries(table: pd.DataFrame, *, axes=None, label: str | None = None,
     axes[1].set_ylabel("N [beads per cluster]")
     axes[2].plot(x, pd.to_numeric(table["n_clusters"], errors="coerce"), **kw)
     axes[2].set_ylabel("clusters")
+    axes[2].yaxis.set_major_locator(MaxNLocator(integer=True))
     axes[2].set_xlabel(xlabel)
     for ax in axes:
         ax.grid(True, alpha=0.3)

@@ -92,8 +92,10 @@ def test_layouts_of_other_writers(tmp_path, frames):
                      metadata={"axes": "TYX", "PhysicalSizeX": 2.0, "PhysicalSizeY": 2.0,
                                "Plane": {"DeltaT": [0.0, 2.0, 5.0], "DeltaTUnit": ["s"] * 3}})
     lay = stack_layout(tmp_path / "ome.tif")
-    assert lay.axis == "T" and lay.pixel_size_um == 2.0 and lay.time_source == "ome"
+    assert lay.axis == "T" and lay.time_source == "ome"
     np.testing.assert_array_equal(lay.times_s, [0.0, 2.0, 5.0])
+    ome = crackvision.analyze_stack(tmp_path / "ome.tif", frames=[1], **KW)
+    assert ome.summaries[0]["pixel_size_um"] == 2.0 and ome.table["time_s"].iloc[0] == 2.0
     tifffile.imwrite(tmp_path / "ome_inc.tif", frames, ome=True,
                      metadata={"axes": "TYX", "TimeIncrement": 0.5, "TimeIncrementUnit": "ms"})
     np.testing.assert_allclose(stack_layout(tmp_path / "ome_inc.tif").times_s, [0, 5e-4, 1e-3])
