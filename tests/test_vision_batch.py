@@ -70,10 +70,12 @@ def test_workers_default_and_validation():
 
 
 def test_cli_many_images_one_error_line_each_and_exit_2(images, tmp_path, capsys):
+    # one worker: the same ordered task runner as the pool (tested above), without a
+    # second pool start (each costs a compilation of skan's kernels)
     good, bad, missing = images
     out = tmp_path / "res"
     rc = main(["analyze", str(good[0]), str(bad), str(good[1]), str(missing),
-               "--bead-radius", "8", "--workers", "2", "--out", str(out)])
+               "--bead-radius", "8", "--workers", "1", "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2
     assert err == [l for l in err if l.startswith("error: ")] and len(err) == 2, err
