@@ -174,16 +174,30 @@ def read_image(path, *, pixel_size_um: float | None = None,
     notes = ()
     if pixel_size_um is not None:
         size, source = check_pixel_size(pixel_size_um), "argument"
-    elif source == "tiff-dpi":
-        if trust_resolution_tags:
-            source = "tiff"
-        else:
-            notes = (f"resolution tags of {25400.0 / size:g} dpi are an image editor's "
-                     "default, not a scale: results in pixels (give --pixel-size UM, or "
-                     "--trust-resolution-tags to use them)",)
-            size, source = None, "none"
+    else:
+        size, source, notes = editor_dpi_rule(size, source, trust=trust_resolution_tags)
     return Micrograph(pixels=to_gray(data), pixel_size_um=size, pixel_size_source=source,
                       name=path.name, dtype=dtype, warnings=notes)
+
+
+def editor_dpi_rule(size, source: str, *, trust: bool = False):
+    """Apply the editor-default dpi rule to ``_tiff_pixel_size``'s answer.
+
+    Returns
+    -------
+    size : float or None
+    source : str
+        ``"tiff-dpi"`` becomes ``"tiff"`` (trusted) or ``"none"``.
+    notes : tuple of str
+        The one-line warning when the tags were set aside.
+    """
+    if source != "tiff-dpi":
+        return size, source, ()
+    if trust:
+        return size, "tiff", ()
+    return None, "none", (f"resolution tags of {25400.0 / size:g} dpi are an image editor's "
+                          "default, not a scale: results in pixels (give --pixel-size UM, "
+                          "or --trust-resolution-tags to use them)",)
 
 
 def check_pixel_size(value) -> float:
@@ -217,16 +231,26 @@ def _read_pillow(path: Path):
 def _read_tiff(path: Path):
     import tifffile
 
+    from .stack import quiet_tifffile, read_layout
+
     try:
-        with tifffile.TiffFile(path) as tif:
-            series = tif.series[0]
-            data = series.asarray()
-            if data.ndim > 3 or (data.ndim == 3 and data.shape[-1] not in (3, 4)
-                                 and data.shape[0] not in (1, 3, 4)):
-                data = tif.pages[0].asarray()  # a stack: analyse its first plane
-            size, source = _tiff_pixel_size(tif)
+        with quiet_tifffile(), tifffile.TiffFile(path) as tif:
+            try:
+                layout = read_layout(tif, path.name)
+            except ValueError as exc:  # a z-stack, several channels, ...
+                stack = str(exc)
+            else:
+                stack = None if layout.n_frames == 1 else (
+                    f"{path.name} is a stack of {layout.n_frames} frames (axes "
+                    f"{layout.axes}); analyse it frame by frame with "
+                    "crackvision.analyze_stack or crackscale analyze --stack")
+            if stack is None:
+                data = tif.series[0].asarray()
+                size, source = _tiff_pixel_size(tif)
     except (tifffile.TiffFileError, ValueError, IndexError, KeyError) as exc:
         raise ValueError(f"{path.name} is not a readable TIFF image ({exc})") from None
+    if stack is not None:  # not one image: never analyse one plane of it silently
+        raise ValueError(stack)
     return data, size, source, str(data.dtype)
 
 
