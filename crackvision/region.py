@@ -157,7 +157,7 @@ def overlap(a, b) -> float:
     return np.count_nonzero(a & b) / union if union else 1.0
 
 
-def find_compact_packing(g, s: float, *, parts=None, against=None) -> np.ndarray | None:
+def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | None:
     """A compact packing amid clutter (see the module docstring), (H, W) bool or None.
 
     Parameters
@@ -166,8 +166,9 @@ def find_compact_packing(g, s: float, *, parts=None, against=None) -> np.ndarray
         Gray levels, full scale about 1.
     s : float
         Scale (bead radius) [px].
-    parts : tuple, optional
-        ``segment.local_moments(g, s)``, when already computed.
+    parts : tuple
+        ``segment.local_moments(g, s)``: the denoised levels and their local mean and
+        mean square.
     against : (H, W) ndarray of bool, optional
         A packing region found otherwise (segment.py). The compact region is then
         returned only if it differs from it (overlap under ``SAME``) and is the more
@@ -176,11 +177,11 @@ def find_compact_packing(g, s: float, *, parts=None, against=None) -> np.ndarray
         background inside a frame) is not the packing, while on a noisy image whose
         background is as textured as the packing the region found stays.
     """
-    from .segment import _close, _fill_small_holes, _open, local_moments
+    from .morphology import _close, _fill_small_holes, _open
 
     h, w = g.shape
     f = max(1, int(math.ceil(max(h, w) / DETECT_SIDE)))
-    _, m1, m2 = parts if parts is not None else local_moments(g, s)
+    _, m1, m2 = parts
     m1, m2 = m1[::f, ::f], m2[::f, ::f]
     lsd = np.log(np.sqrt(np.maximum(m2 - m1 * m1, 0)) + 1e-6)
     # the gray level smoothed over about two bead radii, from a subsampled image
