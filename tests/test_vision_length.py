@@ -80,6 +80,19 @@ def test_crack_across_the_frame_end_to_end(angle):
     assert res.n_clusters == 2
 
 
+@pytest.mark.parametrize("shape, width, angle", [((200, 80), 16, 0.0), ((160, 80), 12, 30.0)])
+def test_short_wide_crack_is_extended_to_the_frame(shape, width, angle):
+    # Thinning retracts each end of a crack by about its half width: on a crack 12-16 px
+    # wide and only 80-90 px long the two retracted ends are 10-20 % of the length, so
+    # the length is right only if the ends are carried out to the frame edge.
+    t = math.radians(angle)
+    point, direction = (shape[0] / 2 + 0.3, shape[1] / 2 + 0.4), (math.sin(t), math.cos(t))
+    res = crackvision.analyze(_strip_image(shape, point, direction, width), packing="full")
+    assert res.crack_length_px == pytest.approx(_clipped_length(shape, point, direction),
+                                                rel=0.01)
+    assert res.n_clusters == 2
+
+
 def test_digital_circle_within_1_percent():
     img = np.zeros((500, 500), bool)
     rr, cc = circle_perimeter(250, 250, 180)
