@@ -36,3 +36,16 @@ def test_doubling_spacing_doubles_lengths(case):
     assert b["crack_length_px"] == a["crack_length_px"]
     assert b["N"] == pytest.approx(a["N"], rel=1e-12)
     assert b["n_clusters"] == a["n_clusters"]
+
+
+def test_same_image_twice_gives_identical_results(case):
+    # Determinism: a second analysis of the same pixels (a fresh copy, so no state can
+    # ride on the array) reproduces every number and every table bit for bit.
+    s, ref = case
+    res = crackvision.analyze(s.image.copy(), spacing=1.5, bead_radius=7.5)
+    assert res.summary() == ref.summary()
+    np.testing.assert_array_equal(res.network.skeleton, ref.network.skeleton)
+    np.testing.assert_array_equal(res.clusters.labels, ref.clusters.labels)
+    np.testing.assert_array_equal(res.segmentation.cracks, ref.segmentation.cracks)
+    assert res.network.branches.equals(ref.network.branches)
+    assert res.network.nodes.equals(ref.network.nodes)
