@@ -71,14 +71,24 @@ def test_friction_far_above_bond_strength_breaks_every_bond_in_index_order():
     assert rho_break == sched[k] and sched[k - 1] > 0.95 >= rho_break
 
 
-@pytest.mark.parametrize("events", ["one", "batch", "bisection"])
-def test_event_modes_agree_in_the_stuck_limit(events):
-    r = simulate(Params(phi=2.0, delta_hat=0.1, friction=10.0, disk_radius=2, events=events))
-    assert r.bonds_intact == 0
-    if events == "bisection":  # the first break located to a fraction of delta_eq
-        assert abs(r.events["rho"].iloc[0] - 0.95) <= 1e-3 * 0.1
-    if events == "one":
-        assert r.events["bond"].is_monotonic_increasing
+def test_event_modes_agree_in_the_stuck_limit():
+    # Stuck beads at spacing 1.9: every bond loses contact at rho = 0.95 exactly. ``one``
+    # and ``batch`` break them all at the first increment at or below 0.95 (same final
+    # state, same events); ``bisection`` places that break within its tolerance of 0.95.
+    kw = dict(phi=2.0, delta_hat=0.1, friction=10.0, disk_radius=2)
+    runs = {ev: simulate(Params(**kw, events=ev)) for ev in ("one", "batch", "bisection")}
+    one, batch, bis = runs["one"], runs["batch"], runs["bisection"]
+    for r in runs.values():
+        assert r.bonds_intact == 0
+        np.testing.assert_array_equal(r.positions, r.initial_positions)
+    sched = np.concatenate([[1.0], drying_schedule(Params(**kw))])
+    first_below = sched[np.searchsorted(-sched, -0.95)]
+    assert (one.events["rho"] == first_below).all() and (batch.events["rho"] == first_below).all()
+    assert one.events.equals(batch.events)  # exact tie: index order in both modes
+    assert sorted(bis.events["bond"]) == list(range(one.bonds_initial))
+    rho_bis = bis.events["rho"].iloc[0]
+    assert 0.95 - 1e-3 * 0.1 <= rho_bis <= 0.95 and first_below < 0.95 - 1e-3 * 0.1
+    np.testing.assert_array_equal(bis.intact, one.intact)
 
 
 def test_max_tension_breaks_earlier_than_contact_loss():
@@ -111,8 +121,13 @@ def test_hard_cases_finish_with_finite_results(change):
     s = r.summary()
     assert np.all(np.isfinite(r.positions)) and np.all(np.isfinite(r.radii))
     assert s["converged"]
-    assert 0 <= s["bonds_intact"] <= s["bonds_initial"]
-    assert s["u"] == 3 * s["M"] - s["bonds_intact"]
+    # The event log and the bond state are kept apart: every logged bond is broken,
+    # once, and every broken bond is logged.
+    broken = np.flatnonzero(~r.intact)
+    assert sorted(r.events["bond"]) == broken.tolist()
+    assert s["bonds_intact"] == s["bonds_initial"] - len(r.events)
+    # Dry radii are the wet ones times rho_dry = phi**(-1/3).
+    np.testing.assert_allclose(r.radii, r.wet_radii * kw["phi"] ** (-1 / 3), rtol=1e-12)
     assert math.isfinite(s["N_u"]) and s["N_u"] > 0
 
 
@@ -164,8 +179,14 @@ def test_observer_sees_every_increment():
     np.testing.assert_array_equal(frames[-1]["positions"], r.positions)
 
 
-def test_progress_bar_runs(capsys):
-    simulate(Params(phi=1.5, delta_hat=0.1, friction=0.03, disk_radius=1), progress=True)
+def test_progress_bar_is_drawn_on_stderr_and_changes_nothing(capsys):
+    p = Params(phi=1.5, delta_hat=0.1, friction=0.03, disk_radius=1)
+    quiet = simulate(p)
+    assert capsys.readouterr().err == ""
+    shown = simulate(p, progress=True)
+    err = capsys.readouterr().err
+    assert "drying" in err and f"/{len(drying_schedule(p))}" in err
+    np.testing.assert_array_equal(shown.positions, quiet.positions)
 
 
 def test_disordered_packing_same_seed_same_packing():
@@ -182,8 +203,10 @@ def test_disordered_packing_same_seed_same_packing():
     delta = a.radii[i] + a.radii[j] - np.linalg.norm(a.positions[i] - a.positions[j], axis=1)
     assert np.all(delta > 0) and np.all(i < j)
     assert np.std(a.radii) > 0.02  # polydisperse
-    # Bonded and relaxed: the mean overlap is delta_hat to within the disorder.
-    assert 0.05 < delta.mean() < 0.15
+    # Bonded and relaxed without friction: a bond's force vanishes at delta = delta_hat,
+    # so the typical (median) bond sits there; frustration moves the mean by under 1%.
+    assert np.median(delta) == pytest.approx(0.1, rel=1e-3)
+    assert delta.mean() == pytest.approx(0.1, rel=0.01)
     # Connected: one cluster before drying.
     from dem.result import cluster_labels
 
@@ -199,17 +222,34 @@ def test_disordered_run():
 
 @pytest.mark.parametrize("option", [dict(predictor="secant"), dict(friction_scaling="radius"),
                                     dict(schedule="radius"), dict(solver="proximal")])
-def test_options_run_and_converge(option):
-    r = simulate(Params(phi=2.0, delta_hat=0.1, friction=0.03, disk_radius=2, **option))
-    assert r.summary()["converged"] and 0 <= len(r.events) <= r.bonds_initial
+def test_options_in_the_stuck_limit_break_every_bond_at_0_95(option):
+    # Whatever the option, beads held by friction (10 or 10 rho, far above any bond
+    # force) lose every contact at rho = 0.95: at the first increment of the option's
+    # own schedule at or below 0.95.
+    p = Params(phi=2.0, delta_hat=0.1, friction=10.0, disk_radius=2, **option)
+    r = simulate(p)
+    assert r.summary()["converged"] and r.bonds_intact == 0
+    sched = np.concatenate([[1.0], drying_schedule(p)])
+    assert (r.events["rho"] == sched[np.searchsorted(-sched, -0.95)]).all()
+
+
+def test_secant_predictor_changes_the_start_not_the_answer():
+    # The predictor only moves the solver's starting point; the anchored problem is the
+    # same, so a cracking run ends in the same bond state, in fewer iterations.
+    kw = dict(phi=2.0, delta_hat=0.1, friction=0.03, disk_radius=4)
+    a, b = simulate(Params(**kw)), simulate(Params(**kw, predictor="secant"))
+    assert len(a.events) > 0
+    np.testing.assert_array_equal(a.intact, b.intact)
+    assert b.iterations < a.iterations
 
 
 def test_radius_scaled_friction_cracks_less():
-    # F_fr ~ rho lowers the threshold as beads dry, so no more bonds can break.
+    # F_fr ~ rho lowers the threshold as beads dry (by 21% at rho_dry): beads slide
+    # sooner and fewer bonds are pulled apart (72 of 156 intact against 54).
     a = simulate(Params(phi=2.0, delta_hat=0.1, friction=0.05, disk_radius=4))
     b = simulate(Params(phi=2.0, delta_hat=0.1, friction=0.05, disk_radius=4,
                         friction_scaling="radius"))
-    assert b.bonds_intact >= a.bonds_intact - 0.05 * a.bonds_initial
+    assert b.bonds_intact > a.bonds_intact + 0.05 * a.bonds_initial
 
 
 @pytest.mark.parametrize("radius, friction", [(3, 0.05), (4, 0.03)])
