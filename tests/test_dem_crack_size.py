@@ -131,8 +131,15 @@ def test_result_summary_and_render_truth_agree():
     assert s["u_crack"] == pytest.approx(t["u_crack"], rel=1e-9)
     assert s["area_fraction"] == pytest.approx(t["area_fraction"], rel=1e-9)
     assert t["solid_area_um2"] == pytest.approx(t["packing_area_um2"] - t["crack_area_um2"])
-    # Cached, and the same on a second call.
-    assert res.crack_observables() == res.crack_observables()
+    # The Result measures its own dry state: the same numbers as the network of its
+    # positions, dry radii and labels; a copy each call (a caller's edit cannot reach
+    # the cache).
+    direct = crack_size(crack_network(res.positions, res.radii, res.labels, res.bonds,
+                                      res.intact), res.radii)
+    obs = res.crack_observables()
+    assert obs == direct
+    obs["N_crack"] = -1.0
+    assert res.crack_observables() == direct
 
 
 @pytest.mark.parametrize("beads", [1, 2, 3, 4])
@@ -145,19 +152,34 @@ def test_tiny_packings_are_finite(beads):
 
 
 def test_packing_shattered_into_single_beads_reads_a_bead_or_less():
-    # Every bond broken, beads pinned in place while they shrink to half their radius:
-    # each bead is its own cluster. The crack network is the medial axis of wide gaps,
-    # about 6 dry radii per bead here, so the hexagon tiling reads clusters smaller than
-    # one bead (2 sqrt(3) pi / 6**2 ~ 0.3), as an image of it would; finite, positive,
-    # and the solid area no smaller than the beads'.
+    # Every bond broken, beads held (within 0.13 R_wet) at their lattice sites while they
+    # shrink to rho = 8.5**(-1/3) = 0.49: each bead is its own cluster, and the crack
+    # network is the Voronoi (honeycomb) net of the sites, worked out here by hand.
+    # Hexagonal disk of n = 4 rings, mean spacing a: a bond inside the hull has a
+    # Voronoi edge a/sqrt(3); each of the 6n hull bonds runs from its inner vertex,
+    # a/(2 sqrt 3) inside, out to the outline a dry radius beyond the hull. The outline
+    # is the hull offset by rho: perimeter 6 n a + 2 pi rho. The solid area is that of
+    # the beads (the pores between them are all crack), M pi rho**2; the triangles'
+    # sector sums put it 5% higher (the rims along the outline).
     res = dem.simulate(dem.Params(phi=8.5, delta_hat=0.1, friction=0.1, disk_radius=4))
-    assert res.n_clusters == res.M
+    assert res.n_clusters == res.M == 61
+    rho = 8.5 ** (-1 / 3)
+    i, j = res.bonds.T
+    a = np.linalg.norm(res.positions[i] - res.positions[j], axis=1).mean()
+    n, n_bonds = 4, res.bonds_initial
+    interior = (n_bonds - 6 * n) * a / math.sqrt(3) + 6 * n * (a / (2 * math.sqrt(3)) + rho)
+    boundary = 6 * n * a + 2 * math.pi * rho
+    l_eff = interior + boundary / 2
+    solid = res.M * math.pi * rho ** 2
     s = res.summary()
-    assert s["area_fraction"] <= 1.0
-    assert 0.1 < s["N_crack"] < 1.5
-    per_bead = s["u_crack"] / res.M
-    assert s["N_crack"] == pytest.approx(
-        2 * math.sqrt(3) * math.pi / per_bead ** 2 / s["area_fraction"], rel=0.05)
+    obs = res.crack_observables()
+    assert obs["L_eff"] == pytest.approx(l_eff, rel=0.01)
+    assert s["u_crack"] == pytest.approx(l_eff / rho, rel=0.01)
+    assert obs["solid_area"] == pytest.approx(solid, rel=0.06)
+    assert solid <= obs["solid_area"] and s["area_fraction"] <= 1.0
+    # N = 2 sqrt(3) M A / L**2: about a quarter of a bead.
+    assert s["N_crack"] == pytest.approx(2 * math.sqrt(3) * res.M * solid / l_eff ** 2,
+                                         rel=0.07)
 
 
 def test_single_bead_is_about_one_bead():

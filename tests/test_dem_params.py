@@ -1,5 +1,6 @@
 """Params: validation with one-sentence errors naming the parameter; derived values."""
 
+import dataclasses
 import math
 
 import pytest
@@ -22,8 +23,11 @@ def test_defaults_and_derived():
 
 def test_frozen():
     p = Params(**BASE)
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         p.phi = 3.0
+    assert p.phi == 2.0
+    q = p.replace(phi=3.0)  # the way to change a field: a new Params
+    assert (q.phi, p.phi) == (3.0, 2.0) and q == Params(**{**BASE, "phi": 3.0})
 
 
 def test_dict_round_trip():
