@@ -17,6 +17,19 @@ KEYS = ("image", "pixel_size_um", "crack_length_um", "interior_crack_length_um",
         "N_err", "crack_length_px", "interior_crack_length_px", "boundary_length_px")
 
 
+def _truth_N(s, bead_radius_px):
+    """``N`` of the paper's formula from the generator's geometry [beads].
+
+    L_eff = interior + boundary / 2; the solid area is the disk less the cracks (each
+    segment's length times its width); close-packed area fraction pi / (2 sqrt 3).
+    """
+    seg = np.linalg.norm(s.segments[:, 1] - s.segments[:, 0], axis=1)
+    solid = np.pi * s.packing_radius_px ** 2 - float((seg * s.widths).sum())
+    l_eff = s.interior_length_px + 0.5 * s.boundary_length_px
+    eta = np.pi / (2 * np.sqrt(3))
+    return 2 * np.sqrt(3) * np.pi * eta * (solid / np.pi) ** 2 / (l_eff ** 2 * bead_radius_px ** 2)
+
+
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "compare", "analyze", *map(str, args)],
                           capture_output=True, text=True)
@@ -44,11 +57,19 @@ def test_json_has_the_contract_keys(tiff):
     assert d["crack_length_um"] == pytest.approx(
         d["interior_crack_length_um"] + d["boundary_length_um"])
     assert d["crack_length_px"] == pytest.approx(s.total_length_px, rel=0.03)
-    assert d["N"] > 0 and d["N_err"] > 0
+    # N: the paper's formula on the reported lengths and solid area (8 um = 4 px beads),
+    # and within 10% of the same formula on the generator's geometry (6% off here).
+    l_eff = d["crack_length_um"] - 0.5 * d["boundary_length_um"]
+    rp2 = d["solid_area_um2"] / np.pi
+    eta = np.pi / (2 * np.sqrt(3))
+    assert d["N"] == pytest.approx(2 * np.sqrt(3) * np.pi * eta * rp2 ** 2 / (l_eff ** 2 * 64),
+                                   rel=1e-9)
+    assert d["N"] == pytest.approx(_truth_N(s, 4.0), rel=0.10)
+    assert 0.02 * d["N"] < d["N_err"] < 0.2 * d["N"]
 
 
 def test_out_writes_overlay_and_run_table(tiff, tmp_path):
-    p, _ = tiff
+    p, s = tiff
     out = tmp_path / "res"
     proc = _cli(p, p, "--bead-radius", 8, "--out", out)
     assert proc.returncode == 0, proc.stderr
@@ -61,7 +82,8 @@ def test_out_writes_overlay_and_run_table(tiff, tmp_path):
         assert col in df.columns
     assert (df["source"] == "experiment").all()
     assert df[["Phi", "delta_hat", "H_eff", "m"]].isna().all().all()
-    assert df["L_c_um"].iloc[0] > 0
+    assert df["L_c_um"].to_numpy() == pytest.approx([2 * s.total_length_px] * 2, rel=0.03)
+    assert df["N"].to_numpy() == pytest.approx([_truth_N(s, 4.0)] * 2, rel=0.10)
 
 
 def test_no_pixel_size_gives_pixels_only(tmp_path):
@@ -72,7 +94,8 @@ def test_no_pixel_size_gives_pixels_only(tmp_path):
     assert proc.returncode == 0, proc.stderr
     d = json.loads(proc.stdout)
     assert d["pixel_size_um"] is None and d["crack_length_um"] is None
-    assert d["crack_length_px"] > 0 and d["N"] is not None
+    assert d["crack_length_px"] == pytest.approx(s.total_length_px, rel=0.03)
+    assert d["N"] == pytest.approx(_truth_N(s, 4.0), rel=0.10)
 
 
 def _one_line_error(proc):

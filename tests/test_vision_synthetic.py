@@ -61,12 +61,20 @@ def test_voronoi_length_and_clusters_more(cracks, seed, r):
 
 
 def test_truth_is_geometric():
-    # The generator's truth is what geometry says: the disk circumference and, for a
-    # single cell, no interior cracks.
-    s = voronoi_packing((256, 256), n_cells=1, bead_radius=4, seed=0)
+    # The generator's truth is what geometry says, for a disk radius chosen here (not
+    # the generator's default): the circumference, no interior crack for one cell, and
+    # for two cells one chord along the seeds' perpendicular bisector,
+    # 2 sqrt(R**2 - d**2) with d the bisector's distance from the centre.
+    s = voronoi_packing((256, 256), n_cells=1, packing_radius=100.0, bead_radius=4, seed=0)
     assert s.interior_length_px == 0
-    assert s.boundary_length_px == pytest.approx(2 * np.pi * 0.45 * 256)
-    assert s.cell_areas_px.sum() == pytest.approx(np.pi * (0.45 * 256) ** 2, rel=0.01)
+    assert s.boundary_length_px == pytest.approx(2 * np.pi * 100.0)
+    assert s.cell_areas_px.sum() == pytest.approx(np.pi * 100.0 ** 2, rel=0.01)
+    assert np.hypot(*(np.argwhere(s.cell_labels > 0).mean(axis=0) - (127.5, 127.5))) < 1.0
+    two = voronoi_packing((256, 256), n_cells=2, packing_radius=100.0, bead_radius=4, seed=3)
+    a, b = two.seeds
+    normal = (b - a) / np.linalg.norm(b - a)
+    d = abs(np.dot((a + b) / 2 - (127.5, 127.5), normal))  # the frame centre
+    assert two.interior_length_px == pytest.approx(2 * np.sqrt(100.0 ** 2 - d ** 2), rel=1e-9)
 
 
 def test_pores_between_touching_beads_are_not_cracks():
