@@ -3,16 +3,19 @@
 import subprocess
 import sys
 
+import pytest
+
 from compare.cli import main
 
 
 def test_top_level_help_lists_subcommands(capsys):
-    try:
+    with pytest.raises(SystemExit) as exc:
         main(["--help"])
-    except SystemExit as exc:
-        assert exc.code == 0
+    assert exc.value.code == 0
     out = capsys.readouterr().out
-    assert "crackscale" in out
+    assert out.startswith("usage: crackscale")
+    for command in ("analyze", "simulate", "render", "collapse", "sweep", "reproduce"):
+        assert f"    {command}" in out, command
 
 
 def test_unknown_subcommand_is_a_one_line_usage_error():

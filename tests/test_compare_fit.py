@@ -96,7 +96,13 @@ def test_mixed_missing_errors_are_accepted():
     t = law_table(n=30, scatter=0.1, rel_err=0.1, seed=4)
     t.loc[::2, "N_err"] = np.nan
     fit = collapse(t, n_boot=100)
-    assert fit.C_ci[0] < fit.C < fit.C_ci[1]
+    # A missing error is a zero stated error (only tau weights that row): the same fit
+    # as the table with zeros written in, and unlike the one with the errors dropped.
+    zero = collapse(t.fillna({"N_err": 0.0}), n_boot=100)
+    assert (fit.C, fit.tau, fit.C_ci) == (zero.C, zero.tau, zero.C_ci)
+    assert fit.C != collapse(t.drop(columns="N_err"), n_boot=100).C
+    lo, hi = fit.C_ci
+    assert lo < 2.7 < hi and hi / lo < 2.0  # the truth, inside an interval that says something
 
 
 def test_constant_variable_is_held_at_theory():

@@ -56,8 +56,15 @@ def test_round_trip(tmp_path, suffix):
 
 
 def test_write_tables_writes_both(tmp_path):
-    paths = write_tables(table(), tmp_path / "sim")
-    assert {p.suffix for p in paths} >= {".csv"}
+    pytest.importorskip("pyarrow")  # in the [test] extra: a failure under CI (conftest)
+    t = table()
+    paths = write_tables(t, tmp_path / "sim")
+    assert paths == [tmp_path / "sim.csv", tmp_path / "sim.parquet"]
+    for p in paths:
+        back = read_table(p)
+        assert list(back["label"]) == list(t["label"]), p
+        np.testing.assert_allclose(back["N"], t["N"], rtol=1e-9)
+    assert pd.read_parquet(paths[1])["seed"].tolist() == [0, 1, 2]  # really Parquet
 
 
 def test_read_errors(tmp_path):
