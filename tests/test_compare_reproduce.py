@@ -1,9 +1,10 @@
-"""``crackscale reproduce --quick`` end to end: the promised files, and a report whose
-numbers are those of the tables it wrote.
+"""``crackscale reproduce`` end to end: the promised files, and a report whose numbers
+are those of the tables it wrote.
 
-Runs once per session (about a minute and a half on two cores); a second run into the
-same folder must reuse every DEM run. Needs the embedded ``sample_data/`` (issue 4);
-``CRACKSCALE_SAMPLE_DATA`` points the test at another sample folder.
+Runs the hidden ``--tiny`` plan (every stage, 127-bead packings, three images; about a
+minute on two cores) once per session; a second run into the same folder must reuse
+every DEM run. Reads the committed ``sample_data/`` (never skipped: a missing folder is
+a failure); ``CRACKSCALE_SAMPLE_DATA`` points the test at another sample folder.
 """
 
 import json
@@ -16,23 +17,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import compare
 from compare._report import _f
-from compare.reproduce import PLANS, aggregate_seeds, default_data_dir, find_metadata
+from compare.reproduce import PLANS, aggregate_seeds, default_data_dir
 from compare.tables import read_table
 
 DATA = Path(os.environ.get("CRACKSCALE_SAMPLE_DATA", default_data_dir()))
-
-
-def _have_data() -> bool:
-    try:
-        find_metadata(DATA)
-        return True
-    except OSError:
-        return False
-
-
-pytestmark = pytest.mark.skipif(not _have_data(), reason=f"no sample data in {DATA}")
 
 PROMISED = ["report.md", "summary.json", "collapse.json", "experiments.csv", "matched.csv",
             "simulations.csv", "finite_size.csv", "collapse_table.csv",
@@ -41,21 +30,21 @@ PROMISED = ["report.md", "summary.json", "collapse.json", "experiments.csv", "ma
 
 
 def _reproduce(out):
-    return subprocess.run([sys.executable, "-m", "compare", "reproduce", "--quick",
+    return subprocess.run([sys.executable, "-m", "compare", "reproduce", "--tiny",
                            "--out", str(out), "--data", str(DATA), "--no-progress"],
                           capture_output=True, text=True, timeout=600)
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reproduce") / "quick"
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce") / "tiny"
     proc = _reproduce(out)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out, proc
 
 
-def test_quick_leaves_the_promised_files(quick):
-    out, proc = quick
+def test_tiny_leaves_the_promised_files(tiny):
+    out, proc = tiny
     for name in PROMISED:
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     for stage in ("images", "dem", "collapse", "figures"):
@@ -65,8 +54,8 @@ def test_quick_leaves_the_promised_files(quick):
                                                        "figures"]
 
 
-def test_report_numbers_match_the_tables(quick):
-    out, _ = quick
+def test_report_numbers_match_the_tables(tiny):
+    out, _ = tiny
     report = (out / "report.md").read_text()
     fits = json.loads((out / "collapse.json").read_text())
     ct = read_table(out / "collapse_table.csv")
@@ -79,15 +68,28 @@ def test_report_numbers_match_the_tables(quick):
         np.round(mean["N"], 6)[np.isin(np.round(mean["N"], 6), np.round(fitted["N"], 6))])
     assert len(fitted) + (ct["fit"] == "excluded").sum() == len(mean)
 
-    # Refitting the table as written gives the report's numbers.
-    refit = compare.collapse(fitted, n_boot=0)
+    # The report's numbers against a plain least-squares fit of the table as written
+    # (numpy, not compare.fit): with no stated errors the collapse is ordinary least
+    # squares of ln N on the theory's ln X (C), and on ln delta_hat, ln Phi, ln H_eff
+    # with an intercept (the free exponents).
     fs = fits["simulations"]
-    assert refit.C == pytest.approx(fs["C"], rel=1e-6)
-    assert refit.r2 == pytest.approx(fs["r2"], rel=1e-6, abs=1e-9)
+    assert fitted["N_err"].isna().all()
+    y = np.log(fitted["N"].to_numpy(float))
+    x = np.log(fitted[["delta_hat", "Phi", "H_eff"]].to_numpy(float))
+    theory = np.array([2 / 3, -(2 * 2.25 / 3 + 2 / 9), 4 / 3])  # m = 9/4
+    ln_c = np.mean(y - x @ theory)
+    res = y - ln_c - x @ theory
+    assert fs["C"] == pytest.approx(np.exp(ln_c), rel=1e-9)
+    assert fs["r2"] == pytest.approx(1 - (res ** 2).sum() / ((y - y.mean()) ** 2).sum(),
+                                     rel=1e-9, abs=1e-12)
+    beta = np.linalg.lstsq(np.column_stack([np.ones(len(y)), x]), y, rcond=None)[0]
+    assert fs["C_free"] == pytest.approx(np.exp(beta[0]), rel=1e-9)
     assert f"C = **{_f(fs['C'])}**" in report
     assert f"r2 = **{_f(fs['r2'])}**" in report
-    for name, e in fs["exponents"].items():
-        assert refit.exponents[name].value == pytest.approx(e["value"], rel=1e-6, abs=1e-9)
+    for k, name in enumerate(("delta_hat", "Phi", "H_eff")):
+        e = fs["exponents"][name]
+        assert e["value"] == pytest.approx(beta[k + 1], rel=1e-9, abs=1e-12)
+        assert e["theory"] == pytest.approx(theory[k], rel=1e-12)
         assert f"| {name} | {_f(e['value'])} |" in report
     for var, s in fits["sweeps"].items():
         if s is not None:
@@ -106,11 +108,11 @@ def test_report_numbers_match_the_tables(quick):
         assert f"| {int(r['M'])} | {bool(r['disordered'])} | {int(r['n_runs'])} | " \
                f"{_f(r['N'])} |" in report
     assert f"over {fs['n_points']} points" in report
-    assert len(sims) >= 2 * len(PLANS["quick"].phis)
+    assert len(sims) >= 2 * len(PLANS["tiny"].phis)
 
 
-def test_second_run_reuses_every_dem_run(quick):
-    out, _ = quick
+def test_second_run_reuses_every_dem_run(tiny):
+    out, _ = tiny
     before = json.loads((out / "collapse.json").read_text())["simulations"]["C"]
     proc = _reproduce(out)
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -119,8 +121,11 @@ def test_second_run_reuses_every_dem_run(quick):
 
 
 def test_missing_data_folder_exits_2(tmp_path):
+    # Its own missing folder: runs whatever sample data the checkout has.
     proc = subprocess.run([sys.executable, "-m", "compare", "reproduce", "--tiny", "--out",
                            str(tmp_path / "o"), "--data", str(tmp_path / "none")],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
-    assert proc.stderr.strip().startswith("error:") and len(proc.stderr.strip().splitlines()) == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and "none" in lines[0], proc.stderr
+    assert not (tmp_path / "o" / "report.md").exists()
