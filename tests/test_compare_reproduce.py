@@ -3,7 +3,7 @@ are those of the tables it wrote.
 
 Runs the hidden ``--tiny`` plan (every stage, 127-bead packings, three images; about a
 minute on two cores) once per session; a second run into the same folder must reuse
-every DEM run. Reads the committed ``sample_data/`` (never skipped: a missing folder is
+every DEM run. Reads the committed sample data, ``compare/data/`` (never skipped: a missing folder is
 a failure); ``CRACKSCALE_SAMPLE_DATA`` points the test at another sample folder.
 """
 
@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from compare._report import _f
 from compare.reproduce import PLANS, aggregate_seeds, default_data_dir
+from compare.reproduce.report import _f
 from compare.tables import read_table
 
 DATA = Path(os.environ.get("CRACKSCALE_SAMPLE_DATA", default_data_dir()))
