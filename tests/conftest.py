@@ -1,6 +1,54 @@
+"""Session set-up, and the CI rule for the ``[test]`` extra.
+
+The ``[test]`` extra (pyproject) installs the optional back ends so that CI exercises
+them. A test that skips because one of them is missing is therefore a failure when the
+``CI`` environment variable is set (``.ci/run`` sets it): the coverage the extra is
+meant to buy cannot silently drop out. Elsewhere such a skip stays a skip.
+"""
+
 import os
+import re
 
 import matplotlib
+import pytest
 
 matplotlib.use("Agg")
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+# Import names of the [test] extra's optional packages (pyproject.toml).
+TEST_EXTRA = ("gsd", "distributed", "dask", "pyarrow", "hypothesis")
+_EXTRA = re.compile(r"\b(" + "|".join(TEST_EXTRA) + r")\b")
+
+
+def _in_ci() -> bool:
+    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
+
+
+def _skip_reason(report) -> str:
+    longrepr = report.longrepr
+    if isinstance(longrepr, tuple) and len(longrepr) == 3:
+        return str(longrepr[2])
+    return str(longrepr)
+
+
+def _fail_extra_skip(report):
+    """Turn a skip caused by a [test]-extra package into a failure (CI only)."""
+    if not (report.skipped and _in_ci()) or hasattr(report, "wasxfail"):
+        return
+    reason = _skip_reason(report)
+    if _EXTRA.search(reason):
+        report.outcome = "failed"
+        report.longrepr = (f"skipped in CI, where the [test] extra is required: {reason} "
+                           "(pip install -e '.[test]')")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    _fail_extra_skip(outcome.get_result())
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    outcome = yield
+    _fail_extra_skip(outcome.get_result())

@@ -144,7 +144,8 @@ def test_tiff_metadata_and_truth_round_trip(tmp_path):
 
 
 def test_crackvision_reads_the_pixel_size(tmp_path):
-    io = pytest.importorskip("crackvision.io")
+    from crackvision import io
+
     r = render(split_state(), px_per_radius=5, bead_radius_um=12.5)
     mg = io.read_image(r.save(tmp_path / "img.tif"))
     assert mg.pixel_size_um == pytest.approx(2.5, rel=1e-9)

@@ -9,21 +9,19 @@ packings: the bond counts ``N_u`` and ``N_open`` describe a lattice only (a diso
 packing's ~4 bonds per bead leave ``u = 3M - B`` near ``M`` before any crack, so its
 ``N_u`` stays below ~12). crackvision is told the drawn bead radius and the packing's
 area fraction (``truth["area_fraction"]``), as a user who knows their packing would be.
-A quick subset runs by default; the full set (ordered and disordered, ``N`` from about
+A quick subset runs by default, with one set that fails the ``N`` bound today (a
+strict xfail: it turns into a failure the day the defect is fixed, so the marker goes);
+the full set (ordered and disordered, ``N`` from about
 7 to several hundred) and the robustness checks (4, 8, 16 px per bead radius, high
 noise) are ``slow``. ``benchmarks/bench_loop.py`` prints the whole table, with ``N_u``
 and ``N_open`` beside ``N_crack``.
 """
 
-import math
-
-import numpy as np
 import pytest
 
+import crackvision
 import dem
 from dem.render import render
-
-crackvision = pytest.importorskip("crackvision")
 
 L_TOL, N_TOL = 0.05, 0.15
 BEAD_UM = 25.0
@@ -47,12 +45,15 @@ SETS = {
 }
 QUICK_LENGTH = ["ord-a", "ord-d"]
 QUICK_SIZE = ["ord-d", "ord-e", "dis-h"]
+# A failing set in the default run (fast: a disordered disk of radius 13, a few seconds).
+_DIS_F = ("the image's solid area is 8% short of the truth's (wide pores along the "
+          "dead-end cracks read as crack): N -18%")
 
 _PORE_BRANCHES = "rows of enlarged pores next to the cracks read as short branches"
 
 
 def _xfail(label, reason):
-    return pytest.param(label, marks=pytest.mark.xfail(reason=reason, strict=False), id=label)
+    return pytest.param(label, marks=pytest.mark.xfail(reason=reason, strict=True), id=label)
 
 
 FULL_LENGTH = ["ord-a", "ord-b", "ord-d", "ord-e", "dis-a", "dis-b", "dis-c", "dis-d",
@@ -66,8 +67,7 @@ FULL_SIZE = ["ord-a", "ord-d", "ord-e", "dis-a", "dis-b", "dis-c", "dis-d", "dis
              _xfail("ord-c", f"L_c 7% long ({_PORE_BRANCHES}): N -20%"),
              _xfail("ord-f", f"L_c 5% long ({_PORE_BRANCHES}) and the solid area 4% "
                              "short: N -18%"),
-             _xfail("dis-f", "the image's solid area is 8% short of the truth's (wide "
-                             "pores along the dead-end cracks read as crack): N -18%")]
+             _xfail("dis-f", _DIS_F)]
 
 _cache = {}
 
@@ -154,6 +154,14 @@ def test_loop_cluster_size(label):
     assert abs(n_err) <= N_TOL, msg
 
 
+@pytest.mark.parametrize("label", [_xfail("dis-f", _DIS_F)])
+def test_loop_cluster_size_known_failure(label):
+    truth, measured = analyse(simulate(SETS[label]), px_per_radius=8)
+    l_err, n_err, msg = check(truth, measured)
+    assert abs(l_err) <= L_TOL, msg
+    assert abs(n_err) <= N_TOL, msg
+
+
 def test_loop_image_frame_beats_the_outline_frame():
     # Counting the opened crack area as beads (the outline's area) reads N high on a
     # dried packing; the solid area is what agrees with the DEM.
@@ -183,20 +191,31 @@ def test_loop_full_cluster_size(label):
     assert abs(n_err) <= N_TOL, msg
 
 
+_ORD_B_N = "ord-b's known defect (test_loop_full_cluster_size): L_c long, solid area short"
+
+
+def _xfail_case(label, px, photons, reason):
+    return pytest.param(label, px, photons, marks=pytest.mark.xfail(reason=reason, strict=True),
+                        id=f"{label}-{px}-{photons}")
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("label, px_per_radius, photons", [
     ("ord-d", 4, 2000), ("ord-d", 8, 2000), ("ord-d", 16, 2000), ("ord-d", 8, 500),
-    ("ord-d", 8, 200), ("ord-b", 4, 2000), ("ord-b", 16, 2000), ("ord-b", 8, 500),
-    ("ord-a", 16, 2000), ("dis-a", 16, 2000), ("dis-a", 8, 200), ("dis-h", 16, 2000),
-    pytest.param("ord-a", 4, 2000, marks=pytest.mark.xfail(
-        reason="the shattered ring's bead-scale fragments blur together at 4 px per "
-               "radius (L_c -8%; 17% of its truth lies in gaps under 2 px)", strict=False)),
-    pytest.param("dis-a", 4, 2000, marks=pytest.mark.xfail(
-        reason="at 4 px per radius 6% of the disordered packing's L_c lies in gaps "
-               "under 2 px, which no image resolves (L_c -6%)", strict=False))])
+    ("ord-d", 8, 200), ("ord-b", 16, 2000), ("dis-a", 16, 2000), ("dis-a", 8, 200),
+    ("dis-h", 16, 2000),
+    _xfail_case("ord-b", 4, 2000, f"{_ORD_B_N}, worse at 4 px per radius: N -23%"),
+    _xfail_case("ord-b", 8, 500, f"{_ORD_B_N}: N -17% (L_c within 5%)"),
+    _xfail_case("ord-a", 16, 2000, "at 16 px per radius L_c is 4.5% short and the solid "
+                                   "area high, which compound to N +20%"),
+    _xfail_case("ord-a", 4, 2000, "the shattered ring's bead-scale fragments blur together "
+                                  "at 4 px per radius (L_c -8%; 17% of its truth lies in "
+                                  "gaps under 2 px)"),
+    _xfail_case("dis-a", 4, 2000, "at 4 px per radius 6% of the disordered packing's L_c "
+                                  "lies in gaps under 2 px, which no image resolves (L_c -6%)")])
 def test_loop_robust_to_resolution_and_noise(label, px_per_radius, photons):
     truth, measured = analyse(simulate(SETS[label]), px_per_radius=px_per_radius,
                               photons=photons)
-    l_err, _, msg = check(truth, measured)
+    l_err, n_err, msg = check(truth, measured)
     assert abs(l_err) <= L_TOL, msg
-    assert math.isfinite(measured["N"]) and np.isfinite(truth["crack_length_um"])
+    assert abs(n_err) <= N_TOL, msg

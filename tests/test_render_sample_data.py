@@ -12,11 +12,14 @@ from dem.render import truth_path
 DATA = Path(__file__).resolve().parents[1] / "compare" / "data"
 META = DATA / "metadata.csv"
 
-pytestmark = pytest.mark.skipif(not META.is_file(), reason="sample data not generated")
-
 # Paper, Fig. 1 caption: Phi, delta_wet [um], R_wet [um] with uncertainties.
 PAPER = {"fig1d": (2.0, 0.1, 1, 1, 34, 9), "fig1e": (8.5, 1.1, 21, 6, 59, 14),
          "fig1f": (8.5, 1.1, 15, 8, 86, 18)}
+
+
+def test_the_sample_data_is_committed():
+    # Committed data is never skipped: its absence is a failure, here and below.
+    assert META.is_file(), f"{META} is missing"
 
 
 def test_under_ten_megabytes():
@@ -55,7 +58,8 @@ def test_each_image_carries_its_pixel_size_and_truth():
 
 
 def test_compare_reads_the_table():
-    tables = pytest.importorskip("compare.tables")
+    from compare import tables
+
     meta = tables.normalize_metadata(META)
     assert len(meta) == len(pd.read_csv(META))
     assert (meta["F_fr"] == 0.02).all()

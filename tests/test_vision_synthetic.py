@@ -16,13 +16,9 @@ CASES = [  # (cracks, seed, bead radius [px])
     ("dark", 12, 6.0),
     ("bright", 13, 4.0),
 ]
-# Known failure, kept visible: at 3 px per bead radius the rows of a perfect lattice
-# alias into faint dotted lines of pores, and in this image some join into crack
-# pieces (L_c 2.8 % long). Real packings are not perfect lattices.
-_ALIASING = pytest.mark.xfail(reason="pore rows of a perfect lattice alias at 3 px/radius",
-                              strict=False)
-SLOW_CASES = [pytest.param(c, s, r, marks=_ALIASING) if (c, s, r) == ("bright", 22, 3.0)
-              else (c, s, r)
+# (bright, 22, 3 px) was an xfail, "pore rows of a perfect lattice alias at 3 px/radius":
+# it passes now, so it is an ordinary case (markers are strict: pyproject).
+SLOW_CASES = [(c, s, r)
               for c in ("bright", "dark") for s in (21, 22, 23) for r in (3.0, 5.0, 8.0)]
 
 
