@@ -33,6 +33,23 @@ def split_disk(radius=10, *, rho=0.6, gap=0.3):
                 intact=up[i] == up[j]), y_crack
 
 
+def _outline_crossings(polygon, y):
+    """x where the horizontal line at height y crosses a polygon's edges."""
+    a, b = polygon, np.roll(polygon, -1, axis=0)
+    cross = (a[:, 1] - y) * (b[:, 1] - y) <= 0
+    t = (y - a[cross, 1]) / (b[cross, 1] - a[cross, 1])
+    return a[cross, 0] + t * (b[cross, 0] - a[cross, 0])
+
+
+def _crack_outline(state):
+    """The packing outline of a one-cluster state (the outer beads' rims)."""
+    from dem.crack_size import crack_network
+
+    n = len(state["radii"])
+    return crack_network(state["positions"], state["radii"], np.zeros(n, int), state["bonds"],
+                         state["intact"])["outlines"][0]
+
+
 def chord(polygon, y):
     """Length of the horizontal line at height y inside a convex polygon."""
     a, b = polygon, np.roll(polygon, -1, axis=0)
@@ -119,8 +136,12 @@ def test_lone_broken_bond_is_no_crack_but_a_dead_end_crack_is():
     state = dict(positions=p.positions, radii=p.radii, bonds=p.bonds, intact=~crossing)
     t = render(state, px_per_radius=4, bead_radius_um=1.0, min_crack_gap=0).truth
     assert t["n_clusters"] == 1
-    r_out = t["packing_radius_um"]
-    assert 0.6 * r_out < t["interior_crack_length_um"] < 1.2 * r_out
+    # Closed cut: every broken bond's middle lies on y = h/2, so the crack is the straight
+    # row line from the outline (x_left) to the tip, which lies between the last broken
+    # bond's middle (x = -s/4) and the first intact one's (x = +s/4).
+    x_left = _outline_crossings(_crack_outline(state), h / 2).min()
+    length = t["interior_crack_length_um"]  # bead radius 1 um: um = R_wet
+    assert -x_left - SPACING / 4 <= length <= 1.01 * (-x_left + SPACING / 4)
     # Closed (zero gap), it shows nothing in an image: by default it is no crack.
     assert render(state, px_per_radius=4, bead_radius_um=1.0).truth["interior_crack_length_um"] == 0
 
