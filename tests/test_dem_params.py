@@ -74,3 +74,97 @@ def test_from_dimensional_inputs():
     assert p.delta_hat == pytest.approx(0.1, rel=1e-12)
     assert p.friction == pytest.approx(0.05, rel=1e-12)
     assert p.phi == pytest.approx(2.0, rel=1e-12)
+
+
+# Each rule's exact one-line message, and the values just inside every bound.
+MESSAGES = [
+    (dict(phi="abc"), "phi must be a number, got 'abc'"),
+    (dict(phi=float("inf")), "phi must be finite, got inf"),
+    (dict(phi=0.5), "phi must be >= 1.0, got 0.5"),
+    (dict(delta_hat=0.0), "delta_hat must be > 0.0, got 0.0"),
+    (dict(delta_hat=1.0), "delta_hat must be < 1.0, got 1.0"),
+    (dict(friction=-1.0), "friction must be >= 0.0, got -1.0"),
+    (dict(m=-0.5), "m must be >= 0.0, got -0.5"),
+    (dict(disk_radius=-2.0), "disk_radius must be >= 0.0, got -2.0"),
+    (dict(disk_radius=None, beads=0), "beads must be >= 1, got 0"),
+    (dict(disk_radius=None, beads=2.5), "beads must be an integer, got 2.5"),
+    (dict(disk_radius=None, beads=True), "beads must be an integer, got True"),
+    (dict(beads=7), "give exactly one of disk_radius and beads"),
+    (dict(disordered=1), "disordered must be True or False, got 1"),
+    (dict(seed=-1), "seed must be >= 0, got -1"),
+    (dict(seed=1.5), "seed must be an integer, got 1.5"),
+    (dict(polydispersity=0.6), "polydispersity must be <= 0.5, got 0.6"),
+    (dict(polydispersity=-0.1), "polydispersity must be >= 0.0, got -0.1"),
+    (dict(schedule="log"), "schedule must be one of volume, radius; got 'log'"),
+    (dict(n_steps=0), "n_steps must be >= 1, got 0"),
+    (dict(max_overlap_step=0.0), "max_overlap_step must be > 0.0, got 0.0"),
+    (dict(events="all"), "events must be one of one, batch, bisection; got 'all'"),
+    (dict(criterion="snap"), "criterion must be one of contact_loss, max_tension; got 'snap'"),
+    (dict(tie_tolerance=-1e-3), "tie_tolerance must be >= 0.0, got -0.001"),
+    (dict(tie_tolerance=float("nan")), "tie_tolerance must be finite, got nan"),
+    (dict(bisection_tolerance=0.0), "bisection_tolerance must be > 0.0, got 0.0"),
+    (dict(solver="newton"), "solver must be one of fista, proximal; got 'newton'"),
+    (dict(predictor="linear"), "predictor must be one of secant, none; got 'linear'"),
+    (dict(tol=0.0), "tol must be > 0.0, got 0.0"),
+    (dict(max_iter=0), "max_iter must be >= 1, got 0"),
+    (dict(max_iter=1.5), "max_iter must be an integer, got 1.5"),
+    (dict(rebond="yes"), "rebond must be True or False, got 'yes'"),
+    (dict(rebond=True), "rebond=True is not implemented yet; broken bonds do not re-form"),
+    (dict(friction_scaling="rho"), "friction_scaling must be one of constant, radius; got 'rho'"),
+]
+
+
+@pytest.mark.parametrize("change, message", MESSAGES, ids=[m for _, m in MESSAGES])
+def test_each_rule_has_its_exact_message(change, message):
+    with pytest.raises(ValueError) as exc:
+        Params(**{**BASE, **change})
+    assert str(exc.value) == message
+
+
+@pytest.mark.parametrize("change", [
+    dict(phi=1.0), dict(m=0.0), dict(m=0.5), dict(friction=0.0), dict(disk_radius=0.0),
+    dict(disk_radius=0.5), dict(disk_radius=None, beads=1), dict(seed=0),
+    dict(polydispersity=0.0), dict(polydispersity=0.5), dict(n_steps=1), dict(max_iter=1),
+    dict(tie_tolerance=0.0), dict(bisection_tolerance=1e-12), dict(predictor="secant"),
+    dict(predictor="none"), dict(friction_scaling="radius"), dict(delta_hat=0.999),
+], ids=str)
+def test_values_on_or_just_inside_a_bound_are_accepted(change):
+    p = Params(**{**BASE, **change})
+    for name, value in change.items():
+        assert getattr(p, name) == value
+
+
+def test_fields_are_normalised_to_their_types():
+    # Integers given for float fields become floats, integral floats for integer
+    # fields become ints: the catalog's run keys hash these values.
+    p = Params(phi=2, delta_hat=0.1, friction=0, m=2, disk_radius=13, polydispersity=0,
+               max_overlap_step=1, tie_tolerance=0, bisection_tolerance=1, tol=1, seed=3.0,
+               n_steps=50.0, max_iter=10.0)
+    for name in ("phi", "delta_hat", "friction", "m", "disk_radius", "polydispersity",
+                 "max_overlap_step", "tie_tolerance", "bisection_tolerance", "tol"):
+        assert type(getattr(p, name)) is float, name
+    for name in ("seed", "n_steps", "max_iter"):
+        assert type(getattr(p, name)) is int, name
+    q = Params(phi=2.0, delta_hat=0.1, friction=0.1, beads=61.0)
+    assert type(q.beads) is int and q.beads == 61 and q.disk_radius is None
+
+
+def test_friction_at_scales_with_rho_only_when_asked():
+    assert Params(**BASE).friction_at(0.5) == 0.05
+    assert Params(**BASE, friction_scaling="radius").friction_at(0.5) == 0.025
+    assert Params(**BASE, friction_scaling="radius").friction_at(1.0) == 0.05
+
+
+def test_unknown_fields_are_all_named_in_order():
+    with pytest.raises(ValueError) as exc:
+        Params.from_dict({**Params(**BASE).to_dict(), "zeta": 1, "alpha": 2})
+    assert str(exc.value) == "unknown Params field(s): alpha, zeta"
+
+
+def test_from_dimensional_passes_m_and_options_on():
+    p = params_from_dimensional(gamma=1.0, K_wet=100.0, R_wet=1.0, R_dry=0.5, F_fr=0.1, m=2.0,
+                                disk_radius=3, seed=4)
+    assert (p.m, p.disk_radius, p.seed) == (2.0, 3.0, 4)
+    assert p.phi == pytest.approx(8.0, rel=1e-12)
+    assert p.delta_hat == pytest.approx(8 * math.pi / 300, rel=1e-12)
+    assert p.friction == pytest.approx(0.1 / (2 * math.pi), rel=1e-12)

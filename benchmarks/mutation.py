@@ -1,0 +1,204 @@
+"""Mutation testing of the pure-Python logic: ``mutmut`` score per module (opt-in).
+
+For each module in ``MODULES``, ``mutmut`` (3.x) makes small changes to the code (flip a
+comparison, change a constant, drop a call...) one at a time and runs that module's
+narrow test selection against each: a mutant the tests fail on is *killed*, one they
+pass is *survived*. The score is killed / (all - equivalent), where ``EQUIVALENT`` lists
+the survivors that change no behaviour (with the reason); every other survivor needs a
+test. Writes ``benchmarks/results/mutation.md``.
+
+Usage (opt-in; not part of the test suite; slow: each mutant reruns its tests)::
+
+    nice -n 10 python benchmarks/mutation.py                  # every module
+    nice -n 10 python benchmarks/mutation.py dem/params.py    # some of them
+    python benchmarks/mutation.py --report-only               # rewrite the table
+
+Each module runs in its own scratch copy of the repository (``--workdir``, default a
+folder under the system temp dir), so the checkout is never touched and ``mutmut``'s
+``mutants/`` folder stays out of git. Results of earlier modules are kept in
+``benchmarks/results/mutation.json`` and merged, so modules can be run one at a time.
+
+Keep ``MODULES`` up to date when modules move (compare/ was split into subpackages:
+``compare/_catalog.py`` is now ``compare/sweep/catalog.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+
+# Module -> its narrow test selection (pytest node ids or files, relative to the root).
+# Subprocess (CLI) tests are left out: a child process imports the unmutated package.
+MODULES = {
+    "dem/params.py": ["tests/test_dem_params.py"],
+    "compare/sweep/catalog.py": ["tests/test_sweep_catalog.py"],
+    "compare/fit.py": ["tests/test_compare_fit.py"],
+    "crackvision/measure.py": ["tests/test_vision_measure.py"],
+    "dem/drying.py": ["tests/test_dem_events.py", "tests/test_dem_drying.py"],
+    "crackvision/network.py": ["tests/test_vision_length.py"],
+}
+
+# Survivors that change no behaviour: mutant name (as mutmut prints it) -> reason.
+EQUIVALENT: dict[str, str] = {}
+
+# Survivors left open, with the reason (not counted as equivalent).
+OPEN: dict[str, str] = {}
+
+STATUS_KILLED = {"killed", "timeout"}
+
+
+def _copy_repo(dest: Path) -> None:
+    """Tracked files of the checkout (working-tree versions) into ``dest``."""
+    files = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True,
+                           check=True).stdout.decode().split("\0")
+    for rel in filter(None, files):
+        src = ROOT / rel
+        if not src.is_file() or not rel.startswith(("dem/", "crackvision/", "compare/",
+                                                    "tests/")):
+            continue
+        out = dest / rel
+        out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(src, out)
+    shutil.copy2(ROOT / "pyproject.toml", dest / "pyproject.toml")
+
+
+def _mutmut_config(module: str, tests: list[str]) -> str:
+    q = lambda xs: "[" + ", ".join(json.dumps(x) for x in xs) + "]"  # noqa: E731
+    return ("\n[tool.mutmut]\n"
+            f"source_paths = {q(['dem', 'crackvision', 'compare'])}\n"
+            f"only_mutate = {q([module])}\n"
+            f"pytest_add_cli_args_test_selection = {q(tests)}\n"
+            f"pytest_add_cli_args = {q(['-p', 'no:cacheprovider', '-q', '-x'])}\n"
+            "use_git_change_detection = false\n")
+
+
+def run_module(module: str, tests: list[str], workdir: Path, children: int) -> dict:
+    """mutmut on one module; returns ``{"mutants": {name: status}, "diffs": {...}}``."""
+    work = workdir / module.replace("/", "_").removesuffix(".py")
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
+    _copy_repo(work)
+    with open(work / "pyproject.toml", "a") as f:
+        f.write(_mutmut_config(module, tests))
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env.setdefault("MPLBACKEND", "Agg")
+    mutmut = shutil.which("mutmut") or "mutmut"
+    t0 = time.perf_counter()
+    proc = subprocess.run([mutmut, "run", "--max-children", str(children)], cwd=work, env=env,
+                          capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    (work / "mutmut-run.log").write_text(proc.stdout + proc.stderr)
+    res = subprocess.run([mutmut, "results", "--all", "true"], cwd=work, env=env,
+                         capture_output=True, text=True, check=True).stdout
+    status = dict(re.findall(r"^\s*(\S+): (.+?)\s*$", res, flags=re.M))
+    if not status:
+        raise SystemExit(f"mutmut found no mutants in {module}; see {work}/mutmut-run.log")
+    survivors = [n for n, st in status.items() if st not in STATUS_KILLED]
+    # One process for every diff (``mutmut show`` costs seconds per call).
+    code = ("import json, sys\n"
+            "from mutmut.__main__ import find_mutant, get_diff_for_mutant\n"
+            "out = {n: get_diff_for_mutant(n, path=find_mutant(n).path)"
+            " for n in json.loads(sys.argv[1])}\n"
+            "print(json.dumps(out))\n")
+    diffs = json.loads(subprocess.run([sys.executable, "-c", code, json.dumps(survivors)],
+                                      cwd=work, env=env, capture_output=True, text=True,
+                                      check=True).stdout.splitlines()[-1]) if survivors else {}
+    return {"module": module, "tests": tests, "wall_s": round(wall, 1), "mutants": status,
+            "diffs": diffs}
+
+
+def _score(entry: dict) -> tuple[int, int, int, int, float]:
+    st = entry["mutants"]
+    killed = sum(s in STATUS_KILLED for s in st.values())
+    equivalent = sum(1 for n, s in st.items() if s not in STATUS_KILLED and n in EQUIVALENT)
+    total = len(st)
+    counted = total - equivalent
+    return total, killed, equivalent, total - killed - equivalent, (
+        100.0 * killed / counted if counted else float("nan"))
+
+
+def _diff_lines(diff: str) -> str:
+    keep = [ln for ln in diff.splitlines() if ln.startswith(("-", "+"))
+            and not ln.startswith(("---", "+++"))]
+    return " / ".join(ln.strip() for ln in keep)[:160]
+
+
+def write_report(data: dict) -> str:
+    lines = ["# Mutation testing (mutmut)", "",
+             "`benchmarks/mutation.py`: mutmut 3 on the pure-Python modules, each with a "
+             "narrow test selection. Score = killed / (mutants - equivalent). Target: 85%.",
+             "", "| module | tests | mutants | killed | equivalent | survived | score | wall [s] |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
+    all_t = all_k = all_e = 0
+    for module in MODULES:
+        if module not in data:
+            lines.append(f"| {module} | {', '.join(MODULES[module])} | not run | | | | | |")
+            continue
+        e = data[module]
+        total, killed, eq, surv, score = _score(e)
+        all_t, all_k, all_e = all_t + total, all_k + killed, all_e + eq
+        tests = ", ".join(Path(t).name for t in e["tests"])
+        lines.append(f"| {module} | {tests} | {total} | {killed} | {eq} | {surv} | "
+                     f"{score:.1f}% | {e['wall_s']:.0f} |")
+    if all_t:
+        lines.append(f"| **all run** | | {all_t} | {all_k} | {all_e} | {all_t - all_k - all_e} | "
+                     f"**{100.0 * all_k / (all_t - all_e):.1f}%** | |")
+    lines += ["", "## Surviving mutants", ""]
+    for module in MODULES:
+        if module not in data:
+            continue
+        surv = {n: s for n, s in data[module]["mutants"].items() if s not in STATUS_KILLED}
+        lines += [f"### {module}", ""]
+        if not surv:
+            lines += ["(none)", ""]
+            continue
+        lines += ["| mutant | status | change | reason |", "|---|---|---|---|"]
+        for name, st in sorted(surv.items()):
+            reason = (f"equivalent: {EQUIVALENT[name]}" if name in EQUIVALENT
+                      else OPEN.get(name, "no reason recorded yet: needs a test or a verdict"))
+            change = _diff_lines(data[module]["diffs"].get(name, "")).replace("|", "\\|")
+            lines.append(f"| `{name}` | {st} | `{change}` | {reason} |")
+        lines.append("")
+    text = "\n".join(lines) + "\n"
+    (RESULTS / "mutation.md").write_text(text)
+    return text
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("modules", nargs="*", help=f"modules to run (default all: {list(MODULES)})")
+    ap.add_argument("--workdir", type=Path,
+                    default=Path(tempfile.gettempdir()) / "crackscale-mutation")
+    ap.add_argument("--children", type=int, default=1, help="parallel mutants (default 1)")
+    ap.add_argument("--report-only", action="store_true", help="rewrite mutation.md only")
+    args = ap.parse_args(argv)
+    store = RESULTS / "mutation.json"
+    data = json.loads(store.read_text()) if store.is_file() else {}
+    if not args.report_only:
+        for module in args.modules or list(MODULES):
+            if module not in MODULES:
+                raise SystemExit(f"error: unknown module {module!r}; known: {list(MODULES)}")
+            print(f"[mutation] {module} ({', '.join(MODULES[module])}) ...", flush=True)
+            data[module] = run_module(module, MODULES[module], args.workdir, args.children)
+            total, killed, eq, surv, score = _score(data[module])
+            print(f"[mutation] {module}: {killed}/{total} killed, {eq} equivalent, {surv} "
+                  f"survived: {score:.1f}% ({data[module]['wall_s']:.0f} s)", flush=True)
+            store.write_text(json.dumps(data, indent=1, sort_keys=True))
+    print(write_report(data))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
