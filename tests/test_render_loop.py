@@ -21,7 +21,7 @@ import pytest
 
 import crackvision
 import dem
-from dem.render import render
+from dem.rendering import render
 
 L_TOL, N_TOL = 0.05, 0.15
 BEAD_UM = 25.0
