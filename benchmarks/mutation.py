@@ -45,7 +45,19 @@ MODULES = {
     "compare/sweep/catalog.py": ["tests/test_sweep_catalog.py"],
     "compare/fit.py": ["tests/test_compare_fit.py"],
     "crackvision/measure.py": ["tests/test_vision_measure.py"],
-    "dem/drying.py": ["tests/test_dem_events.py", "tests/test_dem_drying.py"],
+    # drying.py: the hand-built chains plus the fast drying tests (every test there runs
+    # simulate, so the slow ones would rerun for each of its mutants).
+    "dem/drying.py": ["tests/test_dem_events.py"] + [
+        f"tests/test_dem_drying.py::{t}" for t in (
+            "test_phi_one_breaks_nothing_and_nothing_moves",
+            "test_fixed_coarse_steps_break_bonds_that_adaptive_drying_keeps",
+            "test_schedule_is_volume_linear_and_capped_by_delta_eq",
+            "test_friction_far_above_bond_strength_breaks_every_bond_in_index_order",
+            "test_event_modes_agree_in_the_stuck_limit",
+            "test_max_tension_breaks_earlier_than_contact_loss",
+            "test_two_free_beads_dry_to_delta_eq", "test_observer_sees_every_increment",
+            "test_progress_bar_is_drawn_on_stderr_and_changes_nothing",
+            "test_options_in_the_stuck_limit_break_every_bond_at_0_95")],
     "crackvision/network.py": ["tests/test_vision_length.py"],
 }
 
