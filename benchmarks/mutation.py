@@ -43,8 +43,10 @@ RESULTS = ROOT / "benchmarks" / "results"
 MODULES = {
     "dem/params.py": ["tests/test_dem_params.py"],
     "compare/sweep/catalog.py": ["tests/test_sweep_catalog.py"],
-    "compare/fit.py": ["tests/test_compare_fit.py"],
     "crackvision/measure.py": ["tests/test_vision_measure.py"],
+    # fit.py: without the 200-table coverage study (9 s a run).
+    "compare/fit.py": ["tests/test_compare_fit.py", "--deselect",
+                       "tests/test_compare_fit.py::test_ci_coverage_is_near_nominal"],
     # drying.py: the hand-built chains plus the fast drying tests (every test there runs
     # simulate, so the slow ones would rerun for each of its mutants).
     "dem/drying.py": ["tests/test_dem_events.py"] + [
@@ -64,10 +66,18 @@ MODULES = {
 # Survivors that change no behaviour: mutant name (as mutmut prints it) -> reason.
 EQUIVALENT: dict[str, str] = {}
 
-# Survivors left open, with the reason (not counted as equivalent).
-OPEN: dict[str, str] = {}
+# Survivors of the last recorded run, with what was done (still counted as survived
+# until the module is run again).
+_FRACTION = ("test added after the run: delta_hat=Fraction(1, 10) in "
+             "test_fields_are_normalised_to_their_types (the field must come out a float); "
+             "checked by applying the mutant by hand")
+OPEN: dict[str, str] = {
+    "dem.params.xǁParamsǁ__post_init____mutmut_25": _FRACTION,
+    "dem.params.xǁParamsǁ__post_init____mutmut_26": _FRACTION,
+}
 
 STATUS_KILLED = {"killed", "timeout"}
+PACKAGES = ("dem/", "crackvision/", "compare/")
 
 
 def _copy_repo(dest: Path) -> None:
@@ -76,8 +86,8 @@ def _copy_repo(dest: Path) -> None:
                            check=True).stdout.decode().split("\0")
     for rel in filter(None, files):
         src = ROOT / rel
-        if not src.is_file() or not rel.startswith(("dem/", "crackvision/", "compare/",
-                                                    "tests/")):
+        top_module = "/" not in rel and rel.endswith(".py")  # e.g. _crackscale_io.py
+        if not src.is_file() or not (top_module or rel.startswith(PACKAGES + ("tests/",))):
             continue
         out = dest / rel
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -87,8 +97,10 @@ def _copy_repo(dest: Path) -> None:
 
 def _mutmut_config(module: str, tests: list[str]) -> str:
     q = lambda xs: "[" + ", ".join(json.dumps(x) for x in xs) + "]"  # noqa: E731
+    tops = sorted(p.name for p in ROOT.glob("*.py"))
     return ("\n[tool.mutmut]\n"
-            f"source_paths = {q(['dem', 'crackvision', 'compare'])}\n"
+            f"source_paths = {q([p.rstrip('/') for p in PACKAGES])}\n"
+            f"also_copy = {q(tops)}\n"
             f"only_mutate = {q([module])}\n"
             f"pytest_add_cli_args_test_selection = {q(tests)}\n"
             f"pytest_add_cli_args = {q(['-p', 'no:cacheprovider', '-q', '-x'])}\n"
@@ -161,7 +173,7 @@ def write_report(data: dict) -> str:
         e = data[module]
         total, killed, eq, surv, score = _score(e)
         all_t, all_k, all_e = all_t + total, all_k + killed, all_e + eq
-        tests = ", ".join(Path(t).name for t in e["tests"])
+        tests = " ".join(Path(t).name if t.startswith("tests/") else t for t in e["tests"])
         lines.append(f"| {module} | {tests} | {total} | {killed} | {eq} | {surv} | "
                      f"{score:.1f}% | {e['wall_s']:.0f} |")
     if all_t:

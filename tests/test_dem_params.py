@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+from fractions import Fraction
 
 import pytest
 
@@ -137,7 +138,8 @@ def test_values_on_or_just_inside_a_bound_are_accepted(change):
 def test_fields_are_normalised_to_their_types():
     # Integers given for float fields become floats, integral floats for integer
     # fields become ints: the catalog's run keys hash these values.
-    p = Params(phi=2, delta_hat=0.1, friction=0, m=2, disk_radius=13, polydispersity=0,
+    p = Params(phi=2, delta_hat=Fraction(1, 10), friction=0, m=2, disk_radius=13,
+               polydispersity=0,
                max_overlap_step=1, tie_tolerance=0, bisection_tolerance=1, tol=1, seed=3.0,
                n_steps=50.0, max_iter=10.0)
     for name in ("phi", "delta_hat", "friction", "m", "disk_radius", "polydispersity",
