@@ -43,7 +43,11 @@ RESULTS = ROOT / "benchmarks" / "results"
 MODULES = {
     "dem/params.py": ["tests/test_dem_params.py"],
     "compare/sweep/catalog.py": ["tests/test_sweep_catalog.py"],
-    "crackvision/measure.py": ["tests/test_vision_measure.py"],
+    # measure.py: the formula tests (the analyze() ones take a minute a mutant).
+    "crackvision/measure.py": ["tests/test_vision_measure.py"] + [
+        a for t in ("test_frames_imaged_and_wet", "test_without_bead_radius_no_N",
+                    "test_result_object_plots_and_tables")
+        for a in ("--deselect", f"tests/test_vision_measure.py::{t}")],
     # fit.py: without the 200-table coverage study (9 s a run).
     "compare/fit.py": ["tests/test_compare_fit.py", "--deselect",
                        "tests/test_compare_fit.py::test_ci_coverage_is_near_nominal"],

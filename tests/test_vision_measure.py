@@ -67,6 +67,84 @@ def test_bad_values():
         n_from_area(1.0, bead_radius=-1)
 
 
+# One uncertainty at a time: each enters with the power of its quantity in N.
+LENGTH_TERMS = [  # (keyword, value, expected sN/N) at L_eff = 200 - 40/2, Rp 50, R 2, eta 0.8
+    ("crack_length_err", 9.0, 2 * 9.0 / 180.0), ("packing_radius_err", 0.5, 4 * 0.01),
+    ("bead_radius_err", 0.1, 2 * 0.05), ("packing_fraction_err", 0.04, 0.05)]
+
+
+@pytest.mark.parametrize("key, err, rel", LENGTH_TERMS)
+def test_each_length_uncertainty_term_alone(key, err, rel):
+    kw = dict(packing_radius=50.0, bead_radius=2.0, packing_fraction=0.8, boundary_length=40.0)
+    N, sN = n_from_length(200.0, **kw, **{key: err})
+    assert N == pytest.approx(2 * math.sqrt(3) * math.pi * 0.8 * 50 ** 4 / (180 ** 2 * 4),
+                              rel=1e-12)
+    assert sN / N == pytest.approx(rel, rel=1e-12)
+
+
+AREA_TERMS = [("mean_area_err", 30.0, 0.1), ("bead_radius_err", 0.1, 2 * 0.05),
+              ("packing_fraction_err", 0.04, 0.05), ("area_scale_rel_err", 0.07, 0.07)]
+
+
+@pytest.mark.parametrize("key, err, rel", AREA_TERMS)
+def test_each_area_uncertainty_term_alone(key, err, rel):
+    N, sN = n_from_area(300.0, bead_radius=2.0, packing_fraction=0.8, area_scale=1.5,
+                        **{key: err})
+    assert N == pytest.approx(0.8 * 300.0 * 1.5 / (math.pi * 4.0), rel=1e-12)
+    assert sN / N == pytest.approx(rel, rel=1e-12)
+
+
+def test_all_area_terms_add_in_quadrature_and_default_is_close_packing():
+    N, sN = n_from_area(300.0, bead_radius=2.0, area_scale=1.5, mean_area_err=30.0,
+                        bead_radius_err=0.1, packing_fraction_err=0.0906899682117109,
+                        area_scale_rel_err=0.07)
+    assert N == pytest.approx(HEX_PACKING_FRACTION * 300.0 * 1.5 / (math.pi * 4.0), rel=1e-12)
+    assert HEX_PACKING_FRACTION == pytest.approx(math.pi / (2 * math.sqrt(3)), rel=1e-15)
+    rel = math.sqrt(0.1 ** 2 + 0.1 ** 2 + (0.0906899682117109 / HEX_PACKING_FRACTION) ** 2
+                    + 0.07 ** 2)
+    assert sN / N == pytest.approx(rel, rel=1e-12)
+    N0, s0 = n_from_length(100.0, packing_radius=50.0, bead_radius=1.0)
+    assert N0 == pytest.approx(math.pi ** 2 * 50.0 ** 4 / 100.0 ** 2, rel=1e-12) and s0 == 0.0
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(crack_length=10.0, boundary_length=11.0),
+     "boundary length must lie between 0 and the crack length, got 11.0"),
+    (dict(crack_length=10.0, boundary_length=-1.0),
+     "boundary length must lie between 0 and the crack length, got -1.0"),
+    (dict(crack_length=10.0, boundary_length=float("nan")),
+     "boundary length must lie between 0 and the crack length, got nan"),
+    (dict(crack_length=0.0), "crack length must be positive to compute N, got 0.0"),
+    (dict(crack_length=10.0, boundary_length=10.0) | dict(packing_radius=0.0),
+     "packing radius must be positive to compute N, got 0.0"),
+    (dict(crack_length=10.0, bead_radius=float("inf")),
+     "bead radius must be positive to compute N, got inf"),
+    (dict(crack_length=10.0, packing_fraction=-0.1),
+     "packing fraction must be positive to compute N, got -0.1"),
+])
+def test_length_errors_name_the_quantity(kwargs, message):
+    kw = dict(packing_radius=5.0, bead_radius=1.0) | kwargs
+    with pytest.raises(ValueError) as exc:
+        n_from_length(kw.pop("crack_length"), **kw)
+    assert str(exc.value) == message
+
+
+def test_boundary_equal_to_the_crack_length_is_allowed():
+    # An uncracked packing: L_c = L_b, L_eff = L_b / 2.
+    N, _ = n_from_length(10.0, boundary_length=10.0, packing_radius=5.0, bead_radius=1.0)
+    assert N == pytest.approx(2 * math.sqrt(3) * math.pi * HEX_PACKING_FRACTION * 625 / 25)
+
+
+@pytest.mark.parametrize("kwargs", [dict(mean_area=0.0), dict(bead_radius=0.0),
+                                    dict(packing_fraction=0.0)])
+def test_area_errors(kwargs):
+    kw = dict(mean_area=1.0, bead_radius=1.0) | kwargs
+    with pytest.raises(ValueError) as exc:
+        n_from_area(kw.pop("mean_area"), **kw)
+    assert str(exc.value) == ("mean cluster area, bead radius and packing fraction must be "
+                              "positive")
+
+
 @pytest.fixture(scope="module")
 def synth():
     return voronoi_packing((512, 512), n_cells=10, bead_radius=5, seed=41)
