@@ -78,6 +78,9 @@ _FRACTION = ("test added after the run: delta_hat=Fraction(1, 10) in "
 OPEN: dict[str, str] = {
     "dem.params.xǁParamsǁ__post_init____mutmut_25": _FRACTION,
     "dem.params.xǁParamsǁ__post_init____mutmut_26": _FRACTION,
+    "crackvision.measure.x_n_from_area__mutmut_14": (
+        "test added after the run: test_a_mean_area_under_one_unit_is_valid (areas in any "
+        "unit); checked by applying the mutant by hand"),
 }
 
 STATUS_KILLED = {"killed", "timeout"}
@@ -163,6 +166,24 @@ def _diff_lines(diff: str) -> str:
     return " / ".join(ln.strip() for ln in keep)[:160]
 
 
+def _describe_tests(args: list[str]) -> str:
+    """Short form of a test selection: files, ``::name`` picks and ``not name``."""
+    out, skip_next = [], False
+    for k, a in enumerate(args):
+        if skip_next:
+            skip_next = False
+            continue
+        if a == "--deselect" and k + 1 < len(args):
+            out.append("not " + args[k + 1].split("::")[-1])
+            skip_next = True
+        elif "::" in a:
+            out.append(Path(a.split("::")[0]).name + "::" + a.split("::")[1])
+        else:
+            out.append(Path(a).name)
+    text = ", ".join(out)
+    return text if len(text) < 160 else f"{Path(args[0].split('::')[0]).name}: {len(args)} tests"
+
+
 def write_report(data: dict) -> str:
     lines = ["# Mutation testing (mutmut)", "",
              "`benchmarks/mutation.py`: mutmut 3 on the pure-Python modules, each with a "
@@ -172,18 +193,23 @@ def write_report(data: dict) -> str:
     all_t = all_k = all_e = 0
     for module in MODULES:
         if module not in data:
-            lines.append(f"| {module} | {', '.join(MODULES[module])} | not run | | | | | |")
+            lines.append(f"| {module} | {_describe_tests(MODULES[module])} | not run | | | | | |")
             continue
         e = data[module]
         total, killed, eq, surv, score = _score(e)
         all_t, all_k, all_e = all_t + total, all_k + killed, all_e + eq
-        tests = " ".join(Path(t).name if t.startswith("tests/") else t for t in e["tests"])
+        tests = _describe_tests(e["tests"])
         lines.append(f"| {module} | {tests} | {total} | {killed} | {eq} | {surv} | "
                      f"{score:.1f}% | {e['wall_s']:.0f} |")
     if all_t:
         lines.append(f"| **all run** | | {all_t} | {all_k} | {all_e} | {all_t - all_k - all_e} | "
                      f"**{100.0 * all_k / (all_t - all_e):.1f}%** | |")
-    lines += ["", "## Surviving mutants", ""]
+    lines += ["", "Before the tests this issue added, `dem/params.py` scored 301 of 422 "
+              "(71%; 114 survived, 7 had no test): the survivors were messages, bounds and "
+              "type normalisation no test pinned.",
+              "", "Modules not run: their mutant runs need minutes each on the shared two "
+              "cores (the drying and network tests simulate or analyse images).",
+              "", "## Surviving mutants", ""]
     for module in MODULES:
         if module not in data:
             continue

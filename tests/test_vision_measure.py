@@ -210,3 +210,9 @@ def test_result_object_plots_and_tables(synth, tmp_path):
         4.0 * res.cluster_table["area_px"].sum())
     assert res.packing_mask.shape == res.crack_mask.shape == res.skeleton.shape == synth.image.shape
     assert np.all(res.crack_mask <= res.packing_mask)
+
+
+def test_a_mean_area_under_one_unit_is_valid():
+    # Areas are in any unit: 0.5 (of, say, mm**2) is a mean cluster area like any other.
+    N, _ = n_from_area(0.5, bead_radius=0.1, packing_fraction=0.9)
+    assert N == pytest.approx(0.9 * 0.5 / (math.pi * 0.01), rel=1e-12)
