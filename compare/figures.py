@@ -60,6 +60,17 @@ def _new_axes(ax, size=(COLUMN_WIDTH_IN, 2.8)):
     return ax
 
 
+def _new_row(axes, n: int, size):
+    """``axes`` if given, else a new row of ``n`` panels of the figure size ``size``
+    [in]; returns ``(figure, sequence of axes)``. Call inside :func:`print_style`."""
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        _, grid = plt.subplots(1, n, figsize=size, layout="constrained", squeeze=False)
+        axes = grid[0]
+    return axes[0].figure, axes
+
+
 def save_figure(fig, path, *, pdf: bool = True) -> list[Path]:
     """Save ``fig`` to ``path`` (PNG by default suffix) and a PDF sibling; returns the paths.
 
@@ -208,14 +219,9 @@ def plot_sweeps(table: pd.DataFrame, *, m: float = M_DEFAULT, axes=None):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
-
     th = theory_exponents(m)
     with print_style():
-        if axes is None:
-            fig, axes = plt.subplots(1, 3, figsize=(2 * COLUMN_WIDTH_IN, 2.5),
-                                     layout="constrained")
-        fig = axes[0].figure
+        fig, axes = _new_row(axes, 3, (2 * COLUMN_WIDTH_IN, 2.5))
         for ax, var in zip(axes, ("H_eff", "Phi", "delta_hat")):
             rows = sweep_rows(table, var)
             ax.set_xscale("log")
@@ -318,17 +324,10 @@ def plot_gallery(results, *, titles=None, axes=None):
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.pyplot as plt
-
     results = list(results)
     with print_style():
-        if axes is None:
-            fig, axes = plt.subplots(1, len(results),
-                                     figsize=(2 * COLUMN_WIDTH_IN, 2 * COLUMN_WIDTH_IN
-                                              / max(len(results), 1) + 0.3),
-                                     layout="constrained", squeeze=False)
-            axes = axes[0]
-        fig = axes[0].figure
+        fig, axes = _new_row(axes, len(results), (2 * COLUMN_WIDTH_IN, 2 * COLUMN_WIDTH_IN
+                                                  / max(len(results), 1) + 0.3))
         for k, (ax, res) in enumerate(zip(axes, results)):
             drawn = False
             if hasattr(res, "plot"):

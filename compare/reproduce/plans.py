@@ -27,23 +27,6 @@ GALLERY_DISK_RADIUS = 13
 MAX_N_FRACTION = 0.2
 
 
-def fit_mask(table: pd.DataFrame) -> np.ndarray:
-    """Rows usable in the fit (see :data:`MAX_N_FRACTION`).
-
-    Image rows use the imaged packing's bead count as ``M``
-    (``compare.tables.experiment_row``); rows without ``M`` are kept.
-    """
-    sim = (table["source"] == "simulation").to_numpy()
-    ok = np.ones(len(table), bool)
-    if "bonds_intact" in table:
-        ok &= ~(sim & (pd.to_numeric(table["bonds_intact"], errors="coerce") <= 0).to_numpy())
-    if "M" in table:
-        M = pd.to_numeric(table["M"], errors="coerce").to_numpy(float)
-        with np.errstate(invalid="ignore"):
-            ok &= ~(table["N"].to_numpy(float) > MAX_N_FRACTION * M)
-    return ok
-
-
 @dataclass(frozen=True)
 class Plan:
     """What one mode of :func:`reproduce` runs.
@@ -83,6 +66,23 @@ class Plan:
     n_boot: int
     images: int | None = None
     gallery: bool = True
+
+
+def fit_mask(table: pd.DataFrame) -> np.ndarray:
+    """Rows usable in the fit (see :data:`MAX_N_FRACTION`).
+
+    Image rows use the imaged packing's bead count as ``M``
+    (``compare.tables.experiment_row``); rows without ``M`` are kept.
+    """
+    sim = (table["source"] == "simulation").to_numpy()
+    ok = np.ones(len(table), bool)
+    if "bonds_intact" in table:
+        ok &= ~(sim & (pd.to_numeric(table["bonds_intact"], errors="coerce") <= 0).to_numpy())
+    if "M" in table:
+        M = pd.to_numeric(table["M"], errors="coerce").to_numpy(float)
+        with np.errstate(invalid="ignore"):
+            ok &= ~(table["N"].to_numpy(float) > MAX_N_FRACTION * M)
+    return ok
 
 
 PLANS = {
