@@ -13,8 +13,8 @@ import importlib
 _EXPORTS = {
     "collapse": "compare.fit", "CollapseFit": "compare.fit",
     "read_table": "compare.tables", "write_table": "compare.tables",
-    "read_tables": "compare.tables", "experiment_rows": "compare.tables",
-    "simulation_row": "compare.tables", "aggregate_seeds": "compare.tables",
+    "read_tables": "compare.tables", "experiment_rows": "compare.rows",
+    "simulation_row": "compare.rows", "aggregate_seeds": "compare.tables",
     "with_dem_size": "compare.tables",
     "match_experiment": "compare.matching", "sample_matches": "compare.matching",
 }

@@ -28,7 +28,7 @@ PAPER_R2 = 0.98
 
 #: DEM observables that can serve as the simulations' ``N`` in a collapse
 #: (:func:`compare.tables.with_dem_size`), with what each measures. ``N_u`` is what
-#: :func:`compare.tables.simulation_row` puts in ``N``.
+#: :func:`compare.rows.simulation_row` puts in ``N``.
 DEM_SIZES = {
     "N_u": "12 M^2/u^2, u = 3M - B missing bonds",
     "N_open": "12 M^2/u_open^2, hairline breaks counted as bonds",

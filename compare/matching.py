@@ -22,7 +22,7 @@ import numpy as np
 from scipy import stats
 
 from compare.law import M_DEFAULT
-from compare.tables import EXPERIMENT_FRICTION
+from compare.rows import EXPERIMENT_FRICTION
 
 #: Range of ``delta_hat`` that the DEM handles (model.md §1); draws are truncated to it.
 DELTA_HAT_RANGE = (1e-3, 0.5)
@@ -48,7 +48,7 @@ def match_experiment(row, *, friction: float | None = None, m: float = M_DEFAULT
         [monolayers], optional ``F_fr``.
     friction : float, optional
         Reduced substrate friction ``F_fr``; the row's ``F_fr``, else
-        :data:`compare.tables.EXPERIMENT_FRICTION` (0.02).
+        :data:`compare.rows.EXPERIMENT_FRICTION` (0.02).
     m : float, default 9/4
 
     Returns

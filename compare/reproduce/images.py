@@ -57,7 +57,7 @@ def analyse_images(data_dir: Path, *, limit=None, overlay_dir=None, progress=Tru
     """
     import crackvision
 
-    from compare.tables import experiment_row, normalize_metadata
+    from compare.rows import experiment_row, normalize_metadata
 
     meta_path = find_metadata(data_dir)
     meta = normalize_metadata(meta_path)

@@ -72,7 +72,7 @@ def fit_mask(table: pd.DataFrame) -> np.ndarray:
     """Rows usable in the fit (see :data:`MAX_N_FRACTION`).
 
     Image rows use the imaged packing's bead count as ``M``
-    (``compare.tables.experiment_row``); rows without ``M`` are kept.
+    (``compare.rows.experiment_row``); rows without ``M`` are kept.
     """
     sim = (table["source"] == "simulation").to_numpy()
     ok = np.ones(len(table), bool)

@@ -135,7 +135,7 @@ def _as_param_dicts(runs_or_config) -> list[dict]:
 
 
 def _row(out: Path, key: str) -> dict:
-    from compare.tables import simulation_row
+    from compare.rows import simulation_row
 
     params, summary = _catalog.read_run(out, key)
     row = simulation_row(summary, params=params)
