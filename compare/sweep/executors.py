@@ -91,7 +91,10 @@ class DaskCluster:
     """Dask ``distributed`` back end: the workers of the scheduler at ``address``.
 
     ``address`` may also be an existing ``distributed.Client``, which is then used and
-    left open.
+    left open. The sweep directory must be on a filesystem every worker shares, and the
+    workers need crackscale installed. Give them one thread each
+    (``dask worker --nthreads 1 --nworkers N``): the numba kernels hold the GIL, so the
+    threads of one worker would not run in parallel.
     """
 
     kind = "dask"
