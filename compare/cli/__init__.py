@@ -23,6 +23,8 @@ import importlib
 import pkgutil
 import sys
 
+from compare.law import LAW_TEXT
+
 # Order is the order shown in ``crackscale --help``; subcommand modules found beyond
 # these follow in alphabetical order.
 SUBCOMMANDS = ("analyze", "simulate", "render", "collapse", "sweep", "reproduce")
@@ -65,7 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "Crack networks in drying shrinkable granular packings (Cho & Datta, "
             "PRL 2019): analyse micrographs, simulate drying, collapse both on the "
-            "scaling law N ~ delta_hat^(2/3) Phi^-(2m/3+2/9) H_eff^(4/3)."
+            f"scaling law N = C * {LAW_TEXT}."
         ),
     )
     parser.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
