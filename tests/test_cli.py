@@ -100,3 +100,37 @@ def test_an_import_error_inside_crackscale_is_a_bug_not_a_usage_error(monkeypatc
     status = main(["simulate", "--phi", "2", "--delta-hat", "0.1", "--friction", "0.05",
                    "--disk-radius", "5"])
     assert status == 1 and "internal ImportError" in _one_error_line(capsys)
+
+
+_SUBCOMMAND = '''
+HELP = "a test subcommand"
+DESCRIPTION = "A subcommand added by a test."
+
+
+def add_arguments(p):
+    p.add_argument("--value", type=int, default=0)
+
+
+def run(args):
+    return args.value
+'''
+
+
+def test_subcommand_modules_are_found_in_both_layouts(tmp_path, monkeypatch, capsys):
+    import compare
+    import compare.cli
+
+    old, new = tmp_path / "old", tmp_path / "new"
+    old.mkdir()
+    new.mkdir()
+    (old / "_cmd_hello_old.py").write_text(_SUBCOMMAND)  # compare/_cmd_<name>.py
+    (new / "hello_new.py").write_text(_SUBCOMMAND)       # compare/cli/<name>.py
+    (new / "_helper.py").write_text("x = 1\n")           # not a subcommand
+    monkeypatch.setattr(compare, "__path__", [*compare.__path__, str(old)])
+    monkeypatch.setattr(compare.cli, "__path__", [*compare.cli.__path__, str(new)])
+    names = list(compare.cli._command_names())
+    known = len(compare.cli.SUBCOMMANDS)
+    assert names[:known] == list(compare.cli.SUBCOMMANDS)  # --help order first
+    assert {"hello_new", "hello_old"} <= set(names[known:]) and "_helper" not in names
+    assert main(["hello_old", "--value", "3"]) == 3
+    assert main(["hello_new", "--value", "4"]) == 4
