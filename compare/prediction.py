@@ -157,7 +157,7 @@ def load_fit(fit, *, key: str | None = None) -> dict:
 
 def _fit_table(path: Path) -> dict:
     from compare.fit import collapse
-    from compare.tables import EXPERIMENT_FRICTION, _META_ALIASES
+    from compare.rows import EXPERIMENT_FRICTION, _META_ALIASES
 
     try:
         df = pd.read_parquet(path) if path.suffix.lower() != ".csv" else pd.read_csv(path)
@@ -275,7 +275,7 @@ def _canon(name: str) -> str:
 
 def _law_inputs(inputs: dict) -> dict:
     """Check which inputs define the three variables; default the friction."""
-    from compare.tables import EXPERIMENT_FRICTION
+    from compare.rows import EXPERIMENT_FRICTION
 
     have = set(inputs)
     if "phi" not in have:
