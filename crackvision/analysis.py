@@ -384,48 +384,14 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     >>> abs(res.crack_length_px / s.total_length_px - 1) < 0.03
     True
     """
-    if isinstance(image_or_path, (str, Path)):
-        mg = _io.read_image(image_or_path, pixel_size_um=spacing,
-                            trust_resolution_tags=trust_resolution_tags)
-    else:
-        size = _io.check_pixel_size(spacing) if spacing is not None else None
-        mg = _io.Micrograph(pixels=_io.to_gray(image_or_path), pixel_size_um=size,
-                            pixel_size_source="argument" if size else "none",
-                            name=name or "<array>", dtype=str(np.asarray(image_or_path).dtype))
+    mg = _load(image_or_path, spacing, trust_resolution_tags, name)
     px = mg.pixel_size_um
-    pixels = mg.pixels
-    if isinstance(mask, (str, Path)):
-        mask = _io.read_image(mask).pixels
-    if roi is not None:
-        r0, c0, r1, c1 = _region.crop_box(roi, pixels.shape)
-        pixels = pixels[r0:r1, c0:c1]
-        if packing_circle is not None:  # full-image coordinates -> the crop's
-            cx, cy, rr = packing_circle
-            packing_circle = (float(cx) - c0, float(cy) - r0, rr)
-        if mask is not None and np.shape(mask) == mg.pixels.shape:
-            mask = np.asarray(mask)[r0:r1, c0:c1]
+    pixels, packing_circle, mask, box = _crop(mg.pixels, roi, packing_circle, mask)
     given = _region.given_region(pixels.shape, packing_circle=packing_circle, mask=mask)
-
-    def to_px(value, what):
-        if value is None:
-            return None
-        v = float(value)
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{what} must be a positive number, got {value!r}")
-        if px is None:
-            raise ValueError(f"{what} was given in um but {mg.name} has no pixel size "
-                             "(give spacing=... / --pixel-size UM)")
-        return v / px
-
-    r_img = to_px(bead_radius, "bead radius")
-    r_img_err = (bead_radius_err / px) if (r_img is not None and bead_radius_err) else 0.0
-    if r_img is None and bead_radius_px is not None:
-        r_img = float(bead_radius_px)
-        r_img_err = float(bead_radius_err or 0.0)
-        if not (math.isfinite(r_img) and r_img > 0):
-            raise ValueError(f"bead radius must be a positive number of pixels, got {bead_radius_px!r}")
-    r_wet = to_px(wet_bead_radius, "wet bead radius")
-    rp_given = to_px(packing_radius, "packing radius")
+    r_img, r_img_err, r_wet, rp_given = _radii_px(
+        mg, bead_radius=bead_radius, bead_radius_px=bead_radius_px,
+        bead_radius_err=bead_radius_err, wet_bead_radius=wet_bead_radius,
+        packing_radius=packing_radius)
     if packing_area not in ("solid", "outline"):
         raise ValueError(f"packing_area must be 'solid' or 'outline', got {packing_area!r}")
 
@@ -449,8 +415,82 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
                         pixel_size_source=mg.pixel_size_source, segmentation=seg, network=net,
                         clusters=clu, boundary_length_px=boundary, outline=outline,
                         N=None, N_err=None, N_area=None, N_area_err=None, radii={},
-                        warnings=list(mg.warnings),
-                        roi=None if roi is None else (r0, c0, r1, c1))
+                        warnings=list(mg.warnings), roi=box)
+    _reading_warnings(res, seg)
+    R = r_wet if r_wet is not None else r_img
+    if R is None:
+        return res
+    R_err = (wet_bead_radius_err / px) if r_wet is not None else r_img_err
+    _cluster_sizes(res, R=R, R_err=R_err, bead="wet" if r_wet is not None else "imaged",
+                   rp_given=rp_given,
+                   rp_given_err=(packing_radius_err / px) if rp_given is not None else 0.0,
+                   packing_area=packing_area, packing_fraction=packing_fraction,
+                   packing_fraction_err=packing_fraction_err, length_rel_err=length_rel_err)
+    return res
+
+
+def _load(image_or_path, spacing, trust_resolution_tags, name) -> _io.Micrograph:
+    """The micrograph of a file or an array (pixel size from ``spacing`` or metadata)."""
+    if isinstance(image_or_path, (str, Path)):
+        return _io.read_image(image_or_path, pixel_size_um=spacing,
+                              trust_resolution_tags=trust_resolution_tags)
+    size = _io.check_pixel_size(spacing) if spacing is not None else None
+    return _io.Micrograph(pixels=_io.to_gray(image_or_path), pixel_size_um=size,
+                          pixel_size_source="argument" if size else "none",
+                          name=name or "<array>", dtype=str(np.asarray(image_or_path).dtype))
+
+
+def _crop(pixels, roi, packing_circle, mask):
+    """Apply ``roi`` to the pixels and to a given circle or mask (full-image coordinates).
+
+    Returns the (cropped) pixels, circle, mask and the crop box ``(r0, c0, r1, c1)`` or
+    None. A mask given as a file is read here.
+    """
+    if isinstance(mask, (str, Path)):
+        mask = _io.read_image(mask).pixels
+    if roi is None:
+        return pixels, packing_circle, mask, None
+    r0, c0, r1, c1 = _region.crop_box(roi, pixels.shape)
+    if packing_circle is not None:  # full-image coordinates -> the crop's
+        cx, cy, rr = packing_circle
+        packing_circle = (float(cx) - c0, float(cy) - r0, rr)
+    if mask is not None and np.shape(mask) == pixels.shape:
+        mask = np.asarray(mask)[r0:r1, c0:c1]
+    return pixels[r0:r1, c0:c1], packing_circle, mask, (r0, c0, r1, c1)
+
+
+def _radii_px(mg, *, bead_radius, bead_radius_px, bead_radius_err, wet_bead_radius,
+              packing_radius):
+    """The radii given in um (or the bead radius in px) as pixels, validated.
+
+    Returns ``(r_img, r_img_err, r_wet, rp_given)``; None where not given.
+    """
+    px = mg.pixel_size_um
+
+    def to_px(value, what):
+        if value is None:
+            return None
+        v = float(value)
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{what} must be a positive number, got {value!r}")
+        if px is None:
+            raise ValueError(f"{what} was given in um but {mg.name} has no pixel size "
+                             "(give spacing=... / --pixel-size UM)")
+        return v / px
+
+    r_img = to_px(bead_radius, "bead radius")
+    r_img_err = (bead_radius_err / px) if (r_img is not None and bead_radius_err) else 0.0
+    if r_img is None and bead_radius_px is not None:
+        r_img = float(bead_radius_px)
+        r_img_err = float(bead_radius_err or 0.0)
+        if not (math.isfinite(r_img) and r_img > 0):
+            raise ValueError(f"bead radius must be a positive number of pixels, got {bead_radius_px!r}")
+    return (r_img, r_img_err, to_px(wet_bead_radius, "wet bead radius"),
+            to_px(packing_radius, "packing radius"))
+
+
+def _reading_warnings(res, seg) -> None:
+    """Append the caveats of how the packing was read (islands, region) to ``res``."""
     if seg.islands:
         # A gap between beads narrower than about two pixels shows no background level
         # once blurred, so beads that nearly touch read as one island, while the
@@ -462,7 +502,7 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
         res.warnings.append(
             "packing read as islands of beads in bead-free background (shattered): "
             f"gaps between beads narrower than about {HAIRLINE_PX:g} px "
-            f"({HAIRLINE_PX / s:.2g} bead radii here) are not resolved, so beads that "
+            f"({HAIRLINE_PX / seg.scale_px:.2g} bead radii here) are not resolved, so beads that "
             "nearly touch count as one island and L_c reads low where such gaps are "
             "many")
     if seg.region_source == "detected":
@@ -473,10 +513,16 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     if not seg.islands:  # a shattered packing is mostly background between islands
         res.warnings += _region.region_warnings(seg.packing, seg.cracks, fills_frame=seg.fills_frame,
                                                 source=seg.region_source)
-    R = r_wet if r_wet is not None else r_img
-    if R is None:
-        return res
-    R_err = (wet_bead_radius_err / px) if r_wet is not None else r_img_err
+
+
+def _cluster_sizes(res, *, R, R_err, bead, rp_given, rp_given_err, packing_area,
+                   packing_fraction, packing_fraction_err, length_rel_err) -> None:
+    """Set ``res.N``/``N_err`` (from L_c), ``N_area``/``N_area_err`` and ``res.radii``.
+
+    ``R``, ``R_err``: bead radius entering N [px] (``bead``: "wet" or "imaged");
+    ``rp_given``, ``rp_given_err``: a given packing radius [px] or None.
+    """
+    seg, clu = res.segmentation, res.clusters
     rp_img = res.packing_radius_px
     # The image's own frame: the clusters' beads fill the solid area, not the opened
     # cracks between them, so the packing radius entering N is that of the solid area
@@ -488,9 +534,8 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     else:
         Rp, which = rp_img, "imaged"
     # An imaged radius is known to about half a pixel.
-    Rp_err = (packing_radius_err / px) if rp_given is not None else 0.5
-    res.radii = {"bead": "wet" if r_wet is not None else "imaged", "packing": which,
-                 "bead_radius_px": R, "packing_radius_px": Rp}
+    Rp_err = rp_given_err if rp_given is not None else 0.5
+    res.radii = {"bead": bead, "packing": which, "bead_radius_px": R, "packing_radius_px": Rp}
     L = res.crack_length_px
     if L > 0:
         res.N, res.N_err = n_from_length(L, packing_radius=Rp, bead_radius=R,
@@ -511,7 +556,6 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
             float(a.mean()), bead_radius=R, packing_fraction=packing_fraction, area_scale=scale,
             mean_area_err=sem, bead_radius_err=R_err, packing_fraction_err=packing_fraction_err,
             area_scale_rel_err=2 * Rp_err / Rp)
-    return res
 
 
 def _separator(seg, net):
