@@ -4,7 +4,9 @@ Method
 ------
 - **Thinning** with ``skimage.morphology.skeletonize(method="lee")``: it keeps
   lines at every angle, where the default (Zhang) thinning erodes 45-degree lines.
-- **Graph** with ``skan.Skeleton``: paths between junction and tip pixels.
+- **Graph**: skan's path graph (paths between junction and tip pixels), built by
+  ``skeleton.path_graph`` (the same graph, faster); after a pass removes or draws
+  lines, only the windows around the change are thinned again (``skeleton.rethin``).
 - **Breaks.** Before pruning, line ends are continued straight ahead by up to
   ``max(3, s/2)`` px to meet the network (a thin crack dipping below the threshold
   for a few pixels), so that pruning cannot eat the loose ends.
@@ -56,9 +58,9 @@ import cv2
 import numpy as np
 import pandas as pd
 from skimage import draw
-from skimage.morphology import skeletonize
 
 from .segment import INNER_PX, pixel_scale
+from .skeleton import path_graph, rethin, thin
 
 #: Polygon chord of the length estimator [px] up to 8 px per bead radius (then one bead
 #: radius; see the module docstring).
@@ -106,11 +108,6 @@ class Network:
     def raw_length_px(self) -> float:
         """Uncorrected pixel-step length, for comparison [px]."""
         return float(self.branches["raw_length_px"].sum()) if len(self.branches) else 0.0
-
-
-def thin(mask) -> np.ndarray:
-    """Lee thinning of a binary mask, (H, W) bool -> (H, W) bool."""
-    return skeletonize(np.asarray(mask, bool), method="lee").astype(bool)
 
 
 def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 3.0,
@@ -162,8 +159,6 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     -------
     Network
     """
-    import skan
-
     k = pixel_scale(scale_px)
     if chord is None:
         chord = int(round(CHORD * k))
@@ -180,13 +175,13 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
 
     if prune and sk.any():
         # Short breaks first, before pruning can eat the loose ends.
-        sk = _bridge_gaps(skan.Skeleton(sk), sk, half_w, to_edge, pack,
+        sk = _bridge_gaps(path_graph(sk), sk, half_w, to_edge, pack,
                           max_gap=max(3.0, 0.5 * scale_px), chord=chord, gap_like=gap_like,
                           margin=margin)
     sk = _prune(sk, half_w, to_edge, spur_px=spur * scale_px, piece_px=4 * scale_px,
                 loose_px=LOOSE * scale_px, rounds=4 if prune else 0, margin=margin)
     if bridge > 0 and sk.any():
-        sk = _bridge_gaps(skan.Skeleton(sk), sk, half_w, to_edge, pack,
+        sk = _bridge_gaps(path_graph(sk), sk, half_w, to_edge, pack,
                           max_gap=bridge * scale_px, chord=chord,
                           gap_like=gap_like, margin=margin)
     if prune and contrast is not None and faint > 0 and sk.any():
@@ -198,7 +193,7 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
                     margin=margin)
     if not sk.any():
         return _empty(shape)
-    skel = skan.Skeleton(sk)
+    skel = path_graph(sk)
     net = _measure(skel, sk, half_w, to_edge, pack, chord, margin=margin)
     net.half_width, net.to_edge = half_w, to_edge
     return net
@@ -207,23 +202,20 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
 def _prune_rounds(sk, half_w, to_edge, *, rounds, choose, margin):
     """Repeatedly remove the skeleton paths that ``choose(skel, info)`` flags.
 
-    Each round rebuilds the skan graph, since removing a branch can turn its neighbour
-    into a new spur. Stops when nothing is flagged or after ``rounds`` rounds; a junction
+    Each round rebuilds the path graph (cheap: skeleton.py), since removing a branch
+    can turn its neighbour into a new spur. Stops when nothing is flagged or after ``rounds`` rounds; a junction
     pixel left with one neighbour is a 1-pixel stub, removed by the final rethinning.
     """
-    import skan
-
-    changed = False
+    start = sk
     for _ in range(rounds):
         if not sk.any():
             break
-        skel = skan.Skeleton(sk)
+        skel = path_graph(sk)
         drop = choose(skel, _paths(skel, half_w, to_edge, margin))
         if not drop.any():
             break
         sk = _wipe_paths(sk, skel, drop)
-        changed = True
-    return thin(sk) if changed else sk
+    return rethin(sk, sk != start) if sk is not start else sk
 
 
 def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0, margin):
@@ -251,12 +243,22 @@ def _drop_faint(sk, contrast, half_w, to_edge, *, level, rounds=3, margin):
         indptr, idx = skel.paths.indptr, skel.paths.indices
         rc = np.round(skel.coordinates[idx]).astype(int)
         v = contrast[rc[:, 0], rc[:, 1]]
-        med = np.array([np.median(v[a:b]) for a, b in zip(indptr[:-1], indptr[1:])])
+        med = _path_median(indptr, v)
         drop = (info["free_tips"] >= 1) & (med < level)
         return _keep_continuation(skel, drop & (info["tips"] == 1), info["raw"]) | (
             drop & (info["tips"] == 2))
 
     return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose, margin=margin)
+
+
+def _path_median(indptr, v):
+    """Median of ``v`` over each path (``v`` listed path by path, ``indptr`` as in
+    CSR), as ``np.median`` per path gives it: one sort for all paths."""
+    n = np.diff(indptr)
+    pid = np.repeat(np.arange(n.size), n)
+    sv = v[np.lexsort((v, pid))]
+    lo, hi = indptr[:-1] + (n - 1) // 2, indptr[:-1] + n // 2
+    return (sv[lo] + sv[hi]) / v.dtype.type(2)
 
 
 def _wipe_paths(sk, skel, drop):
@@ -325,10 +327,12 @@ def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord, gap_like=No
     out = sk.copy()
     h, w = sk.shape
     t = np.arange(0.5, max_gap + 0.5, 0.5)
-    for p in range(skel.n_paths):
+    # Only paths with a free end can be continued: pick them first.
+    ends_at = np.stack([idx[indptr[:-1]], idx[indptr[1:] - 1]])
+    free = (deg[ends_at] == 1) & (to_edge[ic[ends_at, 0], ic[ends_at, 1]] > reach)
+    cand = np.flatnonzero(free.any(axis=0) & (np.diff(indptr) >= 3))
+    for p in cand:
         path = idx[indptr[p]:indptr[p + 1]]
-        if path.size < 3:
-            continue
         n = path.size - 1
         # The end's direction over the last `chord` pixels, then over three times as
         # many (an end that hooks, e.g. into a bead rim, points astray at first).
@@ -361,7 +365,7 @@ def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord, gap_like=No
                     continue
             out[rr[ok], cc[ok]] = True
             done.add(tip)
-    return thin(out) if out is not sk else out
+    return rethin(out, out & ~sk) if out is not sk else out
 
 
 def _edt(mask):

@@ -46,6 +46,11 @@ values: pixel noise, not the bead scale, sets them there.
    then moved onto the outermost bead pixels: background-like pixels near it that
    connect to the outside are removed, and a closing of radius ``2 s`` runs the
    outline straight across crack mouths.
+   With the apparatus in view (cell frame, clamps, a background inside the frame)
+   the region so found can be part of the clutter; a compact, more textured region
+   amid it (region.py) then replaces it, with a wider refining band. A region the
+   caller gives (circle or mask) replaces the search; the polarity is then read from
+   the packing's own levels.
 2. **Flattening.** The illumination of the packing is the median gray level of the
    packing pixels in blocks of side ``block = clip(8 s, 16, min(H, W)/4)``, filled
    outward, smoothed over one block and interpolated back; the image is divided by
@@ -83,6 +88,9 @@ import numpy as np
 from scipy import ndimage
 from skimage import filters
 
+from . import region as _region
+from .morphology import _close, _dilate, _dist, _erode, _fill_small_holes, _open  # noqa: F401
+
 DEFAULT_SCALE_PX = 3.0
 #: Sampling [px per bead radius] at which the pixel-level constants were tuned (the
 #: loop benchmark's images); see :func:`pixel_scale`.
@@ -92,6 +100,9 @@ DENOISE_PX = 1.0
 #: Cracks are looked for this far inside the outline at the reference sampling [px]:
 #: partial-volume pixels of the outside would otherwise draw a ring along it.
 INNER_PX = 2.0
+#: Band inside a detected packing region (region.py) where background-like pixels
+#: connected to the outside are removed, as a fraction of its radius.
+DETECTED_BAND = 0.15
 
 
 def pixel_scale(s: float) -> float:
@@ -182,6 +193,12 @@ class Segmentation:
     islands : bool
         True when the packing was read as islands of beads in mostly bead-free
         background (a shattered packing; see :func:`find_packing`).
+    region_source : str
+        How the packing region was chosen: ``"auto"`` (:func:`find_packing`),
+        ``"full"``, ``"detected"`` (a compact packing amid clutter, region.py), or
+        ``"given"`` (a circle or mask from the caller).
+    region : (H, W) ndarray of bool or None
+        The detected or given region before the outline was refined (for drawing).
     """
 
     packing: np.ndarray
@@ -192,10 +209,12 @@ class Segmentation:
     background_contrast: float
     scale_px: float
     islands: bool = False
+    region_source: str = "auto"
+    region: np.ndarray | None = dataclasses.field(default=None, repr=False)
 
 
 def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
-            params: SegmentParams | None = None) -> Segmentation:
+            params: SegmentParams | None = None, region=None) -> Segmentation:
     """Find the packing and the crack pixels in a gray micrograph.
 
     Parameters
@@ -207,6 +226,12 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     cracks : {"auto", "bright", "dark"}
         Crack polarity relative to the beads.
     params : SegmentParams, optional
+    region : (H, W) ndarray of bool, optional
+        The packing region, given by the caller (region.py): no outline search; the
+        outline is refined onto the outermost beads, and the polarity is read inside
+        it. Without it, the region found is checked against a compact packing
+        amid clutter (``region.find_compact_packing``), which replaces it when the
+        region found holds a large smooth part that the compact one leaves out.
 
     Returns
     -------
@@ -229,10 +254,22 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
         g = g - lo
     g = g / max(float(np.percentile(g, 99.9)), 1e-12)
 
-    if p.packing == "full":
-        packing, fills, beads = np.ones(g.shape, bool), True, None
+    source = "given"
+    if region is not None:
+        packing, fills, beads = np.asarray(region, bool), False, None
+    elif p.packing == "full":
+        packing, fills, beads, source = np.ones(g.shape, bool), True, None, "full"
     else:
-        packing, fills, beads = find_packing(g, s, texture_ratio=p.texture_ratio)
+        parts = local_moments(g, s)
+        packing, fills, beads = find_packing(g, s, texture_ratio=p.texture_ratio, parts=parts)
+        source = "auto"
+        if beads is None:
+            # With the apparatus in view (frame, clamps, background), part of it can be
+            # read as packing: a compact packing amid it that the region found does not
+            # match is the packing.
+            found = _region.find_compact_packing(g, s, parts=parts, against=packing)
+            if found is not None:
+                packing, fills, region, source = found, False, found, "detected"
     block = int(np.clip(8 * s, 16, max(16, min(g.shape) // 4)))
     # Beads -> 1: the packing's block medians are its beads' level, unless the beads
     # are islands in mostly bead-free background (find_packing); then only the bead
@@ -251,10 +288,18 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
         near = (d_out > win) & (d_out <= 3 * s + win)
         if near.sum() > 50:
             outside_level = float(np.median(smooth[near]))
-    polarity = cracks if cracks != "auto" else _polarity(smooth[packing], outside_level)
+    # A detected or given region: the polarity from the packing's own levels (its
+    # surroundings may be clutter); the ring outside it still gives the background
+    # level when it lies on the cracks' side.
+    inside_only = region is not None
+    polarity = cracks if cracks != "auto" else _polarity(
+        smooth[packing], None if inside_only else outside_level)
     d = (1 - smooth) if polarity == "dark" else (smooth - 1)
+    d_ring = None
     if outside_level is not None:
-        d_bg = (1 - outside_level) if polarity == "dark" else (outside_level - 1)
+        d_ring = (1 - outside_level) if polarity == "dark" else (outside_level - 1)
+    if d_ring is not None and not (inside_only and d_ring <= 1e-3):
+        d_bg = d_ring
     else:
         d_bg = float(np.percentile(d[packing], 99.5))
     if not d_bg > 1e-3:
@@ -262,7 +307,11 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
                          "differ from the packing (try --cracks bright or dark)")
     contrast = (d / d_bg).astype(np.float32)
     if not fills:
-        packing = refine_outline(packing, contrast > p.threshold, s)
+        # A detected region is coarse, and may hold the background between the rim
+        # and a nearby clamp: refine it over a wider band.
+        band = (max(2 * round(s) + 3, DETECTED_BAND * np.sqrt(np.count_nonzero(packing) / np.pi))
+                if source == "detected" else None)
+        packing = refine_outline(packing, contrast > p.threshold, s, band=band)
         if not packing.any():
             raise ValueError("no packing found in the image")
     # Cracks are looked for a little inside the outline, where partial-volume pixels
@@ -281,11 +330,23 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     mask &= inner
     return Segmentation(packing=packing, cracks=mask, fills_frame=fills, polarity=polarity,
                         contrast=contrast, background_contrast=float(d_bg), scale_px=s,
-                        islands=beads is not None)
+                        islands=beads is not None, region_source=source,
+                        region=None if region is None else np.asarray(region, bool))
+
+
+def local_moments(g, s: float):
+    """Lightly denoised gray levels and their local mean and mean square in a window
+    of side ``2 s + 1``: (b, m1, m2), each (H, W) float32."""
+    win = int(2 * round(s) + 1)
+    # Shot noise is smoothed at the pixel level, at the reference sampling's scale in
+    # bead radii above it (pixel_scale): with a fixed 1 px the level test read the
+    # same packing (loop set dis-g) as islands at 16 px and not at 8 px.
+    b = cv2.GaussianBlur(g, (0, 0), pixel_scale(s))
+    return b, cv2.blur(b, (win, win)), cv2.blur(b * b, (win, win))
 
 
 def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float = 0.6,
-                 min_step: float = 0.15):
+                 min_step: float = 0.15, parts=None):
     """Packing mask and whether it fills the frame (see the module docstring).
 
     Two candidates are tried in turn: the textured region (local deviation split by
@@ -328,22 +389,21 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
         The bead pixels of a packing read as islands, None otherwise.
     """
     step = max(1, min(g.shape) // 512)
-    win = int(2 * round(s) + 1)
-    # Shot noise is smoothed at the pixel level, at the reference sampling's scale in
-    # bead radii above it (pixel_scale): with a fixed 1 px the level test read the
-    # same packing (loop set dis-g) as islands at 16 px and not at 8 px.
-    b = cv2.GaussianBlur(g, (0, 0), pixel_scale(s))
-    m1 = cv2.blur(b, (win, win))
-    m2 = cv2.blur(b * b, (win, win))
-    lsd = np.log(np.sqrt(np.maximum(m2 - m1 * m1, 0)) + 1e-6)
-    sub = lsd[::step, ::step]
+    b, m1, m2 = parts if parts is not None else local_moments(g, s)
+
+    def lsd(k):  # log local deviation on every k-th pixel (all that is used of it)
+        a, a2 = m1[::k, ::k], m2[::k, ::k]
+        return np.log(np.sqrt(np.maximum(a2 - a * a, 0)) + 1e-6)
+
+    sub = lsd(step)
+    f = max(1, int(s // 3))  # the coarse mask is cleaned at 1/f resolution
     candidates = []
     try:
         t = filters.threshold_otsu(sub)
         hi_cls, lo_cls = sub[sub > t], sub[sub <= t]
         if (lo_cls.size >= 0.02 * sub.size and hi_cls.size
                 and np.median(hi_cls) - np.median(lo_cls) >= np.log(texture_ratio)):
-            candidates.append(lsd > t)
+            candidates.append(lsd(f) > t)
     except ValueError:
         pass
 
@@ -356,18 +416,17 @@ def find_packing(g, s: float, *, texture_ratio: float = 3.0, level_ratio: float 
             return None
         hi = sm > t
         edge_hi = np.concatenate([hi[0], hi[-1], hi[:, 0], hi[:, -1]]).mean()
-        return ~hi if edge_hi >= 0.5 else hi
+        return (~hi if edge_hi >= 0.5 else hi)[::f, ::f]
 
     candidates.append(intensity_candidate)
     # Gray levels for the acceptance test, lightly denoised: shot noise widens the
     # packing's percentiles and would fail a true outline at high noise.
     gs = b[::step, ::step]
-    f = max(1, int(s // 3))  # the coarse mask is cleaned at 1/f resolution
     for cand in candidates:
-        cand = cand() if callable(cand) else cand
+        cand = cand() if callable(cand) else cand  # both at 1/f resolution
         if cand is None:
             continue
-        for mask in _clean_region(cand[::f, ::f], s / f):
+        for mask in _clean_region(cand, s / f):
             if f > 1:
                 mask = cv2.resize(mask.view(np.uint8), (g.shape[1], g.shape[0]),
                                   interpolation=cv2.INTER_NEAREST).astype(bool)
@@ -487,7 +546,7 @@ def _clean_region(cand, s):
     return out
 
 
-def refine_outline(coarse, background_like, s: float):
+def refine_outline(coarse, background_like, s: float, *, band: float | None = None):
     """Move the texture-based outline onto the outermost bead pixels.
 
     The local deviation smears the packing outward by about half a window. Pixels
@@ -504,18 +563,20 @@ def refine_outline(coarse, background_like, s: float):
         Pixels whose gray level is that of the bead-free background.
     s : float
         Scale [px].
+    band : float, optional
+        Width of the band inside the coarse outline where background-like pixels
+        are removed [px]; default ``2 s + 3``, the local-deviation window's overreach.
 
     Returns
     -------
     (H, W) ndarray of bool
     """
     win = 2 * round(s) + 1
-    band = coarse & ~_erode(coarse, win + 2)
+    band = coarse & ~_erode(coarse, win + 2 if band is None else band)
     grow = (background_like & band) | ~coarse
-    lab, _ = _label(grow)
-    out_labels = np.unique(lab[~coarse])
-    is_out = np.zeros(int(lab.max()) + 1, bool)
-    is_out[out_labels] = True
+    lab, n = _label(grow)
+    is_out = np.zeros(n + 1, bool)
+    is_out[lab[~coarse]] = True
     is_out[0] = False
     outside = is_out[lab]
     mask = coarse & ~outside
@@ -581,37 +642,6 @@ def _polarity(values, outside_level):
     return "dark" if (p50 - p1) >= (p99 - p50) else "bright"
 
 
-# Morphology with a disk of radius r through the Euclidean distance transform: its
-# cost does not grow with r, where a structuring element's grows as r**2.
-
-def _dist(mask):
-    """Distance of every pixel to the nearest False pixel of ``mask`` [px]."""
-    return cv2.distanceTransform(np.ascontiguousarray(mask, np.uint8), cv2.DIST_L2, 5)
-
-
-def _dilate(mask, r):
-    return _dist(~mask) <= r
-
-
-def _erode(mask, r):
-    if r < 0.5:
-        return mask
-    # pad with True so the frame edge does not erode the mask
-    m = np.pad(mask, 1, constant_values=True)
-    return (_dist(m) > r)[1:-1, 1:-1]
-
-
-def _close(mask, r):
-    # Pad so the closing does not glue the mask to the frame edge.
-    k = int(np.ceil(r)) + 1
-    m = np.pad(mask, k)
-    return _erode(_dilate(m, r), r)[k:-k, k:-k]
-
-
-def _open(mask, r):
-    return _dilate(_erode(mask, r), r)
-
-
 def _label(mask, connectivity=8):
     """Connected components with OpenCV: (labels int32, count)."""
     n, lab = cv2.connectedComponents(np.ascontiguousarray(mask, np.uint8), connectivity=connectivity)
@@ -628,16 +658,6 @@ def _fill_holes(mask):
     keep[edge] = True
     keep[0] = True
     return mask | ~keep[lab]
-
-
-def _fill_small_holes(mask, *, max_area):
-    """Fill holes (4-connected background regions off the frame edge) up to ``max_area`` px."""
-    n, lab, stats, _ = cv2.connectedComponentsWithStats((~mask).view(np.uint8), connectivity=4)
-    small = stats[:, cv2.CC_STAT_AREA] <= max_area
-    for border in (lab[0], lab[-1], lab[:, 0], lab[:, -1]):
-        small[border] = False
-    small[0] = False
-    return mask | small[lab]
 
 
 def _main_region(mask, r, *, share=0.9, widen=1.5, max_factor=8.0):

@@ -16,13 +16,9 @@ CASES = [  # (cracks, seed, bead radius [px])
     ("dark", 12, 6.0),
     ("bright", 13, 4.0),
 ]
-# Known failure, kept visible: at 3 px per bead radius the rows of a perfect lattice
-# alias into faint dotted lines of pores, and in this image some join into crack
-# pieces (L_c 2.8 % long). Real packings are not perfect lattices.
-_ALIASING = pytest.mark.xfail(reason="pore rows of a perfect lattice alias at 3 px/radius",
-                              strict=False)
-SLOW_CASES = [pytest.param(c, s, r, marks=_ALIASING) if (c, s, r) == ("bright", 22, 3.0)
-              else (c, s, r)
+# (bright, 22, 3 px) was an xfail, "pore rows of a perfect lattice alias at 3 px/radius":
+# it passes now, so it is an ordinary case (markers are strict: pyproject).
+SLOW_CASES = [(c, s, r)
               for c in ("bright", "dark") for s in (21, 22, 23) for r in (3.0, 5.0, 8.0)]
 
 
@@ -61,12 +57,20 @@ def test_voronoi_length_and_clusters_more(cracks, seed, r):
 
 
 def test_truth_is_geometric():
-    # The generator's truth is what geometry says: the disk circumference and, for a
-    # single cell, no interior cracks.
-    s = voronoi_packing((256, 256), n_cells=1, bead_radius=4, seed=0)
+    # The generator's truth is what geometry says, for a disk radius chosen here (not
+    # the generator's default): the circumference, no interior crack for one cell, and
+    # for two cells one chord along the seeds' perpendicular bisector,
+    # 2 sqrt(R**2 - d**2) with d the bisector's distance from the centre.
+    s = voronoi_packing((256, 256), n_cells=1, packing_radius=100.0, bead_radius=4, seed=0)
     assert s.interior_length_px == 0
-    assert s.boundary_length_px == pytest.approx(2 * np.pi * 0.45 * 256)
-    assert s.cell_areas_px.sum() == pytest.approx(np.pi * (0.45 * 256) ** 2, rel=0.01)
+    assert s.boundary_length_px == pytest.approx(2 * np.pi * 100.0)
+    assert s.cell_areas_px.sum() == pytest.approx(np.pi * 100.0 ** 2, rel=0.01)
+    assert np.hypot(*(np.argwhere(s.cell_labels > 0).mean(axis=0) - (127.5, 127.5))) < 1.0
+    two = voronoi_packing((256, 256), n_cells=2, packing_radius=100.0, bead_radius=4, seed=3)
+    a, b = two.seeds
+    normal = (b - a) / np.linalg.norm(b - a)
+    d = abs(np.dot((a + b) / 2 - (127.5, 127.5), normal))  # the frame centre
+    assert two.interior_length_px == pytest.approx(2 * np.sqrt(100.0 ** 2 - d ** 2), rel=1e-9)
 
 
 def test_pores_between_touching_beads_are_not_cracks():
