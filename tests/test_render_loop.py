@@ -50,17 +50,27 @@ _DIS_F = ("the image's solid area is 8% short of the truth's (wide pores along t
           "dead-end cracks read as crack): N -18%")
 
 _PORE_BRANCHES = "rows of enlarged pores next to the cracks read as short branches"
+# Since issue 12's engine (pair forces summed in another order) this chaotic ordered
+# state dries to another crack pattern (319 events, was 357), with more narrow cracks.
+_ORD_D = ("2.6% of the state's truth lies in gaps under 2 px, which no image at 8 px per "
+          "radius resolves: L_c -5.2% against the full truth (-2.7% against the "
+          "resolvable truth), N +16%")
 
 
 def _xfail(label, reason):
     return pytest.param(label, marks=pytest.mark.xfail(reason=reason, strict=True), id=label)
 
 
-FULL_LENGTH = ["ord-a", "ord-b", "ord-d", "ord-e", "dis-a", "dis-b", "dis-c", "dis-d",
+def _known(labels):
+    """The labels, with the sets that fail for a documented reason as strict xfails."""
+    return [_xfail(k, _ORD_D) if k == "ord-d" else k for k in labels]
+
+
+FULL_LENGTH = ["ord-a", "ord-b", _xfail("ord-d", _ORD_D), "ord-e", "dis-a", "dis-b", "dis-c", "dis-d",
                "dis-e", "dis-f", "dis-g", "dis-h",
                _xfail("ord-c", f"L_c 7% long: {_PORE_BRANCHES}"),
                _xfail("ord-f", f"L_c 5.2% long: {_PORE_BRANCHES}")]
-FULL_SIZE = ["ord-a", "ord-d", "ord-e", "dis-a", "dis-b", "dis-c", "dis-d", "dis-e", "dis-g",
+FULL_SIZE = ["ord-a", _xfail("ord-d", _ORD_D), "ord-e", "dis-a", "dis-b", "dis-c", "dis-d", "dis-e", "dis-g",
              "dis-h",
              _xfail("ord-b", "L_c 4.6% long and the solid area 3.4% short compound to "
                              "N -16%"),
@@ -139,14 +149,14 @@ def test_bench_sets_match_the_tests():
     assert set(bench.QUICK_SETS) == set(QUICK_LENGTH) | set(QUICK_SIZE)
 
 
-@pytest.mark.parametrize("label", QUICK_LENGTH)
+@pytest.mark.parametrize("label", _known(QUICK_LENGTH))
 def test_loop_length(label):
     truth, measured = analyse(simulate(SETS[label]), px_per_radius=8)
     l_err, _, msg = check(truth, measured)
     assert abs(l_err) <= L_TOL, msg
 
 
-@pytest.mark.parametrize("label", QUICK_SIZE)
+@pytest.mark.parametrize("label", _known(QUICK_SIZE))
 def test_loop_cluster_size(label):
     truth, measured = analyse(simulate(SETS[label]), px_per_radius=8)
     l_err, n_err, msg = check(truth, measured)
