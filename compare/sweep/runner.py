@@ -19,9 +19,12 @@ from pathlib import Path
 from compare.sweep import catalog as _catalog
 
 # Thread-count variables of the numeric libraries; each pool worker gets its share of
-# the cores so that N workers do not each start a thread per core.
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                "NUMBA_NUM_THREADS")
+# the cores so that N workers do not each start a thread per core. Numba is not among
+# them: a worker forked from the fork server may inherit numba's launched thread pool,
+# and numba refuses (RuntimeError at the next compilation) an environment whose
+# NUMBA_NUM_THREADS changed after launch; its share is set with numba.set_num_threads.
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+_NUMBA_THREADS = None
 
 
 def init_worker(threads: int, watch_pid: int) -> None:
@@ -36,8 +39,9 @@ def init_worker(threads: int, watch_pid: int) -> None:
         sweep killed with SIGKILL leaves no workers behind (``ProcessPoolExecutor``
         workers would otherwise wait on their queue forever).
     """
-    global _WATCH_PID
+    global _WATCH_PID, _NUMBA_THREADS
     _WATCH_PID = watch_pid
+    _NUMBA_THREADS = int(threads)
     # Ctrl-C reaches the whole process group: let the sweep alone handle it (it stops
     # the workers), rather than each worker turning it into a failed run.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -91,6 +95,10 @@ def _alive(pid: int) -> bool:
 def _default_run(params, **kwargs):
     import dem
 
+    if _NUMBA_THREADS is not None:  # a local pool worker: its share of the cores
+        import numba
+
+        numba.set_num_threads(max(1, min(_NUMBA_THREADS, numba.config.NUMBA_NUM_THREADS)))
     return dem.simulate(params, **kwargs)
 
 
