@@ -2,7 +2,10 @@
 
 Public names (imported on first use, so that the command line starts fast)::
 
-    fit = compare.collapse(table, *, m=9/4, dem_size="N_u")   # -> CollapseFit
+    fit = compare.collapse(table, *, m=9/4, dem_size="N_u")   # -> CollapseFit (all rows)
+    wf = compare.collapse_windowed(table, min_n=4, min_clusters=10)  # -> WindowedFit
+    compare.ensemble(table)          # one row per seed ensemble (geometric means)
+    compare.in_window(table)         # the fit window's mask (compare.window)
     compare.read_table(path); compare.write_table(df, path)
     compare.experiment_rows(analyses, metadata); compare.simulation_row(result)
     compare.match_experiment(row)
@@ -19,6 +22,8 @@ _EXPORTS = {
     "with_dem_size": "compare.tables",
     "match_experiment": "compare.matching", "sample_matches": "compare.matching",
     "predict": "compare.prediction", "Prediction": "compare.prediction",
+    "ensemble": "compare.ensemble", "collapse_windowed": "compare.window",
+    "WindowedFit": "compare.window", "in_window": "compare.window",
 }
 
 __all__ = list(_EXPORTS)

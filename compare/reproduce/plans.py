@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from compare.window import K_MIN, N_MIN, in_window
+
 #: Centre of the sweeps (reduced units): the paper's ``Phi = 2``, ``delta_hat = 0.1``,
 #: with ``f_fr = 0.0125`` (``H_eff = 80``) rather than the paper's 0.05. At 0.05 our
 #: engine cracks a 613-bead disk down to ``N_u ~ 3``, so that the ``Phi`` and
@@ -21,10 +23,13 @@ BASE = {"phi": 2.0, "delta_hat": 0.1, "friction": 0.0125}
 #: The packing of the paper's Fig. 2a-c (M = 613), the largest used for the gallery.
 GALLERY_DISK_RADIUS = 13
 
-#: Rows with ``N > M * MAX_N_FRACTION`` (too few clusters for the packing: finite-size
-#: dominated; for images ``M`` is the imaged packing's bead count) or simulations with
-#: every bond broken (``N_u = 4/3`` whatever the parameters) are drawn but not fitted.
-MAX_N_FRACTION = 0.2
+#: Upper end of the fit window as a fraction of ``M``: ``N <= M * MAX_N_FRACTION``, i.e.
+#: ``1 / K_MIN`` (:mod:`compare.window`, where the one rule is stated). Kept as a public
+#: name; it was 0.2 before the window rule (issue 11).
+MAX_N_FRACTION = 1.0 / K_MIN
+
+#: Sweep geometries of the plans (``dem.Params`` fields; :func:`geometry_runs`).
+DEFAULT_GEOMETRIES = ({"disordered": False}, {"disordered": True})
 
 
 @dataclass(frozen=True)
@@ -37,8 +42,8 @@ class Plan:
     disk_radius : int
         Lattice-disk radius of the sweep packings [lattice spacings] (13 -> M = 613).
     seeds : tuple of int
-        Seeds of the disordered packings at every sweep point (ordered packings are
-        deterministic and run once).
+        Seeds run for every seeded geometry at every sweep point (an ensemble per
+        point; :func:`geometry_runs`).
     frictions, phis, delta_hats : tuple of float
         Sweep values of ``f_fr`` (``H_eff = 1/f_fr``), ``Phi`` and ``delta_hat``; each
         sweep varies one and holds the others at :data:`BASE`.
@@ -52,6 +57,14 @@ class Plan:
         Bootstrap resamples of the free fits.
     images : int or None
         Analyse at most this many images (None: all).
+    gallery : bool
+        Run and draw the gallery.
+    geometries : tuple of dict
+        The packings of the sweeps and of the finite-size series, each a dict of
+        ``dem.Params`` fields (e.g. ``{"disordered": False, "lattice_polydispersity":
+        0.05}``), run at every seed of ``seeds``; a geometry whose packing does not
+        depend on the seed (:func:`seeded` is False: the perfect lattice) runs once, at
+        seed 0. A ``"seeded"`` key (bool) overrides that judgement.
     """
 
     name: str
@@ -66,23 +79,47 @@ class Plan:
     n_boot: int
     images: int | None = None
     gallery: bool = True
+    geometries: tuple = DEFAULT_GEOMETRIES
 
 
-def fit_mask(table: pd.DataFrame) -> np.ndarray:
-    """Rows usable in the fit (see :data:`MAX_N_FRACTION`).
+def fit_mask(table: pd.DataFrame, *, min_n=N_MIN, min_clusters=K_MIN) -> np.ndarray:
+    """Rows in the fit window: :func:`compare.window.in_window` (the rule is stated there).
 
     Image rows use the imaged packing's bead count as ``M``
-    (``compare.rows.experiment_row``); rows without ``M`` are kept.
+    (``compare.rows.experiment_row``); rows without ``M`` are judged by ``N >= min_n``.
     """
-    sim = (table["source"] == "simulation").to_numpy()
-    ok = np.ones(len(table), bool)
-    if "bonds_intact" in table:
-        ok &= ~(sim & (pd.to_numeric(table["bonds_intact"], errors="coerce") <= 0).to_numpy())
-    if "M" in table:
-        M = pd.to_numeric(table["M"], errors="coerce").to_numpy(float)
-        with np.errstate(invalid="ignore"):
-            ok &= ~(table["N"].to_numpy(float) > MAX_N_FRACTION * M)
-    return ok
+    return in_window(table, min_n=min_n, min_clusters=min_clusters)
+
+
+def seeded(geometry: dict) -> bool:
+    """Whether a geometry's packing depends on the seed.
+
+    A ``"seeded"`` key decides when given. Otherwise every geometry is seeded except the
+    perfect lattice: ordered, with every other field at its ``dem.Params`` default (so
+    that a lattice given any seeded disorder input, such as a polydispersity, is run at
+    every seed).
+    """
+    if "seeded" in geometry:
+        return bool(geometry["seeded"])
+    if geometry.get("disordered", False):
+        return True
+    from dataclasses import MISSING, fields
+
+    import dem
+
+    defaults = {f.name: f.default for f in fields(dem.Params) if f.default is not MISSING}
+    return any(k not in ("disordered", "seed") and v != defaults.get(k, object())
+               for k, v in geometry.items())
+
+
+def geometry_runs(plan: Plan) -> list[dict]:
+    """The Params dicts of the plan's geometries, one per seed: ``geometry + {seed}``."""
+    out = []
+    for g in plan.geometries:
+        fields_ = {k: v for k, v in g.items() if k != "seeded"}
+        seeds = plan.seeds if seeded(g) else (0,)
+        out += [{**fields_, "seed": s} for s in seeds]
+    return out
 
 
 PLANS = {
@@ -110,10 +147,9 @@ PLANS = {
 
 
 def sweep_runs(plan: Plan) -> list[tuple[str, dict]]:
-    """``(sweep, params)`` for Fig. 2d-f: ordered and disordered at each sweep value."""
+    """``(sweep, params)`` for Fig. 2d-f: every geometry and seed at each sweep value."""
     out = []
-    geoms = [{"disordered": False, "seed": 0}] + [{"disordered": True, "seed": s}
-                                                  for s in plan.seeds]
+    geoms = geometry_runs(plan)
     for var, key, vals in (("H_eff", "friction", plan.frictions), ("Phi", "phi", plan.phis),
                            ("delta_hat", "delta_hat", plan.delta_hats)):
         for v in vals:
@@ -123,8 +159,8 @@ def sweep_runs(plan: Plan) -> list[tuple[str, dict]]:
 
 
 def finite_size_runs(plan: Plan) -> list[dict]:
-    geoms = [{"disordered": False, "seed": 0}] + [{"disordered": True, "seed": s}
-                                                  for s in plan.seeds]
+    """The finite-size series at :data:`BASE`: every geometry and seed at every radius."""
+    geoms = geometry_runs(plan)
     return [{**BASE, "disk_radius": r, **g} for r in plan.finite_size_radii for g in geoms]
 
 
