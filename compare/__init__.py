@@ -22,7 +22,7 @@ _EXPORTS = {
     "with_dem_size": "compare.tables",
     "match_experiment": "compare.matching", "sample_matches": "compare.matching",
     "predict": "compare.prediction", "Prediction": "compare.prediction",
-    "ensemble": "compare.ensemble", "collapse_windowed": "compare.window",
+    "ensemble": "compare.ensembles", "collapse_windowed": "compare.window",
     "WindowedFit": "compare.window", "in_window": "compare.window",
 }
 
