@@ -1,7 +1,6 @@
 """Ensembles: simulation rows that differ only in ``seed``, reduced to one row each
 (``compare.ensemble``; the module is ``ensembles`` so that the function name stays free).
 
-
 What it averages. Rows are grouped by every ``dem.Params`` field except ``seed`` (read
 from ``params_json``; rows without it by their parameter columns, :data:`KEY_COLUMNS`
 and any other ``Params`` field present as a column). For each group of ``n`` runs and

@@ -106,8 +106,9 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
                   show_paper: bool = True, dem_size: str | None = None):
     """Collapse plot: ``N`` against ``x = delta_hat^(2/3) Phi^-(2m/3+2/9) H_eff^(4/3)``.
 
-    Simulations are circles (filled ordered, open disordered); experiments one marker
-    per bead class with error bars (``N_err`` and the propagated uncertainty of ``x``).
+    Simulations are circles (filled ordered, open disordered; rows with a false
+    ``fitted`` column, e.g. outside the fit window, hollow grey); experiments one marker
+    per bead class (faded when not fitted) with error bars (``N_err`` and the propagated uncertainty of ``x``).
     The fitted ``C x`` line is solid; the paper's ``3.39 x`` dashed (its ``N`` is
     defined differently, so only the slope is comparable).
 
@@ -142,8 +143,9 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
                 ax.plot(x[mask], N[mask], "o", mfc=face, mec=COLORS[0], mew=0.7, ls="none",
                         label=f"{lab} ({sym})", zorder=3)
         if (sim & ~fitted).any():
-            ax.plot(x[sim & ~fitted], N[sim & ~fitted], "x", color="0.55", mew=0.7, ms=3.5,
-                    ls="none", label="DEM, not fitted", zorder=2)
+            # outside the fit window (compare.window) or marked not fitted: hollow grey
+            ax.plot(x[sim & ~fitted], N[sim & ~fitted], "o", mfc="none", mec="0.6", mew=0.7,
+                    ms=3.5, ls="none", label="DEM, not fitted", zorder=2)
         exp = ~sim
         if exp.any():
             classes = df.loc[exp, "bead_class"].fillna("").astype(str) if "bead_class" in df \

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from compare.law import LAW_TEXT, M_DEFAULT
+from compare.window import K_MIN, N_MIN
 
 HELP = "fit the scaling law to run tables and draw the collapse"
 DESCRIPTION = f"""\
@@ -11,9 +12,25 @@ to the rows of one or more run tables (CSV or Parquet, architecture.md schema): 
 the theory exponents with its confidence interval, the collapse quality r2 (R^2 of ln N about the
 collapse line), and a free fit of the three exponents with bootstrap intervals.
 
-With --json, one JSON object on stdout (keys C, r2, n_points, exponents, theory, ...);
-otherwise a short text summary. -o FIGURE writes the collapse plot (PNG and PDF).
-Rows with a false 'fitted' column are drawn but not fitted unless --all-rows.
+Ensembles. Simulation rows that differ only in their seed (every other dem.Params
+field equal) are first reduced to one row each (compare.ensemble): N is the geometric
+mean over the seeds, exp(mean ln N), and N_err = N * sd(ln N)/sqrt(n), the standard
+error of mean ln N. --no-ensemble fits the single runs.
+
+Fit window (compare.window). The headline fit uses the rows with
+  N_MIN <= N <= M / K_MIN  (inclusive)  and not every bond broken,
+N the fitted size in beads, M the packing's bead count (rows without M: N >= N_MIN
+only): K_MIN is the least number of clusters (near crack onset N is set by the packing
+size), N_MIN the least cluster size (bead-scale fragmentation below). Defaults
+N_MIN = {N_MIN:g}, K_MIN = {K_MIN:g}, set before looking at any result. The fit over
+every row is reported beside it, with the rows excluded per reason; the figure draws
+excluded rows hollow and grey. --no-window fits every row.
+
+With --json, one JSON object on stdout (keys C, r2, n_points, exponents, theory, ... of
+the windowed fit; 'window': rule, numbers, excluded counts; 'all_points': the fit over
+every row); otherwise a short text summary of both. -o FIGURE writes the collapse plot
+(PNG and PDF). Rows with a false 'fitted' column are drawn but not fitted unless
+--all-rows.
 
 --dem-size picks the DEM observable used as the simulations' N: N_u (default, the
 table's N), N_open, or N_crack (from the crack length, as images measure N; the one to
@@ -42,6 +59,32 @@ def add_arguments(p) -> None:
                         "(bond count, the table's N; default), N_open (hairline breaks "
                         "counted as bonds) or N_crack (from the crack length, as for "
                         "images). Tables with simulation rows must have that column.")
+    p.add_argument("--window-min-n", type=float, default=N_MIN, metavar="N",
+                   help=f"fit window: least fitted N in beads (default {N_MIN:g})")
+    p.add_argument("--window-min-clusters", type=float, default=K_MIN, metavar="K",
+                   help=f"fit window: least clusters per packing, N <= M/K "
+                        f"(default {K_MIN:g})")
+    p.add_argument("--no-window", action="store_true",
+                   help="fit every row (no fit window); the all-points fit")
+    p.add_argument("--no-ensemble", action="store_true",
+                   help="fit single runs instead of seed-ensemble means")
+
+
+def format_windowed(wf) -> str:
+    """The windowed fit's summary, then the window and the all-points fit in brief."""
+    from compare.window import window_text
+
+    lines = [format_fit(wf.fit), f"fit window: {window_text(wf.min_n, wf.min_clusters)}; "
+             f"{wf.fit.n_points} rows in, excluded: " + ", ".join(
+                 f"{k.replace('_', ' ')} {v}" for k, v in wf.excluded.items())]
+    a = wf.all_points
+    if a is None:
+        lines.append("all points: not fittable")
+    else:
+        lines.append(f"all points (n = {a.n_points}): C = {a.C:.4g}, r2 = {a.r2:.4f}; free "
+                     + ", ".join(f"{k} {e.value:+.3f}" if e.free else f"{k} held"
+                                 for k, e in a.exponents.items()))
+    return "\n".join(lines)
 
 
 def format_fit(fit) -> str:
@@ -66,8 +109,10 @@ def format_fit(fit) -> str:
 
 def run(args) -> int:
     from compare._cliutil import print_json
+    from compare.ensembles import ensemble
     from compare.fit import collapse
     from compare.tables import read_table, read_tables, with_dem_size
+    from compare.window import collapse_windowed
 
     dem_size = args.dem_size
     if dem_size != "N_u":
@@ -80,12 +125,19 @@ def run(args) -> int:
     table = read_tables(args.tables)
     # every row is drawn, so the choice applies to the whole table, not just the fit
     table = with_dem_size(table, dem_size)
+    if not args.no_ensemble:
+        table = ensemble(table)
     rows = table if args.source == "all" else table[table["source"] == args.source]
     if "fitted" in rows and not args.all_rows:
         rows = rows[rows["fitted"].fillna(True).astype(bool).to_numpy()]
     if len(rows) == 0:
         raise ValueError(f"the tables have no {args.source} rows")
-    fit = collapse(rows, m=args.m, n_boot=args.bootstrap, seed=args.seed, dem_size=dem_size)
+    kw = dict(m=args.m, n_boot=args.bootstrap, seed=args.seed, dem_size=dem_size)
+    if args.no_window:
+        fit = collapse(rows, **kw)
+    else:
+        fit = collapse_windowed(rows, min_n=args.window_min_n,
+                                min_clusters=args.window_min_clusters, **kw)
     if args.output:
         import matplotlib
 
@@ -94,11 +146,21 @@ def run(args) -> int:
 
         from compare.figures import plot_collapse, save_figure
 
-        ax = plot_collapse(table, fit, m=args.m)
+        drawn = table
+        if not args.no_window:  # rows outside the window: hollow grey
+            from compare.window import in_window
+
+            drawn = table.copy()
+            inside = in_window(drawn, min_n=args.window_min_n,
+                               min_clusters=args.window_min_clusters)
+            old = drawn["fitted"].fillna(True).astype(bool).to_numpy() \
+                if "fitted" in drawn else True
+            drawn["fitted"] = inside & old
+        ax = plot_collapse(drawn, fit.fit if hasattr(fit, "all_points") else fit, m=args.m)
         save_figure(ax.figure, args.output)
         plt.close(ax.figure)
     if args.json:
         print_json(fit.to_dict())
     else:
-        print(format_fit(fit))
+        print(format_fit(fit) if args.no_window else format_windowed(fit))
     return 0
