@@ -17,7 +17,8 @@ import pandas as pd
 
 from compare.law import M_DEFAULT, PAPER_C, VARIABLES, collapse_variable, theory_exponents
 from compare.regression import sweep_exponent
-from compare.tables import aggregate_seeds, with_dem_size
+from compare.ensembles import ensemble
+from compare.tables import with_dem_size
 
 #: Okabe-Ito colours: distinguishable in colour-blind vision and in gray print.
 COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
@@ -235,8 +236,8 @@ def plot_sweeps(table: pd.DataFrame, *, m: float = M_DEFAULT, axes=None):
                 continue
             others = [v for v in VARIABLES if v != var]
             group_cols = others + [c for c in ("disordered",) if c in rows]
-            # draw seed means with their standard errors; fit the individual runs
-            shown = aggregate_seeds(rows) if "source" in rows else rows
+            # draw seed ensembles (geometric means, SE of mean ln N); fit the individual runs
+            shown = ensemble(rows) if "source" in rows else rows
             for k, (key, g) in enumerate(shown.groupby(group_cols, sort=True)):
                 g = g.sort_values(var)
                 dis = bool(g["disordered"].iloc[0]) if "disordered" in g else False

@@ -196,12 +196,13 @@ def collapse_windowed(table: pd.DataFrame, *, min_n=N_MIN, min_clusters=K_MIN,
         As :func:`~compare.fit.collapse`; or too few rows in the window to fit (the
         message gives the counts per reason).
     """
-    from compare.fit import collapse
-    from compare.tables import with_dem_size
+    from compare.fit import _checked_table, collapse
+    from compare.law import M_DEFAULT
 
-    if not isinstance(table, pd.DataFrame):
-        raise ValueError(f"collapse needs a pandas DataFrame, got {type(table).__name__}")
-    t = with_dem_size(table, dem_size)
+    # every row is checked, not only those in the window: a bad value is an error,
+    # never a silent exclusion
+    t = _checked_table(table, m=kwargs.get("m", M_DEFAULT), level=kwargs.get("level", 0.95),
+                       dem_size=dem_size)
     reasons = exclusion_reasons(t, min_n=min_n, min_clusters=min_clusters)
     inside = t[(reasons == "").to_numpy()]
     try:

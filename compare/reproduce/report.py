@@ -15,7 +15,8 @@ import numpy as np
 import pandas as pd
 
 from compare.law import C_DEFINITION, PAPER_C, PAPER_R2
-from compare.reproduce.plans import BASE, MAX_N_FRACTION
+from compare.reproduce.plans import BASE, MAX_N_FRACTION  # noqa: F401 - public here
+from compare.window import WINDOW_RULE, window_text
 from compare.tables import read_table
 
 
@@ -52,9 +53,13 @@ def render_report(out: Path, res) -> str:
          f"- Collapse quality r2 = **{_f(fs['r2'])}** over {fs['n_points']} points "
          f"(R² of ln N about the collapse line, theory exponents; paper: {PAPER_R2}, own "
          "definition). Common log-scatter tau = " + _f(fs["tau"]) + ".",
-         f"- Not fitted: {int((~sims_mean_fitted(out)).sum())} simulation point(s) with "
-         f"every bond broken (N_u = 4/3 whatever the parameters) or N_u > "
-         f"{MAX_N_FRACTION:g} M (finite-size dominated); drawn as grey crosses.", "",
+         f"- Fitted: the seed ensembles (`compare.ensemble`: N = geometric mean over "
+         "seeds, error = standard error of mean ln N) in the fit window, "
+         f"**{window_text()}** ({WINDOW_RULE}; numbers fixed before any result). "
+         f"Not fitted: {int((~sims_mean_fitted(out)).sum())} simulation point(s) ("
+         + _excluded_text(fits.get("window", {}).get("n_excluded", {}))
+         + "); drawn hollow grey.",
+         _all_points_line(fits.get("simulations_all_points")), "",
          "| exponent | free fit | CI (bootstrap) | theory |", "|---|---|---|---|"]
     for name, e in fs["exponents"].items():
         ci = _ci(e["ci"]) if e["free"] else "held at theory"
@@ -82,8 +87,8 @@ def render_report(out: Path, res) -> str:
                      "a disordered packing starts with far fewer (`3M - B` is about M before "
                      "any crack), so its `N_u` is capped near 12 whatever the cracking.")
         if n_img_out and name in ("all", "images"):
-            L.append(f"{n_img_out} image(s) with N > {MAX_N_FRACTION:g} M (M: beads in the "
-                     "imaged packing) are drawn but not fitted.")
+            L.append(f"{n_img_out} image(s) outside the fit window ({window_text()}; M: "
+                     "beads in the imaged packing) are drawn but not fitted.")
         if f is None:
             L.append("Not fitted (too few rows or nothing varies).")
             continue
@@ -131,6 +136,18 @@ def render_report(out: Path, res) -> str:
     for _, r in fsize.iterrows():
         L.append(f"| {int(r['M'])} | {bool(r['disordered'])} | {int(r['n_runs'])} | "
                  f"{_f(r['N'])} | {_f(r['N_err'])} | {_f(r['N_over_M'])} |")
+    L += ["", "## Single-run chaos against ensemble spread", "",
+          "Per geometry, over the sweep points run at two or more seeds: the median sd of "
+          "ln N across seeds (how far one run strays) and the median standard error of "
+          "the ensemble mean of ln N (sd/sqrt(n)).", "",
+          "| geometry | ensembles | seeds | sd ln N (one run) | SE of mean ln N |",
+          "|---|---|---|---|---|"]
+    spread = fits.get("spread") or []
+    for r in spread:
+        L.append(f"| {r['geometry']} | {r['ensembles']} | {_f(r['seeds'])} | "
+                 f"{_f(r['sd_log'])} | {_f(r['se_log'])} |")
+    if not spread:
+        L.append("| (no geometry run at two or more seeds in this mode) | | | | |")
     if res.failed:
         L += ["", f"**{res.failed} DEM run(s) failed** and are left out; their errors are "
               "in `runs/<key>/error.json`."]
@@ -144,6 +161,21 @@ def render_report(out: Path, res) -> str:
           "`figures/{collapse,sweeps,gallery}.{png,pdf}`, `runs/` (the DEM run catalog).",
           ""]
     return "\n".join(L)
+
+
+def _excluded_text(counts: dict) -> str:
+    names = {"all_bonds_broken": "every bond broken", "too_few_clusters":
+             "fewer clusters than the window's least", "too_small": "N below the least"}
+    return ", ".join(f"{names.get(k, k)}: {v}" for k, v in counts.items()) or "none"
+
+
+def _all_points_line(f) -> str:
+    if f is None:
+        return "- Fit over every simulation point (window off): not fittable."
+    return (f"- Fit over every simulation point (window off): C = {_f(f['C'])}, r2 = "
+            f"{_f(f['r2'])}, n = {f['n_points']}; free exponents " + ", ".join(
+                f"{k} {_f(e['value'])}" if e["free"] else f"{k} held"
+                for k, e in f["exponents"].items()) + ".")
 
 
 def sims_mean_fitted(out: Path) -> pd.Series:

@@ -18,7 +18,9 @@ from compare.fit import collapse
 from compare.reproduce._ui import bar, say
 from compare.reproduce.plans import (Plan, finite_size_runs, fit_mask, gallery_runs,
                                      sweep_runs)
-from compare.tables import aggregate_seeds, order_columns, read_table, write_tables
+from compare.ensembles import ensemble, spread_table
+from compare.tables import order_columns, read_table, write_tables
+from compare.window import exclusion_counts, exclusion_reasons, window_text
 
 
 # ----------------------------------------------------------------------------- stage 2: DEM
@@ -123,12 +125,15 @@ def _merge_sweep_tags(rows: pd.DataFrame, tags: list[str]) -> pd.DataFrame:
 
 # ----------------------------------------------------------------------------- stage 3: collapse
 
-def _fits(sim_fit_rows, exp_fit_rows, plan: Plan, *, progress, quiet) -> dict:
-    """The collapse of the simulations (first), then of all rows, the images, and the
-    ordered and disordered simulations alone (skipped, with a line, when not fittable)."""
+def _fits(sim_fit_rows, exp_fit_rows, plan: Plan, *, progress, quiet,
+          sim_all_rows) -> dict:
+    """The collapse of the simulations in the fit window (first), then of every
+    simulation row (the all-points fit), of all rows, the images, and the ordered and
+    disordered simulations alone (skipped, with a line, when not fittable)."""
     fits = {"simulations": collapse(sim_fit_rows, n_boot=plan.n_boot, seed=0)}
     dis = sim_fit_rows["disordered"].astype(bool)
-    others = (("all", pd.concat([sim_fit_rows, exp_fit_rows], ignore_index=True)),
+    others = (("simulations_all_points", sim_all_rows),
+              ("all", pd.concat([sim_fit_rows, exp_fit_rows], ignore_index=True)),
               ("images", exp_fit_rows), ("ordered", sim_fit_rows[~dis]),
               ("disordered", sim_fit_rows[dis]))
     for name, tab in bar(others, total=len(others), desc="collapse", enabled=progress,
@@ -178,17 +183,22 @@ def collapse_stage(plan: Plan, out: Path, res, *, progress, quiet):
     sims = read_table(out / "simulations.csv")
     exp_back = read_table(out / "experiments.csv")
     exp_back["fitted"] = fit_mask(exp_back)
-    sim_mean = aggregate_seeds(sims)
-    sim_mean["fitted"] = fit_mask(sim_mean)
+    sim_mean = ensemble(sims)  # one row per seed ensemble (geometric means)
+    reasons = exclusion_reasons(sim_mean)
+    sim_mean["fitted"] = (reasons == "").to_numpy()
+    sim_mean["excluded"] = reasons.to_numpy()  # why outside the fit window ("" inside)
     n_out = int((~sim_mean["fitted"]).sum())
     both = order_columns(pd.concat([sim_mean, exp_back], ignore_index=True))
     fits = _fits(sim_mean[sim_mean["fitted"]], exp_back[exp_back["fitted"]], plan,
-                 progress=progress, quiet=quiet)
+                 progress=progress, quiet=quiet, sim_all_rows=sim_mean)
     fit_sim = fits["simulations"]
     res.files += write_tables(_collapse_table(fit_sim, sim_mean, exp_back),
                               out / "collapse_table")
     res.fits = {k: f.to_dict() for k, f in fits.items()}
     res.fits["sweeps"] = _sweep_slopes(sims)
+    res.fits["window"] = {"text": window_text(), "n_excluded": exclusion_counts(reasons),
+                          "n_images_excluded": int((~exp_back["fitted"]).sum())}
+    res.fits["spread"] = _spread(sim_mean, plan).to_dict(orient="records")
     write_text_atomic(out / "collapse.json", json.dumps(to_jsonable(res.fits), indent=1))
     res.files.append(out / "collapse.json")
     e = fit_sim.exponents
@@ -197,6 +207,30 @@ def collapse_stage(plan: Plan, out: Path, res, *, progress, quiet):
             f"{e['delta_hat'].value:.2f}, {e['Phi'].value:.2f}, {e['H_eff'].value:.2f} "
             f"(theory {', '.join(f'{x.theory:.2f}' for x in e.values())})")
     return (sims, both, fit_sim), line
+
+
+def _geometry_labels(rows: pd.DataFrame, plan: Plan) -> pd.Series:
+    """Each row's geometry from ``plan.geometries`` (its Params fields as text), matched
+    on ``params_json``; rows matching none are labelled by ``disordered``."""
+    labels = [", ".join(f"{k}={v}" for k, v in g.items() if k != "seeded")
+              for g in plan.geometries]
+
+    def label(row) -> str:
+        try:
+            p = json.loads(row.get("params_json") or "{}")
+        except (TypeError, ValueError):
+            p = {}
+        for g, lab in zip(plan.geometries, labels):
+            if all(p.get(k, row.get(k)) == v for k, v in g.items() if k != "seeded"):
+                return lab
+        return f"disordered={bool(row.get('disordered', False))}"
+
+    return rows.apply(label, axis=1) if len(rows) else pd.Series([], dtype=object)
+
+
+def _spread(sim_mean: pd.DataFrame, plan: Plan) -> pd.DataFrame:
+    """Single-run chaos against ensemble spread per geometry (:func:`spread_table`)."""
+    return spread_table(sim_mean, by=_geometry_labels(sim_mean, plan))
 
 
 def _with_fit(rows: pd.DataFrame, fit, *, tag="shown") -> pd.DataFrame:
@@ -243,21 +277,21 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
 
 
 def _finite_size_table(rows: pd.DataFrame) -> pd.DataFrame:
-    """Per packing size and geometry: mean N_u over seeds, its standard error, N_u/M."""
-    from compare.tables import packing_size
-
-    rows = rows.assign(_size=packing_size(rows))
+    """Per packing size and geometry (a seed ensemble, :func:`compare.ensemble`): the
+    geometric mean N_u over seeds, its standard error, N_u/M."""
+    ens = ensemble(rows)
     out = []
-    for (_, dis), g in rows.groupby(["_size", "disordered"], sort=True):
-        n = len(g)
-        M = float(g["M"].mean())
-        out.append({"M": int(round(M)), "disordered": bool(dis), "n_runs": n,
-                    "N": float(g["N"].mean()),
-                    "N_err": float(g["N"].std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan,
-                    "N_over_M": float(g["N"].mean() / M),
-                    "mean_cluster_size": float(g["mean_cluster_size"].mean())
-                    if "mean_cluster_size" in g else math.nan})
-    return pd.DataFrame(out)
+    for _, e in ens.iterrows():
+        M = float(e["M"])
+        out.append({"M": int(round(M)), "disordered": bool(e["disordered"]),
+                    "n_runs": int(e["n_seeds"]), "N": float(e["N"]),
+                    "N_err": float(e["N_err"]) if pd.notna(e.get("N_err")) else math.nan,
+                    "N_over_M": float(e["N"]) / M,
+                    "mean_cluster_size": float(e["mean_cluster_size"])
+                    if "mean_cluster_size" in e else math.nan})
+    out = pd.DataFrame(out)
+    return out.sort_values(["M", "disordered"], kind="stable").reset_index(drop=True) \
+        if len(out) else out
 
 
 # ----------------------------------------------------------------------------- stage 4: figures
