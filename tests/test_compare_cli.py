@@ -72,3 +72,50 @@ def test_bad_tables_exit_2_with_one_line(tmp_path):
         assert proc.returncode == 2, proc.stderr
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error:"), proc.stderr
+
+
+def _seeded_table(path):
+    """Three seeds at 12 points of the law (M = 4000, inside 4 <= N <= 400) and two
+    near-onset ensembles (N = 500) and one fragmented ensemble (N = 1.5)."""
+    rng = np.random.default_rng(4)
+    th = theory_exponents()
+    rows = []
+    pts = [(phi, 0.15, h) for phi in (1.5, 2.0, 2.5) for h in (15.0, 30.0, 60.0, 120.0)]
+    for k, (phi, dh, h) in enumerate(pts + [(1.2, 0.3, 2000.0), (1.3, 0.3, 3000.0),
+                                            (9.0, 0.01, 10.0)]):
+        law = 3.0 * dh ** th["delta_hat"] * phi ** th["Phi"] * h ** th["H_eff"]
+        for seed in (1, 2, 3):
+            n = 500.0 if k in (12, 13) else 1.5 if k == 14 else \
+                law * np.exp(rng.normal(0, 0.1))
+            assert k >= 12 or 4 <= n <= 400
+            rows.append({"source": "simulation", "label": f"p{k}s{seed}", "Phi": phi,
+                         "delta_hat": dh, "H_eff": h, "m": 2.25, "N": n, "M": 4000,
+                         "friction": 1 / h, "disordered": True, "seed": seed,
+                         "bonds_intact": 50})
+    write_table(pd.DataFrame(rows), path)
+    return path
+
+
+def test_collapse_window_and_ensemble_flags_end_to_end(tmp_path, capsys):
+    csv = _seeded_table(tmp_path / "seeded.csv")
+
+    def fit(*flags):
+        assert main(["collapse", str(csv), "--json", "--bootstrap", "0", *flags]) == 0
+        return json.loads(capsys.readouterr().out.strip())
+
+    d = fit()  # defaults: ensembles, window 4 <= N <= M/10
+    assert d["n_points"] == 12 and d["all_points"]["n_points"] == 15
+    assert d["window"]["n_excluded"] == {"all_bonds_broken": 0, "too_few_clusters": 2,
+                                         "too_small": 1}
+    assert d["window"]["min_n"] == 4 and d["window"]["min_clusters"] == 10
+    assert abs(d["exponents"]["Phi"]["value"] - d["theory"]["Phi"]) < 0.3
+    assert fit("--no-ensemble")["n_points"] == 36
+    off = fit("--no-window")
+    assert off["n_points"] == 15 and "window" not in off
+    assert fit("--window-min-clusters", "7")["n_points"] == 14  # 500 <= 4000/7
+    assert fit("--window-min-n", "1")["n_points"] == 13
+    fig = tmp_path / "c.png"
+    assert main(["collapse", str(csv), "-o", str(fig), "--bootstrap", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "fit window: 4 <= N <= M/10" in out and "all points (n = 15)" in out
+    assert fig.is_file()

@@ -17,7 +17,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from compare.reproduce import PLANS, aggregate_seeds, default_data_dir
+from compare import ensemble
+from compare.reproduce import PLANS, default_data_dir
 from compare.reproduce.report import _f
 from compare.tables import read_table
 
@@ -60,9 +61,10 @@ def test_report_numbers_match_the_tables(tiny):
     fits = json.loads((out / "collapse.json").read_text())
     ct = read_table(out / "collapse_table.csv")
 
-    # The fitted rows are the seed-averaged simulation table, less the excluded points.
+    # The fitted rows are the seed ensembles of the simulation table (compare.ensemble,
+    # which reproduce uses), less the points outside the fit window.
     sims = read_table(out / "simulations.csv")
-    mean = aggregate_seeds(sims)
+    mean = ensemble(sims)
     fitted = ct[ct["fit"] == "simulations"]
     assert sorted(np.round(fitted["N"], 6)) == sorted(
         np.round(mean["N"], 6)[np.isin(np.round(mean["N"], 6), np.round(fitted["N"], 6))])
@@ -108,6 +110,14 @@ def test_report_numbers_match_the_tables(tiny):
         assert f"| {int(r['M'])} | {bool(r['disordered'])} | {int(r['n_runs'])} | " \
                f"{_f(r['N'])} |" in report
     assert f"over {fs['n_points']} points" in report
+    # the window is stated with its numbers, the all-points fit and the spread table shown
+    assert "4 <= N <= M/10, not every bond broken" in report
+    n_out = sum(fits["window"]["n_excluded"].values())
+    assert n_out == (ct["fit"] == "excluded").sum()
+    if "simulations_all_points" in fits:
+        assert fits["simulations_all_points"]["n_points"] == fs["n_points"] + n_out
+        assert f"C = {_f(fits['simulations_all_points']['C'])}, r2 = " in report
+    assert "## Single-run chaos against ensemble spread" in report
     assert len(sims) >= 2 * len(PLANS["tiny"].phis)
 
 
