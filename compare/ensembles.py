@@ -22,9 +22,9 @@ for the group when any run's value is missing or not positive (an older summary,
 failed observable), so that a mean over some seeds never passes for the ensemble's.
 ``M``, ``u`` and the other numeric observables (:data:`MEAN_COLUMNS`) become arithmetic
 means; ``n_seeds`` counts the runs, ``seed`` is the least seed and ``seeds`` lists
-them (``"1+2+3"``). Groups of one row are returned as they are (so an already averaged
-row, ``n_seeds > 1``, keeps its errors: applying :func:`ensemble` twice changes
-nothing). Image rows pass through unchanged, after the simulation ensembles.
+them (``"1+2+3"``); a ``fitted`` column is true when it is for every run. Groups of
+one row are returned as they are (so an already averaged row, ``n_seeds > 1``, keeps
+its errors: applying :func:`ensemble` twice changes nothing). Image rows pass through unchanged, after the simulation ensembles.
 """
 
 from __future__ import annotations
@@ -119,6 +119,8 @@ def _reduce(g: pd.DataFrame) -> dict:
         if col in g:
             row[col] = float(pd.to_numeric(g[col], errors="coerce").mean())
     row["n_seeds"] = n
+    if "fitted" in g:  # a run-table mark (reproduce's): the ensemble keeps it if all do
+        row["fitted"] = bool(g["fitted"].fillna(True).astype(bool).all())
     if "seed" in g:
         seeds = sorted(int(s) for s in pd.to_numeric(g["seed"], errors="coerce").dropna())
         row["seed"] = seeds[0] if seeds else row.get("seed")

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from compare.law import C_DEFINITION, PAPER_C, PAPER_R2
-from compare.reproduce.plans import BASE, MAX_N_FRACTION  # noqa: F401 - public here
+from compare.reproduce.plans import BASE
 from compare.window import WINDOW_RULE, window_text
 from compare.tables import read_table
 
