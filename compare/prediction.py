@@ -104,7 +104,7 @@ def load_fit(fit, *, key: str | None = None) -> dict:
 
     Parameters
     ----------
-    fit : CollapseFit, dict, str or Path
+    fit : CollapseFit, WindowedFit, dict, str or Path
         A fit; its ``to_dict()``; a JSON file of one (``crackscale collapse --json``)
         or of several (``reproduce``'s ``collapse.json``, keyed by name); or a run
         table (``.csv``/``.parquet``: run-table columns, or the experiment's own
@@ -119,8 +119,9 @@ def load_fit(fit, *, key: str | None = None) -> dict:
         Missing file; not a fit or table; unknown ``key``.
     """
     from compare.fit import CollapseFit
+    from compare.window import WindowedFit
 
-    if isinstance(fit, CollapseFit):
+    if isinstance(fit, (CollapseFit, WindowedFit)):  # a windowed fit gives its headline
         return fit.to_dict()
     if isinstance(fit, (str, Path)):
         path = Path(fit)

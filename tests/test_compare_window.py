@@ -111,3 +111,12 @@ def test_windowed_plot_draws(tmp_path):
     labels = [h.get_label() for h in ax.get_legend().legend_handles]
     assert any("not fitted" in lab for lab in labels)
     plt.close(ax.figure)
+
+
+def test_predict_takes_a_windowed_fit():
+    from compare import predict
+
+    wf = collapse_windowed(_synthetic(), n_boot=0)
+    p = predict(wf, phi=2.0, delta_hat=0.1, H_eff=100.0)
+    law = wf.C * 0.1 ** (2 / 3) * 2.0 ** (-(1.5 + 2 / 9)) * 100.0 ** (4 / 3)
+    assert p.N == pytest.approx(law, rel=1e-9)
