@@ -139,3 +139,18 @@ def test_missing_data_folder_exits_2(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and "none" in lines[0], proc.stderr
     assert not (tmp_path / "o" / "report.md").exists()
+
+
+def test_collapse_cli_refits_what_reproduce_fitted(tiny, capsys):
+    # one window rule in one place: the CLI on reproduce's simulations table gives the
+    # report's windowed fit, and its all-points fit sees every ensemble
+    from compare.cli import main
+
+    out, _ = tiny
+    fs = json.loads((out / "collapse.json").read_text())
+    assert main(["collapse", str(out / "simulations.csv"), "--json", "--bootstrap", "0"]) == 0
+    d = json.loads(capsys.readouterr().out.strip())
+    assert d["n_points"] == fs["simulations"]["n_points"]
+    assert d["C"] == pytest.approx(fs["simulations"]["C"], rel=1e-12)
+    assert d["window"]["n_excluded"] == fs["window"]["n_excluded"]
+    assert d["all_points"]["n_points"] == len(ensemble(read_table(out / "simulations.csv")))

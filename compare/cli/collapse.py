@@ -35,8 +35,9 @@ every row); otherwise a short text summary of both. -o FIGURE writes the collaps
 --dem-size picks the DEM observable used as the simulations' N: N_u (default, the
 table's N), N_open, or N_crack (from the crack length, as images measure N; the one to
 use when disordered packings are pooled, whose N_u stays below about 12). The JSON
-(dem_size, C_definition), the text summary and the figure name it. A 'fitted' column
-is kept as written (reproduce sets it from N_u).
+(dem_size, C_definition), the text summary and the figure name it; the window judges
+that N. A 'fitted' column is honoured as written (reproduce's tables carry none: their
+'in_window' column is the single run's window on N_u, for reading only).
 """
 
 
@@ -49,8 +50,8 @@ def add_arguments(p) -> None:
     p.add_argument("--source", choices=("all", "simulation", "experiment"), default="all",
                    help="fit only these rows (all rows are drawn; default all)")
     p.add_argument("--all-rows", action="store_true",
-                   help="also fit rows whose 'fitted' column is false (reproduce marks "
-                        "fully cracked and finite-size dominated runs so)")
+                   help="also fit rows whose 'fitted' column is false (a mark of your "
+                        "own; the fit window is separate: --no-window)")
     p.add_argument("--bootstrap", type=int, default=2000, metavar="N",
                    help="bootstrap resamples for the free-fit intervals (default 2000)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")

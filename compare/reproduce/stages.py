@@ -67,7 +67,10 @@ def dem_stage(plan: Plan, exp: pd.DataFrame, out: Path, res, *, workers,
 
     ok = head["N"].notna().to_numpy()
     srows = _merge_sweep_tags(head[ok], [t for (t, _), k in zip(tagged, ok) if k])
-    srows["fitted"] = fit_mask(srows)
+    # the single run's place in the fit window (N_u), for reading only: not a 'fitted'
+    # mark, so that 'crackscale collapse simulations.csv' applies its own window to the
+    # observable and the ensembles it fits, and its all-points fit sees every run
+    srows["in_window"] = fit_mask(srows)
     res.files += write_tables(srows, out / "simulations")
     fsize = _finite_size_table(tail[tail["N"].notna()])
     res.files += write_tables(fsize, out / "finite_size", schema=False)
@@ -181,6 +184,7 @@ def collapse_stage(plan: Plan, out: Path, res, *, progress, quiet):
     from compare._cliutil import to_jsonable, write_text_atomic
 
     sims = read_table(out / "simulations.csv")
+    sims["fitted"] = fit_mask(sims)  # single runs in the window: sweep slopes and figure
     exp_back = read_table(out / "experiments.csv")
     exp_back["fitted"] = fit_mask(exp_back)
     sim_mean = ensemble(sims)  # one row per seed ensemble (geometric means)
