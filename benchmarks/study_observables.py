@@ -80,6 +80,8 @@ def measure(params: dict) -> dict:
             "mean_cluster_size": s["mean_cluster_size"], "L_eff": obs["L_eff"],
             "u_crack": obs["u_crack"], "A_solid": obs["solid_area"], "A_outline": a_out,
             "rbar": rbar, "N_outline": 2 * math.sqrt(3) * M * a_out / obs["L_eff"] ** 2,
+            "coordination_initial": s.get("coordination_initial", math.nan),
+            "packing_fraction_initial": s.get("packing_fraction_initial", math.nan),
             "wall_s": wall}
 
 
