@@ -9,6 +9,7 @@ line's ``--help`` do not load numba)::
     dem.Params(...); dem.simulate(params) -> dem.Result; dem.load_result(path)
     dem.render(state, ...) -> dem.Rendering; dem.write_micrograph(rendering, path)
     dem.lattice_disk(...), dem.lattice_disk_radius_for_beads(...), dem.Packing
+    dem.packing_stats(packing, delta_hat) -> dict
     dem.hairline_breaks(...), dem.OPEN_GAP
 """
 
@@ -17,7 +18,7 @@ import importlib
 _EXPORTS = {
     "simulate": "dem.drying",
     "Packing": "dem.packing", "lattice_disk": "dem.packing",
-    "lattice_disk_radius_for_beads": "dem.packing",
+    "lattice_disk_radius_for_beads": "dem.packing", "packing_stats": "dem.packing",
     "Params": "dem.params",
     "Rendering": "dem.rendering", "render": "dem.rendering",
     "write_micrograph": "dem.rendering",
@@ -25,7 +26,7 @@ _EXPORTS = {
     "load_result": "dem.result",
 }
 
-__all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads",
+__all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads", "packing_stats",
            "Params", "simulate", "Result", "load_result", "hairline_breaks", "OPEN_GAP",
            "render", "Rendering", "write_micrograph"]
 

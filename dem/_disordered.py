@@ -12,7 +12,11 @@ Recipe (all lengths in the mean wet radius, which is 1):
    centre (lattice spacing ~ one bead diameter). Rattlers are never picked.
 4. Bonds join touching (overlapping) beads of the cluster. Positions are rescaled so
    the mean bonded overlap is ``delta_hat``, then relaxed without friction under the
-   bonded law of model.md section 3, so that the wet packing starts in equilibrium.
+   bonded law of model.md section 3, so that the wet packing starts in equilibrium;
+   bonds whose beads no longer touch are dropped. This is ``preparation="jammed"``.
+5. ``preparation="pendular"`` (capillary-compressed): bond every pair now in contact,
+   relax again, and repeat until no new contact appears (at most
+   ``_PENDULAR_ROUNDS`` rounds; see ``_pendular``).
 
 The same ``seed`` gives the same packing, bit for bit.
 """
@@ -26,13 +30,14 @@ from scipy.spatial import cKDTree
 
 from dem.packing import Packing
 
-__all__ = ["disordered_disk"]
+__all__ = ["disordered_disk", "equilibrate"]
 
 _PHI_GEN = 0.87       # generation area fraction (random polydisperse jamming ~0.84)
 _SOFT_ITERS = 400     # gradient-descent iterations of the soft-disk relaxation
 _SOFT_STEP = 0.1      # their step (harmonic stiffness 1)
 _MAX_MOVE = 0.05      # largest move of one bead in one iteration [R_wet]
 _LIST_EVERY = 5       # pair-list rebuild interval [iterations]
+_PENDULAR_ROUNDS = 20  # cap on the bond-and-relax rounds of the pendular preparation
 
 
 def _soft_relax(pos, radii, box):
@@ -113,8 +118,6 @@ def disordered_disk(params) -> Packing:
         If the requested size cannot be reached (should not happen: the generated
         packing has spare beads).
     """
-    from dem.relax import Contacts, relax
-
     rng = np.random.default_rng(params.seed)
     p = params.polydispersity
     if params.beads is not None:
@@ -152,13 +155,52 @@ def disordered_disk(params) -> Packing:
         target = r[i] + r[j] - params.delta_hat
         x *= float((target * d).sum() / (d * d).sum())
     x = np.ascontiguousarray(x - x.mean(axis=0))
-    intact = np.ones(len(bonds), dtype=bool)
-    if len(bonds):
-        contacts = Contacts(bonds, intact, x, r, skin=1.5)  # the packing rescales: few rebuilds
-        # Loose tolerance: residual forces far below any friction threshold of interest; a
-        # frictionless run finishes the job in its own first relaxation.
-        relax(x, x.copy(), r, contacts, params.delta_hat, 0.0, tol=1e-6, max_iter=100_000)
-        i, j = bonds[:, 0], bonds[:, 1]
-        touching = r[i] + r[j] - np.hypot(*(x[i] - x[j]).T) > 0
-        bonds = np.ascontiguousarray(bonds[touching])
+    bonds = equilibrate(x, r, bonds, params.delta_hat)
+    if params.preparation == "pendular":
+        bonds = _pendular(x, r, bonds, params.delta_hat)
     return Packing(positions=x, radii=r, bonds=bonds)
+
+
+def equilibrate(x, r, bonds, delta_hat):
+    """Relax ``x`` in place, without friction, under the bonded law (model.md section 3).
+
+    Returns the bonds whose beads still touch (``r_i + r_j - d > 0``); the others carry
+    no force at equilibrium (the bonded force vanishes at ``delta <= 0``) and are
+    dropped. Residual forces are below 1e-6 (loose: far below any friction threshold of
+    interest; a frictionless run finishes the job in its own first relaxation).
+    """
+    from dem.relax import Contacts, relax
+
+    if len(bonds) == 0:
+        return bonds
+    intact = np.ones(len(bonds), dtype=bool)
+    contacts = Contacts(bonds, intact, x, r, skin=1.5)  # the packing rescales: few rebuilds
+    relax(x, x.copy(), r, contacts, delta_hat, 0.0, tol=1e-6, max_iter=100_000)
+    i, j = bonds[:, 0], bonds[:, 1]
+    touching = r[i] + r[j] - np.hypot(*(x[i] - x[j]).T) > 0
+    return np.ascontiguousarray(bonds[touching])
+
+
+def _pendular(x, r, bonds, delta_hat):
+    """Bond every pair in contact, re-relax, repeat until no new contact appears.
+
+    The capillary compression pulls beads that were a hair apart at jamming into
+    contact; in the pendular state every such contact holds a liquid bridge. In this
+    model a bridge needs contact: the bonded law breaks a bond at ``delta <= 0``, so
+    no bond can span a gap and "within bridge reach" means "overlapping". Each round's
+    new bonds pull the packing tighter and may close further gaps; at most
+    ``_PENDULAR_ROUNDS`` rounds (3259 beads, p = 0.1: six rounds, the last adding none).
+    """
+    n = len(x)
+    for _ in range(_PENDULAR_ROUNDS):
+        pairs = cKDTree(x).query_pairs(2.0 * r.max(), output_type="ndarray").astype(np.int64)
+        pairs.sort(axis=1)
+        d = np.hypot(*(x[pairs[:, 0]] - x[pairs[:, 1]]).T)
+        pairs = pairs[r[pairs[:, 0]] + r[pairs[:, 1]] - d > 0]
+        new = ~np.isin(pairs[:, 0] * n + pairs[:, 1], bonds[:, 0] * n + bonds[:, 1])
+        if not new.any():
+            break
+        bonds = np.concatenate([bonds, pairs[new]])
+        bonds = bonds[np.lexsort((bonds[:, 1], bonds[:, 0]))]
+        bonds = equilibrate(x, r, bonds, delta_hat)
+    return np.ascontiguousarray(bonds)

@@ -30,7 +30,7 @@ import pandas as pd
 
 from dem import _kernels as K
 from dem import checkpoint as _checkpoint
-from dem.packing import Packing, lattice_disk, lattice_disk_radius_for_beads
+from dem.packing import Packing
 from dem.params import Params
 from dem._local import EventRelaxer
 from dem.relax import Contacts, Workspace, relax
@@ -49,10 +49,9 @@ def build_packing(params: Params) -> Packing:
         from dem._disordered import disordered_disk
 
         return disordered_disk(params)
-    radius = params.disk_radius
-    if radius is None:
-        radius = lattice_disk_radius_for_beads(params.beads)
-    return lattice_disk(radius, delta_hat=params.delta_hat)
+    from dem._lattice_disorder import ordered_disk
+
+    return ordered_disk(params)
 
 
 def drying_schedule(params: Params) -> np.ndarray:

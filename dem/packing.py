@@ -10,12 +10,16 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads"]
+__all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads", "packing_stats"]
 
 # Sites are kept when |r| <= R + _SITE_TOL (in lattice spacings), so that sites lying
 # exactly on the circle (there are many on a triangular lattice) are included
 # deterministically despite round-off.
 _SITE_TOL = 1e-9
+# packing_stats: a bead is interior when its centre is farther than this from the
+# convex hull of the centres [mean bead radii] (two bead diameters: past the outline's
+# roughness, so that a perfect lattice's interior is exactly 6-coordinated).
+_INTERIOR_DEPTH = 4.0
 
 
 @dataclass(frozen=True)
@@ -114,3 +118,70 @@ def lattice_disk_radius_for_beads(beads: int) -> float:
     counts = np.searchsorted(np.sort(np.hypot(sites[:, 0], sites[:, 1])), distances + _SITE_TOL, side="right")
     best = int(np.argmin(np.abs(counts - beads)))
     return float(distances[best])
+
+
+def packing_stats(packing: Packing, delta_hat: float) -> dict:
+    """Structure of a wet packing: size, coordination, packing fraction, bond overlaps.
+
+    Parameters
+    ----------
+    packing : Packing
+        Centres [R_wet], radii [R_wet], bonds.
+    delta_hat : float
+        Wet compression, the equilibrium bonded overlap [R_wet] that overlaps are
+        measured against.
+
+    Returns
+    -------
+    dict
+        ``M`` beads, ``B`` bonds, ``coordination`` ``2B/M``; ``interior_coordination``,
+        the mean bond count of the ``n_interior`` beads whose centres lie farther than
+        ``_INTERIOR_DEPTH`` = 4 mean radii inside the convex hull of the centres (nan if
+        none); ``rattlers``, beads with no bond; ``packing_fraction``, the summed bead
+        areas (overlaps counted twice) over the area of the centres' convex hull dilated
+        by the mean radius (perfect lattice, ``delta_hat`` 0.1: 0.97, 0.95, 0.98 at
+        91, 613, 3259 beads, against ``pi/(2 sqrt 3)/(1 - delta_hat/2)**2`` = 1.005
+        in its interior; the hull's polygon edges set the difference);
+        ``overlap_mean``, ``overlap_std``, ``overlap_min``, ``overlap_max``, the bonded
+        overlaps ``(r_i + r_j - d)/delta_hat`` (nan without bonds);
+        ``radius_polydispersity``, std/mean of the radii. All plain floats or ints.
+
+    Examples
+    --------
+    >>> s = packing_stats(lattice_disk(5, delta_hat=0.1), 0.1)
+    >>> s["M"], s["B"], s["interior_coordination"], round(s["overlap_mean"], 12)
+    (91, 240, 6.0, 1.0)
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
+    x, r, bonds = packing.positions, packing.radii, packing.bonds
+    m, b = len(x), len(bonds)
+    degree = np.bincount(bonds.ravel(), minlength=m) if m else np.zeros(0, int)
+    r_mean = float(r.mean()) if m else 1.0
+    try:
+        hull = ConvexHull(x)
+        # hull.equations: outward normals n and offsets c with n.x + c <= 0 inside
+        depth = -(x @ hull.equations[:, :2].T + hull.equations[:, 2]).max(axis=1)
+        # 2D: hull.volume is the area, hull.area the perimeter (Steiner dilation)
+        area = hull.volume + hull.area * r_mean + np.pi * r_mean ** 2
+    except (QhullError, ValueError, IndexError):  # fewer than 3 beads, or collinear
+        depth = np.zeros(m)
+        area = np.nan
+    interior = depth > _INTERIOR_DEPTH * r_mean
+    if b:
+        i, j = bonds[:, 0], bonds[:, 1]
+        ov = (r[i] + r[j] - np.hypot(*(x[i] - x[j]).T)) / float(delta_hat)
+        ov_stats = (ov.mean(), ov.std(), ov.min(), ov.max())
+    else:
+        ov_stats = (np.nan,) * 4
+    return {
+        "M": int(m), "B": int(b),
+        "coordination": 2.0 * b / m if m else np.nan,
+        "interior_coordination": float(degree[interior].mean()) if interior.any() else np.nan,
+        "n_interior": int(interior.sum()),
+        "rattlers": int((degree == 0).sum()),
+        "packing_fraction": float(np.pi * (r ** 2).sum() / area),
+        "overlap_mean": float(ov_stats[0]), "overlap_std": float(ov_stats[1]),
+        "overlap_min": float(ov_stats[2]), "overlap_max": float(ov_stats[3]),
+        "radius_polydispersity": float(r.std() / r.mean()) if m else np.nan,
+    }

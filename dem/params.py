@@ -23,12 +23,13 @@ _CRITERIA = ("contact_loss", "max_tension")
 _SOLVERS = ("fista", "proximal")
 _PREDICTORS = ("none", "secant")
 _FRICTION_SCALINGS = ("constant", "radius")
+_PREPARATIONS = ("jammed", "pendular")
 
 #: The allowed values of each choice field of :class:`Params` (the command line offers
 #: them as its choices).
 CHOICES = {"schedule": _SCHEDULES, "events": _EVENT_MODES, "criterion": _CRITERIA,
            "solver": _SOLVERS, "predictor": _PREDICTORS,
-           "friction_scaling": _FRICTION_SCALINGS}
+           "friction_scaling": _FRICTION_SCALINGS, "preparation": _PREPARATIONS}
 
 
 def _finite(name, value, *, low=None, high=None, low_open=False, high_open=False):
@@ -85,12 +86,30 @@ class Params:
     disordered : bool
         Disordered polydisperse packing (``dem._disordered``) instead of the lattice.
     seed : int
-        Seed of ``numpy.random.default_rng`` for the disordered packing.
+        Seed of ``numpy.random.default_rng`` for the packing's disorder. Disordered
+        packings always use it; ordered ones only when ``lattice_polydispersity`` or
+        ``site_jitter`` is non-zero (the perfect lattice has no randomness).
     polydispersity : float
         Disordered packings: wet radii uniform in ``[1-p, 1+p]`` (then scaled to mean 1),
         at most 0.5. Every bead shrinks by the same ratio ``rho`` and all share one
         modulus ``K(rho) = K_wet * rho**(-3m)``, so ``delta_eq`` is common to all pairs;
         pair forces use ``R_eff = R_i R_j/(R_i + R_j)`` (model.md sections 2-3).
+        Ignored for ordered packings (see ``lattice_polydispersity``).
+    lattice_polydispersity : float
+        Ordered packings: wet radii uniform in ``[1-p, 1+p]``, rescaled to mean 1, in
+        [0, 0.5] (default 0, the perfect lattice). The beads sit on the lattice sites
+        (spacing ``2 - delta_hat``), bonded to their lattice neighbours, and are relaxed
+        without friction to the wet equilibrium; bonds whose beads no longer touch are
+        dropped (``dem._lattice_disorder``). Ignored for disordered packings.
+    site_jitter : float
+        Ordered packings: each lattice site displaced uniformly in a disk of this radius
+        [R_wet] before the wet equilibration, in [0, 0.5] (default 0). Ignored for
+        disordered packings.
+    preparation : {"jammed", "pendular"}
+        Disordered packings: bonds join the beads touching at jamming (default), or,
+        "pendular", every pair in contact after the capillary compression, bonded and
+        re-relaxed in rounds until no new contact appears (``dem._disordered``).
+        Ignored for ordered packings.
     schedule : {"volume", "radius"}
         Drying schedule (**choice**): ``rho**3`` linear in the step count (constant
         evaporation rate; default) or ``rho`` linear.
@@ -156,6 +175,11 @@ class Params:
     max_iter: int = 200_000
     rebond: bool = False
     friction_scaling: str = "constant"
+    # packing disorder (documented beside polydispersity; appended so that positional
+    # construction keeps working)
+    lattice_polydispersity: float = 0.0
+    site_jitter: float = 0.0
+    preparation: str = "jammed"
 
     def __post_init__(self):
         s = object.__setattr__
@@ -175,6 +199,11 @@ class Params:
         s(self, "seed", _integer("seed", self.seed, low=0))
         s(self, "polydispersity", _finite("polydispersity", self.polydispersity, low=0.0,
                                           high=0.5))
+        s(self, "lattice_polydispersity", _finite("lattice_polydispersity",
+                                                  self.lattice_polydispersity, low=0.0,
+                                                  high=0.5))
+        s(self, "site_jitter", _finite("site_jitter", self.site_jitter, low=0.0, high=0.5))
+        _choice("preparation", self.preparation, _PREPARATIONS)
         _choice("schedule", self.schedule, _SCHEDULES)
         s(self, "n_steps", _integer("n_steps", self.n_steps, low=1))
         s(self, "max_overlap_step", _finite("max_overlap_step", self.max_overlap_step,

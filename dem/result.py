@@ -274,10 +274,19 @@ class Result:
             "m": p.m,
             "H_eff": p.H_eff,
             "disordered": p.disordered,
+            # the wet packing's structure (dem.packing_stats; a convex hull: cheap)
+            "coordination_initial": 2.0 * self.bonds_initial / self.M if self.M else math.nan,
+            "packing_fraction_initial": self._initial_packing_fraction(),
             "converged": bool(self.stats.get("unconverged", 0) == 0),
             "relaxations": int(self.stats.get("relaxations", 0)),
             "increments": int(self.stats.get("increments", 0)),
         }
+
+    def _initial_packing_fraction(self) -> float:
+        from dem.packing import Packing, packing_stats
+
+        wet = Packing(self.initial_positions, self.wet_radii, self.bonds)
+        return packing_stats(wet, self.params.delta_hat)["packing_fraction"]
 
     # -- files ---------------------------------------------------------------------
     def save(self, path) -> None:

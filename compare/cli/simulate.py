@@ -32,10 +32,12 @@ examples:
 #: Option groups of the Params fields, in --help order; fields not named here (any
 #: added later too) go under the last group.
 _GROUPS = (("physics (dimensionless groups)", ("phi", "delta_hat", "friction", "m")),
-           ("packing", ("beads", "disk_radius", "disordered", "seed", "polydispersity")),
+           ("packing", ("beads", "disk_radius", "disordered", "seed", "polydispersity",
+                        "lattice_polydispersity", "site_jitter", "preparation")),
            ("drying, events and solver", ()))
 _SIZE = ("beads", "disk_radius")  # exactly one, a mutually exclusive pair
-_METAVARS = {"beads": "M", "disk_radius": "R", "seed": "S", "polydispersity": "P"}
+_METAVARS = {"beads": "M", "disk_radius": "R", "seed": "S", "polydispersity": "P",
+             "lattice_polydispersity": "P", "site_jitter": "J"}
 _TYPES = {"float": float, "int": int, "str": str}
 
 
