@@ -1,0 +1,180 @@
+"""N against packing disorder, from the perfect lattice to the random packing (issue 11.1).
+
+For each disorder level and seed the wet packing is built once (``dem.drying.
+build_packing``, timed) and dried at each ``Phi`` (the packing does not depend on
+``Phi``). Reports the packing's structure (``dem.packing_stats``), and the mean and sd
+over seeds of ``N_u``, ``N_crack`` and the cluster count, a two-point ``Phi`` exponent,
+and wall times. Writes the raw rows to ``benchmarks/results/disorder.jsonl`` and the
+tables to ``benchmarks/results/disorder.md``.
+
+    nice -n 10 python benchmarks/study_disorder.py               # the full study
+    nice -n 10 python benchmarks/study_disorder.py --jobs 2      # on two cores
+    python benchmarks/study_disorder.py --report-only            # re-render the tables
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import RESULTS, table, write  # noqa: E402
+
+PHYSICS = dict(delta_hat=0.1, friction=0.01)
+ORDERED_SIZE = dict(disk_radius=30)               # 3259 beads
+DISORDERED_SIZE = dict(beads=3259, disordered=True)
+# label -> Params fields; ordered levels from the perfect lattice up, then random ones
+LEVELS = {
+    "perfect lattice": dict(ORDERED_SIZE),
+    "lattice p=0.01": dict(ORDERED_SIZE, lattice_polydispersity=0.01),
+    "lattice p=0.02": dict(ORDERED_SIZE, lattice_polydispersity=0.02),
+    "lattice p=0.05": dict(ORDERED_SIZE, lattice_polydispersity=0.05),
+    "lattice p=0.10": dict(ORDERED_SIZE, lattice_polydispersity=0.10),
+    "lattice jitter 0.05": dict(ORDERED_SIZE, site_jitter=0.05),
+    "lattice jitter 0.1": dict(ORDERED_SIZE, site_jitter=0.1),
+    "random jammed": dict(DISORDERED_SIZE),
+    "random pendular": dict(DISORDERED_SIZE, preparation="pendular"),
+}
+STRUCTURE = ("coordination", "interior_coordination", "packing_fraction", "overlap_mean",
+             "overlap_std", "overlap_min", "overlap_max", "radius_polydispersity")
+OBSERVABLES = ("N_u", "N_crack", "n_clusters")
+JSONL = RESULTS / "disorder.jsonl"
+
+NOTES = """\
+## What "ordered" means for a physical packing
+
+(Written from the tables above; see the report of issue 11.)
+"""
+
+
+def _task(label, seed, phis):
+    """Build one packing, dry it at every ``Phi``; one row per ``Phi``."""
+    import dem
+    import dem.drying
+
+    fields = dict(LEVELS[label], **PHYSICS, seed=seed)
+    t0 = time.perf_counter()
+    packing = dem.drying.build_packing(dem.Params(phi=phis[0], **fields))
+    build_s = time.perf_counter() - t0
+    stats = dem.packing_stats(packing, PHYSICS["delta_hat"])
+    real = dem.drying.build_packing
+    dem.drying.build_packing = lambda params: packing  # reuse it for every Phi
+    rows = []
+    try:
+        for phi in phis:
+            r = dem.simulate(dem.Params(phi=phi, **fields))
+            s = r.summary()
+            rows.append(dict(level=label, seed=seed, phi=phi, build_s=build_s,
+                             run_s=s["wall_s"], converged=s["converged"],
+                             **{k: s[k] for k in OBSERVABLES}, **stats))
+    finally:
+        dem.drying.build_packing = real
+    print(f"{label} seed {seed}: built in {build_s:.1f} s, "
+          + ", ".join(f"Phi {w['phi']:g}: N_u {w['N_u']:.3g} N_crack {w['N_crack']:.3g} "
+                      f"({w['run_s']:.1f} s)" for w in rows), flush=True)
+    return rows
+
+
+def run(phis, seeds, jobs, t0):
+    # the perfect lattice has no randomness: the seed does not enter, one run says all
+    tasks = [(label, seed) for label in LEVELS
+             for seed in (range(1) if label == "perfect lattice" else range(seeds))]
+    tasks.sort(key=lambda t: "random" not in t[0])  # the slow builds first
+    rows = []
+    if jobs == 1:
+        for label, seed in tasks:
+            rows += _task(label, seed, phis)
+    else:
+        with ProcessPoolExecutor(jobs) as pool:
+            for out in pool.map(_task, *zip(*tasks), [phis] * len(tasks)):
+                rows += out
+    wall = time.perf_counter() - t0
+    with open(JSONL, "w", encoding="utf-8") as fh:
+        for row in rows:
+            fh.write(json.dumps(row) + "\n")
+        fh.write(json.dumps({"total_wall_s": wall, "jobs": jobs}) + "\n")
+    return rows, wall
+
+
+def _ms(v):
+    v = np.asarray(v, dtype=float)
+    sd = v.std(ddof=1) if len(v) > 1 else 0.0
+    return f"{v.mean():.3g} ± {sd:.2g}"
+
+
+def report(rows, wall):
+    phis = sorted({r["phi"] for r in rows})
+    by = {}
+    for r in rows:
+        by.setdefault((r["level"], r["phi"]), []).append(r)
+    levels = [lv for lv in LEVELS if (lv, phis[0]) in by]
+    first = [by[(lv, phis[0])] for lv in levels]
+    structure = table(
+        ("packing", "seeds", "M", "Z", "Z interior", "packing fraction", "overlap mean",
+         "overlap sd", "overlap min", "overlap max", "radius sd/mean", "build s"),
+        [(lv, len(g), g[0]["M"], *(float(np.mean([r[k] for r in g])) for k in STRUCTURE),
+          float(np.mean([r["build_s"] for r in g]))) for lv, g in zip(levels, first)])
+    n_rows = []
+    for lv in levels:
+        for phi in phis:
+            g = by[(lv, phi)]
+            n_rows.append((lv, f"{phi:g}", len(g), *(_ms([r[k] for r in g]) for k in OBSERVABLES),
+                           float(np.mean([r["run_s"] for r in g])),
+                           "yes" if all(r["converged"] for r in g) else "NO"))
+    observables = table(("packing", "Phi", "seeds", "N_u", "N_crack", "clusters", "run s",
+                         "converged"), n_rows)
+    body = [
+        f"Every run: `delta_hat` {PHYSICS['delta_hat']}, `friction` {PHYSICS['friction']}, "
+        f"`m` 9/4, defaults otherwise; ordered packings `disk_radius` 30 (3259 beads), "
+        f"random ones `beads` 3259 (polydispersity 0.1). Mean ± sd over seeds 0..n-1 "
+        f"(the perfect lattice has no seed: one run). `N_u = 12 M^2/u^2` with "
+        f"`u = 3M - B` counts the bonds missing at the start too; `N_crack` is from the "
+        f"crack length (`Result.summary()`). Z = 2B/M at the start; Z interior: beads "
+        f"farther than 4 radii inside the convex hull; overlaps `(r_i+r_j-d)/delta_hat` "
+        f"of the initial bonds. Total wall time {wall / 60:.1f} min.",
+        "## Packings", structure, "## Cracking", observables]
+    if len(phis) >= 2:
+        lo, hi = phis[0], phis[-1]
+        ex = []
+        for lv in levels:
+            cells = []
+            for k in ("N_u", "N_crack"):
+                a = np.mean([r[k] for r in by[(lv, lo)]])
+                b = np.mean([r[k] for r in by[(lv, hi)]])
+                cells.append(math.log(b / a) / math.log(hi / lo) if a > 0 and b > 0
+                             else float("nan"))
+            ex.append((lv, *cells))
+        body += [f"## Two-point `Phi` exponent, {lo:g} to {hi:g} (of the seed means; "
+                 f"theory -(2m/3 + 2/9) = -1.72)",
+                 table(("packing", "N_u", "N_crack"), ex)]
+    body.append(NOTES)
+    write("disorder", "N against packing disorder (benchmarks/study_disorder.py)",
+          "\n\n".join(body))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--phi", type=float, nargs="+", default=[2.0, 3.0])
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    ap.add_argument("--report-only", action="store_true",
+                    help=f"re-render the tables from {JSONL.name} without running")
+    args = ap.parse_args(argv)
+    if args.report_only:
+        lines = [json.loads(x) for x in JSONL.read_text(encoding="utf-8").splitlines() if x]
+        rows = [x for x in lines if "level" in x]
+        wall = next((x["total_wall_s"] for x in lines if "total_wall_s" in x), math.nan)
+    else:
+        rows, wall = run(args.phi, args.seeds, args.jobs, time.perf_counter())
+    report(rows, wall)
+
+
+if __name__ == "__main__":
+    main()
