@@ -4,10 +4,12 @@ For each disorder level and seed the wet packing is built once (``dem.drying.
 build_packing``, timed) and dried at each ``Phi`` (the packing does not depend on
 ``Phi``). Reports the packing's structure (``dem.packing_stats``), and the mean and sd
 over seeds of ``N_u``, ``N_crack`` and the cluster count, a two-point ``Phi`` exponent,
-and wall times. Writes the raw rows to ``benchmarks/results/disorder.jsonl`` and the
+and wall times. The second ``Phi`` is run for the levels in ``SECOND_PHI_LEVELS``
+only (two shared cores). Writes the raw rows, as each packing's runs end (a killed
+study resumes where it stopped), to ``benchmarks/results/disorder.jsonl`` and the
 tables to ``benchmarks/results/disorder.md``.
 
-    nice -n 10 python benchmarks/study_disorder.py               # the full study
+    nice -n 10 python benchmarks/study_disorder.py               # the study (resumes)
     nice -n 10 python benchmarks/study_disorder.py --jobs 2      # on two cores
     python benchmarks/study_disorder.py --report-only            # re-render the tables
 """
@@ -19,7 +21,7 @@ import json
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +48,14 @@ STRUCTURE = ("coordination", "interior_coordination", "packing_fraction", "overl
              "overlap_std", "overlap_min", "overlap_max", "radius_polydispersity")
 OBSERVABLES = ("N_u", "N_crack", "n_clusters")
 JSONL = RESULTS / "disorder.jsonl"
+# the order the study runs them in, most informative first (a study cut short by the
+# machine's load still answers the main question)
+PRIORITY = ("perfect lattice", "lattice p=0.02", "lattice p=0.05", "random jammed",
+            "random pendular", "lattice p=0.10", "lattice p=0.01", "lattice jitter 0.05",
+            "lattice jitter 0.1")
+# the levels also dried at the second Phi (the others at the first only)
+SECOND_PHI_LEVELS = ("perfect lattice", "lattice p=0.02", "lattice p=0.05", "random jammed",
+                     "random pendular")
 
 NOTES = """\
 ## What "ordered" means for a physical packing
@@ -55,7 +65,7 @@ NOTES = """\
 
 
 def _task(label, seed, phis):
-    """Build one packing, dry it at every ``Phi``; one row per ``Phi``."""
+    """Build one packing, dry it at every ``Phi`` in ``phis``; one row per ``Phi``."""
     import dem
     import dem.drying
 
@@ -82,31 +92,55 @@ def _task(label, seed, phis):
     return rows
 
 
-def run(phis, seeds, jobs, t0):
-    # the perfect lattice has no randomness: the seed does not enter, one run says all
-    tasks = [(label, seed) for label in LEVELS
-             for seed in (range(1) if label == "perfect lattice" else range(seeds))]
-    tasks.sort(key=lambda t: "random" not in t[0])  # the slow builds first
-    rows = []
-    if jobs == 1:
-        for label, seed in tasks:
-            rows += _task(label, seed, phis)
-    else:
-        with ProcessPoolExecutor(jobs) as pool:
-            for out in pool.map(_task, *zip(*tasks), [phis] * len(tasks)):
-                rows += out
-    wall = time.perf_counter() - t0
-    with open(JSONL, "w", encoding="utf-8") as fh:
-        for row in rows:
-            fh.write(json.dumps(row) + "\n")
-        fh.write(json.dumps({"total_wall_s": wall, "jobs": jobs}) + "\n")
-    return rows, wall
+def run(phis, seeds, jobs, t0, second_phi_for=SECOND_PHI_LEVELS):
+    """Run every (level, seed) not yet in ``JSONL``, appending its rows as it ends (a
+    killed study resumes); the first ``Phi`` for every level, the others only for the
+    levels in ``second_phi_for`` (to stay within minutes on two shared cores)."""
+    done = {(r["level"], r["seed"], r["phi"]) for r in _load() if "level" in r}
+    tasks = []
+    for label in sorted(LEVELS, key=PRIORITY.index):
+        # the perfect lattice has no randomness: the seed does not enter, one run says all
+        for seed in range(1) if label == "perfect lattice" else range(seeds):
+            todo = [phi for phi in (phis if label in second_phi_for else phis[:1])
+                    if (label, seed, phi) not in done]
+            if todo:
+                tasks.append((label, seed, todo))
+    RESULTS.mkdir(exist_ok=True)
+    with open(JSONL, "a", encoding="utf-8") as fh:
+        def keep(rows):
+            for row in rows:
+                fh.write(json.dumps(row) + "\n")
+            fh.flush()
+
+        if jobs == 1:
+            for task in tasks:
+                keep(_task(*task))
+        else:
+            with ProcessPoolExecutor(jobs) as pool:
+                for fut in as_completed([pool.submit(_task, *t) for t in tasks]):
+                    keep(fut.result())
+        fh.write(json.dumps({"session_wall_s": time.perf_counter() - t0, "jobs": jobs})
+                 + "\n")
+    return _rows_and_wall()
+
+
+def _load():
+    if not JSONL.exists():
+        return []
+    return [json.loads(x) for x in JSONL.read_text(encoding="utf-8").splitlines() if x]
+
+
+def _rows_and_wall():
+    lines = _load()
+    rows = [x for x in lines if "level" in x]
+    rows.sort(key=lambda r: (list(LEVELS).index(r["level"]), r["seed"], r["phi"]))
+    return rows, sum(x["session_wall_s"] for x in lines if "session_wall_s" in x)
 
 
 def _ms(v):
     v = np.asarray(v, dtype=float)
     sd = v.std(ddof=1) if len(v) > 1 else 0.0
-    return f"{v.mean():.3g} ± {sd:.2g}"
+    return f"{v.mean():.4g} ± {sd:.2g}"
 
 
 def report(rows, wall):
@@ -124,11 +158,17 @@ def report(rows, wall):
     n_rows = []
     for lv in levels:
         for phi in phis:
+            if (lv, phi) not in by:
+                continue
             g = by[(lv, phi)]
+            # broken = B0 - B_end, with B_end = 3M - u and u = M sqrt(12/N_u)
+            broken = [r["B"] - 3 * r["M"] + r["M"] * math.sqrt(12 / r["N_u"]) for r in g]
             n_rows.append((lv, f"{phi:g}", len(g), *(_ms([r[k] for r in g]) for k in OBSERVABLES),
+                           _ms(broken),
                            float(np.mean([r["run_s"] for r in g])),
                            "yes" if all(r["converged"] for r in g) else "NO"))
-    observables = table(("packing", "Phi", "seeds", "N_u", "N_crack", "clusters", "run s",
+    observables = table(("packing", "Phi", "seeds", "N_u", "N_crack", "clusters",
+                         "broken bonds", "run s",
                          "converged"), n_rows)
     body = [
         f"Every run: `delta_hat` {PHYSICS['delta_hat']}, `friction` {PHYSICS['friction']}, "
@@ -143,7 +183,7 @@ def report(rows, wall):
     if len(phis) >= 2:
         lo, hi = phis[0], phis[-1]
         ex = []
-        for lv in levels:
+        for lv in (lv for lv in levels if (lv, hi) in by):
             cells = []
             for k in ("N_u", "N_crack"):
                 a = np.mean([r[k] for r in by[(lv, lo)]])
@@ -166,11 +206,14 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--report-only", action="store_true",
                     help=f"re-render the tables from {JSONL.name} without running")
+    ap.add_argument("--fresh", action="store_true",
+                    help=f"discard {JSONL.name} first (default: resume, skipping the "
+                         f"packings it has)")
     args = ap.parse_args(argv)
+    if args.fresh and JSONL.exists():
+        JSONL.unlink()
     if args.report_only:
-        lines = [json.loads(x) for x in JSONL.read_text(encoding="utf-8").splitlines() if x]
-        rows = [x for x in lines if "level" in x]
-        wall = next((x["total_wall_s"] for x in lines if "total_wall_s" in x), math.nan)
+        rows, wall = _rows_and_wall()
     else:
         rows, wall = run(args.phi, args.seeds, args.jobs, time.perf_counter())
     report(rows, wall)

@@ -100,16 +100,24 @@ class Params:
         [0, 0.5] (default 0, the perfect lattice). The beads sit on the lattice sites
         (spacing ``2 - delta_hat``), bonded to their lattice neighbours, and are relaxed
         without friction to the wet equilibrium; bonds whose beads no longer touch are
-        dropped (``dem._lattice_disorder``). Ignored for disordered packings.
+        dropped (``dem._lattice_disorder``). Measured at ``delta_hat`` 0.1, 3259
+        beads: coordination 5.87 (every lattice bond kept) up to p = 0.02, 5.63 at
+        0.05, 5.12 at 0.1; bonded overlaps ``delta_hat`` ± 12% (p = 0.02) to ± 20%
+        (p = 0.1). Ignored for disordered packings.
     site_jitter : float
         Ordered packings: each lattice site displaced uniformly in a disk of this radius
-        [R_wet] before the wet equilibration, in [0, 0.5] (default 0). Ignored for
-        disordered packings.
+        [R_wet] before the wet equilibration, in [0, 0.5] (default 0). With equal radii
+        the relaxation undoes it (the perfect lattice is the bonded equilibrium): only
+        the bonds it opened (``delta <= 0``) are lost, and the beads return to the
+        lattice within ~1e-5. Ignored for disordered packings.
     preparation : {"jammed", "pendular"}
         Disordered packings: bonds join the beads touching at jamming (default), or,
         "pendular", every pair in contact after the capillary compression, bonded and
-        re-relaxed in rounds until no new contact appears (``dem._disordered``).
-        Ignored for ordered packings.
+        re-relaxed in rounds until no new contact appears (``dem._disordered``). In
+        this model a liquid bridge needs contact (a bond breaks at ``delta <= 0``).
+        Measured coordination (polydispersity 0.1, ``delta_hat`` 0.1): jammed 3.8-4.1
+        at 300 beads, 4.14 at 3259; pendular 4.1-4.2 and 4.39; bonded overlaps
+        ``delta_hat`` ± 6-14% for both. Ignored for ordered packings.
     schedule : {"volume", "radius"}
         Drying schedule (**choice**): ``rho**3`` linear in the step count (constant
         evaporation rate; default) or ``rho`` linear.
