@@ -60,7 +60,40 @@ SECOND_PHI_LEVELS = ("perfect lattice", "lattice p=0.02", "lattice p=0.05", "ran
 NOTES = """\
 ## What "ordered" means for a physical packing
 
-(Written from the tables above; see the report of issue 11.)
+At this point (`Phi` 2, `delta_hat` 0.1, `f_fr` 0.01, 3259 beads) the perfect lattice
+is a singular limit, not a reference. A radius scatter of 1.2% (sd/mean, p = 0.02),
+well below a real bead batch's several percent, keeps every lattice bond at the start
+(coordination 5.87, as the perfect lattice) and moves the crack length by only +10%
+(`N_crack` 22.0 ± 0.3 against 20.1), but it changes how the network fails: 45% more
+bonds break (about 3330 against 2290), `N_u` halves (10.2 against 20.4), and the
+cracks close into about 5 clusters instead of 37. p = 0.05 (2.9%) gives the same
+(`N_u` 8.4, `N_crack` 21.7, 2-3 clusters): the response saturates at the smallest
+disorder measured, so the outcome does not hinge on the exact scatter of a batch once
+it is a percent or more; p = 0.10 (5.8%) loses 13% of the bonds at the start
+(coordination 5.10) and gives `N_u` 7.7, `N_crack` 19.5. The random packings (coordination 4.1 jammed, 4.4 pendular)
+crack into `N_crack` 15.5 and 15.2, `N_u` 5.8 and 6.4: the pendular re-bonding
+changes neither much, and the random packings sit at 0.7 times the disordered
+lattice's `N_crack` and 0.55-0.75 times its `N_u`. So "ordered" for a physical packing
+should mean a triangular lattice with seeded radius scatter of a few percent
+(`lattice_polydispersity` 0.05, sd/mean 2.9%, a typical "monodisperse" batch), judged
+over seeds; the perfect lattice stays the idealised limit (the paper's bond-counting
+facts). `site_jitter` alone is no disorder in this model: with equal radii the
+frictionless relaxation returns the beads to the lattice within 1e-5 (tests), so it
+only matters together with polydispersity. Caveats: one parameter point, near crack
+onset for the disordered lattices (2-6 clusters), where `N_u` and `N_crack` part
+(issue 11, point 3); the quick experiment of the issue (radii ±2% cuts `N_crack` by a
+third) was at another centre and is not reproduced here, where `N_crack` barely moves
+and the cluster count and `N_u` carry the effect. At `Phi` 3 an interrupted first
+pass of this script (same code, its log) gave: perfect lattice `N_u` 11.4, `N_crack`
+9.3, 140 clusters; random jammed (3 seeds) `N_u` 4.36 ± 0.03, `N_crack` 4.71 ± 0.11;
+random pendular (seed 0) `N_u` 4.71, `N_crack` 4.60; i.e. two-point `Phi` exponents
+of `N_crack` -1.9 (perfect lattice) and -2.9 (random jammed), of `N_u` -1.45 and
+-0.69 (theory -1.72).
+
+Not measured in the committed pass (stopped by hand after 28 min, with the machine's
+load average near 8 on its 2 cores from other work; build and run times above are
+wall times under that load, several times a quiet machine's): p = 0.01, site jitter
+0.05 and 0.1, and the second `Phi` (rerunning the script resumes and adds them).
 """
 
 
