@@ -23,12 +23,13 @@ _CRITERIA = ("contact_loss", "max_tension")
 _SOLVERS = ("fista", "proximal")
 _PREDICTORS = ("none", "secant")
 _FRICTION_SCALINGS = ("constant", "radius")
+_PREPARATIONS = ("jammed", "pendular")
 
 #: The allowed values of each choice field of :class:`Params` (the command line offers
 #: them as its choices).
 CHOICES = {"schedule": _SCHEDULES, "events": _EVENT_MODES, "criterion": _CRITERIA,
            "solver": _SOLVERS, "predictor": _PREDICTORS,
-           "friction_scaling": _FRICTION_SCALINGS}
+           "friction_scaling": _FRICTION_SCALINGS, "preparation": _PREPARATIONS}
 
 
 def _finite(name, value, *, low=None, high=None, low_open=False, high_open=False):
@@ -85,12 +86,38 @@ class Params:
     disordered : bool
         Disordered polydisperse packing (``dem._disordered``) instead of the lattice.
     seed : int
-        Seed of ``numpy.random.default_rng`` for the disordered packing.
+        Seed of ``numpy.random.default_rng`` for the packing's disorder. Disordered
+        packings always use it; ordered ones only when ``lattice_polydispersity`` or
+        ``site_jitter`` is non-zero (the perfect lattice has no randomness).
     polydispersity : float
         Disordered packings: wet radii uniform in ``[1-p, 1+p]`` (then scaled to mean 1),
         at most 0.5. Every bead shrinks by the same ratio ``rho`` and all share one
         modulus ``K(rho) = K_wet * rho**(-3m)``, so ``delta_eq`` is common to all pairs;
         pair forces use ``R_eff = R_i R_j/(R_i + R_j)`` (model.md sections 2-3).
+        Ignored for ordered packings (see ``lattice_polydispersity``).
+    lattice_polydispersity : float
+        Ordered packings: wet radii uniform in ``[1-p, 1+p]``, rescaled to mean 1, in
+        [0, 0.5] (default 0, the perfect lattice). The beads sit on the lattice sites
+        (spacing ``2 - delta_hat``), bonded to their lattice neighbours, and are relaxed
+        without friction to the wet equilibrium; bonds whose beads no longer touch are
+        dropped (``dem._lattice_disorder``). Measured at ``delta_hat`` 0.1, 3259
+        beads: coordination 5.87 (every lattice bond kept) up to p = 0.02, 5.63 at
+        0.05, 5.12 at 0.1; bonded overlaps ``delta_hat`` ± 12% (p = 0.02) to ± 20%
+        (p = 0.1). Ignored for disordered packings.
+    site_jitter : float
+        Ordered packings: each lattice site displaced uniformly in a disk of this radius
+        [R_wet] before the wet equilibration, in [0, 0.5] (default 0). With equal radii
+        the relaxation undoes it (the perfect lattice is the bonded equilibrium): only
+        the bonds it opened (``delta <= 0``) are lost, and the beads return to the
+        lattice within ~1e-5. Ignored for disordered packings.
+    preparation : {"jammed", "pendular"}
+        Disordered packings: bonds join the beads touching at jamming (default), or,
+        "pendular", every pair in contact after the capillary compression, bonded and
+        re-relaxed in rounds until no new contact appears (``dem._disordered``). In
+        this model a liquid bridge needs contact (a bond breaks at ``delta <= 0``).
+        Measured coordination (polydispersity 0.1, ``delta_hat`` 0.1): jammed 3.8-4.1
+        at 300 beads, 4.14 at 3259; pendular 4.1-4.2 and 4.39; bonded overlaps
+        ``delta_hat`` ± 6-14% for both. Ignored for ordered packings.
     schedule : {"volume", "radius"}
         Drying schedule (**choice**): ``rho**3`` linear in the step count (constant
         evaporation rate; default) or ``rho`` linear.
@@ -156,6 +183,11 @@ class Params:
     max_iter: int = 200_000
     rebond: bool = False
     friction_scaling: str = "constant"
+    # packing disorder (documented beside polydispersity; appended so that positional
+    # construction keeps working)
+    lattice_polydispersity: float = 0.0
+    site_jitter: float = 0.0
+    preparation: str = "jammed"
 
     def __post_init__(self):
         s = object.__setattr__
@@ -175,6 +207,11 @@ class Params:
         s(self, "seed", _integer("seed", self.seed, low=0))
         s(self, "polydispersity", _finite("polydispersity", self.polydispersity, low=0.0,
                                           high=0.5))
+        s(self, "lattice_polydispersity", _finite("lattice_polydispersity",
+                                                  self.lattice_polydispersity, low=0.0,
+                                                  high=0.5))
+        s(self, "site_jitter", _finite("site_jitter", self.site_jitter, low=0.0, high=0.5))
+        _choice("preparation", self.preparation, _PREPARATIONS)
         _choice("schedule", self.schedule, _SCHEDULES)
         s(self, "n_steps", _integer("n_steps", self.n_steps, low=1))
         s(self, "max_overlap_step", _finite("max_overlap_step", self.max_overlap_step,
