@@ -19,8 +19,8 @@ procedure stated here before any result was looked at:
 Every run's observables are cached (``results/fidelity_runs.jsonl``): rerunning adds only
 missing runs, so the study can be stopped and resumed.
 
-    python benchmarks/study_fidelity.py --workers 2            # M ~ 3259, all configs
-    python benchmarks/study_fidelity.py --beads 10000 --configs reference
+    python benchmarks/study_fidelity.py --workers 2            # M ~ 1500, all configs
+    python benchmarks/study_fidelity.py --beads 3259 --configs reference "random jammed"
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from study_observables import measure
 
 CACHE = _report.RESULTS / "fidelity_runs.jsonl"
 CENTRE = dict(phi=2.0, delta_hat=0.1, friction=0.0125)
-SWEEPS = {"phi": (1.5, 3.0, 4.0, 6.0), "delta_hat": (0.025, 0.05, 0.2, 0.4),
+SWEEPS = {"phi": (1.5, 3.0, 4.0, 6.0), "delta_hat": (0.05, 0.2, 0.4),
           "friction": (0.05, 0.025, 0.00625)}
 SEEDS = (1, 2, 3)
 N_MIN, K_MIN = 4.0, 10.0
@@ -51,8 +51,6 @@ OBSERVABLES = ("N_u", "N_crack", "N_outline", "M_over_K")
 CONFIGS = {
     "reference": ("lattice, radii ±5%", dict(disordered=False, lattice_polydispersity=0.05)),
     "perfect lattice": ("no quenched disorder", dict(disordered=False)),
-    "radii ±2%": ("lattice radii ±2%", dict(disordered=False, lattice_polydispersity=0.02)),
-    "radii ±10%": ("lattice radii ±10%", dict(disordered=False, lattice_polydispersity=0.10)),
     "random jammed": ("random packing, bonded at jamming", dict(disordered=True)),
     "random pendular": ("random packing, capillary-compressed",
                         dict(disordered=True, preparation="pendular")),
@@ -149,37 +147,125 @@ def _fmt_exp(e):
     return f"{e.value:.2f} [{e.ci[0]:.2f}, {e.ci[1]:.2f}]"
 
 
+def _rows_of(all_rows, name, beads):
+    want = runs(name, beads)
+    rows = [all_rows[_key(p)] for p in want if _key(p) in all_rows]
+    return rows if len(rows) == len(want) else None
+
+
+def _fit_row(label, obs, t):
+    fw, fa = fit(t), fit(t, window=False, n_boot=0)
+    free = [f"{fa.exponents[v].value:.2f}" for v in VARIABLES] if fa else ["-"] * 3
+    if fw is None:
+        return (label, obs, f"{int(t['in_window'].sum())}/{len(t)}", "-", "-", "-", "-", "-",
+                *free), None
+    return (label, obs, f"{len(fw.table)}/{len(t)}", round(fw.r2, 3), round(fw.C, 3),
+            *(_fmt_exp(fw.exponents[v]) for v in VARIABLES), *free), fw
+
+
+VARIABLES = ("delta_hat", "Phi", "H_eff")
+POOLS = {"reference + random jammed": ("reference", "random jammed"),
+         "perfect lattice + random jammed": ("perfect lattice", "random jammed")}
+
+
 def report(all_rows: dict, configs, beads, observables=OBSERVABLES):
-    lines = []
-    head = ("config", "observable", "points fitted", "r2", "C", "delta_hat", "Phi", "H_eff",
+    """Markdown tables of the study and the windowed fits (for the figure)."""
+    head = ("config", "observable", "points fitted", "r2", "C", *VARIABLES,
             "all points: delta_hat", "Phi", "H_eff")
-    body = []
-    fits = {}
+    body, fits = [], {}
+    have = {c: _rows_of(all_rows, c, beads) for c in configs}
     for name in configs:
-        rows = [all_rows[_key(p)] for p in runs(name, beads) if _key(p) in all_rows]
-        if len(rows) < len(runs(name, beads)):
+        if have[name] is None:
             continue
         for obs in observables:
-            t = ensemble_table(rows, obs)
-            fw, fa = fit(t), fit(t, window=False, n_boot=0)
-            fits[(name, obs)] = (t, fw, fa)
-            if fw is None:
-                body.append((name, obs, int(t["in_window"].sum()), "-", "-", "-", "-", "-",
-                             *(f"{fa.exponents[v].value:.2f}" for v in
-                               ("delta_hat", "Phi", "H_eff"))))
-                continue
-            body.append((name, obs, f"{len(fw.table)}/{len(t)}", round(fw.r2, 3),
-                         round(fw.C, 3), *(_fmt_exp(fw.exponents[v]) for v in
-                                           ("delta_hat", "Phi", "H_eff")),
-                         *(f"{fa.exponents[v].value:.2f}" for v in
-                           ("delta_hat", "Phi", "H_eff"))))
-    lines.append(_report.table(head, body))
-    return "\n".join(lines), fits
+            row, fw = _fit_row(name, obs, ensemble_table(have[name], obs))
+            body.append(row)
+            fits[(name, obs)] = fw
+    pooled = []
+    for label, members in POOLS.items():
+        if not all(have.get(c) for c in members):
+            continue
+        for obs in observables:
+            t = pd.concat([ensemble_table(have[c], obs) for c in members], ignore_index=True)
+            pooled.append(_fit_row(label, obs, t)[0])
+    centre = []
+    ref = have.get("reference")
+    for name in configs:
+        if have[name] is None:
+            continue
+        r = [x for x in have[name] if all(x[k] == v for k, v in CENTRE.items())]
+        cells = [name, len(r)]
+        for obs in observables:
+            v = np.array([x["M"] / x["n_clusters"] if obs == "M_over_K" else x[obs] for x in r])
+            ln = np.log(v)
+            g = float(np.exp(ln.mean()))
+            if ref:
+                rr = [x for x in ref if all(x[k] == v_ for k, v_ in CENTRE.items())]
+                vr = np.array([x["M"] / x["n_clusters"] if obs == "M_over_K" else x[obs]
+                               for x in rr])
+                ratio = g / float(np.exp(np.log(vr).mean()))
+            else:
+                ratio = math.nan
+            sd = float(ln.std(ddof=1)) if len(ln) > 1 else math.nan
+            cells += [f"{g:.3g} (sd_ln {sd:.2f}, x{ratio:.2f})"]
+        coord = np.mean([x.get("coordination_initial", math.nan) for x in r])
+        cells.append(f"{coord:.2f}")
+        centre.append(tuple(cells))
+    text = [
+        f"M ~ {beads} beads; seeds {SEEDS} (the perfect lattice runs once); centre "
+        f"{CENTRE}; sweeps {SWEEPS}.",
+        f"Fit window (stated before the runs): {N_MIN:g} <= N <= M/{K_MIN:g}, on each "
+        "point's ensemble mean; exponents are free fits with 95% bootstrap intervals; "
+        "'all points' is the same fit without the window. Theory: delta_hat 0.667, "
+        "Phi -1.722 (m = 9/4; -1.222 for m = 3/2), H_eff 1.333.",
+        "", "## Fits per model configuration", "", _report.table(head, body), "",
+        "## Pooled fits (two geometries on one line)", "",
+        _report.table(head, pooled) if pooled else "(not all runs present)", "",
+        "## The centre point: ensemble N (geometric mean over seeds), single-run spread "
+        "(sd of ln N across seeds) and the ratio to the reference model", "",
+        _report.table(("config", "runs", *observables, "coordination"), centre),
+    ]
+    return "\n".join(text), fits
+
+
+def plot(fits, configs, observables=("N_u", "N_outline"), path=None):
+    """Exponent against model choice, with intervals, for two observables."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    theory = {"delta_hat": 2 / 3, "Phi": -(2 * 2.25 / 3 + 2 / 9), "H_eff": 4 / 3}
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4), sharey=False)
+    names = [c for c in configs if any(fits.get((c, o)) for o in observables)]
+    for ax, var in zip(axes, VARIABLES):
+        for k, obs in enumerate(observables):
+            xs, ys, lo, hi = [], [], [], []
+            for i, c in enumerate(names):
+                f = fits.get((c, obs))
+                if f is None or not f.exponents[var].free:
+                    continue
+                e = f.exponents[var]
+                xs.append(i + (k - 0.5) * 0.25)
+                ys.append(e.value)
+                lo.append(e.value - e.ci[0])
+                hi.append(e.ci[1] - e.value)
+            ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o", capsize=3, label=obs)
+        ax.axhline(theory[var], color="k", lw=0.8, ls="--", label="theory (m = 9/4)")
+        ax.axhspan(theory[var] - 0.15, theory[var] + 0.15, color="0.9", zorder=0)
+        ax.set_xticks(range(len(names)))
+        ax.set_xticklabels(names, rotation=45, ha="right", fontsize=8)
+        ax.set_title(f"{var} exponent")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--beads", type=int, default=3259)
+    ap.add_argument("--beads", type=int, default=1500)
     ap.add_argument("--configs", nargs="*", default=list(CONFIGS))
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--report-only", action="store_true")
@@ -190,8 +276,12 @@ def main(argv=None):
     print(f"{len(todo)} runs to do, {len(done)} cached", flush=True)
     if todo and not args.report_only:
         run_all(todo, args.workers)
-    text, _ = report(load(), args.configs, args.beads)
-    _report.write(f"fidelity_M{args.beads}", f"Model-choice study at M ~ {args.beads}", text)
+    text, fits = report(load(), args.configs, args.beads)
+    png = _report.RESULTS / f"fidelity_M{args.beads}_exponents.png"
+    plot(fits, args.configs, path=png)
+    _report.write(f"fidelity_M{args.beads}", f"Model-choice study at M ~ {args.beads}",
+                  text + f"\n\nFigure: `{png.name}` (exponent against model choice, "
+                  "95% intervals; grey band: theory ± 0.15).")
 
 
 if __name__ == "__main__":
