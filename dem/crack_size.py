@@ -20,16 +20,30 @@ compare with micrographs:
   the cracks' bead-free area (a pore that opens onto a crack is part of it, as in an
   image's crack mask; the pores between intact neighbours are not), and never less
   than the beads' own area.
-- ``N_crack = 2 sqrt(3) M A_solid / L_eff**2`` [beads]: beads per cluster if hexagonal
-  clusters of the state's own area per bead tiled ``A_solid`` with that crack length,
-  i.e. crackvision's image formula with the state's own bead count. On a triangular
-  lattice (``A_solid = 2 sqrt(3) R**2 M``) it is ``12 M**2 / u_crack**2`` with
-  ``u_crack = L_eff / R``, the bond count's form.
+- ``A_outline`` [R_wet**2]: the area inside the packing outline (cracks included),
+  ``geo["packing_area"]``.
+- ``N_crack = 2 sqrt(3) M A_solid / L_eff**2`` [beads], the *solid frame*: beads per
+  cluster if hexagonal clusters of the state's own area per bead tiled ``A_solid`` with
+  that crack length, i.e. crackvision's ``packing_area="solid"`` formula with the
+  state's own bead count. On a triangular lattice (``A_solid = 2 sqrt(3) R**2 M``) it is
+  ``12 M**2 / u_crack**2`` with ``u_crack = L_eff / R``, the bond count's form.
+- ``N_cells = 2 sqrt(3) M A_outline / L_eff**2 = M / K`` [beads], the *cell frame*:
+  the network's lines run through the middle of the opened cracks, so it cuts the
+  whole outline area, not the solid area, into ``K = L_eff**2 / (2 sqrt(3) A_outline)``
+  hexagon-like cells, each holding ``M / K`` beads. Where cracks are wide (large
+  ``Phi``, fragmentation) the solid frame undercounts by ``A_solid / A_outline`` (0.34
+  at ``Phi`` 6 on a lattice) and gives ``N_crack`` below one bead; the cell frame gives
+  exactly 1 for a packing shattered into single beads (each bead its own cell) and
+  ``2 sqrt(3) M / pi = 1.10 M`` for an uncracked disk (the outline alone). The two
+  frames agree where the cracks' area is small (``A_solid / A_outline`` 0.96 at crack
+  onset).
 - ``area_fraction = sum(pi r**2) / A_solid``: the ``eta`` an image analysis needs to
   count beads from area (0.91 for a triangular lattice, about 0.84 disordered).
 
 The crack rule (which neighbour pairs are cracked) is the renderer's, with the same
-defaults (:data:`CRACK_RULE`), so a micrograph's truth and a run's ``N_crack`` agree.
+defaults (:data:`CRACK_RULE`), so a micrograph's truth and a run's ``N_crack`` /
+``N_cells`` agree with crackvision's ``N`` in the same frame (``packing_area="solid"`` /
+``"cells"``).
 """
 
 from __future__ import annotations
@@ -88,7 +102,7 @@ def crack_network(positions, radii, labels, bonds, intact, **rule):
 
 
 def crack_size(geo, radii):
-    """``L_eff``, ``A_solid``, ``u_crack``, ``N_crack`` and ``area_fraction`` of a network.
+    """``L_eff``, the areas, ``u_crack``, ``N_crack``, ``N_cells`` and ``area_fraction``.
 
     Parameters
     ----------
@@ -100,8 +114,10 @@ def crack_size(geo, radii):
     Returns
     -------
     dict
-        ``L_eff`` and ``solid_area`` (units of ``geo``), ``u_crack = L_eff / mean(radii)``,
-        ``N_crack`` [beads] (inf without any crack or outline), ``area_fraction``.
+        ``L_eff``, ``solid_area`` and ``packing_area`` (the outline's area; units of
+        ``geo``), ``u_crack = L_eff / mean(radii)``, ``N_crack`` (solid frame) and
+        ``N_cells`` (cell frame) [beads] (inf without any crack or outline; module
+        docstring), ``area_fraction``.
     """
     radii = np.asarray(radii, dtype=float)
     m = len(radii)
@@ -112,12 +128,17 @@ def crack_size(geo, radii):
     bead_area = float(np.pi * np.dot(radii, radii))
     # The beads cover at least their own area: in a packing shattered into single beads
     # the triangles' sector sums undercount the rims and the difference could go below.
-    solid = max(float(geo["packing_area"]) - crack_area, bead_area)
-    n_crack = 2.0 * math.sqrt(3.0) * m * solid / l_eff ** 2 if l_eff > 0 else math.inf
+    outline = float(geo["packing_area"])
+    solid = max(outline - crack_area, bead_area)
+    k = 2.0 * math.sqrt(3.0) * m / l_eff ** 2 if l_eff > 0 else math.inf
     return {
         "L_eff": l_eff,
         "solid_area": solid,
+        "packing_area": outline,
         "u_crack": l_eff / float(radii.mean()),
-        "N_crack": n_crack,
+        "N_crack": k * solid,
+        # The outline polygon's area, at least the solid area (which is bounded below by
+        # the beads' own area where the outline polygon runs inside the rim).
+        "N_cells": k * max(outline, solid),
         "area_fraction": bead_area / solid if solid > 0 else math.nan,
     }

@@ -49,8 +49,11 @@ Truth lengths (see :mod:`dem.geometry` for the construction)
 - ``u_crack`` = (interior + boundary/2) / bead radius and ``N_crack`` =
   ``2 sqrt(3) M A_solid / L_eff**2``: the cluster size these lengths give with the
   state's own bead count (``dem.crack_size``), which crackvision's ``N`` estimates when
-  given ``area_fraction``. ``u``/``N_u`` and ``u_open``/``N_open`` are the DEM's bond
-  counts beside them.
+  given ``area_fraction`` and ``packing_area="solid"``; ``N_cells`` =
+  ``2 sqrt(3) M A_outline / L_eff**2`` the same in the cell frame (the outline's area,
+  ``packing_area_um2``, cut into cells by the network), which crackvision's ``N``
+  estimates with ``packing_area="cells"``. ``u``/``N_u`` and ``u_open``/``N_open`` are
+  the DEM's bond counts beside them.
 """
 
 from __future__ import annotations
@@ -442,6 +445,7 @@ def _truth(st, geo, *, unit_um, pixel_um, mean_r, shape, options, resolvable_int
         "open_gap_radii": OPEN_GAP,
         "u_crack": size["u_crack"],
         "N_crack": size["N_crack"] if math.isfinite(size["N_crack"]) else None,
+        "N_cells": size["N_cells"] if math.isfinite(size["N_cells"]) else None,
         "solid_area_um2": size["solid_area"] * unit_um ** 2,
         "crack_area_um2": geo["crack_area"] * unit_um ** 2,
         "area_fraction": size["area_fraction"],

@@ -8,6 +8,9 @@ pulled back within a hairline (:data:`OPEN_GAP`) counts as present, as a microgr
 shows it. ``u_crack`` and ``N_crack`` measure the crack network's length on the
 state's geometry, as an experiment measures ``L_c`` (:mod:`dem.crack_size`): the
 observable that compares with images for any packing, disordered ones included.
+``N_crack`` counts beads per cluster in the solid frame (the outline area less the
+cracks' area), ``N_cells`` in the cell frame (the outline area the network cuts into
+cells): the latter stays at or above about one bead when the packing fragments.
 """
 
 from __future__ import annotations
@@ -194,7 +197,8 @@ class Result:
         dict
             ``L_eff`` [R_wet] (interior crack length plus half the outline),
             ``solid_area`` [R_wet**2] (outline area less the cracks' bead-free area),
-            ``u_crack = L_eff / mean dry radius``, ``N_crack`` [beads] and
+            ``packing_area`` [R_wet**2] (the outline's area), ``u_crack = L_eff /
+            mean dry radius``, ``N_crack`` and ``N_cells`` [beads] and
             ``area_fraction``. Computed once per Result (the arrays are not meant to
             change after the run).
         """
@@ -223,6 +227,18 @@ class Result:
         ``N_open``.
         """
         return float(self.crack_observables()["N_crack"])
+
+    @property
+    def N_cells(self) -> float:
+        """Cluster size in the cell frame, ``2 sqrt(3) M A_outline / L_eff**2`` [beads].
+
+        ``M`` over the number of hexagon-like cells the crack network (centre lines
+        through the opened cracks, outline counted half) cuts the outline's area into:
+        what crackvision's ``packing_area="cells"`` estimates. Unlike ``N_crack`` it
+        does not shrink with the cracks' opened area: a packing shattered into single
+        beads gives 1, an uncracked disk ``2 sqrt(3) M / pi`` (:mod:`dem.crack_size`).
+        """
+        return float(self.crack_observables()["N_cells"])
 
     @property
     def cluster_sizes(self) -> np.ndarray:
@@ -261,6 +277,7 @@ class Result:
             "N_open": self.N_open,
             "u_crack": self.u_crack,
             "N_crack": self.N_crack,
+            "N_cells": self.N_cells,
             "area_fraction": float(self.crack_observables()["area_fraction"]),
             "n_clusters": self.n_clusters,
             "mean_cluster_size": self.mean_cluster_size,

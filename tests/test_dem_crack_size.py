@@ -35,6 +35,9 @@ def test_crack_size_formulae_on_a_hand_made_network():
     assert out["L_eff"] == 20.0 and out["solid_area"] == 96.0
     assert out["u_crack"] == 20.0
     assert out["N_crack"] == pytest.approx(2 * math.sqrt(3) * 5 * 96 / 400)
+    # The cell frame: the outline's whole area (100), cracks included.
+    assert out["packing_area"] == 100.0
+    assert out["N_cells"] == pytest.approx(2 * math.sqrt(3) * 5 * 100 / 400)
     assert out["area_fraction"] == pytest.approx(5 * math.pi / 96)
 
 
@@ -43,6 +46,7 @@ def test_no_crack_and_no_outline_gives_infinite_size_not_nan():
                crack_area=0.0)
     out = crack_size(geo, np.ones(3))
     assert out["N_crack"] == math.inf and out["area_fraction"] == pytest.approx(1.0)
+    assert out["N_cells"] == math.inf
 
 
 @pytest.mark.parametrize("radius, lo, hi", [(5, 0.0, 0.03), (13, 0.15, 0.30), (16, 0.15, 0.30)])
@@ -128,6 +132,7 @@ def test_result_summary_and_render_truth_agree():
     s = res.summary()
     t = render(res, px_per_radius=4, bead_radius_um=25.0).truth
     assert s["N_crack"] == pytest.approx(t["N_crack"], rel=1e-9)
+    assert s["N_cells"] == pytest.approx(t["N_cells"], rel=1e-9) == res.N_cells
     assert s["u_crack"] == pytest.approx(t["u_crack"], rel=1e-9)
     assert s["area_fraction"] == pytest.approx(t["area_fraction"], rel=1e-9)
     assert t["solid_area_um2"] == pytest.approx(t["packing_area_um2"] - t["crack_area_um2"])
@@ -180,6 +185,47 @@ def test_packing_shattered_into_single_beads_reads_a_bead_or_less():
     # N = 2 sqrt(3) M A / L**2: about a quarter of a bead.
     assert s["N_crack"] == pytest.approx(2 * math.sqrt(3) * res.M * solid / l_eff ** 2,
                                          rel=0.07)
+    # The cell frame cuts the outline's area (the hull, a hexagon of side n a, offset by
+    # rho) into cells: one bead per cell, within the disk's edge effects.
+    outline = 1.5 * math.sqrt(3) * (n * a) ** 2 + 6 * n * a * rho + math.pi * rho ** 2
+    assert obs["packing_area"] == pytest.approx(outline, rel=0.02)
+    assert s["N_cells"] == pytest.approx(2 * math.sqrt(3) * res.M * outline / l_eff ** 2,
+                                         rel=0.03)
+    assert 0.9 < s["N_cells"] < 1.1 and s["N_cells"] > 3 * s["N_crack"]
+
+
+@pytest.mark.parametrize("spread", [1.25, 1.5])
+def test_isolated_beads_on_a_lattice_are_one_bead_per_cell(spread):
+    # A 613-bead lattice disk pulled apart uniformly (gaps of 0.4-0.9 R): every bond is
+    # an open crack, and the network is the honeycomb of the sites. A honeycomb cell of
+    # a site at spacing a has area sqrt(3)/2 a**2 and perimeter 2 sqrt(3) a (each edge
+    # shared by two), so L_eff = sqrt(3) a M and K = L_eff**2 / (2 sqrt(3) A) = M:
+    # N_cells = 1 up to the disk's rim. The solid frame counts only the beads' area,
+    # pi / (sqrt(3)/2 a**2) of each cell, and reads well under a bead.
+    p = dem.lattice_disk(13, delta_hat=0.1)
+    m = len(p.radii)
+    out = crack_size(crack_network(p.positions * spread, p.radii, np.arange(m), p.bonds,
+                                   np.zeros(len(p.bonds), bool)), p.radii)
+    assert out["N_cells"] == pytest.approx(1.0, rel=0.04)
+    a = 1.9 * spread
+    assert out["N_crack"] == pytest.approx(math.pi / (math.sqrt(3) / 2 * a ** 2), rel=0.06)
+
+
+@pytest.mark.parametrize("radius", [5, 13])
+def test_uncracked_lattice_disk_cells_are_the_whole_disk(radius):
+    # No crack: L_eff is half the outline and N_cells = 2 sqrt(3) M A / (P/2)**2. For a
+    # circle (A = P**2 / 4 pi) that is 2 sqrt(3) M / pi; the outline of a lattice disk is
+    # faceted, between a circle and a hexagon (A/P**2 a factor 0.907 of the circle's), and
+    # rounder as the disk grows.
+    p = dem.lattice_disk(radius, delta_hat=0.1)
+    m = len(p.radii)
+    out = crack_size(crack_network(p.positions, p.radii, np.zeros(m, int), p.bonds,
+                                   np.ones(len(p.bonds), bool)), p.radii)
+    ratio = out["N_cells"] / (2 * math.sqrt(3) * m / math.pi)
+    assert 0.90 < ratio <= 1.0
+    if radius == 13:
+        assert ratio == pytest.approx(1.0, abs=0.04)
+    assert out["N_cells"] == pytest.approx(out["N_crack"], rel=1e-12)  # no crack area
 
 
 def test_single_bead_is_about_one_bead():
