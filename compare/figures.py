@@ -39,7 +39,7 @@ LABELS = {"delta_hat": r"$\hat\delta_{\rm wet}$", "Phi": r"$\Phi$",
 
 #: Mathtext symbol of each DEM observable that can be the simulations' N.
 DEM_SIZE_LABELS = {"N_u": r"$N_u$", "N_open": r"$N_{\rm open}$",
-                   "N_crack": r"$N_{\rm crack}$"}
+                   "N_crack": r"$N_{\rm crack}$", "N_cells": r"$N_{\rm cells}$"}
 
 
 @contextlib.contextmanager

@@ -99,8 +99,8 @@ class CollapseFit:
     n_boot : int
         Bootstrap resamples used for the free-fit intervals (0: analytic only).
     dem_size : str
-        The DEM observable fitted as the simulations' ``N`` (``"N_u"``, ``"N_open"`` or
-        ``"N_crack"``; :func:`compare.tables.with_dem_size`).
+        The DEM observable fitted as the simulations' ``N`` (``"N_u"``, ``"N_open"``,
+        ``"N_crack"`` or ``"N_cells"``; :func:`compare.tables.with_dem_size`).
     """
 
     C: float
@@ -191,12 +191,13 @@ def collapse(table: pd.DataFrame, *, m: float = M_DEFAULT, level: float = 0.95,
         rows or three rows per free parameter.
     seed : int, default 0
         Seed of the bootstrap's ``numpy.random.default_rng``.
-    dem_size : {"N_u", "N_open", "N_crack"}, default "N_u"
+    dem_size : {"N_u", "N_open", "N_crack", "N_cells"}, default "N_u"
         The DEM observable fitted as the simulation rows' ``N``
         (:func:`compare.tables.with_dem_size`; their ``N_err`` then comes from a
         ``<dem_size>_err`` column or is unknown). ``"N_u"`` fits the table's ``N`` as it
-        is. ``N_crack`` is what images of the simulated packings give, disordered ones
-        included; ``N_u`` of a disordered packing stays below about 12.
+        is. ``N_crack`` (solid frame) and ``N_cells`` (cell frame) are what images of
+        the simulated packings give in crackvision's ``packing_area="solid"`` and
+        ``"cells"``, disordered ones included; ``N_u`` of a disordered packing stays below about 12.
 
     Returns
     -------

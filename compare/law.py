@@ -32,8 +32,15 @@ PAPER_R2 = 0.98
 DEM_SIZES = {
     "N_u": "12 M^2/u^2, u = 3M - B missing bonds",
     "N_open": "12 M^2/u_open^2, hairline breaks counted as bonds",
-    "N_crack": "2 sqrt(3) M A_solid/L_eff^2, from the crack length as for images",
+    "N_crack": "2 sqrt(3) M A_solid/L_eff^2, from the crack length as for images (solid frame)",
+    "N_cells": "2 sqrt(3) M A_outline/L_eff^2, from the crack length as for images (cell frame)",
 }
+
+#: The DEM observable an image's ``N`` estimates, by the frame crackvision read it in
+#: (``crackvision.analyze``'s ``packing_area``; the summary's ``N_radii["packing"]``):
+#: the cell frame (the outline area cut into cells) is ``N_cells``, the solid frame
+#: ``N_crack`` (dem.crack_size). The outline frame has no DEM twin.
+FRAME_DEM_SIZES = {"cells": "N_cells", "solid": "N_crack"}
 
 #: The collapse variable as text (help, reports): ``N = C * LAW_TEXT``.
 LAW_TEXT = "delta_hat^(2/3) * Phi^-(2m/3+2/9) * H_eff^(4/3)"

@@ -76,7 +76,7 @@ def simulation_row(result, *, params=None, label: str | None = None,
     -------
     dict
         ``N`` is ``N_u = 12*M**2/u**2`` (model.md §6); ``N_err`` is NaN (one run).
-        ``u_open``, ``N_open``, ``u_crack``, ``N_crack`` and ``area_fraction`` are copied
+        ``u_open``, ``N_open``, ``u_crack``, ``N_crack``, ``N_cells`` and ``area_fraction`` are copied
         (as floats) when the summary has them; :func:`with_dem_size` makes one of the
         other observables the row's ``N``.
     """

@@ -43,7 +43,7 @@ REQUIRED_COLUMNS = ("source", "label", "Phi", "delta_hat", "H_eff", "m", "N")
 OPTIONAL_COLUMNS = (
     "Phi_err", "delta_hat_err", "H_eff_err", "N_err",
     # simulation side
-    "M", "u", "N_u", "u_open", "N_open", "u_crack", "N_crack", "area_fraction",
+    "M", "u", "N_u", "u_open", "N_open", "u_crack", "N_crack", "N_cells", "area_fraction",
     "bonds_initial", "bonds_intact", "n_clusters", "mean_cluster_size",
     "friction", "disordered", "seed", "n_seeds", "disk_radius", "beads", "wall_s",
     # experiment side
@@ -57,7 +57,7 @@ SOURCES = ("experiment", "simulation")
 
 #: Summary keys copied into simulation rows when the summary has them (older summaries
 #: lack the crack-length ones; their rows then have no such column, NaN once mixed).
-_SUMMARY_OBSERVABLES = ("u_open", "N_open", "u_crack", "N_crack", "area_fraction")
+_SUMMARY_OBSERVABLES = ("u_open", "N_open", "u_crack", "N_crack", "N_cells", "area_fraction")
 
 def order_columns(df: pd.DataFrame) -> pd.DataFrame:
     """Return ``df`` with the schema's columns first, in schema order, then the rest."""
@@ -180,7 +180,7 @@ def with_dem_size(table: pd.DataFrame, dem_size: str = "N_u") -> pd.DataFrame:
     ----------
     table : pandas.DataFrame
         Run-table rows; experiment rows pass through unchanged.
-    dem_size : {"N_u", "N_open", "N_crack"}, default "N_u"
+    dem_size : {"N_u", "N_open", "N_crack", "N_cells"}, default "N_u"
         Which observable the simulations' ``N`` is (:data:`DEM_SIZES`). ``"N_u"`` returns
         ``table`` itself: :func:`compare.rows.simulation_row` already puts ``N_u`` in ``N``, and the
         default must leave a table, and every fit of it, exactly as it was.

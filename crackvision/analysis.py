@@ -14,7 +14,8 @@ from skimage import measure as skmeasure
 from . import io as _io
 from . import region as _region
 from .clusters import Clusters, find_clusters
-from .measure import HEX_PACKING_FRACTION, n_from_area, n_from_length
+from .measure import (DEFAULT_PACKING_AREA, HEX_PACKING_FRACTION, PACKING_AREAS, n_from_area,
+                      n_from_length)
 from .network import Network, build_network, thin
 from .segment import INNER_PX, SegmentParams, Segmentation, _close, pixel_scale, segment
 
@@ -76,7 +77,8 @@ class CrackAnalysis:
         Cluster size from the mean cluster area.
     radii : dict
         Which radii entered ``N``: ``bead`` (``"imaged"`` or ``"wet"``), ``packing``
-        (``"solid"``, ``"imaged"`` or ``"given"``), and their values [px].
+        (``"cells"``, ``"solid"``, ``"imaged"`` or ``"given"``), and their values [px]
+        (for ``"cells"`` the geometric mean of the solid and outline radii).
     warnings : list of str
         Caveats about this reading (empty when there are none), e.g. a packing read as
         bead islands (segment.py), whose hairline gaps the image cannot resolve, or a
@@ -284,7 +286,7 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
             bead_radius_err=0.0, wet_bead_radius=None, wet_bead_radius_err=0.0,
             packing_radius=None, packing_radius_err=0.0,
             packing_fraction=HEX_PACKING_FRACTION, packing_fraction_err=0.0,
-            packing_area="solid", cracks="auto", packing="auto", threshold=0.5, hysteresis=None, denoise=None, spur=3.0,
+            packing_area=DEFAULT_PACKING_AREA, cracks="auto", packing="auto", threshold=0.5, hysteresis=None, denoise=None, spur=3.0,
             min_cluster_area=3.0, bridge=8.0, dead_ends=True, length_rel_err=LENGTH_REL_ERR,
             name=None, roi=None, packing_circle=None, mask=None,
             trust_resolution_tags=False) -> CrackAnalysis:
@@ -310,13 +312,18 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     packing_radius, packing_radius_err : float, optional
         Packing radius [um] used in ``N`` instead of the imaged one (for the paper's
         frame: the initial packing radius, with ``wet_bead_radius``).
-    packing_area : {"solid", "outline"}
-        In the image's own frame, which area the clusters tessellate in ``N``:
-        ``"solid"`` (default) the bead-covered area, crack gaps excluded, so that ``N``
-        counts the beads a cluster holds even where dried cracks have opened wide;
-        ``"outline"`` the whole area inside the packing outline (the paper's ``Rp``
-        taken from the image; counts crack area as beads, so reads high on dried
-        packings). Ignored when ``packing_radius`` is given.
+    packing_area : {"cells", "solid", "outline"}
+        In the image's own frame, which areas enter ``N`` (:mod:`crackvision.measure`,
+        "Frames"). ``"cells"``, the cell frame: the bead count from the bead-covered
+        area (crack gaps excluded), the cell count from the whole outlined area, which
+        the network's centre lines (running down the middle of the opened cracks) cut
+        into cells, ``N = 2 sqrt(3) eta A_solid A_outline / (pi R**2 L_eff**2)``: the
+        DEM's ``N_cells``; it keeps ``N`` at about one bead in a shattered packing.
+        ``"solid"``, the solid frame: both from the bead-covered area, ``Rp**4 =
+        (A_solid / pi)**2``: the DEM's ``N_crack``; it undercounts by ``A_solid /
+        A_outline`` where cracks are wide. ``"outline"``: both from the outlined area
+        (the paper's ``Rp`` taken from the image; counts crack area as beads, so reads
+        high on dried packings). Ignored when ``packing_radius`` is given.
     packing_fraction, packing_fraction_err : float
         Bead area fraction ``eta`` (default close packing, 0.9069) and its uncertainty.
     cracks : {"auto", "bright", "dark"}
@@ -392,8 +399,9 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
         mg, bead_radius=bead_radius, bead_radius_px=bead_radius_px,
         bead_radius_err=bead_radius_err, wet_bead_radius=wet_bead_radius,
         packing_radius=packing_radius)
-    if packing_area not in ("solid", "outline"):
-        raise ValueError(f"packing_area must be 'solid' or 'outline', got {packing_area!r}")
+    if packing_area not in PACKING_AREAS:
+        raise ValueError(f"packing_area must be one of {', '.join(map(repr, PACKING_AREAS))}, "
+                         f"got {packing_area!r}")
 
     if hysteresis is None:
         # Between touching beads, rows of pores can line up into faint dotted lines;
@@ -524,12 +532,17 @@ def _cluster_sizes(res, *, R, R_err, bead, rp_given, rp_given_err, packing_area,
     """
     seg, clu = res.segmentation, res.clusters
     rp_img = res.packing_radius_px
-    # The image's own frame: the clusters' beads fill the solid area, not the opened
-    # cracks between them, so the packing radius entering N is that of the solid area
-    # (model.md section 6, "mind the frame"). The cluster areas are scaled the same way.
+    # The image's own frame: the beads fill the solid area, not the opened cracks
+    # between them, so the bead count comes from the solid area (model.md section 6,
+    # "mind the frame"). The network's centre lines run down the middle of the cracks,
+    # so the cells they cut tile the outlined area: the cell frame takes the cell count
+    # from it (Rp**4 = Rp_solid**2 Rp_outline**2), the solid frame from the solid area.
+    solid_ok = res.solid_area_px2 > 0
     if rp_given is not None:
         Rp, which = rp_given, "given"
-    elif packing_area == "solid" and res.solid_area_px2 > 0:
+    elif packing_area == "cells" and solid_ok:
+        Rp, which = math.sqrt(res.solid_radius_px * rp_img), "cells"
+    elif packing_area == "solid" and solid_ok:
         Rp, which = res.solid_radius_px, "solid"
     else:
         Rp, which = rp_img, "imaged"
@@ -551,7 +564,10 @@ def _cluster_sizes(res, *, R, R_err, bead, rp_given, rp_given_err, packing_area,
     if clu.count:
         a = clu.areas_px
         sem = float(a.std(ddof=1) / math.sqrt(a.size)) if a.size > 1 else float(a.mean())
-        scale = (Rp / rp_img) ** 2
+        # Beads per imaged cluster: its area over the outlined area, times the bead
+        # count. In the cell frame that count is the solid area's, as in the solid one.
+        rp_beads = res.solid_radius_px if which == "cells" else Rp
+        scale = (rp_beads / rp_img) ** 2
         res.N_area, res.N_area_err = n_from_area(
             float(a.mean()), bead_radius=R, packing_fraction=packing_fraction, area_scale=scale,
             mean_area_err=sem, bead_radius_err=R_err, packing_fraction_err=packing_fraction_err,

@@ -22,16 +22,24 @@ and from the mean cluster area ``<A>`` (beads per mean cluster)::
     (sN/N)**2 = (s_eta/eta)**2 + (s_<A>/<A>)**2 + (2 s_R/R)**2 + (2 s_Rp/Rp)**2
 
 **Frames.** ``R`` and ``Rp`` must be taken in one frame. In the image's own frame
-(the default) ``R`` is the imaged bead radius and ``pi Rp**2`` the packing's
-bead-covered area (:func:`crackvision.analyze`, ``packing_area="solid"``): a dried
-packing's cracks have opened, and the clusters' beads tessellate the solid area, not
-the gaps between them; this is the count of beads per cluster that agrees with the
-simulation's (``N_open``, and ``N_u`` where every broken bond opened). Taking the
-whole outlined area instead counts the opened cracks as beads (``N`` up to 1.9 times
-higher on the loop's dried packings). The
-paper's form uses the wet bead radius ``R_wet`` and the initial packing radius; it
-agrees only where the network still tessellates the initial packing area. The factor
-``(Rp / Rp_img)**2`` carries an imaged cluster area into the frame of ``Rp``.
+``R`` is the imaged bead radius and the areas are read off the image
+(:func:`crackvision.analyze`, ``packing_area``). A dried packing's cracks have opened:
+the beads fill the *solid* area (outline less the crack gaps), so the bead count is
+``M = eta A_solid / (pi R**2)``; but the network's centre lines run down the middle
+of the opened cracks, so the cells they cut tile the whole *outline* area, ``K =
+L_eff**2 / (2 sqrt(3) A_outline)`` of them. ``N = M / K`` is the *cell frame*
+(``packing_area="cells"``; ``Rp**4 = Rp_solid**2 Rp_outline**2``, what the DEM's
+``N_cells`` is): a packing shattered into single beads reads about one bead per
+cluster. The *solid frame* (``"solid"``, ``Rp`` of the solid area for both counts; the
+DEM's ``N_crack``) counts the cells in the solid area too and so undercounts by
+``A_solid / A_outline`` where cracks are wide (a third of the cell frame's ``N`` at
+``Phi`` 6 on a simulated lattice, below one bead). ``"outline"`` takes both counts
+from the outlined area and so counts the opened cracks as beads (``N`` up to 1.9
+times the solid frame's on the loop's dried packings). The paper's form uses the wet
+bead radius ``R_wet`` and the initial packing radius; it agrees only where the network
+still tessellates the initial packing area. The factor ``(Rp / Rp_img)**2`` carries an
+imaged cluster area into the frame of ``Rp`` (in the cell frame, the solid area's:
+beads per imaged cluster).
 
 The default packing area fraction is the close-packed 2-D value ``pi/(2 sqrt 3)``
 (0.9069; a **choice**).
@@ -42,6 +50,11 @@ from __future__ import annotations
 import math
 
 HEX_PACKING_FRACTION = math.pi / (2 * math.sqrt(3))
+#: The frames ``N`` can be read in (``crackvision.analyze``'s ``packing_area``; module
+#: docstring, "Frames").
+PACKING_AREAS = ("cells", "solid", "outline")
+#: ``crackvision.analyze``'s default ``packing_area``.
+DEFAULT_PACKING_AREA = "solid"
 
 
 def n_from_length(crack_length, *, packing_radius, bead_radius, packing_fraction=HEX_PACKING_FRACTION,

@@ -98,10 +98,14 @@ def test_report_numbers_match_the_tables(tiny):
     matched = pd.read_csv(out / "matched.csv")
     exp = read_table(out / "experiments.csv")
     assert np.allclose(matched["N_image"], exp["N"])
-    for _, r in matched.iterrows():
+    for (_, r), frame in zip(matched.iterrows(), exp["N_frame"]):
         assert f"| {_f(r['N_image'])} | {_f(r['N_image_err'])} | {_f(r['N_dem'])} |" in report
-        # The matched runs' crack-length N_crack sits beside N_u, from the same runs.
-        assert f"| {_f(r['N_dem_crack'])} | {_f(r['N_image'] / r['N_dem_crack'])} |" in report
+        # The matched runs' crack-length N in the image's frame sits beside N_u, from
+        # the same runs: N_cells for the cell frame, N_crack for the solid one.
+        dem_n = {"cells": r["N_dem_cells"], "solid": r["N_dem_crack"]}[frame]
+        name = {"cells": "N_cells", "solid": "N_crack"}[frame]
+        assert r["N_dem_frame"] == pytest.approx(dem_n, rel=1e-12)
+        assert f"| {_f(dem_n)} ({name}) | {_f(r['N_image'] / dem_n)} |" in report
     assert "N_crack" in sims and np.isfinite(pd.to_numeric(sims["N_crack"])).all()
     fsize = pd.read_csv(out / "finite_size.csv")
     for _, r in fsize.iterrows():

@@ -17,14 +17,19 @@ KEYS = ("image", "pixel_size_um", "crack_length_um", "interior_crack_length_um",
         "N_err", "crack_length_px", "interior_crack_length_px", "boundary_length_px")
 
 
+def _solid_px2(s):
+    """The generator's solid area [px**2]: its disk less each crack segment's length times width."""
+    seg = np.linalg.norm(s.segments[:, 1] - s.segments[:, 0], axis=1)
+    return np.pi * s.packing_radius_px ** 2 - float((seg * s.widths).sum())
+
+
 def _truth_N(s, bead_radius_px):
     """``N`` of the paper's formula from the generator's geometry [beads].
 
     L_eff = interior + boundary / 2; the solid area is the disk less the cracks (each
     segment's length times its width); close-packed area fraction pi / (2 sqrt 3).
     """
-    seg = np.linalg.norm(s.segments[:, 1] - s.segments[:, 0], axis=1)
-    solid = np.pi * s.packing_radius_px ** 2 - float((seg * s.widths).sum())
+    solid = _solid_px2(s)
     l_eff = s.interior_length_px + 0.5 * s.boundary_length_px
     eta = np.pi / (2 * np.sqrt(3))
     return 2 * np.sqrt(3) * np.pi * eta * (solid / np.pi) ** 2 / (l_eff ** 2 * bead_radius_px ** 2)
@@ -66,6 +71,34 @@ def test_json_has_the_contract_keys(tiff):
                                    rel=1e-9)
     assert d["N"] == pytest.approx(_truth_N(s, 4.0), rel=0.10)
     assert 0.02 * d["N"] < d["N_err"] < 0.2 * d["N"]
+
+
+def test_packing_area_cells_flag(tiff):
+    # --packing-area cells: the bead count from the solid area, the cell count from the
+    # outlined one (the generator's disk), N = 2 sqrt(3) pi eta Rp_s**2 Rp_o**2 /
+    # (L_eff**2 R**2) on the reported numbers.
+    p, s = tiff
+    proc = _cli(p, "--bead-radius", 8, "--json", "--packing-area", "cells")
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads(proc.stdout)
+    assert d["N_radii"]["packing"] == "cells"
+    l_eff = d["crack_length_um"] - 0.5 * d["boundary_length_um"]
+    eta = np.pi / (2 * np.sqrt(3))
+    expect = (2 * np.sqrt(3) * np.pi * eta * (d["solid_area_um2"] / np.pi)
+              * (d["packing_area_um2"] / np.pi) / (l_eff ** 2 * 64))
+    assert d["N"] == pytest.approx(expect, rel=1e-9)
+    outline = np.pi * s.packing_radius_px ** 2
+    assert d["N"] == pytest.approx(_truth_N(s, 4.0) * outline / _solid_px2(s), rel=0.10)
+    bad = _cli(p, "--bead-radius", 8, "--packing-area", "disk")
+    assert bad.returncode == 2 and "invalid choice" in bad.stderr
+
+
+def test_cli_frame_choices_are_crackvisions():
+    from compare.cli import analyze as cli
+    from crackvision.measure import DEFAULT_PACKING_AREA, PACKING_AREAS
+
+    assert cli.PACKING_AREAS == PACKING_AREAS
+    assert cli.DEFAULT_PACKING_AREA == DEFAULT_PACKING_AREA
 
 
 def test_out_writes_overlay_and_run_table(tiff, tmp_path):

@@ -180,8 +180,35 @@ def test_frames_imaged_and_wet(synth):
     out = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, packing_area="outline")
     assert out.radii["packing"] == "imaged"
     assert out.N == pytest.approx(img.N * (img.packing_area_px2 / solid) ** 2, rel=1e-9)
+    # The cell frame: beads from the solid area, cells from the outlined one, so N is
+    # the solid frame's times A_outline / A_solid; the clusters' bead count is the same.
+    cells = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, packing_area="cells")
+    assert cells.radii["packing"] == "cells"
+    assert cells.N == pytest.approx(img.N * img.packing_area_px2 / solid, rel=1e-9)
+    assert cells.N_area == pytest.approx(img.N_area, rel=1e-9)
+    assert img.N < cells.N < out.N
     with pytest.raises(ValueError, match="packing_area"):
         crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, packing_area="disk")
+
+
+def test_cell_frame_against_the_generator_geometry(synth):
+    # The generator's areas: the outline is its disk, the solid area that disk less the
+    # cracks (each segment's length times its width). N_cells = 2 sqrt(3) pi eta
+    # (A_solid/pi) (A_outline/pi) / (L_eff**2 R**2), with L_eff = interior + boundary/2.
+    s = synth
+    seg = np.linalg.norm(s.segments[:, 1] - s.segments[:, 0], axis=1)
+    outline = math.pi * s.packing_radius_px ** 2
+    solid = outline - float((seg * s.widths).sum())
+    assert 0.8 * outline < solid < 0.97 * outline  # the frames differ here
+    l_eff = s.interior_length_px + 0.5 * s.boundary_length_px
+    truth = (2 * math.sqrt(3) * math.pi * HEX_PACKING_FRACTION * (solid / math.pi)
+             * (outline / math.pi) / (l_eff ** 2 * 5.0 ** 2))
+    res = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, packing_area="cells")
+    assert res.solid_area_px2 == pytest.approx(solid, rel=0.05)
+    assert res.packing_area_px2 == pytest.approx(outline, rel=0.03)
+    assert res.N == pytest.approx(truth, rel=0.10)
+    # uncertainty: eta, Rp (half a pixel), L_c (2 %) and R as in the solid frame
+    assert 0.04 * res.N < res.N_err < 0.2 * res.N
 
 
 def test_without_bead_radius_no_N(synth):

@@ -7,6 +7,11 @@ import math
 import sys
 from pathlib import Path
 
+#: crackvision.measure's PACKING_AREAS and DEFAULT_PACKING_AREA, spelled out so that
+#: building the parser does not import crackvision (tests/test_vision_cli.py checks).
+PACKING_AREAS = ("cells", "solid", "outline")
+DEFAULT_PACKING_AREA = "solid"
+
 HELP = "crack network, L_c, clusters and N of micrographs (crackvision)"
 
 DESCRIPTION = """\
@@ -79,11 +84,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--packing-radius", type=float, metavar="UM",
                    help="packing radius in um used in N instead of the imaged one")
     g.add_argument("--packing-radius-err", type=float, default=0.0, metavar="UM")
-    g.add_argument("--packing-area", choices=("solid", "outline"), default="solid",
-                   help="area the clusters tessellate in N, in the image's own frame: "
-                        "'solid' (default) the bead-covered area with the crack gaps left "
-                        "out, 'outline' everything inside the packing outline (counts "
-                        "opened cracks as beads)")
+    g.add_argument("--packing-area", choices=PACKING_AREAS, default=DEFAULT_PACKING_AREA,
+                   help="areas N takes from the image (default %(default)s): 'cells' the "
+                        "bead count from the bead-covered area and the cell count from "
+                        "the whole outlined area the crack network cuts into cells (the "
+                        "DEM's N_cells; about one bead per cluster when shattered), "
+                        "'solid' both from the bead-covered area with the crack gaps "
+                        "left out (the DEM's N_crack; undercounts where cracks are "
+                        "wide), 'outline' both from everything inside the packing "
+                        "outline (counts opened cracks as beads)")
     g.add_argument("--packing-fraction", type=float, default=None, metavar="ETA",
                    help="bead area fraction eta (default close packing 0.9069)")
     g.add_argument("--packing-fraction-err", type=float, default=0.0, metavar="S")

@@ -16,8 +16,11 @@ otherwise a short text summary. -o FIGURE writes the collapse plot (PNG and PDF)
 Rows with a false 'fitted' column are drawn but not fitted unless --all-rows.
 
 --dem-size picks the DEM observable used as the simulations' N: N_u (default, the
-table's N), N_open, or N_crack (from the crack length, as images measure N; the one to
-use when disordered packings are pooled, whose N_u stays below about 12). The JSON
+table's N), N_open, N_crack or N_cells (from the crack length, as images measure N;
+the ones to use when disordered packings are pooled, whose N_u stays below about 12).
+N_crack counts the cells in the beads' solid area, N_cells in the whole outlined area
+the crack network cuts (the frames of crackvision's --packing-area solid and cells;
+N_cells stays at about one bead or more when a packing fragments). The JSON
 (dem_size, C_definition), the text summary and the figure name it. A 'fitted' column
 is kept as written (reproduce sets it from N_u).
 """
@@ -37,11 +40,11 @@ def add_arguments(p) -> None:
     p.add_argument("--bootstrap", type=int, default=2000, metavar="N",
                    help="bootstrap resamples for the free-fit intervals (default 2000)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
-    p.add_argument("--dem-size", choices=("N_u", "N_open", "N_crack"), default="N_u",
+    p.add_argument("--dem-size", choices=("N_u", "N_open", "N_crack", "N_cells"), default="N_u",
                    help="DEM observable taken as the simulations' N: N_u = 12 M^2/u^2 "
                         "(bond count, the table's N; default), N_open (hairline breaks "
-                        "counted as bonds) or N_crack (from the crack length, as for "
-                        "images). Tables with simulation rows must have that column.")
+                        "counted as bonds), N_crack or N_cells (from the crack length, as "
+                        "for images, in the solid or the cell frame). Tables with simulation rows must have that column.")
 
 
 def format_fit(fit) -> str:

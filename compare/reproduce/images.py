@@ -82,6 +82,9 @@ def analyse_images(data_dir: Path, *, limit=None, overlay_dir=None, progress=Tru
             res.save_overlay(Path(overlay_dir) / f"{path.stem}_overlay.png")
         row = experiment_row(s, g)
         row["image"] = os.path.relpath(path, meta_path.parent)
+        # the frame the image's N was read in, so that matched runs compare it with the
+        # DEM observable of the same frame (compare.law.FRAME_DEM_SIZES)
+        row["N_frame"] = (s.get("N_radii") or {}).get("packing")
         t = _truth(path)
         for src, dst in (("N_u", "truth_N_u"), ("crack_length_um", "truth_L_c_um")):
             if src in t:

@@ -26,6 +26,25 @@ def _f(x, digits=4) -> str:
     return f"{x:.{digits}g}"
 
 
+def _frame_n(r) -> float:
+    """The matched runs' crack-length N in the frame of the image's N (N_crack for old
+    matched tables, which have no ``N_dem_frame``)."""
+    if "N_dem_frame" not in r:
+        return float(r.get("N_dem_crack", math.nan))
+    return float(r["N_dem_frame"])
+
+
+def _frame_name(r) -> str:
+    if "dem_frame_size" not in r:
+        return "(N_crack)"
+    name = r["dem_frame_size"]
+    return f"({name})" if isinstance(name, str) and name else "(no DEM twin)"
+
+
+def _frame_names(matched) -> str:
+    return ", ".join(sorted({_frame_name(r)[1:-1] for _, r in matched.iterrows()})) or "N_crack"
+
+
 def _ci(ci) -> str:
     return f"[{_f(ci[0])}, {_f(ci[1])}]"
 
@@ -97,7 +116,7 @@ def render_report(out: Path, res) -> str:
           + (f" over {res.plan.matched_draws} draws of the uncertain inputs"
              if res.plan.matched_draws else " at the nominal values") + ".", "",
           "| image | class | H_eff | N image | ± | N DEM | ± | ratio | renderer N_u | "
-          "L_c image/truth | DEM N_crack | N image / N_crack |",
+          "L_c image/truth | DEM N (image's frame) | N image / DEM N (frame) |",
           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in matched.iterrows():
         if not math.isfinite(r["N_dem"]):
@@ -108,19 +127,19 @@ def render_report(out: Path, res) -> str:
         L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
                  f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | {_f(r['N_dem'])} | "
                  f"{_f(r['N_dem_err'])} | {_f(r['ratio'])} | {_f(r['truth_N_u'])} | "
-                 f"{_f(r['L_c_ratio'])} | {_f(r.get('N_dem_crack', math.nan))} | "
-                 f"{_f(r['N_image'] / r.get('N_dem_crack', math.nan))} |")
+                 f"{_f(r['L_c_ratio'])} | {_f(_frame_n(r))} {_frame_name(r)} | "
+                 f"{_f(r['N_image'] / _frame_n(r))} |")
     fin = matched["ratio"].to_numpy(float)
     gm = float(np.exp(np.mean(np.log(fin[np.isfinite(fin)])))) if np.isfinite(fin).any() \
         else math.nan
     lc = matched["L_c_ratio"].to_numpy(float)
     lc = lc[np.isfinite(lc)]
-    crack = (matched["N_image"] / matched["N_dem_crack"]).to_numpy(float) \
-        if "N_dem_crack" in matched else np.array([])
+    crack = np.array([r["N_image"] / _frame_n(r) for _, r in matched.iterrows()], float)
     crack = crack[np.isfinite(crack) & (crack > 0)]
     gm_crack = float(np.exp(np.mean(np.log(crack)))) if crack.size else math.nan
     L += ["", f"Geometric-mean ratio N_image/N_DEM = {_f(gm)} (against the DEM's "
-          f"crack-length N_crack: {_f(gm_crack)}); "
+          f"crack-length N in the image's frame ({_frame_names(matched)}): "
+          f"{_f(gm_crack)}); "
           f"{int(matched['within_error'].sum())} of {len(matched)} agree within the "
           "combined error bar."
           + (f" Crack length measured in the images over the renderer's geometric truth: "

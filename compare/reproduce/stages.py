@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from compare.fit import collapse
+from compare.law import FRAME_DEM_SIZES
 from compare.reproduce._ui import bar, say
 from compare.reproduce.plans import (Plan, finite_size_runs, fit_mask, gallery_runs,
                                      sweep_runs)
@@ -213,7 +214,17 @@ def _with_fit(rows: pd.DataFrame, fit, *, tag="shown") -> pd.DataFrame:
 
 
 def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
-    """Per image: N from the image against N_u (and N_crack) of the matched DEM runs."""
+    """Per image: N from the image against N_u (and N_crack, N_cells) of the matched DEM runs.
+
+    ``N_dem_frame`` is the DEM's crack-length cluster size in the frame the image's
+    ``N`` was read in (``N_frame``: crackvision's ``"cells"`` -> ``N_cells``,
+    ``"solid"`` -> ``N_crack``; :data:`compare.law.FRAME_DEM_SIZES`), named in
+    ``dem_frame_size``; NaN for another frame or runs without that observable.
+    """
+    def mean_of(g, col):
+        return (float(pd.to_numeric(g[col], errors="coerce").mean())
+                if len(g) and col in g else math.nan)
+
     rows = []
     for i, e in exp.iterrows():
         g = mrows[mrows["owner"] == i]
@@ -221,6 +232,8 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
         n_dem = float(g["N"].mean()) if n else math.nan
         n_dem_err = float(g["N"].std(ddof=1)) if n > 1 else math.nan
         ni, ne = float(e["N"]), float(e["N_err"])
+        frame = e.get("N_frame")
+        frame_size = FRAME_DEM_SIZES.get(frame if isinstance(frame, str) else "")
         comb = math.hypot(ne if math.isfinite(ne) else 0.0,
                           n_dem_err if math.isfinite(n_dem_err) else 0.0)
         rows.append({
@@ -232,8 +245,10 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
             "truth_N_u": float(e.get("truth_N_u", math.nan)),
             # the DEM's crack-length cluster size (dem.crack_size), the one an image's N
             # estimates: separates the image analysis from the bond count's reading
-            "N_dem_crack": (float(pd.to_numeric(g["N_crack"], errors="coerce").mean())
-                            if n and "N_crack" in g else math.nan),
+            "N_dem_crack": mean_of(g, "N_crack"),
+            "N_dem_cells": mean_of(g, "N_cells"),
+            "dem_frame_size": frame_size or "",
+            "N_dem_frame": mean_of(g, frame_size) if frame_size else math.nan,
             # crack length measured in the image over the renderer's geometric truth:
             # isolates the image analysis from the N definitions
             "L_c_ratio": float(e.get("L_c_um", math.nan)) / float(e.get("truth_L_c_um",
