@@ -3,9 +3,10 @@
 For each parameter set: run the DEM, render the final state, analyse the image with
 crackvision (given the drawn bead radius and the packing's area fraction, as a user who
 knows their packing would), and compare ``L_c`` with the renderer's geometric truth and
-``N`` with the DEM's ``N_crack`` (the state's crack length turned into a cluster size
-with its own bead count, :mod:`dem.crack_size`; the bond counts ``N_u`` and ``N_open``
-are reported beside it). Also renders three states at 4, 8, 16 px per bead radius and
+``N`` with the DEM's crack-length cluster size in the same frame (:mod:`dem.crack_size`):
+crackvision's default cell frame (beads from the solid area, cells from the outline's)
+against ``N_cells``, and the solid frame (``packing_area="solid"``) against ``N_crack``
+beside it; the bond counts ``N_u`` and ``N_open`` are reported too. Also renders three states at 4, 8, 16 px per bead radius and
 at high noise, and times a 2048 x 2048 render. Prints a Markdown report and writes it
 to ``benchmarks/results/loop.md``.
 
@@ -64,9 +65,12 @@ def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=
     t2 = time.perf_counter()
     a = crackvision.analyze(r.image, spacing=r.truth["pixel_size_um"],
                             bead_radius=r.truth["bead_radius_um"],
-                            packing_fraction=r.truth["area_fraction"])
+                            packing_fraction=r.truth["area_fraction"], packing_area="cells")
     t3 = time.perf_counter()
     s, t = a.summary(), r.truth
+    # The solid frame's N from the same reading: Rp**4 = Rp_solid**4 instead of
+    # Rp_solid**2 Rp_outline**2 (crackvision.measure, "Frames").
+    n_solid = s["N"] * s["solid_area_px2"] / s["packing_area_px2"] if s["N"] else None
 
     def rel(x, ref):
         return x / ref - 1.0 if (x and ref) else float("nan")
@@ -75,11 +79,24 @@ def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=
                 L_true=t["crack_length_um"], L_meas=s["crack_length_um"],
                 L_err=s["crack_length_um"] / t["crack_length_um"] - 1.0,
                 L_res_err=rel(s["crack_length_um"], t["resolvable_crack_length_um"]),
-                N_u=t["N_u"], N_open=t["N_open"], N_crack=t["N_crack"], N=s["N"],
-                N_area=s.get("N_area"), N_err=rel(s["N"], t["N_u"]),
-                N_open_err=rel(s["N"], t["N_open"]), N_crack_err=rel(s["N"], t["N_crack"]),
+                N_u=t["N_u"], N_open=t["N_open"], N_crack=t["N_crack"], N_cells=t["N_cells"],
+                N=s["N"], N_solid=n_solid,
+                N_area=s.get("N_area"), N_err=rel(n_solid, t["N_u"]),
+                N_open_err=rel(n_solid, t["N_open"]), N_crack_err=rel(n_solid, t["N_crack"]),
+                N_cells_err=rel(s["N"], t["N_cells"]),
                 A_err=rel(s["solid_area_um2"], t["solid_area_um2"]),
+                A_out_err=rel(s["packing_area_um2"], t["packing_area_um2"]),
                 t_sim=t1 - t0, t_render=t2 - t1, t_analyze=t3 - t2, shape=r.image.shape)
+
+
+def _frame_summary(rows, what) -> str:
+    """One line: median and worst |N error| and the count within the bound, both frames."""
+    def stats(key):
+        e = np.abs([r[key] for r in rows if np.isfinite(r[key])])
+        return (f"median |error| {np.median(e):.1%}, worst {e.max():.1%}, "
+                f"{int((e <= N_TOL).sum())} of {len(e)} within {N_TOL:.0%}")
+    return (f"N against the DEM over {what}: cell frame (N / N_cells) {stats('N_cells_err')}; "
+            f"solid frame (N_solid / N_crack) {stats('N_crack_err')}.")
 
 
 def _fmt(x, spec=".3g"):
@@ -104,42 +121,54 @@ def main(argv=None) -> int:
              f"{PX_PER_RADIUS:g} px per drawn bead radius, {BEAD_RADIUS_UM:g} um beads; "
              "crackvision given the drawn bead radius and the packing's area fraction "
              "(`eta`, from the truth). Bounds: "
-             f"|L_c error| <= {L_TOL:.0%}, |N/N_crack - 1| <= {N_TOL:.0%}.", "",
+             f"|L_c error| <= {L_TOL:.0%}, |N/N_cells - 1| <= {N_TOL:.0%} (cell frame, "
+             "crackvision's default); the solid frame (image `packing_area=\"solid\"` "
+             "against `N_crack`) beside it.", "",
              "| set | Phi | delta_hat | f_fr | ordered | M | clusters | N_u | N_open "
-             "| N_crack | eta | L_c true [um] | L_c meas [um] | L_c err | vs resolvable "
-             "| interior true/meas [um] | boundary true/meas [um] | solid area err "
-             "| N (image) | N / N_crack - 1 | N / N_open - 1 | N / N_u - 1 | both bounds "
+             "| N_crack | N_cells | eta | L_c true [um] | L_c meas [um] | L_c err "
+             "| vs resolvable | interior true/meas [um] | boundary true/meas [um] "
+             "| solid area err | outline area err | N (image, cells) | N / N_cells - 1 "
+             "| N (image, solid) | N_solid / N_crack - 1 | N_solid / N_open - 1 "
+             "| N_solid / N_u - 1 | both bounds (cells) | both bounds (solid) "
              "| image | t_sim [s] | t_render [s] | t_analyze [s] |",
-             "|" + "---|" * 27]
-    kept, passed = {}, []
+             "|" + "---|" * 32]
+    kept, passed, passed_solid = {}, [], []
     for label, params in sets:
         row = loop_one(params)
         kept[label] = row
         t, s = row["truth"], row["measured"]
-        ok = abs(row["L_err"]) <= L_TOL and abs(row["N_crack_err"]) <= N_TOL
+        ok = abs(row["L_err"]) <= L_TOL and abs(row["N_cells_err"]) <= N_TOL
+        ok_solid = abs(row["L_err"]) <= L_TOL and abs(row["N_crack_err"]) <= N_TOL
         if ok:
             passed.append(label)
+        if ok_solid:
+            passed_solid.append(label)
         lines.append(
             f"| {label} | {params['phi']:g} | {params['delta_hat']:.3g} "
             f"| {params['friction']:g} | {'no' if params.get('disordered') else 'yes'} "
             f"| {t['M']} | {t['n_clusters']} | {_fmt(t['N_u'])} | {_fmt(t['N_open'])} "
-            f"| {_fmt(t['N_crack'])} | {t['area_fraction']:.3f} "
+            f"| {_fmt(t['N_crack'])} | {_fmt(t['N_cells'])} | {t['area_fraction']:.3f} "
             f"| {row['L_true']:.0f} | {row['L_meas']:.0f} "
             f"| {row['L_err']:+.1%} | {row['L_res_err']:+.1%} "
             f"| {t['interior_crack_length_um']:.0f} / "
             f"{s['interior_crack_length_um']:.0f} | {t['boundary_length_um']:.0f} / "
-            f"{s['boundary_length_um']:.0f} | {row['A_err']:+.1%} | {_fmt(row['N'])} "
-            f"| {row['N_crack_err']:+.0%} | {row['N_open_err']:+.0%} | {row['N_err']:+.0%} "
-            f"| {'yes' if ok else 'no'} "
+            f"{s['boundary_length_um']:.0f} | {row['A_err']:+.1%} | {row['A_out_err']:+.1%} "
+            f"| {_fmt(row['N'])} | {row['N_cells_err']:+.1%} | {_fmt(row['N_solid'])} "
+            f"| {row['N_crack_err']:+.1%} | {row['N_open_err']:+.0%} | {row['N_err']:+.0%} "
+            f"| {'yes' if ok else 'no'} | {'yes' if ok_solid else 'no'} "
             f"| {row['shape'][1]}x{row['shape'][0]} | {row['t_sim']:.2f} "
             f"| {row['t_render']:.2f} | {row['t_analyze']:.2f} |")
         print(lines[-1], flush=True)
     n_dis = sum(1 for lab in passed if lab.startswith("dis"))
-    lines += ["", f"Within both bounds: {len(passed)} of {len(sets)} sets "
-              f"({', '.join(passed) or 'none'}; {n_dis} disordered), N_crack "
-              + (f"{min(kept[k]['N_crack'] for k in passed):.3g} to "
-                 f"{max(kept[k]['N_crack'] for k in passed):.3g}." if passed else "n/a.")]
-    print(lines[-1], flush=True)
+    lines += ["", f"Within both bounds, cell frame: {len(passed)} of {len(sets)} sets "
+              f"({', '.join(passed) or 'none'}; {n_dis} disordered), N_cells "
+              + (f"{min(kept[k]['N_cells'] for k in passed):.3g} to "
+                 f"{max(kept[k]['N_cells'] for k in passed):.3g}." if passed else "n/a.")
+              + f" Solid frame: {len(passed_solid)} of {len(sets)} "
+              f"({', '.join(passed_solid) or 'none'})."]
+    lines.append(_frame_summary(list(kept.values()), "these sets"))
+    print("\n".join(lines[-2:]), flush=True)
+    robust = []
 
     # Robustness: the tests' state (ord-d), ord-b, the hard shattered ord-a and a
     # disordered packing (dis-a) at several resolutions and at higher noise.
@@ -148,16 +177,22 @@ def main(argv=None) -> int:
         base = kept[base_label]["result"]
         lines += ["", f"## Robustness (state {base_label})", "",
                   "| px per radius | photons | L_c true [um] | L_c meas [um] | L_c err "
-                  "| vs resolvable | N | N / N_crack - 1 | t_render [s] | t_analyze [s] |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
+                  "| vs resolvable | solid area err | outline area err | N (cells) "
+                  "| N / N_cells - 1 | N (solid) | N_solid / N_crack - 1 | t_render [s] "
+                  "| t_analyze [s] |",
+                  "|" + "---|" * 14]
         for ppr, photons in ((4, 2000.0), (8, 2000.0), (16, 2000.0), (8, 500.0), (8, 200.0),
                              (4, 200.0)):
             row = loop_one(None, px_per_radius=ppr, photons=photons, result=base)
+            robust.append(row)
             lines.append(f"| {ppr} | {photons:g} | {row['L_true']:.0f} | {row['L_meas']:.0f} "
-                         f"| {row['L_err']:+.1%} | {row['L_res_err']:+.1%} | {_fmt(row['N'])} "
-                         f"| {row['N_crack_err']:+.0%} | {row['t_render']:.2f} "
+                         f"| {row['L_err']:+.1%} | {row['L_res_err']:+.1%} "
+                         f"| {row['A_err']:+.1%} | {row['A_out_err']:+.1%} | {_fmt(row['N'])} "
+                         f"| {row['N_cells_err']:+.1%} | {_fmt(row['N_solid'])} "
+                         f"| {row['N_crack_err']:+.1%} | {row['t_render']:.2f} "
                          f"| {row['t_analyze']:.2f} |")
             print(lines[-1], flush=True)
+    lines += ["", _frame_summary(robust, "the robustness cases")]
 
     # Render speed on a 2048 x 2048 frame (best of 5, after warm-up).
     p = dem.lattice_disk(dem.lattice_disk_radius_for_beads(2000), delta_hat=0.05)
@@ -179,25 +214,38 @@ def main(argv=None) -> int:
               "than 2 px (`resolvable_crack_length_um`), which no image at that sampling "
               "resolves: the part of the error that the resolution, not the method, sets "
               "shows as the difference between the two columns.",
-              "- `N_crack` (`dem.crack_size`): the truth's crack length as a cluster size "
-              "with the state's own bead count, `2 sqrt(3) M A_solid / L_eff^2`, `L_eff` = "
-              "interior + outline/2 and `A_solid` the outline's area less the cracks' "
-              "bead-free area; `eta` = bead area / `A_solid`. It is the experiments' `N` "
-              "computed on the simulated state, the DEM observable an image compares with.",
+              "- `N_cells` and `N_crack` (`dem.crack_size`): the truth's crack length as a "
+              "cluster size with the state's own bead count, `L_eff` = interior + "
+              "outline/2. Cell frame: `N_cells = 2 sqrt(3) M A_outline / L_eff^2`, the "
+              "outline's area cut by the network (whose lines run down the middle of the "
+              "opened cracks) into `K = L_eff^2 / (2 sqrt(3) A_outline)` cells. Solid "
+              "frame: `N_crack = 2 sqrt(3) M A_solid / L_eff^2`, `A_solid` the outline's "
+              "area less the cracks' bead-free area; `eta` = bead area / `A_solid`. They "
+              "are the experiments' `N` computed on the simulated state, the DEM "
+              "observables an image compares with in each frame.",
               "- `u = 3M - B` counts every broken bond; `u_open` counts a broken bond only "
               "where its beads ended more than a quarter bead radius apart "
               "(`dem.OPEN_GAP`). `N_u = 12 M^2/u^2`, `N_open = 12 M^2/u_open^2`: bond counts, "
               "which describe a lattice only. A disordered packing bonds ~4 neighbours per "
               "bead, so `u` starts near `M` and its `N_u` stays below ~12 whatever the "
               "cracking (see the N / N_u column).",
-              "- `N (image)`: crackvision's `N = 2 sqrt(3) pi eta Rp^4 / (L_eff^2 R^2)` "
-              "with `L_eff = L_c - L_b/2` and `pi Rp^2` the bead-covered (solid) area of "
-              "the packing; `solid area err`: crackvision's solid area against the truth's.",
+              "- `N (image, cells)`: crackvision's default `N = 2 sqrt(3) pi eta Rp_s^2 "
+              "Rp_o^2 / (L_eff^2 R^2)` with `L_eff = L_c - L_b/2`, `pi Rp_s^2` the "
+              "bead-covered (solid) area and `pi Rp_o^2` the outlined area; `N (image, "
+              "solid)` the same with `Rp_o = Rp_s`; `solid/outline area err`: "
+              "crackvision's areas against the truth's. The cell frame's N error is the "
+              "solid frame's times `(1 + outline err) / (1 + solid err)`: the image reads "
+              "the outline's area more steadily (about -1.5%, spread 0.5%) than the solid "
+              "area (spread about 3%), so the cell frame agrees better where the solid "
+              "area misreads and worse only where a solid-area error had cancelled part "
+              "of an L_c error.",
               "- Stage times are wall times on this shared 2-core machine, after JIT warm-up.",
               "- Known remainders: ord-c and ord-f read rows of enlarged pores beside the "
-              "cracks as short branches (L_c 5-7% long); ord-b's 4.6% long L_c and 3% short "
-              "solid area compound to N -16%; dis-f's solid area reads 8% short (wide "
-              "pores along its dead-end cracks read as crack). dis-b, torn into fragments "
+              "cracks as short branches (L_c 5-8% long); ord-b's 4.6% long L_c and 3% short "
+              "solid area compound to N -15% (cell frame; -16% solid); dis-f's solid area "
+              "reads 8% short (wide pores along its dead-end cracks read as crack), which "
+              "the cell frame halves (N -13%, solid frame -18%); ord-d (since issue 12's "
+              "engine) has 2.6% of its L_c in gaps under 2 px (L_c -5%). dis-b, torn into fragments "
               "in bead-free background, is read as bead islands (crackvision's "
               "`islands`, with a warning that sub-2-px gaps go unresolved).",
               "- Resolution: at 4 px per radius 6-10% of a disordered packing's true L_c "

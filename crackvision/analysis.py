@@ -314,7 +314,7 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
         frame: the initial packing radius, with ``wet_bead_radius``).
     packing_area : {"cells", "solid", "outline"}
         In the image's own frame, which areas enter ``N`` (:mod:`crackvision.measure`,
-        "Frames"). ``"cells"``, the cell frame: the bead count from the bead-covered
+        "Frames"). ``"cells"`` (default), the cell frame: the bead count from the bead-covered
         area (crack gaps excluded), the cell count from the whole outlined area, which
         the network's centre lines (running down the middle of the opened cracks) cut
         into cells, ``N = 2 sqrt(3) eta A_solid A_outline / (pi R**2 L_eff**2)``: the

@@ -28,7 +28,7 @@ the beads fill the *solid* area (outline less the crack gaps), so the bead count
 ``M = eta A_solid / (pi R**2)``; but the network's centre lines run down the middle
 of the opened cracks, so the cells they cut tile the whole *outline* area, ``K =
 L_eff**2 / (2 sqrt(3) A_outline)`` of them. ``N = M / K`` is the *cell frame*
-(``packing_area="cells"``; ``Rp**4 = Rp_solid**2 Rp_outline**2``, what the DEM's
+(``packing_area="cells"``, the default; ``Rp**4 = Rp_solid**2 Rp_outline**2``, what the DEM's
 ``N_cells`` is): a packing shattered into single beads reads about one bead per
 cluster. The *solid frame* (``"solid"``, ``Rp`` of the solid area for both counts; the
 DEM's ``N_crack``) counts the cells in the solid area too and so undercounts by
@@ -54,7 +54,7 @@ HEX_PACKING_FRACTION = math.pi / (2 * math.sqrt(3))
 #: docstring, "Frames").
 PACKING_AREAS = ("cells", "solid", "outline")
 #: ``crackvision.analyze``'s default ``packing_area``.
-DEFAULT_PACKING_AREA = "solid"
+DEFAULT_PACKING_AREA = "cells"
 
 
 def n_from_length(crack_length, *, packing_radius, bead_radius, packing_fraction=HEX_PACKING_FRACTION,

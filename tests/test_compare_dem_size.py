@@ -17,11 +17,11 @@ from compare.cli import main
 from compare.fit import C_DEFINITION, theory_exponents
 from compare.tables import DEM_SIZES, OPTIONAL_COLUMNS, with_dem_size
 
-NEW = ("u_open", "N_open", "u_crack", "N_crack", "area_fraction")
+NEW = ("u_open", "N_open", "u_crack", "N_crack", "N_cells", "area_fraction")
 
 SUMMARY = {"M": 613, "bonds_initial": 1746, "bonds_intact": 1600, "u": 239,
            "N_u": 12 * 613**2 / 239**2, "u_open": 200.0, "N_open": 12 * 613**2 / 200**2,
-           "u_crack": 250.5, "N_crack": 52.25, "area_fraction": 0.85, "n_clusters": 9,
+           "u_crack": 250.5, "N_crack": 52.25, "N_cells": 61.5, "area_fraction": 0.85, "n_clusters": 9,
            "mean_cluster_size": 68.1, "phi": 2.0, "delta_hat": 0.1, "friction": 0.05,
            "m": 2.25, "H_eff": 20.0}
 OLD_SUMMARY = {k: v for k, v in SUMMARY.items() if k not in NEW}
@@ -240,3 +240,38 @@ def test_cli_missing_column_exits_2_naming_it(tmp_path, table_path, capsys):
                       tmp_path / "exp.csv")
     assert main(["collapse", str(exp), "--dem-size", "N_crack", "--bootstrap", "0"]) == 0
     assert main(["collapse", str(old), "--bootstrap", "0"]) == 0
+
+
+def test_cell_frame_observable_is_a_choice_everywhere(tmp_path, capsys):
+    # N_cells (dem.crack_size, the cell frame) is one of the DEM sizes: copied from a
+    # summary into a row, averaged over seeds, taken as N by with_dem_size and by
+    # `collapse --dem-size N_cells`, whose choices are DEM_SIZES.
+    from compare.cli.collapse import add_arguments
+    import argparse
+
+    assert "N_cells" in DEM_SIZES and "N_cells" in OPTIONAL_COLUMNS
+    row = simulation_row({**SUMMARY, "N_cells": 60.0}, params=PARAMS)
+    assert row["N_cells"] == 60.0 and row["N"] == pytest.approx(SUMMARY["N_u"])
+    rows = [simulation_row({**SUMMARY, "N_cells": v}, params={**PARAMS, "seed": s})
+            for s, v in ((1, 50.0), (2, 70.0))]
+    assert aggregate_seeds(pd.DataFrame(rows))["N_cells"].iloc[0] == pytest.approx(60.0)
+    t = law_table(12)
+    t["N_cells"] = 1.5 * t["N_crack"]  # C_CELLS = 3
+    out = with_dem_size(t, "N_cells")
+    np.testing.assert_array_equal(out["N"], t["N_cells"])
+    path = write_table(t, tmp_path / "cells.csv")
+    d = cli_json(capsys, path, "--dem-size", "N_cells")
+    assert d["dem_size"] == "N_cells" and d["C"] == pytest.approx(1.5 * C_CRACK, rel=0.05)
+    p = argparse.ArgumentParser()
+    add_arguments(p)
+    choices = next(a.choices for a in p._actions if a.dest == "dem_size")
+    assert tuple(choices) == tuple(DEM_SIZES)
+
+
+def test_frame_observables_name_dem_sizes():
+    from compare.law import FRAME_DEM_SIZES
+    from crackvision.measure import PACKING_AREAS
+
+    assert FRAME_DEM_SIZES == {"cells": "N_cells", "solid": "N_crack"}
+    assert set(FRAME_DEM_SIZES) <= set(PACKING_AREAS)
+    assert set(FRAME_DEM_SIZES.values()) <= set(DEM_SIZES)

@@ -1,10 +1,11 @@
 """The loop: simulate -> render -> analyse. crackvision against the renderer's truth and the DEM.
 
 Bounds (issue 4): crackvision's ``L_c`` within 5% of the renderer's geometric truth, its
-``N`` within 15% of the DEM's cluster size. The DEM side is ``N_crack``
-(:mod:`dem.crack_size`): the state's crack length, measured on its geometry, turned into
-a cluster size with the state's own bead count, i.e. what an experiment's ``N`` is. It
-is the DEM observable an image can be compared with for ordered *and* disordered
+``N`` within 15% of the DEM's cluster size. Both sides read ``N`` in the cell frame
+(issue 11): the DEM side is ``N_cells`` (:mod:`dem.crack_size`): the state's crack
+length, measured on its geometry, cutting the outline's area into cells, with the
+state's own bead count, i.e. what an experiment's ``N`` is in crackvision's default
+``packing_area="cells"``. It is the DEM observable an image can be compared with for ordered *and* disordered
 packings: the bond counts ``N_u`` and ``N_open`` describe a lattice only (a disordered
 packing's ~4 bonds per bead leave ``u = 3M - B`` near ``M`` before any crack, so its
 ``N_u`` stays below ~12). crackvision is told the drawn bead radius and the packing's
@@ -14,7 +15,10 @@ strict xfail: it turns into a failure the day the defect is fixed, so the marker
 the full set (ordered and disordered, ``N`` from about
 7 to several hundred) and the robustness checks (4, 8, 16 px per bead radius, high
 noise) are ``slow``. ``benchmarks/bench_loop.py`` prints the whole table, with ``N_u``
-and ``N_open`` beside ``N_crack``.
+and ``N_open`` beside ``N_cells``; it also reports the solid frame (image
+``packing_area="solid"`` against ``N_crack``), which agrees less well: 9 of 14 sets
+within the ``N`` bound against 11 of 14 in the cell frame (the solid area the image
+reads errs by -8% to +4%, the outline's by -3% to -1%).
 """
 
 import pytest
@@ -46,8 +50,8 @@ SETS = {
 QUICK_LENGTH = ["ord-a", "ord-d"]
 QUICK_SIZE = ["ord-d", "ord-e", "dis-h"]
 # A failing set in the default run (fast: a disordered disk of radius 13, a few seconds).
-_DIS_F = ("the image's solid area is 8% short of the truth's (wide pores along the "
-          "dead-end cracks read as crack): N -18%")
+_ORD_B = ("L_c 4.6% long (rows of enlarged pores read as short branches), the solid area "
+          "3.4% and the outline's 2% short: N -15.1% (cell frame)")
 
 _PORE_BRANCHES = "rows of enlarged pores next to the cracks read as short branches"
 # Since issue 12's engine (pair forces summed in another order) this chaotic ordered
@@ -70,14 +74,13 @@ FULL_LENGTH = ["ord-a", "ord-b", _xfail("ord-d", _ORD_D), "ord-e", "dis-a", "dis
                "dis-e", "dis-f", "dis-g", "dis-h",
                _xfail("ord-c", f"L_c 7% long: {_PORE_BRANCHES}"),
                _xfail("ord-f", f"L_c 5.2% long: {_PORE_BRANCHES}")]
-FULL_SIZE = ["ord-a", _xfail("ord-d", _ORD_D), "ord-e", "dis-a", "dis-b", "dis-c", "dis-d", "dis-e", "dis-g",
-             "dis-h",
-             _xfail("ord-b", "L_c 4.6% long and the solid area 3.4% short compound to "
-                             "N -16%"),
-             _xfail("ord-c", f"L_c 7% long ({_PORE_BRANCHES}): N -20%"),
+# N only (cell frame): ord-d's N is within the bound (+13%) though its L_c is not.
+FULL_SIZE = ["ord-a", "ord-d", "ord-e", "dis-a", "dis-b", "dis-c", "dis-d", "dis-e", "dis-f",
+             "dis-g", "dis-h",
+             _xfail("ord-b", _ORD_B),
+             _xfail("ord-c", f"L_c 8% long ({_PORE_BRANCHES}): N -21%"),
              _xfail("ord-f", f"L_c 5% long ({_PORE_BRANCHES}) and the solid area 4% "
-                             "short: N -18%"),
-             _xfail("dis-f", _DIS_F)]
+                             "short: N -16%")]
 
 _cache = {}
 
@@ -98,21 +101,22 @@ def analyse(state, **kwargs):
         r = render(state, bead_radius_um=BEAD_UM, **kwargs)
         a = crackvision.analyze(r.image, spacing=r.truth["pixel_size_um"],
                                 bead_radius=r.truth["bead_radius_um"],
-                                packing_fraction=r.truth["area_fraction"])
+                                packing_fraction=r.truth["area_fraction"], packing_area="cells")
         _analysed[key] = (r.truth, a.summary())
     return _analysed[key]
 
 
 def check(truth, measured):
     l_err = measured["crack_length_um"] / truth["crack_length_um"] - 1
-    n_err = measured["N"] / truth["N_crack"] - 1
+    n_err = measured["N"] / truth["N_cells"] - 1
     msg = (f"L_c {measured['crack_length_um']:.0f} vs truth {truth['crack_length_um']:.0f} um "
            f"({l_err:+.1%}; interior {measured['interior_crack_length_um']:.0f} vs "
            f"{truth['interior_crack_length_um']:.0f}, boundary "
            f"{measured['boundary_length_um']:.0f} vs {truth['boundary_length_um']:.0f}); "
-           f"N {measured['N']:.3g} vs N_crack {truth['N_crack']:.3g} ({n_err:+.0%}; "
+           f"N {measured['N']:.3g} vs N_cells {truth['N_cells']:.3g} ({n_err:+.0%}; "
            f"N_open {truth['N_open']:.3g}, N_u {truth['N_u']:.3g}; solid area "
-           f"{measured['solid_area_um2']:.4g} vs {truth['solid_area_um2']:.4g} um2)")
+           f"{measured['solid_area_um2']:.4g} vs {truth['solid_area_um2']:.4g} um2, outline area "
+           f"{measured['packing_area_um2']:.4g} vs {truth['packing_area_um2']:.4g} um2)")
     return l_err, n_err, msg
 
 
@@ -164,7 +168,7 @@ def test_loop_cluster_size(label):
     assert abs(n_err) <= N_TOL, msg
 
 
-@pytest.mark.parametrize("label", [_xfail("dis-f", _DIS_F)])
+@pytest.mark.parametrize("label", [_xfail("ord-b", _ORD_B)])
 def test_loop_cluster_size_known_failure(label):
     truth, measured = analyse(simulate(SETS[label]), px_per_radius=8)
     l_err, n_err, msg = check(truth, measured)
@@ -173,16 +177,25 @@ def test_loop_cluster_size_known_failure(label):
 
 
 def test_loop_image_frame_beats_the_outline_frame():
-    # Counting the opened crack area as beads (the outline's area) reads N high on a
-    # dried packing; the solid area is what agrees with the DEM.
+    # Counting the opened crack area as beads (the outline's area for both the beads
+    # and the cells) reads N high on a dried packing; the cell frame (beads from the
+    # solid area, cells from the outline's) and the solid frame each agree with the
+    # DEM's observable of their own frame, better than the outline frame with either.
     res = simulate(SETS["ord-d"])
     r = render(res, px_per_radius=8, bead_radius_um=BEAD_UM)
     kw = dict(spacing=r.truth["pixel_size_um"], bead_radius=r.truth["bead_radius_um"],
               packing_fraction=r.truth["area_fraction"])
-    solid = crackvision.analyze(r.image, **kw).summary()["N"]
+    cells = crackvision.analyze(r.image, **kw).summary()
+    solid = crackvision.analyze(r.image, packing_area="solid", **kw).summary()
     outline = crackvision.analyze(r.image, packing_area="outline", **kw).summary()["N"]
-    assert outline > 1.2 * solid
-    assert abs(solid / res.N_crack - 1) < abs(outline / res.N_crack - 1)
+    assert cells["N_radii"]["packing"] == "cells"
+    # the two DEM frames differ by the state's outline-over-solid area, 1.27 here
+    ratio = res.crack_observables()["packing_area"] / res.crack_observables()["solid_area"]
+    assert res.N_cells == pytest.approx(res.N_crack * ratio, rel=1e-12)
+    assert ratio > 1.2
+    assert outline > 1.2 * solid["N"]
+    assert abs(cells["N"] / res.N_cells - 1) < abs(outline / res.N_cells - 1)
+    assert abs(solid["N"] / res.N_crack - 1) < abs(outline / res.N_crack - 1)
 
 
 @pytest.mark.slow
@@ -211,13 +224,12 @@ def _xfail_case(label, px, photons, reason):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("label, px_per_radius, photons", [
-    ("ord-d", 4, 2000), ("ord-d", 8, 2000), ("ord-d", 16, 2000), ("ord-d", 8, 500),
+    ("ord-d", 4, 2000), _xfail_case("ord-d", 8, 2000, _ORD_D), ("ord-d", 16, 2000), ("ord-d", 8, 500),
     ("ord-d", 8, 200), ("ord-b", 16, 2000), ("dis-a", 16, 2000), ("dis-a", 8, 200),
     ("dis-h", 16, 2000),
-    _xfail_case("ord-b", 4, 2000, f"{_ORD_B_N}, worse at 4 px per radius: N -23%"),
-    _xfail_case("ord-b", 8, 500, f"{_ORD_B_N}: N -17% (L_c within 5%)"),
-    _xfail_case("ord-a", 16, 2000, "at 16 px per radius L_c is 4.5% short and the solid "
-                                   "area high, which compound to N +20%"),
+    _xfail_case("ord-b", 4, 2000, f"{_ORD_B_N}, worse at 4 px per radius: N -18%"),
+    _xfail_case("ord-b", 8, 500, f"{_ORD_B_N}: N -16% (L_c within 5%)"),
+    _xfail_case("ord-a", 16, 2000, "at 16 px per radius L_c is 4.5% short: N +15.1%"),
     _xfail_case("ord-a", 4, 2000, "the shattered ring's bead-scale fragments blur together "
                                   "at 4 px per radius (L_c -8%; 17% of its truth lies in "
                                   "gaps under 2 px)"),

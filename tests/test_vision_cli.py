@@ -51,7 +51,7 @@ def tiff(tmp_path_factory):
 
 def test_json_has_the_contract_keys(tiff):
     p, s = tiff
-    proc = _cli(p, "--bead-radius", 8, "--json")
+    proc = _cli(p, "--bead-radius", 8, "--json", "--packing-area", "solid")
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
     assert len(lines) == 1
@@ -82,6 +82,8 @@ def test_packing_area_cells_flag(tiff):
     assert proc.returncode == 0, proc.stderr
     d = json.loads(proc.stdout)
     assert d["N_radii"]["packing"] == "cells"
+    default = json.loads(_cli(p, "--bead-radius", 8, "--json").stdout)
+    assert default["N"] == d["N"] and default["N_radii"]["packing"] == "cells"
     l_eff = d["crack_length_um"] - 0.5 * d["boundary_length_um"]
     eta = np.pi / (2 * np.sqrt(3))
     expect = (2 * np.sqrt(3) * np.pi * eta * (d["solid_area_um2"] / np.pi)
@@ -104,7 +106,7 @@ def test_cli_frame_choices_are_crackvisions():
 def test_out_writes_overlay_and_run_table(tiff, tmp_path):
     p, s = tiff
     out = tmp_path / "res"
-    proc = _cli(p, p, "--bead-radius", 8, "--out", out)
+    proc = _cli(p, p, "--bead-radius", 8, "--out", out, "--packing-area", "solid")
     assert proc.returncode == 0, proc.stderr
     assert (out / "packing_overlay.png").is_file()
     with Image.open(out / "packing_overlay.png") as im:
@@ -123,7 +125,7 @@ def test_no_pixel_size_gives_pixels_only(tmp_path):
     s = voronoi_packing((256, 256), n_cells=4, bead_radius=4, seed=2)
     p = tmp_path / "p.png"
     Image.fromarray((s.image // 256).astype(np.uint8)).save(p)
-    proc = _cli(p, "--bead-radius-px", 4, "--json")
+    proc = _cli(p, "--bead-radius-px", 4, "--json", "--packing-area", "solid")
     assert proc.returncode == 0, proc.stderr
     d = json.loads(proc.stdout)
     assert d["pixel_size_um"] is None and d["crack_length_um"] is None

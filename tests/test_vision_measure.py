@@ -152,7 +152,8 @@ def synth():
 
 def test_frames_imaged_and_wet(synth):
     s = synth
-    img = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, bead_radius_err=1.0)
+    img = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, bead_radius_err=1.0,
+                              packing_area="solid")
     assert img.radii["bead"] == "imaged" and img.radii["packing"] == "solid"
     # The image frame counts beads in the bead-covered area: the outline's area less
     # the crack gaps.
@@ -203,7 +204,8 @@ def test_cell_frame_against_the_generator_geometry(synth):
     l_eff = s.interior_length_px + 0.5 * s.boundary_length_px
     truth = (2 * math.sqrt(3) * math.pi * HEX_PACKING_FRACTION * (solid / math.pi)
              * (outline / math.pi) / (l_eff ** 2 * 5.0 ** 2))
-    res = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, packing_area="cells")
+    res = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0)  # the default frame
+    assert res.radii["packing"] == "cells"
     assert res.solid_area_px2 == pytest.approx(solid, rel=0.05)
     assert res.packing_area_px2 == pytest.approx(outline, rel=0.03)
     assert res.N == pytest.approx(truth, rel=0.10)

@@ -10,7 +10,7 @@ from pathlib import Path
 #: crackvision.measure's PACKING_AREAS and DEFAULT_PACKING_AREA, spelled out so that
 #: building the parser does not import crackvision (tests/test_vision_cli.py checks).
 PACKING_AREAS = ("cells", "solid", "outline")
-DEFAULT_PACKING_AREA = "solid"
+DEFAULT_PACKING_AREA = "cells"
 
 HELP = "crack network, L_c, clusters and N of micrographs (crackvision)"
 
