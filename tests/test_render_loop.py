@@ -58,7 +58,7 @@ _PORE_BRANCHES = "rows of enlarged pores next to the cracks read as short branch
 # state dries to another crack pattern (319 events, was 357), with more narrow cracks.
 _ORD_D = ("2.6% of the state's truth lies in gaps under 2 px, which no image at 8 px per "
           "radius resolves: L_c -5.2% against the full truth (-2.7% against the "
-          "resolvable truth), N +16%")
+          "resolvable truth), N +13% (cell frame; +16% solid)")
 
 
 def _xfail(label, reason):

@@ -141,7 +141,10 @@ def render_report(out: Path, res) -> str:
           f"crack-length N in the image's frame ({_frame_names(matched)}): "
           f"{_f(gm_crack)}); "
           f"{int(matched['within_error'].sum())} of {len(matched)} agree within the "
-          "combined error bar."
+          "combined error bar"
+          + (f" ({int(matched['within_error_frame'].sum())} of {len(matched)} against the "
+             "crack-length N in the image's frame)" if "within_error_frame" in matched
+             else "") + "."
           + (f" Crack length measured in the images over the renderer's geometric truth: "
              f"{_f(float(lc.min()))} to {_f(float(lc.max()))}." if lc.size else ""), "",
           f"## Finite-size check (base point Phi = {BASE['phi']:g}, delta_hat = "

@@ -220,6 +220,8 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
     ``N`` was read in (``N_frame``: crackvision's ``"cells"`` -> ``N_cells``,
     ``"solid"`` -> ``N_crack``; :data:`compare.law.FRAME_DEM_SIZES`), named in
     ``dem_frame_size``; NaN for another frame or runs without that observable.
+    ``within_error_frame`` compares the image's ``N`` with it as ``within_error`` does
+    with ``N_dem`` (``N_u``, the collapse's default DEM ``N``).
     """
     def mean_of(g, col):
         return (float(pd.to_numeric(g[col], errors="coerce").mean())
@@ -234,21 +236,28 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
         ni, ne = float(e["N"]), float(e["N_err"])
         frame = e.get("N_frame")
         frame_size = FRAME_DEM_SIZES.get(frame if isinstance(frame, str) else "")
-        comb = math.hypot(ne if math.isfinite(ne) else 0.0,
-                          n_dem_err if math.isfinite(n_dem_err) else 0.0)
+        def agrees(dem_n, dem_err):
+            comb = math.hypot(ne if math.isfinite(ne) else 0.0,
+                              dem_err if math.isfinite(dem_err) else 0.0)
+            return bool(comb > 0 and abs(ni - dem_n) <= comb)
+
+        n_frame = mean_of(g, frame_size) if frame_size else math.nan
+        n_frame_err = (float(pd.to_numeric(g[frame_size], errors="coerce").std(ddof=1))
+                       if frame_size and n > 1 and frame_size in g else math.nan)
         rows.append({
             "image": e["image"], "bead_class": e.get("bead_class", ""), "Phi": e["Phi"],
             "delta_hat": e["delta_hat"], "H_eff": e["H_eff"], "N_image": ni,
             "N_image_err": ne, "N_dem": n_dem, "N_dem_err": n_dem_err, "n_runs": n,
             "M_dem": int(g["M"].iloc[0]) if n else 0, "ratio": ni / n_dem,
-            "within_error": bool(comb > 0 and abs(ni - n_dem) <= comb),
+            "within_error": agrees(n_dem, n_dem_err),
             "truth_N_u": float(e.get("truth_N_u", math.nan)),
             # the DEM's crack-length cluster size (dem.crack_size), the one an image's N
             # estimates: separates the image analysis from the bond count's reading
             "N_dem_crack": mean_of(g, "N_crack"),
             "N_dem_cells": mean_of(g, "N_cells"),
             "dem_frame_size": frame_size or "",
-            "N_dem_frame": mean_of(g, frame_size) if frame_size else math.nan,
+            "N_dem_frame": n_frame, "N_dem_frame_err": n_frame_err,
+            "within_error_frame": agrees(n_frame, n_frame_err),
             # crack length measured in the image over the renderer's geometric truth:
             # isolates the image analysis from the N definitions
             "L_c_ratio": float(e.get("L_c_um", math.nan)) / float(e.get("truth_L_c_um",
