@@ -17,7 +17,8 @@ import pandas as pd
 
 from compare.law import M_DEFAULT, PAPER_C, VARIABLES, collapse_variable, theory_exponents
 from compare.regression import sweep_exponent
-from compare.tables import aggregate_seeds, with_dem_size
+from compare.ensembles import ensemble
+from compare.tables import with_dem_size
 
 #: Okabe-Ito colours: distinguishable in colour-blind vision and in gray print.
 COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
@@ -106,8 +107,9 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
                   show_paper: bool = True, dem_size: str | None = None):
     """Collapse plot: ``N`` against ``x = delta_hat^(2/3) Phi^-(2m/3+2/9) H_eff^(4/3)``.
 
-    Simulations are circles (filled ordered, open disordered); experiments one marker
-    per bead class with error bars (``N_err`` and the propagated uncertainty of ``x``).
+    Simulations are circles (filled ordered, open disordered; rows with a false
+    ``fitted`` column, e.g. outside the fit window, hollow grey); experiments one marker
+    per bead class (faded when not fitted) with error bars (``N_err`` and the propagated uncertainty of ``x``).
     The fitted ``C x`` line is solid; the paper's ``3.39 x`` dashed (its ``N`` is
     defined differently, so only the slope is comparable).
 
@@ -142,8 +144,9 @@ def plot_collapse(table: pd.DataFrame, fit=None, *, ax=None, m: float | None = N
                 ax.plot(x[mask], N[mask], "o", mfc=face, mec=COLORS[0], mew=0.7, ls="none",
                         label=f"{lab} ({sym})", zorder=3)
         if (sim & ~fitted).any():
-            ax.plot(x[sim & ~fitted], N[sim & ~fitted], "x", color="0.55", mew=0.7, ms=3.5,
-                    ls="none", label="DEM, not fitted", zorder=2)
+            # outside the fit window (compare.window) or marked not fitted: hollow grey
+            ax.plot(x[sim & ~fitted], N[sim & ~fitted], "o", mfc="none", mec="0.6", mew=0.7,
+                    ms=3.5, ls="none", label="DEM, not fitted", zorder=2)
         exp = ~sim
         if exp.any():
             classes = df.loc[exp, "bead_class"].fillna("").astype(str) if "bead_class" in df \
@@ -233,8 +236,8 @@ def plot_sweeps(table: pd.DataFrame, *, m: float = M_DEFAULT, axes=None):
                 continue
             others = [v for v in VARIABLES if v != var]
             group_cols = others + [c for c in ("disordered",) if c in rows]
-            # draw seed means with their standard errors; fit the individual runs
-            shown = aggregate_seeds(rows) if "source" in rows else rows
+            # draw seed ensembles (geometric means, SE of mean ln N); fit the individual runs
+            shown = ensemble(rows) if "source" in rows else rows
             for k, (key, g) in enumerate(shown.groupby(group_cols, sort=True)):
                 g = g.sort_values(var)
                 dis = bool(g["disordered"].iloc[0]) if "disordered" in g else False

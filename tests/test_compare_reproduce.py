@@ -17,7 +17,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from compare.reproduce import PLANS, aggregate_seeds, default_data_dir
+from compare import ensemble
+from compare.reproduce import PLANS, default_data_dir
 from compare.reproduce.report import _f
 from compare.tables import read_table
 
@@ -60,9 +61,10 @@ def test_report_numbers_match_the_tables(tiny):
     fits = json.loads((out / "collapse.json").read_text())
     ct = read_table(out / "collapse_table.csv")
 
-    # The fitted rows are the seed-averaged simulation table, less the excluded points.
+    # The fitted rows are the seed ensembles of the simulation table (compare.ensemble,
+    # which reproduce uses), less the points outside the fit window.
     sims = read_table(out / "simulations.csv")
-    mean = aggregate_seeds(sims)
+    mean = ensemble(sims)
     fitted = ct[ct["fit"] == "simulations"]
     assert sorted(np.round(fitted["N"], 6)) == sorted(
         np.round(mean["N"], 6)[np.isin(np.round(mean["N"], 6), np.round(fitted["N"], 6))])
@@ -116,6 +118,14 @@ def test_report_numbers_match_the_tables(tiny):
         assert f"| {int(r['M'])} | {bool(r['disordered'])} | {int(r['n_runs'])} | " \
                f"{_f(r['N'])} |" in report
     assert f"over {fs['n_points']} points" in report
+    # the window is stated with its numbers, the all-points fit and the spread table shown
+    assert "4 <= N <= M/10, not every bond broken" in report
+    n_out = sum(fits["window"]["n_excluded"].values())
+    assert n_out == (ct["fit"] == "excluded").sum()
+    if "simulations_all_points" in fits:
+        assert fits["simulations_all_points"]["n_points"] == fs["n_points"] + n_out
+        assert f"C = {_f(fits['simulations_all_points']['C'])}, r2 = " in report
+    assert "## Single-run chaos against ensemble spread" in report
     assert len(sims) >= 2 * len(PLANS["tiny"].phis)
 
 
@@ -137,3 +147,18 @@ def test_missing_data_folder_exits_2(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and "none" in lines[0], proc.stderr
     assert not (tmp_path / "o" / "report.md").exists()
+
+
+def test_collapse_cli_refits_what_reproduce_fitted(tiny, capsys):
+    # one window rule in one place: the CLI on reproduce's simulations table gives the
+    # report's windowed fit, and its all-points fit sees every ensemble
+    from compare.cli import main
+
+    out, _ = tiny
+    fs = json.loads((out / "collapse.json").read_text())
+    assert main(["collapse", str(out / "simulations.csv"), "--json", "--bootstrap", "0"]) == 0
+    d = json.loads(capsys.readouterr().out.strip())
+    assert d["n_points"] == fs["simulations"]["n_points"]
+    assert d["C"] == pytest.approx(fs["simulations"]["C"], rel=1e-12)
+    assert d["window"]["n_excluded"] == fs["window"]["n_excluded"]
+    assert d["all_points"]["n_points"] == len(ensemble(read_table(out / "simulations.csv")))
