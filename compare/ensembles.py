@@ -37,7 +37,7 @@ import numpy as np
 import pandas as pd
 
 #: Size columns averaged geometrically (module doc).
-SIZE_COLUMNS = ("N", "N_u", "N_open", "N_crack")
+SIZE_COLUMNS = ("N", "N_u", "N_open", "N_crack", "N_cells")
 
 #: Other columns averaged arithmetically when present.
 MEAN_COLUMNS = ("M", "u", "u_open", "u_crack", "area_fraction", "bonds_initial",
