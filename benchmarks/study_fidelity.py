@@ -44,7 +44,10 @@ SWEEPS = {"phi": (1.5, 3.0, 4.0, 6.0), "delta_hat": (0.05, 0.2, 0.4),
           "friction": (0.05, 0.025, 0.00625)}
 SEEDS = (1, 2, 3)
 N_MIN, K_MIN = 4.0, 10.0
-OBSERVABLES = ("N_u", "N_crack", "N_outline", "M_over_K")
+#: Observables fitted: the bond count, the crack length in the solid and in the cell
+#: frame (``N_cells = 2 sqrt(3) M A_outline / L_eff**2``, dem.crack_size; cached as
+#: ``N_outline``), and the number-mean cluster size ``M/K``.
+OBSERVABLES = ("N_u", "N_crack", "N_cells", "M_over_K")
 
 #: name -> (what it changes, Params overrides). "reference" is the model the others
 #: change one thing of.
@@ -60,6 +63,8 @@ CONFIGS = {
     "friction ∝ R": ("friction_scaling radius",
                      dict(disordered=False, lattice_polydispersity=0.05,
                           friction_scaling="radius")),
+    "random jammed, friction ∝ R": ("random packing, friction_scaling radius",
+                                    dict(disordered=True, friction_scaling="radius")),
     "m = 3/2": ("stiffening exponent 3/2",
                 dict(disordered=False, lattice_polydispersity=0.05, m=1.5)),
 }
@@ -117,6 +122,7 @@ def ensemble_table(rows: list[dict], observable: str) -> pd.DataFrame:
     """One row per sweep point: geometric-mean ``N`` over seeds and its log error."""
     df = pd.DataFrame(rows)
     df["M_over_K"] = df["M"] / df["n_clusters"]
+    df["N_cells"] = df["N_outline"]
     out = []
     for (phi, dh, fr), g in df.groupby(["phi", "delta_hat", "friction"], sort=True):
         ln = np.log(g[observable].to_numpy(float))
@@ -165,6 +171,8 @@ def _fit_row(label, obs, t):
 
 VARIABLES = ("delta_hat", "Phi", "H_eff")
 POOLS = {"reference + random jammed": ("reference", "random jammed"),
+         "friction ∝ R: lattice ±5% + random jammed": ("friction ∝ R",
+                                                       "random jammed, friction ∝ R"),
          "perfect lattice + random jammed": ("perfect lattice", "random jammed")}
 
 
@@ -196,13 +204,12 @@ def report(all_rows: dict, configs, beads, observables=OBSERVABLES):
         r = [x for x in have[name] if all(x[k] == v for k, v in CENTRE.items())]
         cells = [name, len(r)]
         for obs in observables:
-            v = np.array([x["M"] / x["n_clusters"] if obs == "M_over_K" else x[obs] for x in r])
+            v = np.array([_value(x, obs) for x in r])
             ln = np.log(v)
             g = float(np.exp(ln.mean()))
             if ref:
                 rr = [x for x in ref if all(x[k] == v_ for k, v_ in CENTRE.items())]
-                vr = np.array([x["M"] / x["n_clusters"] if obs == "M_over_K" else x[obs]
-                               for x in rr])
+                vr = np.array([_value(x, obs) for x in rr])
                 ratio = g / float(np.exp(np.log(vr).mean()))
             else:
                 ratio = math.nan
@@ -228,7 +235,13 @@ def report(all_rows: dict, configs, beads, observables=OBSERVABLES):
     return "\n".join(text), fits
 
 
-def plot(fits, configs, observables=("N_u", "N_outline"), path=None):
+def _value(row, obs):
+    if obs == "M_over_K":
+        return row["M"] / row["n_clusters"]
+    return row["N_outline" if obs == "N_cells" else obs]
+
+
+def plot(fits, configs, observables=("N_u", "N_cells"), path=None):
     """Exponent against model choice, with intervals, for two observables."""
     import matplotlib
 
@@ -263,13 +276,45 @@ def plot(fits, configs, observables=("N_u", "N_outline"), path=None):
     plt.close(fig)
 
 
+def finite_size_report() -> str:
+    """The same fits on study_observables.py's runs at M = 3259 (perfect lattice, one run
+    per point; random jammed, seeds 1 and 2; its sweeps: Phi 1.25-6, delta_hat
+    0.025-0.4, f_fr 0.05-0.00625), for the change from M ~ 1500."""
+    from study_observables import CACHE as OBS_CACHE
+
+    rows = [json.loads(x) for x in OBS_CACHE.read_text(encoding="utf-8").splitlines()
+            if x.strip()]
+    head = ("packing", "observable", "points fitted", "r2", "C", *VARIABLES,
+            "all points: delta_hat", "Phi", "H_eff")
+    body = []
+    tabs = {}
+    for label, dis in (("perfect lattice", False), ("random jammed", True)):
+        for obs in OBSERVABLES[:3]:
+            t = ensemble_table([r for r in rows if r["disordered"] == dis], obs)
+            tabs[(label, obs)] = t
+            body.append(_fit_row(label, obs, t)[0])
+    for obs in OBSERVABLES[:3]:
+        t = pd.concat([tabs[("perfect lattice", obs)], tabs[("random jammed", obs)]],
+                      ignore_index=True)
+        body.append(_fit_row("pooled", obs, t)[0])
+    return ("Runs of `study_observables.py` (M = 3259; perfect lattice one run per point, "
+            "random jammed seeds 1 and 2), fitted as above (window 4 <= N <= M/10).\n\n"
+            + _report.table(head, body))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--beads", type=int, default=1500)
     ap.add_argument("--configs", nargs="*", default=list(CONFIGS))
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--finite-size", action="store_true",
+                    help="write fidelity_M3259.md from study_observables.py's runs")
     args = ap.parse_args(argv)
+    if args.finite_size:
+        _report.write("fidelity_M3259", "Model-choice fits at M = 3259 (finite size)",
+                      finite_size_report())
+        return
     done = load()
     todo = [p for c in args.configs for p in runs(c, args.beads) if _key(p) not in done]
     todo = list({_key(p): p for p in todo}.values())

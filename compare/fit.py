@@ -220,6 +220,9 @@ def collapse(table: pd.DataFrame, *, m: float = M_DEFAULT, level: float = 0.95,
     >>> round(collapse(t, n_boot=0).C, 6)
     3.0
     """
+    from compare.law import resolve_dem_size
+
+    dem_size = resolve_dem_size(table, dem_size)
     table = _checked_table(table, m=m, level=level, dem_size=dem_size)
     th = theory_exponents(m)
     y = np.log(table["N"].to_numpy(float))

@@ -42,6 +42,33 @@ DEM_SIZES = {
 #: ``N_crack`` (dem.crack_size). The outline frame has no DEM twin.
 FRAME_DEM_SIZES = {"cells": "N_cells", "solid": "N_crack"}
 
+#: The DEM observable that ``crackscale collapse`` and ``reproduce`` fit by default
+#: (``dem_size="auto"``): the crack length in the cell frame, what crackvision's default
+#: ``N`` of an image estimates (issue 11: one observable on both sides;
+#: benchmarks/results/fidelity.md). Tables written before it existed fall back to
+#: ``N_u`` (:func:`resolve_dem_size`).
+DEFAULT_DEM_SIZE = "N_cells"
+
+
+def resolve_dem_size(table, dem_size: str) -> str:
+    """The DEM observable ``dem_size`` names for ``table``.
+
+    ``"auto"`` is :data:`DEFAULT_DEM_SIZE` when every simulation row of ``table`` has a
+    value for it, else ``"N_u"`` (a run table built from summaries older than that
+    observable); any other name is returned unchanged (and checked later).
+    """
+    if dem_size != "auto":
+        return dem_size
+    import numpy as np
+    import pandas as pd
+
+    if DEFAULT_DEM_SIZE not in table.columns:
+        return "N_u"
+    sim = (table["source"].astype(str) == "simulation").to_numpy() if "source" in table \
+        else np.ones(len(table), bool)
+    values = pd.to_numeric(table[DEFAULT_DEM_SIZE], errors="coerce").to_numpy(float)
+    return DEFAULT_DEM_SIZE if not np.isnan(values[sim]).any() else "N_u"
+
 #: The collapse variable as text (help, reports): ``N = C * LAW_TEXT``.
 LAW_TEXT = "delta_hat^(2/3) * Phi^-(2m/3+2/9) * H_eff^(4/3)"
 

@@ -113,6 +113,8 @@ def sweep_exponent(table: pd.DataFrame, variable: str, *, group_by=None,
     if variable not in VARIABLES:
         raise ValueError(f"variable must be one of {VARIABLES}, got {variable!r}")
     check_positive(table, ("N", variable))
+    if len(table) < 2:
+        raise ValueError(f"a sweep of {variable} needs at least 2 rows, got {len(table)}")
     if group_by is None:
         group_by = [v for v in VARIABLES if v != variable]
         group_by += [c for c in ("disordered", "M") if c in table.columns]

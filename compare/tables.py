@@ -199,8 +199,12 @@ def with_dem_size(table: pd.DataFrame, dem_size: str = "N_u") -> pd.DataFrame:
         Unknown ``dem_size``; or the table has simulation rows but no ``dem_size``
         column, or rows where it is missing (summaries from before that observable).
     """
+    from compare.law import resolve_dem_size
+
+    dem_size = resolve_dem_size(table, dem_size)
     if dem_size not in DEM_SIZES:
-        raise ValueError(f"dem_size must be one of {', '.join(DEM_SIZES)}, got {dem_size!r}")
+        raise ValueError(f"dem_size must be one of {', '.join(DEM_SIZES)} or 'auto', "
+                         f"got {dem_size!r}")
     if dem_size == "N_u":
         return table
     sim = (table["source"].astype(str) == "simulation").to_numpy() if "source" in table \

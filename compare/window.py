@@ -197,7 +197,9 @@ def collapse_windowed(table: pd.DataFrame, *, min_n=N_MIN, min_clusters=K_MIN,
         message gives the counts per reason).
     """
     from compare.fit import _checked_table, collapse
-    from compare.law import M_DEFAULT
+    from compare.law import M_DEFAULT, resolve_dem_size
+
+    dem_size = resolve_dem_size(table, dem_size)
 
     # every row is checked, not only those in the window: a bad value is an error,
     # never a silent exclusion

@@ -265,7 +265,7 @@ def test_cell_frame_observable_is_a_choice_everywhere(tmp_path, capsys):
     p = argparse.ArgumentParser()
     add_arguments(p)
     choices = next(a.choices for a in p._actions if a.dest == "dem_size")
-    assert tuple(choices) == tuple(DEM_SIZES)
+    assert tuple(choices) == ("auto", *DEM_SIZES)
 
 
 def test_frame_observables_name_dem_sizes():
@@ -275,3 +275,20 @@ def test_frame_observables_name_dem_sizes():
     assert FRAME_DEM_SIZES == {"cells": "N_cells", "solid": "N_crack"}
     assert set(FRAME_DEM_SIZES) <= set(PACKING_AREAS)
     assert set(FRAME_DEM_SIZES.values()) <= set(DEM_SIZES)
+
+
+def test_auto_dem_size_is_the_cell_frame_where_every_simulation_row_has_it():
+    from compare.law import DEFAULT_DEM_SIZE, resolve_dem_size
+
+    sim = pd.DataFrame({"source": ["simulation", "simulation", "experiment"],
+                        "N": [3.0, 4.0, 5.0], "N_cells": [6.0, 8.0, np.nan]})
+    assert DEFAULT_DEM_SIZE == "N_cells"
+    # the image row's missing N_cells does not matter: images have their own N
+    assert resolve_dem_size(sim, "auto") == "N_cells"
+    assert with_dem_size(sim, "auto")["N"].tolist() == [6.0, 8.0, 5.0]
+    # one simulation row from an older summary: the whole table falls back to N_u
+    old = sim.assign(N_cells=[6.0, np.nan, np.nan])
+    assert resolve_dem_size(old, "auto") == "N_u"
+    assert resolve_dem_size(sim.drop(columns="N_cells"), "auto") == "N_u"
+    # a named observable is never replaced
+    assert resolve_dem_size(old, "N_crack") == "N_crack"

@@ -20,7 +20,7 @@ import pytest
 from compare import ensemble
 from compare.reproduce import PLANS, default_data_dir
 from compare.reproduce.report import _f
-from compare.tables import read_table
+from compare.tables import read_table, with_dem_size
 
 DATA = Path(os.environ.get("CRACKSCALE_SAMPLE_DATA", default_data_dir()))
 
@@ -63,7 +63,9 @@ def test_report_numbers_match_the_tables(tiny):
 
     # The fitted rows are the seed ensembles of the simulation table (compare.ensemble,
     # which reproduce uses), less the points outside the fit window.
-    sims = read_table(out / "simulations.csv")
+    # reproduce fits N_cells, the crack-length N the images measure (dem_size "auto")
+    sims = with_dem_size(read_table(out / "simulations.csv"), "auto")
+    assert fits["simulations"]["dem_size"] == "N_cells"
     mean = ensemble(sims)
     fitted = ct[ct["fit"] == "simulations"]
     assert sorted(np.round(fitted["N"], 6)) == sorted(

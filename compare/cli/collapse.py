@@ -32,9 +32,12 @@ every row); otherwise a short text summary of both. -o FIGURE writes the collaps
 (PNG and PDF). Rows with a false 'fitted' column are drawn but not fitted unless
 --all-rows.
 
---dem-size picks the DEM observable used as the simulations' N: N_u (default, the
-table's N), N_open, N_crack or N_cells (from the crack length, as images measure N;
-the ones to use when disordered packings are pooled, whose N_u stays below about 12).
+--dem-size picks the DEM observable used as the simulations' N: by default (auto)
+N_cells, from the crack length as images measure N, where every simulation row has it
+(tables built from older summaries fall back to N_u, the table's N; the output names
+the one used); or
+N_u (the paper's bond count; a disordered packing's N_u stays below about 12), N_open,
+N_crack.
 N_crack counts the cells in the beads' solid area, N_cells in the whole outlined area
 the crack network cuts (the frames of crackvision's --packing-area solid and cells;
 N_cells stays at about one bead or more when a packing fragments). The JSON
@@ -58,12 +61,14 @@ def add_arguments(p) -> None:
     p.add_argument("--bootstrap", type=int, default=2000, metavar="N",
                    help="bootstrap resamples for the free-fit intervals (default 2000)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
-    p.add_argument("--dem-size", choices=("N_u", "N_open", "N_crack", "N_cells"), default="N_u",
-                   help="DEM observable taken as the simulations' N: N_u = 12 M^2/u^2 "
-                        "(bond count, the table's N; default), N_open (hairline breaks "
-                        "counted as bonds), N_crack or N_cells (from the crack length, as "
-                        "for images, in the solid or the cell frame). Tables with "
-                        "simulation rows must have that column.")
+    p.add_argument("--dem-size", choices=("auto", "N_u", "N_open", "N_crack", "N_cells"),
+                   default="auto",
+                   help="DEM observable taken as the simulations' N: N_cells (from the "
+                        "crack length in the cell frame, what an image's N measures), "
+                        "N_crack (the same in the solid frame), N_u = 12 M^2/u^2 (the "
+                        "paper's bond count), N_open (hairline breaks counted as bonds). "
+                        "Default auto: N_cells where every simulation row has it, else "
+                        "N_u (tables from older summaries). A named column must exist.")
     p.add_argument("--window-min-n", type=float, default=N_MIN, metavar="N",
                    help=f"fit window: least fitted N in beads (default {N_MIN:g})")
     p.add_argument("--window-min-clusters", type=float, default=K_MIN, metavar="K",
@@ -119,7 +124,12 @@ def run(args) -> int:
     from compare.tables import read_table, read_tables, with_dem_size
     from compare.window import collapse_windowed
 
+    from compare.law import resolve_dem_size
+
     dem_size = args.dem_size
+    if dem_size == "auto":
+        # the summary and the JSON name the observable used ("DEM N = ...")
+        dem_size = resolve_dem_size(read_tables(args.tables), "auto")
     if dem_size != "N_u":
         # name the file that lacks the column: after concatenation it is only NaNs
         for path in args.tables:

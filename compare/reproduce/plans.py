@@ -28,8 +28,18 @@ GALLERY_DISK_RADIUS = 13
 #: name; it was 0.2 before the window rule (issue 11).
 MAX_N_FRACTION = 1.0 / K_MIN
 
-#: Sweep geometries of the plans (``dem.Params`` fields; :func:`geometry_runs`).
+#: Sweep geometries of the plans (``dem.Params`` fields; :func:`geometry_runs`): the
+#: perfect lattice and the random jammed packing (the plans' defaults before issue 11).
 DEFAULT_GEOMETRIES = ({"disordered": False}, {"disordered": True})
+
+#: The packings ``reproduce`` sweeps (issue 11; benchmarks/results/disorder.md and
+#: fidelity.md): an ordered packing is a triangular lattice of beads whose radii scatter
+#: by a few percent, as every real bead batch does (uniform in ``[0.95, 1.05]``, seeded),
+#: beside the random polydisperse packing bonded where touching at jamming. The perfect
+#: lattice is the idealised limit; it cracks into clusters about 1.2-1.5 times the
+#: disordered lattice's and the random packing's N_cells, path-chaotically.
+PHYSICAL_GEOMETRIES = ({"disordered": False, "lattice_polydispersity": 0.05},
+                       {"disordered": True})
 
 
 @dataclass(frozen=True)
@@ -65,6 +75,10 @@ class Plan:
         0.05}``), run at every seed of ``seeds``; a geometry whose packing does not
         depend on the seed (:func:`seeded` is False: the perfect lattice) runs once, at
         seed 0. A ``"seeded"`` key (bool) overrides that judgement.
+    dem_size : str
+        The simulations' ``N`` in the collapse (:func:`compare.tables.with_dem_size`):
+        ``"auto"`` (default) is ``N_cells``, the crack length in the cell frame that
+        the images' ``N`` measures too.
     """
 
     name: str
@@ -80,6 +94,7 @@ class Plan:
     images: int | None = None
     gallery: bool = True
     geometries: tuple = DEFAULT_GEOMETRIES
+    dem_size: str = "auto"
 
 
 def fit_mask(table: pd.DataFrame, *, min_n=N_MIN, min_clusters=K_MIN) -> np.ndarray:
@@ -124,25 +139,27 @@ def geometry_runs(plan: Plan) -> list[dict]:
 
 PLANS = {
     # Test-suite mode (hidden option): the smallest thing that exercises every stage.
-    "tiny": Plan("tiny", disk_radius=6, seeds=(1,), frictions=(0.05, 0.025, 0.0125),
-                 phis=(1.25, 1.5, 2.0), delta_hats=(0.05, 0.1, 0.2),
+    # (strong friction and large shrinkage: a 127-bead disk must crack into 10 or more
+    # clusters for its points to lie in the fit window)
+    "tiny": Plan("tiny", disk_radius=6, seeds=(1,), frictions=(0.1, 0.05, 0.025),
+                 phis=(2.0, 3.0, 4.0), delta_hats=(0.05, 0.1, 0.2),
                  finite_size_radii=(5, 6), matched_disk_radius=6, matched_draws=0,
-                 n_boot=200, images=3, gallery=True),
+                 n_boot=200, images=3, gallery=True, geometries=PHYSICAL_GEOMETRIES),
     # The README's first command: < 3 min on two cores.
     # (matched runs, here and in "full", at disk radius 16: the size of the packings the
     # sample images were rendered from, M = 931)
-    "quick": Plan("quick", disk_radius=13, seeds=(1,),
+    "quick": Plan("quick", disk_radius=13, seeds=(1, 2),
                   frictions=(0.05, 0.025, 0.0125, 0.00625),
                   phis=(1.25, 1.5, 2.0, 3.0, 4.0), delta_hats=(0.025, 0.05, 0.1, 0.2, 0.4),
                   finite_size_radii=(8, 13, 18), matched_disk_radius=16, matched_draws=0,
-                  n_boot=1000),
+                  n_boot=1000, geometries=PHYSICAL_GEOMETRIES),
     # Large packings (N << M), repeated seeds, finite-size series; < 1 h on two cores.
     "full": Plan("full", disk_radius=30, seeds=(1, 2, 3),
                  frictions=(0.05, 0.025, 0.0125, 0.00625, 0.003125),
                  phis=(1.25, 1.5, 2.0, 3.0, 4.0, 6.0),
                  delta_hats=(0.0125, 0.025, 0.05, 0.1, 0.2, 0.4),
                  finite_size_radii=(5, 9, 13, 20, 30, 45), matched_disk_radius=16,
-                 matched_draws=3, n_boot=2000),
+                 matched_draws=3, n_boot=2000, geometries=PHYSICAL_GEOMETRIES),
 }
 
 

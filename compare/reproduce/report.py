@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from compare.law import C_DEFINITION, PAPER_C, PAPER_R2
+from compare.law import PAPER_C, PAPER_R2, c_definition
 from compare.reproduce.plans import BASE
 from compare.window import WINDOW_RULE, window_text
 from compare.tables import read_table
@@ -65,7 +65,8 @@ def render_report(out: Path, res) -> str:
          "The micrographs in `compare/data/` are synthetic (rendered DEM states), not the "
          "paper's photographs.", "",
          "## Scaling law, fitted to the simulations", "",
-         f"`{C_DEFINITION}`.", "",
+         f"`{c_definition(fs.get('dem_size', 'N_u'))}`.", "",
+         _model_line(res.plan), "",
          f"- C = **{_f(fs['C'])}**, {int(fs['level'] * 100)}% CI {_ci(fs['C_ci'])} "
          f"(paper: {PAPER_C}, with its own, unpublished definition of N — not comparable "
          "in value).",
@@ -78,7 +79,9 @@ def render_report(out: Path, res) -> str:
          f"Not fitted: {int((~sims_mean_fitted(out)).sum())} simulation point(s) ("
          + _excluded_text(fits.get("window", {}).get("n_excluded", {}))
          + "); drawn hollow grey.",
-         _all_points_line(fits.get("simulations_all_points")), "",
+         _all_points_line(fits.get("simulations_all_points")),
+         *([f"- **Window not applied**: {fits['window']['fallback']}."]
+           if fits.get("window", {}).get("fallback") else []), "",
          "| exponent | free fit | CI (bootstrap) | theory |", "|---|---|---|---|"]
     for name, e in fs["exponents"].items():
         ci = _ci(e["ci"]) if e["free"] else "held at theory"
@@ -101,7 +104,7 @@ def render_report(out: Path, res) -> str:
                         ("all", "Simulations and images together"), ("images", "Images alone")):
         f = fits.get(name)
         L += ["", f"## {title}", ""]
-        if name == "disordered":
+        if name == "disordered" and fs.get("dem_size", "N_u") == "N_u":
             L.append("Caution: `u = 3M - B` counts missing bonds against six neighbours, and "
                      "a disordered packing starts with far fewer (`3M - B` is about M before "
                      "any crack), so its `N_u` is capped near 12 whatever the cracking.")
@@ -154,10 +157,12 @@ def render_report(out: Path, res) -> str:
              f"{_f(float(lc.min()))} to {_f(float(lc.max()))}." if lc.size else ""), "",
           f"## Finite-size check (base point Phi = {BASE['phi']:g}, delta_hat = "
           f"{BASE['delta_hat']:g}, f_fr = {BASE['friction']:g})", "",
-          "| M | disordered | runs | N_u | ± | N_u/M |", "|---|---|---|---|---|---|"]
+          f"| M | disordered | runs | N ({fs.get('dem_size', 'N_u')}) | ± | N/M | N_u |",
+          "|---|---|---|---|---|---|---|"]
     for _, r in fsize.iterrows():
         L.append(f"| {int(r['M'])} | {bool(r['disordered'])} | {int(r['n_runs'])} | "
-                 f"{_f(r['N'])} | {_f(r['N_err'])} | {_f(r['N_over_M'])} |")
+                 f"{_f(r['N'])} | {_f(r['N_err'])} | {_f(r['N_over_M'])} | "
+                 f"{_f(r.get('N_u', math.nan))} |")
     L += ["", "## Single-run chaos against ensemble spread", "",
           "Per geometry, over the sweep points run at two or more seeds: the median sd of "
           "ln N across seeds (how far one run strays) and the median standard error of "
@@ -209,3 +214,23 @@ def sims_mean_fitted(out: Path) -> pd.Series:
 def read_table_plain(path) -> pd.DataFrame:
     """Read a CSV that is not a run table (matched, finite-size)."""
     return pd.read_csv(path)
+
+
+def _model_line(plan) -> str:
+    """The model choices behind the simulations, in one paragraph."""
+    import dataclasses
+
+    import dem
+
+    d = {f.name: f.default for f in dataclasses.fields(dem.Params)
+         if f.default is not dataclasses.MISSING}
+    geoms = "; ".join(", ".join(f"{k}={v}" for k, v in g.items() if k != "seeded")
+                      for g in plan.geometries)
+    return (f"- Model choices: packings {geoms} (each at seeds "
+            f"{', '.join(map(str, plan.seeds))}; benchmarks/results/disorder.md); break "
+            f"criterion {d['criterion']}, friction {d['friction_scaling']} while drying, "
+            f"m = {d['m']:g}, events {d['events']}, drying schedule {d['schedule']} "
+            "(benchmarks/results/fidelity.md compares the alternatives). Simulation N: "
+            f"{plan.dem_size if plan.dem_size != 'auto' else 'N_cells (auto)'}, the crack "
+            "length read in the cell frame, as the images' N; N_u (bond count) in the "
+            "tables beside it.")

@@ -20,7 +20,7 @@ from compare.reproduce._ui import bar, say
 from compare.reproduce.plans import (Plan, finite_size_runs, fit_mask, gallery_runs,
                                      sweep_runs)
 from compare.ensembles import ensemble, spread_table
-from compare.tables import order_columns, read_table, write_tables
+from compare.tables import order_columns, read_table, with_dem_size, write_tables
 from compare.window import exclusion_counts, exclusion_reasons, window_text
 
 
@@ -73,7 +73,7 @@ def dem_stage(plan: Plan, exp: pd.DataFrame, out: Path, res, *, workers,
     # observable and the ensembles it fits, and its all-points fit sees every run
     srows["in_window"] = fit_mask(srows)
     res.files += write_tables(srows, out / "simulations")
-    fsize = _finite_size_table(tail[tail["N"].notna()])
+    fsize = _finite_size_table(with_dem_size(tail[tail["N"].notna()], plan.dem_size))
     res.files += write_tables(fsize, out / "finite_size", schema=False)
     return None, (f"{dsum.total} DEM runs ({dsum.done} new, {dsum.skipped} reused, "
             f"{dsum.failed} failed): {len(mruns)} matched to the images (N_image/N_DEM "
@@ -134,7 +134,8 @@ def _fits(sim_fit_rows, exp_fit_rows, plan: Plan, *, progress, quiet,
     """The collapse of the simulations in the fit window (first), then of every
     simulation row (the all-points fit), of all rows, the images, and the ordered and
     disordered simulations alone (skipped, with a line, when not fittable)."""
-    fits = {"simulations": collapse(sim_fit_rows, n_boot=plan.n_boot, seed=0)}
+    kw = dict(n_boot=plan.n_boot, seed=0, dem_size=plan.dem_size)
+    fits = {"simulations": collapse(sim_fit_rows, **kw)}
     dis = sim_fit_rows["disordered"].astype(bool)
     others = (("simulations_all_points", sim_all_rows),
               ("all", pd.concat([sim_fit_rows, exp_fit_rows], ignore_index=True)),
@@ -143,7 +144,7 @@ def _fits(sim_fit_rows, exp_fit_rows, plan: Plan, *, progress, quiet,
     for name, tab in bar(others, total=len(others), desc="collapse", enabled=progress,
                          unit="fit"):
         try:
-            fits[name] = collapse(tab, n_boot=plan.n_boot, seed=0)
+            fits[name] = collapse(tab, **kw)
         except ValueError as exc:
             say(f"[collapse] {name}: not fitted ({exc})", quiet)
     return fits
@@ -184,7 +185,9 @@ def collapse_stage(plan: Plan, out: Path, res, *, progress, quiet):
     """
     from compare._cliutil import to_jsonable, write_text_atomic
 
-    sims = read_table(out / "simulations.csv")
+    # the simulations' N is the plan's observable (N_cells: the one the images measure);
+    # N_u stays in its own column, drawn and reported beside it
+    sims = with_dem_size(read_table(out / "simulations.csv"), plan.dem_size)
     sims["fitted"] = fit_mask(sims)  # single runs in the window: sweep slopes and figure
     exp_back = read_table(out / "experiments.csv")
     exp_back["fitted"] = fit_mask(exp_back)
@@ -194,20 +197,35 @@ def collapse_stage(plan: Plan, out: Path, res, *, progress, quiet):
     sim_mean["excluded"] = reasons.to_numpy()  # why outside the fit window ("" inside)
     n_out = int((~sim_mean["fitted"]).sum())
     both = order_columns(pd.concat([sim_mean, exp_back], ignore_index=True))
-    fits = _fits(sim_mean[sim_mean["fitted"]], exp_back[exp_back["fitted"]], plan,
-                 progress=progress, quiet=quiet, sim_all_rows=sim_mean)
+    fallback = None
+    try:
+        fits = _fits(sim_mean[sim_mean["fitted"]], exp_back[exp_back["fitted"]], plan,
+                     progress=progress, quiet=quiet, sim_all_rows=sim_mean)
+    except ValueError as exc:
+        # small packings (M ~ 100) leave too few clusters for the window: fit every
+        # point rather than nothing, and say so in the report
+        fallback = (f"too few simulation points in the fit window ({exc}); every point "
+                    "fitted instead")
+        say(f"[collapse] {fallback}", quiet)
+        sim_mean["fitted"] = True
+        fits = _fits(sim_mean, exp_back[exp_back["fitted"]], plan, progress=progress,
+                     quiet=quiet, sim_all_rows=sim_mean)
     fit_sim = fits["simulations"]
     res.files += write_tables(_collapse_table(fit_sim, sim_mean, exp_back),
                               out / "collapse_table")
     res.fits = {k: f.to_dict() for k, f in fits.items()}
     res.fits["sweeps"] = _sweep_slopes(sims)
     res.fits["window"] = {"text": window_text(), "n_excluded": exclusion_counts(reasons),
-                          "n_images_excluded": int((~exp_back["fitted"]).sum())}
+                          "n_images_excluded": int((~exp_back["fitted"]).sum()),
+                          "fallback": fallback}
     res.fits["spread"] = _spread(sim_mean, plan).to_dict(orient="records")
     write_text_atomic(out / "collapse.json", json.dumps(to_jsonable(res.fits), indent=1))
     res.files.append(out / "collapse.json")
     e = fit_sim.exponents
-    line = (f"simulations ({fit_sim.n_points} fitted, {n_out} excluded): "
+    if fallback:
+        n_out = 0
+    line = (f"simulations ({fit_sim.n_points} fitted, {n_out} excluded"
+            f"{', window not applied' if fallback else ''}): "
             f"C = {fit_sim.C:.3g}, r2 = {fit_sim.r2:.3f}; free exponents "
             f"{e['delta_hat'].value:.2f}, {e['Phi'].value:.2f}, {e['H_eff'].value:.2f} "
             f"(theory {', '.join(f'{x.theory:.2f}' for x in e.values())})")
@@ -306,7 +324,8 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
 
 def _finite_size_table(rows: pd.DataFrame) -> pd.DataFrame:
     """Per packing size and geometry (a seed ensemble, :func:`compare.ensemble`): the
-    geometric mean N_u over seeds, its standard error, N_u/M."""
+    geometric mean N over seeds (the plan's observable, already in ``N``), its standard
+    error, N/M, and the bond count N_u beside it."""
     ens = ensemble(rows)
     out = []
     for _, e in ens.iterrows():
@@ -315,6 +334,7 @@ def _finite_size_table(rows: pd.DataFrame) -> pd.DataFrame:
                     "n_runs": int(e["n_seeds"]), "N": float(e["N"]),
                     "N_err": float(e["N_err"]) if pd.notna(e.get("N_err")) else math.nan,
                     "N_over_M": float(e["N"]) / M,
+                    "N_u": float(e["N_u"]) if "N_u" in e else math.nan,
                     "mean_cluster_size": float(e["mean_cluster_size"])
                     if "mean_cluster_size" in e else math.nan})
     out = pd.DataFrame(out)
