@@ -309,10 +309,10 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--report-only", action="store_true")
     ap.add_argument("--finite-size", action="store_true",
-                    help="write fidelity_M3259.md from study_observables.py's runs")
+                    help="write fidelity_M3259_observables.md from study_observables.py's runs")
     args = ap.parse_args(argv)
     if args.finite_size:
-        _report.write("fidelity_M3259", "Model-choice fits at M = 3259 (finite size)",
+        _report.write("fidelity_M3259_observables", "Model-choice fits at M = 3259 (finite size)",
                       finite_size_report())
         return
     done = load()
