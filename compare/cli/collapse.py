@@ -118,26 +118,28 @@ def format_fit(fit) -> str:
 
 
 def run(args) -> int:
+    import pandas as pd
+
     from compare._cliutil import print_json
     from compare.ensembles import ensemble
     from compare.fit import collapse
-    from compare.tables import read_table, read_tables, with_dem_size
+    from compare.law import resolve_dem_size
+    from compare.tables import order_columns, read_table, with_dem_size
     from compare.window import collapse_windowed
 
-    from compare.law import resolve_dem_size
-
-    dem_size = args.dem_size
-    if dem_size == "auto":
-        # the summary and the JSON name the observable used ("DEM N = ...")
-        dem_size = resolve_dem_size(read_tables(args.tables), "auto")
+    # each table is read once: the per-file check names the file that lacks a column
+    # (after concatenation it is only NaNs)
+    if not args.tables:
+        raise ValueError("no run tables given")
+    parts = [(path, read_table(path)) for path in args.tables]
+    table = order_columns(pd.concat([t for _, t in parts], ignore_index=True))
+    # "auto": the summary and the JSON name the observable used ("DEM N = ...")
+    dem_size = resolve_dem_size(table, args.dem_size)
     if dem_size != "N_u":
-        # name the file that lacks the column: after concatenation it is only NaNs
-        for path in args.tables:
-            t = read_table(path)
+        for path, t in parts:
             if (t["source"].astype(str) == "simulation").any() and dem_size not in t:
                 raise ValueError(f"{path} has no {dem_size!r} column (--dem-size "
                                  f"{dem_size}); rebuild it from current DEM summaries")
-    table = read_tables(args.tables)
     # every row is drawn, so the choice applies to the whole table, not just the fit
     table = with_dem_size(table, dem_size)
     if not args.no_ensemble:
