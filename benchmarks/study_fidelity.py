@@ -43,7 +43,7 @@ CENTRE = dict(phi=2.0, delta_hat=0.1, friction=0.0125)
 SWEEPS = {"phi": (1.5, 3.0, 4.0, 6.0), "delta_hat": (0.05, 0.2, 0.4),
           "friction": (0.05, 0.025, 0.00625)}
 SEEDS = (1, 2, 3)
-N_MIN, K_MIN = 4.0, 10.0
+from compare.window import K_MIN, N_MIN, in_window  # the one window rule
 #: Observables fitted: the bond count, the crack length in the solid and in the cell
 #: frame (``N_cells = 2 sqrt(3) M A_outline / L_eff**2``, dem.crack_size; cached as
 #: ``N_outline``), and the number-mean cluster size ``M/K``.
@@ -134,7 +134,7 @@ def ensemble_table(rows: list[dict], observable: str) -> pd.DataFrame:
                     if n > 1 else math.nan, "n_seeds": n, "M": float(g["M"].mean()),
                     "source": "simulation"})
     t = pd.DataFrame(out)
-    t["in_window"] = (t["N"] >= N_MIN) & (t["N"] <= t["M"] / K_MIN)
+    t["in_window"] = in_window(t)
     return t
 
 
