@@ -110,7 +110,7 @@ def _mutmut_config(module: str, tests: list[str]) -> str:
             f"also_copy = {q(tops)}\n"
             f"only_mutate = {q([module])}\n"
             f"pytest_add_cli_args_test_selection = {q(tests)}\n"
-            f"pytest_add_cli_args = {q(['-p', 'no:cacheprovider', '-q', '-x'])}\n"
+            f"pytest_add_cli_args = {q(['-p', 'no:cacheprovider', '-q', '-x', '-n', '0'])}\n"
             "use_git_change_detection = false\n")
 
 

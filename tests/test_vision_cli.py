@@ -1,8 +1,6 @@
 """``crackscale analyze``: JSON contract, --out files, and bad input (exit 2, one line)."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
@@ -10,6 +8,7 @@ import pytest
 import tifffile
 from PIL import Image
 
+from _cli_helpers import run_cli
 from crackvision.synthetic import voronoi_packing
 
 KEYS = ("image", "pixel_size_um", "crack_length_um", "interior_crack_length_um",
@@ -36,8 +35,7 @@ def _truth_N(s, bead_radius_px):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "compare", "analyze", *map(str, args)],
-                          capture_output=True, text=True)
+    return run_cli("analyze", *args)
 
 
 @pytest.fixture(scope="module")

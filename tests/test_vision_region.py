@@ -149,11 +149,9 @@ def test_real_photograph_disk_found_amid_clutter():
 # ---- CLI -------------------------------------------------------------------------
 
 def _cli(*args):
-    import subprocess
-    import sys
+    from _cli_helpers import run_cli
 
-    return subprocess.run([sys.executable, "-m", "compare", "analyze", *map(str, args)],
-                          capture_output=True, text=True)
+    return run_cli("analyze", *args)
 
 
 def test_cli_region_flags(tmp_path):
@@ -177,15 +175,9 @@ def test_cli_region_flags(tmp_path):
     assert "warning" not in proc.stderr
 
 
-SLOW = pytest.mark.slow  # each case starts a Python process (seconds on a busy CI)
-
-
-@pytest.mark.parametrize("flags", [["--roi", "1,2,3"], pytest.param(["--roi", "0,0,a,5"], marks=SLOW),
-                                   ["--roi", "50,50,10,10"],
-                                   pytest.param(["--packing-circle", "1,2"], marks=SLOW),
-                                   ["--packing-circle", "5,5,-1"],
-                                   pytest.param(["--packing-circle", "nan,1,2"], marks=SLOW),
-                                   pytest.param(["--mask", "missing.png"], marks=SLOW),
+@pytest.mark.parametrize("flags", [["--roi", "1,2,3"], ["--roi", "0,0,a,5"], ["--roi", "50,50,10,10"],
+                                   ["--packing-circle", "1,2"], ["--packing-circle", "5,5,-1"],
+                                   ["--packing-circle", "nan,1,2"], ["--mask", "missing.png"],
                                    ["--mask", "small.png"]])
 def test_cli_bad_region_values_exit_2_with_one_line(tmp_path, flags):
     from PIL import Image

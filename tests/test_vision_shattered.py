@@ -115,13 +115,11 @@ def test_cracked_packing_cropped_fills_the_frame(cracks, seed):
 
 
 def test_cli_prints_the_islands_warning(shattered, tmp_path):
-    import subprocess
-    import sys
+    from _cli_helpers import run_cli
 
     r, _ = shattered
     path = r.save(tmp_path / "shattered.tif")
-    out = subprocess.run([sys.executable, "-m", "compare", "analyze", str(path), "--json",
-                          "--bead-radius", str(BEAD_UM)], capture_output=True, text=True)
+    out = run_cli("analyze", path, "--json", "--bead-radius", BEAD_UM)
     assert out.returncode == 0, out.stderr
     assert "warning: shattered.tif: packing read as islands" in out.stderr
     assert '"islands": true' in out.stdout
