@@ -1,8 +1,6 @@
 """``crackscale collapse``: JSON keys, figure output, exit status 2 on bad tables."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
@@ -56,8 +54,9 @@ def test_collapse_text_and_source_filter(tables, capsys):
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "compare", "collapse", *args],
-                          capture_output=True, text=True)
+    from _cli_helpers import run_cli as run
+
+    return run("collapse", *args)
 
 
 def test_bad_tables_exit_2_with_one_line(tmp_path):

@@ -133,8 +133,11 @@ def test_report_numbers_match_the_tables(tiny):
 
 def test_second_run_reuses_every_dem_run(tiny):
     out, _ = tiny
+    from _cli_helpers import run_cli
+
     before = json.loads((out / "collapse.json").read_text())["simulations"]["C"]
-    proc = _reproduce(out)
+    # In this process (the first run was a real one): only the reuse is under test.
+    proc = run_cli("reproduce", "--tiny", "--out", out, "--data", DATA, "--no-progress")
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "(0 new," in proc.stderr
     assert json.loads((out / "collapse.json").read_text())["simulations"]["C"] == before
