@@ -6,8 +6,10 @@ analysis. Frames run in worker processes like :func:`crackvision.analyze_many`, 
 frames per task (each task opens the file once and reads only its frames).
 
 Outputs: the time-series table (:attr:`StackAnalysis.table`), a figure of ``L_c(t)``,
-``N(t)`` and the cluster count (:func:`plot_timeseries`), and a contact sheet of
-chosen frames' overlays (:meth:`StackAnalysis.contact_sheet`).
+``N(t)`` and the cluster count (:func:`plot_timeseries`), a contact sheet of chosen
+frames' overlays (:meth:`StackAnalysis.contact_sheet`) and, on request, an overlay movie
+(:meth:`StackAnalysis.movie`: an animated GIF of every analysed frame's overlay, each
+labelled with its frame, time, ``L_c`` and ``N``).
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from . import stack as _stack
 SHEET_FRAMES = 12
 #: Longest side of a contact-sheet thumbnail [px].
 THUMB_PX = 480
+#: Most frames in an overlay movie (evenly spread): bounds its memory, ~0.7 MB a frame.
+MOVIE_FRAMES = 300
 
 #: Columns of the time-series table, in order (then ``warnings`` and ``error``).
 TABLE_COLUMNS = ("frame", "time_s", "L_c_um", "L_c_px", "interior_crack_length_um",
@@ -52,7 +56,12 @@ class StackAnalysis:
     summaries : list of dict or None
         The full :meth:`CrackAnalysis.summary` of each row (None where it failed).
     thumbnails : dict of int -> (h, w, 3) uint8
-        Overlays of the contact-sheet frames, shrunk to at most :data:`THUMB_PX`.
+        Overlays of the contact-sheet and movie frames, shrunk to at most
+        :data:`THUMB_PX`.
+    sheet_frames : list of int, optional
+        Frames of the contact sheet (default: every thumbnail).
+    movie_frames : list of int
+        Frames of the overlay movie (empty unless ``analyze_stack(movie=True)``).
     """
 
     name: str
@@ -60,6 +69,8 @@ class StackAnalysis:
     table: pd.DataFrame
     summaries: list
     thumbnails: dict
+    sheet_frames: list | None = None
+    movie_frames: list = dataclasses.field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -72,11 +83,49 @@ class StackAnalysis:
 
     def contact_sheet(self, *, columns: int | None = None):
         """A matplotlib figure of the thumbnail overlays, titled with frame and time."""
-        return contact_sheet(self.thumbnails, self.table, columns=columns, title=self.name)
+        thumbs = self.thumbnails if self.sheet_frames is None else \
+            {f: self.thumbnails[f] for f in self.sheet_frames if f in self.thumbnails}
+        return contact_sheet(thumbs, self.table, columns=columns, title=self.name)
 
-    def save(self, out, *, stem: str | None = None) -> list[Path]:
-        """Write ``out/<stem>_timeseries.csv``, ``_timeseries.png`` and
-        ``_contact_sheet.png`` (atomically); returns the paths."""
+    def movie(self, path, *, fps: float = 4.0) -> Path:
+        """Write the overlay movie, an animated GIF of :attr:`movie_frames` (atomically).
+
+        Each frame is the analysed frame's overlay (shrunk to at most :data:`THUMB_PX`)
+        under a strip that names the frame, its time and its ``L_c`` and ``N``. A frame
+        that failed is left out. GIF, because every browser, slide program and image
+        viewer plays it without a codec.
+
+        Parameters
+        ----------
+        path : str or Path
+            Output file (``.gif``).
+        fps : float
+            Frames per second (> 0).
+
+        Returns
+        -------
+        Path
+
+        Raises
+        ------
+        ValueError
+            No movie frames (analyse with ``movie=True``), or ``fps <= 0``.
+        """
+        if not (fps > 0 and math.isfinite(fps)):
+            raise ValueError(f"fps must be a positive number, got {fps}")
+        frames = [f for f in self.movie_frames if f in self.thumbnails]
+        if not frames:
+            raise ValueError(f"{self.name}: no overlay-movie frames (analyse the stack with "
+                             "movie=True / --movie)")
+        rows = self.table.set_index("frame")
+        images = [_movie_frame(self.thumbnails[f], _movie_label(f, rows.loc[f]))
+                  for f in frames]
+        return _write_gif(Path(path), images, fps)
+
+    def save(self, out, *, stem: str | None = None, movie: bool | None = None) -> list[Path]:
+        """Write ``out/<stem>_timeseries.csv``, ``_timeseries.png``,
+        ``_contact_sheet.png`` and, when the stack was analysed with ``movie=True``
+        (or ``movie`` says so), ``_overlay.gif`` (all atomically); returns the paths."""
         import matplotlib.pyplot as plt
 
         from ._fileio import atomic_output
@@ -91,11 +140,14 @@ class StackAnalysis:
             with atomic_output(path, suffix=".png") as tmp:
                 fig.savefig(tmp, format="png", dpi=120)
             plt.close(fig)
+        if movie or (movie is None and self.movie_frames):
+            paths.append(self.movie(out / f"{stem}_overlay.gif"))
         return paths
 
 
 def analyze_stack(path, *, frames=None, stack_axis: str | None = None, workers=None,
-                  progress: bool = False, sheet_frames=None, **analyze_kwargs) -> StackAnalysis:
+                  progress: bool = False, sheet_frames=None, movie: bool = False,
+                  **analyze_kwargs) -> StackAnalysis:
     """Analyse the frames of a time-lapse stack (multi-page, ImageJ or OME TIFF).
 
     Parameters
@@ -115,6 +167,9 @@ def analyze_stack(path, *, frames=None, stack_axis: str | None = None, workers=N
     sheet_frames : sequence of int, optional
         Frames drawn on the contact sheet (must be analysed ones); default up to
         :data:`SHEET_FRAMES` evenly spread.
+    movie : bool
+        Keep every analysed frame's overlay (up to :data:`MOVIE_FRAMES`, evenly
+        spread) for :meth:`StackAnalysis.movie`.
     **analyze_kwargs
         Passed to :func:`crackvision.analyze` for every frame. ``spacing`` overrides
         the stack's pixel size.
@@ -152,6 +207,12 @@ def analyze_stack(path, *, frames=None, stack_axis: str | None = None, workers=N
         missing = sorted(set(sheet) - set(chosen))
         if missing:
             raise ValueError(f"contact-sheet frames {missing} are not among the analysed frames")
+    movie_frames = []
+    if movie:
+        pick = np.unique(np.round(np.linspace(0, len(chosen) - 1,
+                                              min(len(chosen), MOVIE_FRAMES))).astype(int))
+        movie_frames = [chosen[i] for i in pick]
+    keep = set(sheet) | set(movie_frames)
     kwargs = dict(analyze_kwargs)
     if kwargs.get("spacing") is None and size is not None:
         kwargs["spacing"] = size  # the stack's, from its metadata (crackvision.io rules)
@@ -168,7 +229,7 @@ def analyze_stack(path, *, frames=None, stack_axis: str | None = None, workers=N
     # a few tasks per worker: the file is opened once per task
     n_tasks = len(chosen) if workers == 1 else min(len(chosen), 4 * workers)
     chunks = [c.tolist() for c in np.array_split(np.array(chosen), n_tasks) if len(c)]
-    tasks = [(str(path), c, stack_axis, kwargs, [f for f in c if f in sheet], source)
+    tasks = [(str(path), c, stack_axis, kwargs, [f for f in c if f in keep], source)
              for c in chunks]
     def died(task, exc):
         return [{"frame": f, "summary": None, "thumbnail": None,
@@ -192,7 +253,7 @@ def analyze_stack(path, *, frames=None, stack_axis: str | None = None, workers=N
     if dpi_notes:  # the stack's editor-default dpi tags were set aside (crackvision.io)
         table["warnings"] = ["; ".join([*dpi_notes, w] if w else dpi_notes) for w in table["warnings"]]
     return StackAnalysis(name=path.name, layout=layout, table=table, summaries=summaries,
-                         thumbnails=thumbs)
+                         thumbnails=thumbs, sheet_frames=list(sheet), movie_frames=movie_frames)
 
 
 def _analyze_frames(path, frames, axis, kwargs, sheet, source) -> list[dict]:
@@ -221,6 +282,48 @@ def _analyze_frames(path, frames, axis, kwargs, sheet, source) -> list[dict]:
 def _thumbnail(rgb: np.ndarray) -> np.ndarray:
     step = max(1, math.ceil(max(rgb.shape[:2]) / THUMB_PX))
     return np.ascontiguousarray(rgb[::step, ::step])
+
+
+def _movie_label(frame: int, row) -> str:
+    parts = [f"frame {frame}"]
+    if math.isfinite(row["time_s"]):
+        parts.append(f"t = {row['time_s']:.4g} s")
+    if math.isfinite(row["L_c_um"]):
+        parts.append(f"L_c = {row['L_c_um']:.4g} um")
+    elif math.isfinite(row["L_c_px"]):
+        parts.append(f"L_c = {row['L_c_px']:.4g} px")
+    if math.isfinite(row["N"]):
+        parts.append(f"N = {row['N']:.3g}")
+    return ", ".join(parts)
+
+
+def _movie_frame(rgb: np.ndarray, label: str) -> np.ndarray:
+    """The overlay under a black strip with ``label`` in white (PIL's built-in font)."""
+    from PIL import Image, ImageDraw
+
+    strip = 14
+    canvas = np.zeros((rgb.shape[0] + strip, rgb.shape[1], 3), np.uint8)
+    canvas[strip:] = rgb
+    img = Image.fromarray(canvas)
+    ImageDraw.Draw(img).text((3, 1), label, fill=(255, 255, 255))
+    return np.asarray(img)
+
+
+def _write_gif(path: Path, images: list, fps: float) -> Path:
+    from PIL import Image
+
+    from ._fileio import atomic_output
+
+    # One 256-colour palette per frame, by maximum coverage without dithering: on an
+    # overlay (greys plus a few drawn colours) it keeps every pixel within a few grey
+    # levels, where the default median cut is off by tens on the drawn colours.
+    pil = [Image.fromarray(im).quantize(256, method=Image.Quantize.MAXCOVERAGE,
+                                        dither=Image.Dither.NONE) for im in images]
+    with atomic_output(path, suffix=".gif") as tmp:
+        # loop=0: play forever
+        pil[0].save(tmp, format="GIF", save_all=True, append_images=pil[1:],
+                    duration=int(round(1000 / fps)), loop=0, optimize=False)
+    return path
 
 
 def _table_row(frame: int, t: float, s: dict | None, error: str | None) -> dict:

@@ -143,3 +143,46 @@ def test_cli_refuses_a_z_stack_in_one_line(files, capsys):
     rc = main(["analyze", str(files / "zstack.tif"), "--bead-radius", "8", "--stack-axis", "Z",
                "--frames", "0"])
     assert rc == 0, capsys.readouterr().err
+
+
+def test_overlay_movie_has_every_frame_in_order_with_its_overlay(files, lapse, tmp_path):
+    from PIL import Image, ImageSequence
+
+    mv = crackvision.analyze_stack(files / "lapse.tif", workers=1, movie=True,
+                                   sheet_frames=[0], **KW)
+    assert mv.movie_frames == [0, 1, 2]
+    np.testing.assert_array_equal(mv.table["L_c_um"], lapse.table["L_c_um"])  # same analysis
+    path = mv.movie(tmp_path / "m.gif", fps=2)
+    with Image.open(path) as gif:
+        pages = [np.asarray(p.convert("RGB")) for p in ImageSequence.Iterator(gif)]
+        assert gif.info["duration"] == 500 and gif.info["loop"] == 0
+    assert len(pages) == 3
+    for f, page in zip((0, 1, 2), pages):
+        # below the 14-px label strip, the page is that frame's overlay (160 px: no shrink)
+        overlay = crackvision.analyze(files / f"frame{f}.tif", **KW).overlay()
+        assert page.shape == (overlay.shape[0] + 14, overlay.shape[1], 3)
+        assert np.abs(page[14:].astype(int) - overlay).max() <= 8  # GIF palette rounding
+        assert page[:14].max() == 255 and page[:14].min() == 0  # white text on black
+    assert mv.movie(tmp_path / "again.gif", fps=2).read_bytes() == path.read_bytes()
+    # the contact sheet keeps its own frames
+    assert sorted(mv.thumbnails) == [0, 1, 2] and mv.sheet_frames == [0]
+
+
+def test_cli_movie_flag_and_its_errors(files, tmp_path, capsys):
+    from PIL import Image
+
+    out = tmp_path / "o"
+    rc = main(["analyze", str(files / "lapse.tif"), "--bead-radius", "8", "--movie",
+               "--fps", "5", "--out", str(out)])
+    printed = capsys.readouterr()
+    assert rc == 0, printed.err
+    with Image.open(out / "lapse_overlay.gif") as gif:
+        assert gif.n_frames == 3 and gif.info["duration"] == 200
+    assert "lapse_overlay.gif" in printed.out
+    for flags in (["--movie"], ["--movie", "--fps", "0", "--out", str(out)]):
+        rc = main(["analyze", str(files / "lapse.tif"), "--bead-radius", "8", *flags])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and err[0].startswith("error: "), err
+    with pytest.raises(ValueError, match="movie=True"):
+        crackvision.analyze_stack(files / "lapse.tif", workers=1, frames=[0], **KW).movie(
+            tmp_path / "x.gif")

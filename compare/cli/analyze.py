@@ -136,6 +136,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--sheet-frames", metavar="LIST",
                    help="frames on the contact sheet (default up to 12 of the analysed "
                         "frames, evenly spread)")
+    g.add_argument("--movie", action="store_true",
+                   help="also write DIR/<stem>_overlay.gif, an overlay movie of the analysed "
+                        "frames (up to 300, evenly spread), each labelled with its frame, "
+                        "time, L_c and N (needs --out; implies --stack)")
+    g.add_argument("--fps", type=float, default=4.0, metavar="F",
+                   help="frames per second of the overlay movie (default 4)")
 
 
 def _numbers(n: int, form: str):
@@ -187,7 +193,12 @@ def run(args) -> int:
     if args.mask and not Path(args.mask).exists():
         raise FileNotFoundError(f"no such mask file: {args.mask}")
     out = Path(args.out) if args.out else None
-    as_stack = bool(args.stack or args.stack_axis or args.frames or args.sheet_frames)
+    if args.movie and not out:
+        raise ValueError("--movie writes DIR/<stem>_overlay.gif: give --out DIR")
+    if not (args.fps > 0 and math.isfinite(args.fps)):
+        raise ValueError(f"--fps must be a positive number, got {args.fps:g}")
+    as_stack = bool(args.stack or args.stack_axis or args.frames or args.sheet_frames
+                    or args.movie)
     kinds = {p: _kind(p, as_stack) for p in paths}
     images = [p for p in paths if kinds[p] == "image"]
     if len(paths) == 1 and images:
@@ -296,7 +307,7 @@ def _run_stack(p: Path, args, kwargs, out, *, single: bool) -> int:
     try:
         sa = crackvision.analyze_stack(p, frames=frames, stack_axis=args.stack_axis,
                                        workers=args.workers, progress=_bar_wanted(),
-                                       sheet_frames=sheet, **kwargs)
+                                       sheet_frames=sheet, movie=args.movie, **kwargs)
     except (ValueError, OSError) as exc:
         if single:
             raise
@@ -320,7 +331,9 @@ def _run_stack(p: Path, args, kwargs, out, *, single: bool) -> int:
             t = f" t = {row.time_s:.6g} s" if math.isfinite(row.time_s) else ""
             print(_text(summary).replace(f"{name}:", f"{name}{t}:", 1))
     if out:
-        written = sa.save(out, stem=p.stem)
+        written = sa.save(out, stem=p.stem, movie=False)
+        if args.movie:
+            written.append(sa.movie(out / f"{p.stem}_overlay.gif", fps=args.fps))
         if not args.json:
             print(f"{p}: {len(sa.table)} frames (axis {sa.layout.axis or '-'}, "
                   f"times {sa.layout.time_source}); wrote "
