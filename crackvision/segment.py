@@ -105,6 +105,7 @@ INNER_PX = 2.0
 DETECTED_BAND = 0.15
 
 
+
 def pixel_scale(s: float) -> float:
     """Factor applied to the pixel-level constants at scale ``s``: ``max(1, s / 8)``.
 
@@ -286,6 +287,10 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
         win = 2 * round(s) + 1
         d_out = _dist(~packing)
         near = (d_out > win) & (d_out <= 3 * s + win)
+        if source == "detected":
+            # Amid clutter the ring crosses clamp tips and frame corners: take the
+            # background from its smooth pixels only (clutter and beads are textured).
+            near &= ~_textured(parts)
         if near.sum() > 50:
             outside_level = float(np.median(smooth[near]))
     # A detected or given region: the polarity from the packing's own levels (its
@@ -572,6 +577,7 @@ def refine_outline(coarse, background_like, s: float, *, band: float | None = No
     (H, W) ndarray of bool
     """
     win = 2 * round(s) + 1
+    detected = band is not None
     band = coarse & ~_erode(coarse, win + 2 if band is None else band)
     grow = (background_like & band) | ~coarse
     lab, n = _label(grow)
@@ -580,7 +586,40 @@ def refine_outline(coarse, background_like, s: float, *, band: float | None = No
     is_out[0] = False
     outside = is_out[lab]
     mask = coarse & ~outside
+    if detected:
+        mask = _drop_clutter_stubs(mask, coarse, background_like, s)
     return _main_region(_fill_holes(_close(mask, max(2 * s, 3.0))), max(2 * s, 3.0))
+
+
+def _textured(parts):
+    """Pixels on the textured side of an Otsu split of the local deviation, (H, W) bool."""
+    _, m1, m2 = parts
+    lsd = np.log(np.sqrt(np.maximum(m2 - m1 * m1, 0)) + 1e-6)
+    step = max(1, lsd.size // 1_000_000)
+    return lsd > filters.threshold_otsu(lsd.ravel()[::step])
+
+
+def _drop_clutter_stubs(mask, coarse, background_like, s: float):
+    """Remove the ends of clutter (a clamp's tip) that a coarse detected region took in.
+
+    Once the background between the rim and a clamp is removed, the clamp's tip is an
+    island of the mask that goes on outside the region as an object (pixels that are
+    not background-like). The closing that bridges crack mouths would join it to the
+    packing across the gap and enclose the gap as "crack". A cluster of beads cut off
+    at the rim instead borders only background outside the region, so it stays; the
+    largest component (the packing) always stays.
+    """
+    lab, n = _label(mask)
+    if n <= 1:
+        return mask
+    beyond = _dilate(~coarse & ~background_like, 2.0)  # next to an object outside
+    sizes = np.bincount(lab.ravel(), minlength=n + 1)
+    sizes[0] = 0
+    touching = np.bincount(lab[beyond & mask], minlength=n + 1)
+    stub = touching >= max(2.0 * s, 5.0)
+    stub[0] = False
+    stub[int(np.argmax(sizes))] = False
+    return mask & ~stub[lab] if stub.any() else mask
 
 
 def illumination(g, mask, *, block: int):
@@ -640,6 +679,7 @@ def _polarity(values, outside_level):
     sub = values[:: max(1, values.size // 200000)]
     p1, p50, p99 = np.percentile(sub, [0.5, 50, 99.5])
     return "dark" if (p50 - p1) >= (p99 - p50) else "bright"
+
 
 
 def _label(mask, connectivity=8):

@@ -146,6 +146,33 @@ def test_real_photograph_disk_found_amid_clutter():
     assert found.interior_crack_length_px == pytest.approx(given.interior_crack_length_px, rel=0.05)
 
 
+@pytest.mark.parametrize("cracks", [
+    "bright",
+    pytest.param("dark", marks=pytest.mark.xfail(strict=True, reason=(
+        "polarity read as bright: the levels of the coarse detected region (its rim, "
+        "clamp tips) outvote the dark cracks' (issue 15)")))])
+def test_large_cell_with_clamps_near_the_rim(cracks):
+    # A 900 x 1100 cell with 6-px beads (the detection works on a 3x coarser grid):
+    # the coarse region took in clamp tips and the background between them and the
+    # rim, which read as 400 px of crack on the uncracked frame and +13 % when grown.
+    rp, r = 280.0, 6.0
+    lengths = []
+    for grown in (0.0, 1.0):
+        s = voronoi_packing((900, 1100), n_cells=12, packing_radius=rp, bead_radius=r,
+                            crack_width=(2, 5), cracks=cracks, seed=5, grown=grown)
+        img = apparatus(s.image, center=s.center, radius=rp, cracks=cracks, seed=1)
+        res = crackvision.analyze(img, bead_radius_px=r)
+        assert res.segmentation.region_source == "detected"
+        assert res.segmentation.polarity == cracks
+        assert res.packing_radius_px == pytest.approx(rp, rel=0.01)
+        if grown == 0:
+            assert res.interior_crack_length_px < 0.02 * s.boundary_length_px
+        else:
+            assert res.interior_crack_length_px == pytest.approx(s.interior_length_px, rel=0.03)
+        lengths.append(res.crack_length_px)
+    assert lengths[1] > lengths[0]
+
+
 # ---- CLI -------------------------------------------------------------------------
 
 def _cli(*args):
