@@ -49,7 +49,8 @@ MODULES = {
                     "test_result_object_plots_and_tables")
         for a in ("--deselect", f"tests/test_vision_measure.py::{t}")],
     # fit.py: without the 200-table coverage study (9 s a run).
-    "compare/fit.py": ["tests/test_compare_fit.py", "--deselect",
+    "compare/fit.py": ["tests/test_compare_fit.py", "tests/test_compare_fit_contract.py",
+                       "--deselect",
                        "tests/test_compare_fit.py::test_ci_coverage_is_near_nominal"],
     # drying.py: the hand-built chains plus the fast drying tests (every test there runs
     # simulate, so the slow ones would rerun for each of its mutants).

@@ -166,8 +166,11 @@ class CollapseFit:
 def _r2(y, yhat) -> float:
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     ss_res = float(np.sum((y - yhat) ** 2))
-    if ss_tot == 0.0:
-        return 1.0 if ss_res == 0.0 else -math.inf
+    # Sums of squares at rounding level (equal ln N in every row, and a fit through
+    # them) count as zero: they are not a spread to explain, nor one missed.
+    tiny = len(y) * (1e-12 * max(1.0, float(np.max(np.abs(y))))) ** 2
+    if ss_tot <= tiny:
+        return 1.0 if ss_res <= tiny else -math.inf
     return 1.0 - ss_res / ss_tot
 
 
@@ -282,7 +285,8 @@ def _checked_table(table, *, m: float, level: float, dem_size: str) -> pd.DataFr
         tm = pd.to_numeric(table["m"], errors="coerce").to_numpy(float)
         tm = tm[np.isfinite(tm)]
         if tm.size and np.any(np.abs(tm - m) > 1e-9):
-            raise ValueError(f"table rows have m = {sorted(set(np.round(tm, 6)))}, but the "
+            values = ", ".join(str(v) for v in sorted(set(np.round(tm, 6).tolist())))
+            raise ValueError(f"table rows have m = [{values}], but the "
                              f"collapse was asked for m = {m:g}; pass m= or split the table")
     return table.copy()
 
