@@ -115,15 +115,21 @@ def _mutmut_config(module: str, tests: list[str]) -> str:
             "use_git_change_detection = false\n")
 
 
-def run_module(module: str, tests: list[str], workdir: Path, children: int) -> dict:
-    """mutmut on one module; returns ``{"mutants": {name: status}, "diffs": {...}}``."""
+def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
+               resume: bool = False) -> dict:
+    """mutmut on one module; returns ``{"mutants": {name: status}, "diffs": {...}}``.
+
+    ``resume``: go on in the module's scratch copy of an interrupted run (mutmut keeps
+    every finished mutant's result there), instead of starting afresh from the checkout.
+    """
     work = workdir / module.replace("/", "_").removesuffix(".py")
-    if work.exists():
-        shutil.rmtree(work)
-    work.mkdir(parents=True)
-    _copy_repo(work)
-    with open(work / "pyproject.toml", "a") as f:
-        f.write(_mutmut_config(module, tests))
+    if not (resume and (work / "mutants").is_dir()):
+        if work.exists():
+            shutil.rmtree(work)
+        work.mkdir(parents=True)
+        _copy_repo(work)
+        with open(work / "pyproject.toml", "a") as f:
+            f.write(_mutmut_config(module, tests))
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env.setdefault("MPLBACKEND", "Agg")
     mutmut = shutil.which("mutmut") or "mutmut"
@@ -238,6 +244,9 @@ def main(argv=None) -> int:
                     default=Path(tempfile.gettempdir()) / "crackscale-mutation")
     ap.add_argument("--children", type=int, default=1, help="parallel mutants (default 1)")
     ap.add_argument("--report-only", action="store_true", help="rewrite mutation.md only")
+    ap.add_argument("--resume", action="store_true",
+                    help="go on with an interrupted run in --workdir (finished mutants kept; "
+                         "the wall time reported is this run's)")
     args = ap.parse_args(argv)
     store = RESULTS / "mutation.json"
     data = json.loads(store.read_text()) if store.is_file() else {}
@@ -246,7 +255,8 @@ def main(argv=None) -> int:
             if module not in MODULES:
                 raise SystemExit(f"error: unknown module {module!r}; known: {list(MODULES)}")
             print(f"[mutation] {module} ({', '.join(MODULES[module])}) ...", flush=True)
-            data[module] = run_module(module, MODULES[module], args.workdir, args.children)
+            data[module] = run_module(module, MODULES[module], args.workdir, args.children,
+                                      resume=args.resume)
             total, killed, eq, surv, score = _score(data[module])
             print(f"[mutation] {module}: {killed}/{total} killed, {eq} equivalent, {surv} "
                   f"survived: {score:.1f}% ({data[module]['wall_s']:.0f} s)", flush=True)
