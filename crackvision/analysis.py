@@ -40,6 +40,12 @@ HAIRLINE_PX = 2.0
 #: Fewer beads per cluster than this, in a packing not read as islands, is warned
 #: about: bead rims and pores read as cracks give such values.
 IMPLAUSIBLE_N = 3.0
+#: A polarity read from the packing's own levels (a detected or given region) with the
+#: longer tail under this many times the shorter is reported as weak. On the 42 cells
+#: of benchmarks/bench_region.py, 9 detected regions read under it (1.02-1.15): three
+#: polarity errors, which it turns from silent into warned, and six right readings,
+#: four of them uncracked frames, where there are no cracks to tell the side.
+POLARITY_CLEAR = 1.2
 
 
 def _um_or_none(px, size, power=1):
@@ -513,6 +519,12 @@ def _reading_warnings(res, seg) -> None:
             f"({HAIRLINE_PX / seg.scale_px:.2g} bead radii here) are not resolved, so beads that "
             "nearly touch count as one island and L_c reads low where such gaps are "
             "many")
+    if seg.polarity_evidence is not None and seg.polarity_evidence < POLARITY_CLEAR:
+        res.warnings.append(
+            f"the cracks were read as {seg.polarity} on weak evidence (the levels inside "
+            f"the packing are nearly symmetric, tail ratio {seg.polarity_evidence:.2f}: no "
+            "clear cracks yet, or clutter inside the region); check the overlay, or give "
+            "--cracks bright or dark")
     if seg.region_source == "detected":
         res.warnings.append(
             "the packing was found as a compact region amid clutter (frame, clamps, "

@@ -200,6 +200,11 @@ class Segmentation:
         ``"given"`` (a circle or mask from the caller).
     region : (H, W) ndarray of bool or None
         The detected or given region before the outline was refined (for drawing).
+    polarity_evidence : float or None
+        Where the polarity was read from the packing's own levels alone (a detected
+        or given region, ``cracks="auto"``): their longer tail over the shorter
+        (:func:`polarity_evidence`). Near 1 the levels are symmetric and the reading
+        is weak (no clear cracks, or clutter in the region). None otherwise.
     """
 
     packing: np.ndarray
@@ -212,6 +217,7 @@ class Segmentation:
     islands: bool = False
     region_source: str = "auto"
     region: np.ndarray | None = dataclasses.field(default=None, repr=False)
+    polarity_evidence: float | None = None
 
 
 def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
@@ -299,6 +305,8 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     inside_only = region is not None
     polarity = cracks if cracks != "auto" else _polarity(
         smooth[packing], None if inside_only else outside_level)
+    evidence = polarity_evidence(smooth[packing]) if (inside_only and cracks == "auto") \
+        else None
     d = (1 - smooth) if polarity == "dark" else (smooth - 1)
     d_ring = None
     if outside_level is not None:
@@ -336,7 +344,8 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     return Segmentation(packing=packing, cracks=mask, fills_frame=fills, polarity=polarity,
                         contrast=contrast, background_contrast=float(d_bg), scale_px=s,
                         islands=beads is not None, region_source=source,
-                        region=None if region is None else np.asarray(region, bool))
+                        region=None if region is None else np.asarray(region, bool),
+                        polarity_evidence=evidence)
 
 
 def local_moments(g, s: float):
@@ -673,12 +682,27 @@ def remove_specks(mask, *, min_extent: float):
     return keep[lab]
 
 
+def _tails(values):
+    """Spreads of the levels below and above their median: (p50 - p0.5, p99.5 - p50)."""
+    sub = values[:: max(1, values.size // 200000)]
+    p1, p50, p99 = np.percentile(sub, [0.5, 50, 99.5])
+    return p50 - p1, p99 - p50
+
+
+def polarity_evidence(values) -> float:
+    """How one-sided the levels are: the longer tail over the shorter (>= 1).
+
+    The skew rule reads the cracks on the longer tail; at a ratio near 1 it is a guess.
+    """
+    lo, hi = _tails(values)
+    return float(max(lo, hi) / max(min(lo, hi), 1e-12))
+
+
 def _polarity(values, outside_level):
     if outside_level is not None:
         return "bright" if outside_level > 1.0 else "dark"
-    sub = values[:: max(1, values.size // 200000)]
-    p1, p50, p99 = np.percentile(sub, [0.5, 50, 99.5])
-    return "dark" if (p50 - p1) >= (p99 - p50) else "bright"
+    lo, hi = _tails(values)
+    return "dark" if lo >= hi else "bright"
 
 
 

@@ -173,6 +173,27 @@ def test_large_cell_with_clamps_near_the_rim(cracks):
     assert lengths[1] > lengths[0]
 
 
+def test_a_polarity_read_on_weak_evidence_is_warned_about():
+    # bench_region.py's 900 x 1100 cell, packing radius 250: the detected region's
+    # levels are nearly symmetric and the dark cracks are read as bright. The reading
+    # is wrong, and the user is told that it is weak.
+    s = voronoi_packing((900, 1100), n_cells=14, packing_radius=250.0, bead_radius=6.0,
+                        crack_width=(2, 5), cracks="dark", seed=8, grown=1.0)
+    img = apparatus(s.image, center=s.center, radius=250.0, cracks="dark", seed=8)
+    res = crackvision.analyze(img, bead_radius_px=6.0)
+    assert res.segmentation.polarity_evidence < 1.2
+    assert any("on weak evidence" in w for w in res.warnings)
+    # with the polarity given, no such warning (and no evidence to report)
+    res = crackvision.analyze(img, bead_radius_px=6.0, cracks="dark")
+    assert res.segmentation.polarity_evidence is None
+    assert not any("on weak evidence" in w for w in res.warnings)
+    # a clearly cracked packing found amid clutter reads one-sided levels
+    s, img = _cell("bright", 1.0)
+    res = crackvision.analyze(img, bead_radius_px=R)
+    assert res.segmentation.polarity_evidence > 2.0
+    assert not any("on weak evidence" in w for w in res.warnings)
+
+
 # ---- CLI -------------------------------------------------------------------------
 
 def _cli(*args):
