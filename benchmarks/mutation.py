@@ -69,7 +69,35 @@ MODULES = {
 }
 
 # Survivors that change no behaviour: mutant name (as mutmut prints it) -> reason.
-EQUIVALENT: dict[str, str] = {}
+_RC = "under matplotlib's default rcParams (savefig.format png, savefig.dpi 'figure' = 100)"
+EQUIVALENT: dict[str, str] = {
+    "compare.fit.x__bootstrap__mutmut_11": "all weights times 2: every weighted least-squares "
+                                           "solve is unchanged",
+    "compare.fit.x__bootstrap__mutmut_38": "lstsq's default rcond is None since numpy 2.0",
+    "compare.fit.x__checked_table__mutmut_56": "pd.to_numeric(errors='coerce') gives numbers "
+                                               "already; only the array's int/float type changes",
+    "compare.fit.x__checked_table__mutmut_71": "differs only at |m_table - m| == 1e-9 exactly",
+    "compare.fit.x__free_fit__mutmut_4": "differs only at a log-range of exactly 1e-12",
+    "compare.fit.x__free_fit__mutmut_42": "the diagonal of a covariance matrix is >= 0",
+    "compare.fit.x__free_fit__mutmut_51": "n_boot = 0: _bootstrap of 0 resamples returns None "
+                                          "(fewer than 20), as no bootstrap does",
+    "compare.fit.x__free_fit__mutmut_52": "n_boot = 1: _bootstrap of 1 resample returns None "
+                                          "(fewer than 20), as no bootstrap does",
+    "compare.fit.x__free_fit__mutmut_53": "n >= 3p implies dof = n - p >= 2p >= 2",
+    "compare.fit.x__free_fit__mutmut_54": "n >= 3p implies dof = n - p >= 2p >= 2",
+    "compare.fit.x__r2__mutmut_27": "differs only when a sum of squares equals the rounding "
+                                    "tolerance exactly",
+    "compare.fit.x__r2__mutmut_31": "differs only when a sum of squares equals the rounding "
+                                    "tolerance exactly",
+    "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_10": "matplotlib reads the format name "
+                                                        "case-insensitively",
+    "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_4": _RC,
+    "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_5": _RC,
+    "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_7": _RC,
+    "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_8": _RC,
+    "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_12": "plt.close(None) closes the current "
+                                                        "figure, which is the one just drawn",
+}
 
 # Survivors of the last recorded run, with what was done (still counted as survived
 # until the module is run again).

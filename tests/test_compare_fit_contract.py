@@ -258,7 +258,7 @@ def test_levels_and_m_inside_their_ranges_are_accepted():
 def test_not_a_dataframe_and_empty_tables():
     with pytest.raises(ValueError, match="collapse needs a pandas DataFrame, got list"):
         collapse([1, 2, 3])
-    with pytest.raises(ValueError, match="the table has no rows to fit"):
+    with pytest.raises(ValueError, match="^the table has no rows to fit$"):
         collapse(law_table(4).iloc[:0], n_boot=0)
 
 
@@ -270,6 +270,8 @@ def test_table_m_must_match_and_is_quoted_to_six_digits():
         collapse(t, n_boot=0)
     with pytest.raises(ValueError, match=r"m = \[1\.123457\]"):
         collapse(t.assign(m=1.1234567), n_boot=0)
+    with pytest.raises(ValueError, match=r"m = \[1\.5, 2\.0\], but"):
+        collapse(t.assign(m=[1.5, 2.0, 1.5, 1.5, 1.5]), m=1.5, n_boot=0)
     ok = t.assign(m=["1.5"] * 4 + ["n/a"])  # text that is not a number is ignored
     assert collapse(ok, m=1.5, n_boot=0).n_points == 5
 
@@ -284,6 +286,9 @@ def test_dem_observable_is_checked_on_simulation_rows_only():
     with pytest.raises(ValueError, match="N_cells"):
         collapse(bad, n_boot=0, dem_size="N_cells")
     assert collapse(t, n_boot=0, dem_size="auto").dem_size == "N_cells"
+    # without a source column every row is a simulation's
+    with pytest.raises(ValueError, match="N_cells"):
+        collapse(bad.drop(columns="source"), n_boot=0, dem_size="N_cells")
     assert collapse(t.drop(columns="N_cells"), n_boot=0, dem_size="auto").dem_size == "N_u"
 
 
@@ -312,6 +317,26 @@ def test_to_dict_holds_every_result_under_its_contract_key():
                               for i, r in enumerate(fit.residuals)]
     assert d["ranges"] == {v: [float(t[v].min()), float(t[v].max())] for v in VARS}
     assert list(d)[:5] == ["C", "r2", "n_points", "exponents", "theory"]  # contract first
+    # without a label column the residuals are labelled by the table's index
+    t2 = law_table(6, seed=16, index=pd.Index([5, 7, 9, 11, 13, 15])).drop(columns="label")
+    assert [r["label"] for r in collapse(t2, n_boot=0).to_dict()["residuals"]] == \
+        ["5", "7", "9", "11", "13", "15"]
+
+
+def test_numbers_given_as_text_are_fitted_as_numbers():
+    # a table read without type inference (every column text) fits like the numbers
+    t = law_table(7, seed=17)
+    as_text = t.astype({v: str for v in (*VARS, "N")})
+    a, b = collapse(t, n_boot=0), collapse(as_text, n_boot=0)
+    assert b.C == pytest.approx(a.C, rel=1e-12) and b.r2 == pytest.approx(a.r2, rel=1e-12)
+    assert b.exponents["Phi"].value == pytest.approx(a.exponents["Phi"].value, rel=1e-9)
+
+
+def test_predict_uses_the_fits_m():
+    t = law_table(8, seed=18).assign(m=1.5)
+    fit = collapse(t, m=1.5, n_boot=0)
+    x = np.prod([t[v].to_numpy() ** theory_exponents(1.5)[v] for v in VARS], axis=0)
+    np.testing.assert_allclose(fit.predict(t), fit.C * x, rtol=1e-12)
 
 
 def test_plot_and_png_of_the_fit():
@@ -323,6 +348,9 @@ def test_plot_and_png_of_the_fit():
     dashed = lambda a: [ln for ln in a.lines if ln.get_linestyle() == "--"]  # noqa: E731
     assert fit.plot(ax=ax, show_paper=False) is ax
     assert dashed(ax) == []  # no paper line: show_paper=False was passed on
+    solid = [ln for ln in ax.lines if ln.get_linestyle() == "-"]
+    assert len(solid) == 1  # the fitted C x line: the fit itself was passed on
+    np.testing.assert_allclose(solid[0].get_ydata() / solid[0].get_xdata(), fit.C, rtol=1e-12)
     assert len(dashed(fit.plot())) == 1
     plt.close("all")
     png = fit._repr_png_()
