@@ -54,7 +54,7 @@ MODULES = {
                        "tests/test_compare_fit.py::test_ci_coverage_is_near_nominal"],
     # drying.py: the hand-built chains plus the fast drying tests (every test there runs
     # simulate, so the slow ones would rerun for each of its mutants).
-    "dem/drying.py": ["tests/test_dem_events.py"] + [
+    "dem/drying.py": ["tests/test_dem_events.py", "tests/test_dem_drying_paths.py"] + [
         f"tests/test_dem_drying.py::{t}" for t in (
             "test_phi_one_breaks_nothing_and_nothing_moves",
             "test_fixed_coarse_steps_break_bonds_that_adaptive_drying_keeps",
