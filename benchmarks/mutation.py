@@ -143,8 +143,26 @@ def _mutmut_config(module: str, tests: list[str]) -> str:
             "use_git_change_detection = false\n")
 
 
+def _refresh_tests(work: Path, module: str, tests: list[str]) -> None:
+    """The checkout's current tests and selection into a scratch copy (and its mutants/),
+    and mutmut's test-to-function map dropped so that it is rebuilt with them."""
+    for dest in (work / "tests", work / "mutants" / "tests"):
+        dest.mkdir(parents=True, exist_ok=True)
+        for f in (ROOT / "tests").glob("*.py"):
+            shutil.copy2(f, dest / f.name)
+    text = (ROOT / "pyproject.toml").read_text() + _mutmut_config(module, tests)
+    for dest in (work, work / "mutants"):
+        (dest / "pyproject.toml").write_text(text)
+    (work / "mutants" / "mutmut-stats.json").unlink(missing_ok=True)
+
+
+def _survivor_names(work: Path, module: str) -> list[str]:
+    meta = json.loads((work / "mutants" / f"{module}.meta").read_text())
+    return sorted(n for n, code in meta["exit_code_by_key"].items() if code == 0)
+
+
 def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
-               resume: bool = False) -> dict:
+               resume: bool = False, survivors_only: bool = False) -> dict:
     """mutmut on one module; returns ``{"mutants": {name: status}, "diffs": {...}}``.
 
     ``resume``: go on in the module's scratch copy of an interrupted run (mutmut keeps
@@ -161,9 +179,14 @@ def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env.setdefault("MPLBACKEND", "Agg")
     mutmut = shutil.which("mutmut") or "mutmut"
+    names = []
+    if survivors_only:
+        # Rerun only the mutants that survived, against the checkout's tests now.
+        _refresh_tests(work, module, tests)
+        names = _survivor_names(work, module)
     t0 = time.perf_counter()
-    proc = subprocess.run([mutmut, "run", "--max-children", str(children)], cwd=work, env=env,
-                          capture_output=True, text=True)
+    proc = subprocess.run([mutmut, "run", "--max-children", str(children), *names], cwd=work,
+                          env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     (work / "mutmut-run.log").write_text(proc.stdout + proc.stderr)
     res = subprocess.run([mutmut, "results", "--all", "true"], cwd=work, env=env,
@@ -171,7 +194,7 @@ def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
     status = dict(re.findall(r"^\s*(\S+): (.+?)\s*$", res, flags=re.M))
     if not status:
         raise SystemExit(f"mutmut found no mutants in {module}; see {work}/mutmut-run.log")
-    survivors = [n for n, st in status.items() if st not in STATUS_KILLED]
+    survivors = [n for n, st in status.items() if st not in STATUS_KILLED and st != NOT_RUN]
     # One process for every diff (``mutmut show`` costs seconds per call).
     code = ("import json, sys\n"
             "from mutmut.__main__ import find_mutant, get_diff_for_mutant\n"
@@ -185,8 +208,11 @@ def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
             "diffs": diffs}
 
 
+NOT_RUN = "not checked"  # mutmut's status of a mutant an interrupted run never reached
+
+
 def _score(entry: dict) -> tuple[int, int, int, int, float]:
-    st = entry["mutants"]
+    st = {n: s for n, s in entry["mutants"].items() if s != NOT_RUN}
     killed = sum(s in STATUS_KILLED for s in st.values())
     equivalent = sum(1 for n, s in st.items() if s not in STATUS_KILLED and n in EQUIVALENT)
     total = len(st)
@@ -234,7 +260,9 @@ def write_report(data: dict) -> str:
         total, killed, eq, surv, score = _score(e)
         all_t, all_k, all_e = all_t + total, all_k + killed, all_e + eq
         tests = _describe_tests(e["tests"])
-        lines.append(f"| {module} | {tests} | {total} | {killed} | {eq} | {surv} | "
+        not_run = sum(st == NOT_RUN for st in e["mutants"].values())
+        count = f"{total} (of {total + not_run}; {not_run} not run)" if not_run else f"{total}"
+        lines.append(f"| {module} | {tests} | {count} | {killed} | {eq} | {surv} | "
                      f"{score:.1f}% | {e['wall_s']:.0f} |")
     if all_t:
         lines.append(f"| **all run** | | {all_t} | {all_k} | {all_e} | {all_t - all_k - all_e} | "
@@ -272,6 +300,9 @@ def main(argv=None) -> int:
                     default=Path(tempfile.gettempdir()) / "crackscale-mutation")
     ap.add_argument("--children", type=int, default=1, help="parallel mutants (default 1)")
     ap.add_argument("--report-only", action="store_true", help="rewrite mutation.md only")
+    ap.add_argument("--survivors-only", action="store_true",
+                    help="with --resume: rerun only the mutants that survived, against the "
+                         "checkout's current tests (after adding tests for them)")
     ap.add_argument("--resume", action="store_true",
                     help="go on with an interrupted run in --workdir (finished mutants kept; "
                          "the wall time reported is this run's)")
@@ -284,7 +315,8 @@ def main(argv=None) -> int:
                 raise SystemExit(f"error: unknown module {module!r}; known: {list(MODULES)}")
             print(f"[mutation] {module} ({', '.join(MODULES[module])}) ...", flush=True)
             data[module] = run_module(module, MODULES[module], args.workdir, args.children,
-                                      resume=args.resume)
+                                      resume=args.resume or args.survivors_only,
+                                      survivors_only=args.survivors_only)
             total, killed, eq, surv, score = _score(data[module])
             print(f"[mutation] {module}: {killed}/{total} killed, {eq} equivalent, {surv} "
                   f"survived: {score:.1f}% ({data[module]['wall_s']:.0f} s)", flush=True)
