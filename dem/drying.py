@@ -95,9 +95,8 @@ def drying_schedule(params: Params) -> np.ndarray:
 class _Run:
     """Mutable state of one run (kept apart from the frozen Params)."""
 
-    def __init__(self, params: Params, packing: Packing, observer, relaxation="local"):
+    def __init__(self, params: Params, packing: Packing, relaxation: str):
         self.p = params
-        self.observer = observer
         self.wet = np.ascontiguousarray(packing.radii, dtype=np.float64)
         self.x = np.ascontiguousarray(packing.positions, dtype=np.float64).copy()
         self.bonds = np.ascontiguousarray(packing.bonds, dtype=np.int64).reshape(-1, 2)
@@ -339,7 +338,7 @@ def _simulate(params, progress, observer, relaxation, checkpoint=None,
     t0 = time.perf_counter()
     packing = build_packing(params)
     schedule = drying_schedule(params)
-    run = _Run(params, packing, observer, relaxation)
+    run = _Run(params, packing, relaxation)
     run.initial = run.x.copy()
     done, elapsed = 0, 0.0
     if checkpoint is not None and Path(checkpoint).exists():

@@ -69,6 +69,7 @@ def test_stuck_chain_events_by_hand_on_both_relaxation_paths(with_packing, relax
     want = hand_events(p, GAPS)
     assert len(want) >= 3
     assert list(zip(r.events["step"], r.events["bond"])) == [(s, b) for s, b, _ in want]
+    np.testing.assert_array_equal(r.events[["i", "j"]].to_numpy(), r.bonds[r.events["bond"]])
     np.testing.assert_allclose(r.events["stretch"], [s for *_, s in want], rtol=1e-9)
     np.testing.assert_array_equal(r.positions, r.initial_positions)
 
@@ -131,10 +132,11 @@ def test_stats_are_the_sums_over_every_solver_call(monkeypatch, max_iter):
     assert (n_bad == 0) == (max_iter == 200_000)  # 40 iterations are too few somewhere
 
 
-def test_fista_takes_fewer_iterations_than_plain_proximal_descent():
+@pytest.mark.parametrize("relaxation", ["local", "global"])
+def test_fista_takes_fewer_iterations_than_plain_proximal_descent(relaxation):
     base = dict(phi=2.5, delta_hat=0.1, friction=0.01, disk_radius=4)
-    fista = simulate(Params(**base))
-    plain = simulate(Params(**base, solver="proximal"))
+    fista = simulate(Params(**base), relaxation=relaxation)
+    plain = simulate(Params(**base, solver="proximal"), relaxation=relaxation)
     assert fista.iterations < 0.5 * plain.iterations
     assert fista.events["bond"].tolist()[:5] == plain.events["bond"].tolist()[:5]
 
@@ -148,10 +150,11 @@ def test_secant_predictor_saves_iterations_and_changes_no_physics():
     np.testing.assert_allclose(secant.positions, none.positions, atol=1e-5)
 
 
-def test_the_run_tolerance_reaches_the_solver():
+@pytest.mark.parametrize("relaxation", ["local", "global"])
+def test_the_run_tolerance_reaches_the_solver(relaxation):
     base = dict(phi=2.5, delta_hat=0.1, friction=0.02, disk_radius=3)
-    tight = simulate(Params(**base))
-    loose = simulate(Params(**base, tol=1e-4))
+    tight = simulate(Params(**base), relaxation=relaxation)
+    loose = simulate(Params(**base, tol=1e-4), relaxation=relaxation)
     assert loose.iterations < tight.iterations
     assert tight.stats["max_residual"] <= 1e-8 < loose.stats["max_residual"] <= 1e-4
 

@@ -49,7 +49,7 @@ def test_local_certificate_holds_for_every_bead():
     # Dry a disordered packing until it starts to crack, then run its events one by
     # one on the local path and check each local certificate against a full pass.
     p = dem.Params(beads=300, disordered=True, seed=4, **PHYS)
-    run = _Run(p, build_packing(p), None, "local")
+    run = _Run(p, build_packing(p), "local")
     run.relax(run.x)
     checked = 0
     for k, rho in enumerate(dem.drying.drying_schedule(p), start=1):
@@ -85,7 +85,7 @@ def test_local_relaxation_work_is_proportional_to_the_event():
     # One break in a large stuck packing costs a few beads, not M.
     p = dem.Params(beads=1200, disordered=True, seed=0, phi=2.0, delta_hat=0.1,
                    friction=0.05)
-    run = _Run(p, build_packing(p), None, "local")
+    run = _Run(p, build_packing(p), "local")
     run.relax(run.x)
     run.break_until_stable()
     loc = run.local
