@@ -132,6 +132,16 @@ _FRACTION = ("test added after the run: delta_hat=Fraction(1, 10) in "
              "test_fields_are_normalised_to_their_types (the field must come out a float); "
              "checked by applying the mutant by hand")
 OPEN: dict[str, str] = {
+    "dem.drying.xǁ_Runǁ__init____mutmut_4": "the attribute was never read: removed from _Run",
+    "dem.drying.xǁ_Runǁ_advance_bisection__mutmut_1": (
+        "not pinned: at rho == rho_target the loop runs once more, finds nothing due and "
+        "returns (one extra relaxation)"),
+    "dem.drying.xǁ_Runǁadvance__mutmut_6": (
+        "not pinned: changes only the secant predictor's step ratio, which is near 1, so "
+        "the start guess and not the converged state"),
+    "dem.drying.xǁ_Runǁrelax_increment__mutmut_12": (
+        "not pinned: the ratio of successive radius steps is near 1, so dividing by it "
+        "instead of multiplying changes the start guess by a few percent"),
     "dem.params.xǁParamsǁ__post_init____mutmut_25": _FRACTION,
     "dem.params.xǁParamsǁ__post_init____mutmut_26": _FRACTION,
     "crackvision.measure.x_n_from_area__mutmut_14": (

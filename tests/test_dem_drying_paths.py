@@ -101,9 +101,12 @@ class Calls:
         self.reports = []
         solve, local = dem.drying.relax, dem._local.EventRelaxer.relax
 
+        self.options = []
+
         def solve_rec(*a, **k):
             rep = solve(*a, **k)
             self.reports.append(rep)
+            self.options.append(k)
             return rep
 
         def local_rec(obj, *a, **k):
@@ -165,3 +168,20 @@ def test_zero_tie_tolerance_still_breaks_exact_ties_lowest_index_first(with_pack
     with_packing(chain([1.9, 1.9, 1.9]))
     r = simulate(Params(**STUCK, tie_tolerance=0.0))
     assert r.events["bond"].tolist() == [0, 1, 2]
+
+
+@pytest.mark.parametrize("relaxation", ["global", "local"])
+@pytest.mark.parametrize("solver", ["fista", "proximal"])
+def test_every_solver_call_gets_the_runs_options(monkeypatch, relaxation, solver):
+    # tolerance, iteration cap and acceleration are the run's, for the increments and,
+    # on the global path, for every event relaxation (those pass their seed beads)
+    calls = Calls(monkeypatch)
+    p = Params(phi=2.5, delta_hat=0.1, friction=0.02, disk_radius=3, tol=3e-5,
+               max_iter=9000, solver=solver)
+    r = simulate(p, relaxation=relaxation)
+    assert len(r.events) > 5
+    seeded = [k for k in calls.options if k.get("seeds") is not None]
+    assert (len(seeded) == len(r.events)) == (relaxation == "global")
+    for k in calls.options:
+        assert k["tol"] == 3e-5 and k["max_iter"] == 9000
+        assert k["accelerate"] == (solver == "fista")
