@@ -199,7 +199,8 @@ def _survivor_names(work: Path, module: str) -> list[str]:
 
 
 def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
-               resume: bool = False, survivors_only: bool = False) -> dict:
+               resume: bool = False, survivors_only: bool = False,
+               collect_only: bool = False) -> dict:
     """mutmut on one module; returns ``{"mutants": {name: status}, "diffs": {...}}``.
 
     ``resume``: go on in the module's scratch copy of an interrupted run (mutmut keeps
@@ -222,10 +223,11 @@ def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
         _refresh_tests(work, module, tests)
         names = _survivor_names(work, module)
     t0 = time.perf_counter()
-    proc = subprocess.run([mutmut, "run", "--max-children", str(children), *names], cwd=work,
-                          env=env, capture_output=True, text=True)
+    if not collect_only:
+        proc = subprocess.run([mutmut, "run", "--max-children", str(children), *names],
+                              cwd=work, env=env, capture_output=True, text=True)
+        (work / "mutmut-run.log").write_text(proc.stdout + proc.stderr)
     wall = time.perf_counter() - t0
-    (work / "mutmut-run.log").write_text(proc.stdout + proc.stderr)
     res = subprocess.run([mutmut, "results", "--all", "true"], cwd=work, env=env,
                          capture_output=True, text=True, check=True).stdout
     status = dict(re.findall(r"^\s*(\S+): (.+?)\s*$", res, flags=re.M))
@@ -340,6 +342,9 @@ def main(argv=None) -> int:
     ap.add_argument("--survivors-only", action="store_true",
                     help="with --resume: rerun only the mutants that survived, against the "
                          "checkout's current tests (after adding tests for them)")
+    ap.add_argument("--collect-only", action="store_true",
+                    help="record what an interrupted run in --workdir has finished, without "
+                         "running more (the others are reported as not run)")
     ap.add_argument("--resume", action="store_true",
                     help="go on with an interrupted run in --workdir (finished mutants kept; "
                          "the wall time reported is this run's)")
@@ -352,8 +357,10 @@ def main(argv=None) -> int:
                 raise SystemExit(f"error: unknown module {module!r}; known: {list(MODULES)}")
             print(f"[mutation] {module} ({', '.join(MODULES[module])}) ...", flush=True)
             data[module] = run_module(module, MODULES[module], args.workdir, args.children,
-                                      resume=args.resume or args.survivors_only,
-                                      survivors_only=args.survivors_only)
+                                      resume=args.resume or args.survivors_only
+                                      or args.collect_only,
+                                      survivors_only=args.survivors_only,
+                                      collect_only=args.collect_only)
             total, killed, eq, surv, score = _score(data[module])
             print(f"[mutation] {module}: {killed}/{total} killed, {eq} equivalent, {surv} "
                   f"survived: {score:.1f}% ({data[module]['wall_s']:.0f} s)", flush=True)
