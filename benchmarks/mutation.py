@@ -65,7 +65,8 @@ MODULES = {
             "test_two_free_beads_dry_to_delta_eq", "test_observer_sees_every_increment",
             "test_progress_bar_is_drawn_on_stderr_and_changes_nothing",
             "test_options_in_the_stuck_limit_break_every_bond_at_0_95")],
-    "crackvision/network.py": ["tests/test_vision_length.py"],
+    "crackvision/network.py": ["tests/test_vision_length.py",
+                               "tests/test_vision_network_prune.py"],
 }
 
 # Survivors that change no behaviour: mutant name (as mutmut prints it) -> reason.
