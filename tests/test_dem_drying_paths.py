@@ -137,7 +137,7 @@ def test_stats_are_the_sums_over_every_solver_call(monkeypatch, max_iter):
 
 @pytest.mark.parametrize("relaxation", ["local", "global"])
 def test_fista_takes_fewer_iterations_than_plain_proximal_descent(relaxation):
-    base = dict(phi=2.5, delta_hat=0.1, friction=0.01, disk_radius=4)
+    base = dict(phi=2.5, delta_hat=0.1, friction=0.01, disk_radius=3)
     fista = simulate(Params(**base), relaxation=relaxation)
     plain = simulate(Params(**base, solver="proximal"), relaxation=relaxation)
     assert fista.iterations < 0.5 * plain.iterations
