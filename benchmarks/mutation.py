@@ -228,7 +228,7 @@ def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
         proc = subprocess.run([mutmut, "run", "--max-children", str(children), *names],
                               cwd=work, env=env, capture_output=True, text=True)
         (work / "mutmut-run.log").write_text(proc.stdout + proc.stderr)
-    wall = time.perf_counter() - t0
+    wall = time.perf_counter() - t0 if not collect_only else None
     res = subprocess.run([mutmut, "results", "--all", "true"], cwd=work, env=env,
                          capture_output=True, text=True, check=True).stdout
     status = dict(re.findall(r"^\s*(\S+): (.+?)\s*$", res, flags=re.M))
@@ -244,7 +244,8 @@ def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
     diffs = json.loads(subprocess.run([sys.executable, "-c", code, json.dumps(survivors)],
                                       cwd=work, env=env, capture_output=True, text=True,
                                       check=True).stdout.splitlines()[-1]) if survivors else {}
-    return {"module": module, "tests": tests, "wall_s": round(wall, 1), "mutants": status,
+    return {"module": module, "tests": tests,
+            "wall_s": None if wall is None else round(wall, 1), "mutants": status,
             "diffs": diffs}
 
 
@@ -302,16 +303,22 @@ def write_report(data: dict) -> str:
         tests = _describe_tests(e["tests"])
         not_run = sum(st == NOT_RUN for st in e["mutants"].values())
         count = f"{total} (of {total + not_run}; {not_run} not run)" if not_run else f"{total}"
+        wall = f"{e['wall_s']:.0f}" if e.get("wall_s") else "-"  # - : collected only
         lines.append(f"| {module} | {tests} | {count} | {killed} | {eq} | {surv} | "
-                     f"{score:.1f}% | {e['wall_s']:.0f} |")
+                     f"{score:.1f}% | {wall} |")
     if all_t:
         lines.append(f"| **all run** | | {all_t} | {all_k} | {all_e} | {all_t - all_k - all_e} | "
                      f"**{100.0 * all_k / (all_t - all_e):.1f}%** | |")
     lines += ["", "Before the tests this issue added, `dem/params.py` scored 301 of 422 "
               "(71%; 114 survived, 7 had no test): the survivors were messages, bounds and "
               "type normalisation no test pinned.",
-              "", "Modules not run: their mutant runs need minutes each on the shared two "
-              "cores (the drying and network tests simulate or analyse images).",
+              "", "`compare/fit.py` scored 384 of 566 (67.8%) before "
+              "tests/test_compare_fit_contract.py. `dem/drying.py`: mutmut runs the fast "
+              "mutants first; the other 276 need hours on two cores (every test simulates). "
+              "`crackvision/network.py` ran on its length tests alone: the survivors are "
+              "mostly the pruning, gap bridging and measuring steps those tests do not reach "
+              "(tests/test_vision_network_prune.py, written after the run, covers the faint "
+              "pruning); its 55 mutants without tests count as survived.",
               "", "## Surviving mutants", ""]
     for module in MODULES:
         if module not in data:
