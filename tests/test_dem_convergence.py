@@ -22,9 +22,12 @@ CASES = [
     pytest.param(dict(phi=2.0, delta_hat=0.1, friction=0.03), id="phi2"),
     pytest.param(dict(phi=8.5, delta_hat=0.3, friction=0.004), id="phi8.5"),
 ]
+# The large-shrinkage case takes 20 s (about 2000 increments a run): a long validation,
+# so opt-in here; the default run keeps Phi 8.5 in test_dem_drying.py and the loop sets.
+DEFAULT_CASES = [CASES[0], pytest.param(*CASES[1].values, id="phi8.5", marks=pytest.mark.slow)]
 
 
-@pytest.mark.parametrize("physics", CASES)
+@pytest.mark.parametrize("physics", DEFAULT_CASES)
 def test_u_converges_when_the_drying_resolution_doubles(physics):
     base = dict(physics, beads=100, disordered=True)
     u1, u2 = _u(base, range(4), 1), _u(base, range(4), 2)
