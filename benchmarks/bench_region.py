@@ -16,8 +16,10 @@ few percent, an uncracked frame nearly uncracked, growth never reading shorter):
 - a failure is *silent* when no warning beyond the informational "found as a compact
   region amid clutter" is given: the user then gets a wrong number with no hint.
 
-The first geometry is the 900 x 1100 cell with 6-px beads that issue 15's note reported
-failing; the others were held out (never used to tune the detection).
+The first two geometries are the 900 x 1100 cell with 6-px beads that issue 15's note
+reported failing (packing radii 280 and 320 px, both looked at while fixing it); the
+last is the cell of tests/test_vision_region.py. The four between were held out: never
+looked at before the fix was written.
 
     python benchmarks/bench_region.py      # ~1 min; writes results/region.md
 """
