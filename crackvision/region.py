@@ -132,6 +132,12 @@ def given_region(shape, *, packing_circle=None, mask=None) -> np.ndarray | None:
     return region
 
 
+def log_deviation(m1, m2):
+    """Log of the local standard deviation from the local mean ``m1`` and mean square
+    ``m2`` (``segment.local_moments``): the texture feature beads and clutter share."""
+    return np.log(np.sqrt(np.maximum(m2 - m1 * m1, 0)) + 1e-6)
+
+
 def touches_frame(mask) -> bool:
     """Whether a region reaches the frame edge."""
     return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
@@ -183,7 +189,7 @@ def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | No
     f = max(1, int(math.ceil(max(h, w) / DETECT_SIDE)))
     _, m1, m2 = parts
     m1, m2 = m1[::f, ::f], m2[::f, ::f]
-    lsd = np.log(np.sqrt(np.maximum(m2 - m1 * m1, 0)) + 1e-6)
+    lsd = log_deviation(m1, m2)
     # the gray level smoothed over about two bead radii, from a subsampled image
     sm = cv2.GaussianBlur(np.ascontiguousarray(g[::f, ::f]), (0, 0), max(2 * s / f, 1.0))
     candidates = []

@@ -105,7 +105,6 @@ INNER_PX = 2.0
 DETECTED_BAND = 0.15
 
 
-
 def pixel_scale(s: float) -> float:
     """Factor applied to the pixel-level constants at scale ``s``: ``max(1, s / 8)``.
 
@@ -303,10 +302,12 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     # surroundings may be clutter); the ring outside it still gives the background
     # level when it lies on the cracks' side.
     inside_only = region is not None
-    polarity = cracks if cracks != "auto" else _polarity(
-        smooth[packing], None if inside_only else outside_level)
-    evidence = polarity_evidence(smooth[packing]) if (inside_only and cracks == "auto") \
-        else None
+    polarity, evidence = cracks, None
+    if cracks == "auto":
+        levels = smooth[packing]
+        polarity = _polarity(levels, None if inside_only else outside_level)
+        if inside_only:
+            evidence = polarity_evidence(levels)
     d = (1 - smooth) if polarity == "dark" else (smooth - 1)
     d_ring = None
     if outside_level is not None:
@@ -603,7 +604,7 @@ def refine_outline(coarse, background_like, s: float, *, band: float | None = No
 def _textured(parts):
     """Pixels on the textured side of an Otsu split of the local deviation, (H, W) bool."""
     _, m1, m2 = parts
-    lsd = np.log(np.sqrt(np.maximum(m2 - m1 * m1, 0)) + 1e-6)
+    lsd = _region.log_deviation(m1, m2)
     step = max(1, lsd.size // 1_000_000)
     return lsd > filters.threshold_otsu(lsd.ravel()[::step])
 
@@ -703,7 +704,6 @@ def _polarity(values, outside_level):
         return "bright" if outside_level > 1.0 else "dark"
     lo, hi = _tails(values)
     return "dark" if lo >= hi else "bright"
-
 
 
 def _label(mask, connectivity=8):

@@ -122,10 +122,10 @@ class StackAnalysis:
                   for f in frames]
         return _write_gif(Path(path), images, fps)
 
-    def save(self, out, *, stem: str | None = None, movie: bool | None = None) -> list[Path]:
+    def save(self, out, *, stem: str | None = None, fps: float = 4.0) -> list[Path]:
         """Write ``out/<stem>_timeseries.csv``, ``_timeseries.png``,
-        ``_contact_sheet.png`` and, when the stack was analysed with ``movie=True``
-        (or ``movie`` says so), ``_overlay.gif`` (all atomically); returns the paths."""
+        ``_contact_sheet.png`` and, when the stack was analysed with ``movie=True``,
+        ``_overlay.gif`` at ``fps`` frames per second (all atomically); returns the paths."""
         import matplotlib.pyplot as plt
 
         from ._fileio import atomic_output
@@ -140,8 +140,8 @@ class StackAnalysis:
             with atomic_output(path, suffix=".png") as tmp:
                 fig.savefig(tmp, format="png", dpi=120)
             plt.close(fig)
-        if movie or (movie is None and self.movie_frames):
-            paths.append(self.movie(out / f"{stem}_overlay.gif"))
+        if self.movie_frames:
+            paths.append(self.movie(out / f"{stem}_overlay.gif", fps=fps))
         return paths
 
 
@@ -199,19 +199,13 @@ def analyze_stack(path, *, frames=None, stack_axis: str | None = None, workers=N
             *_io._tiff_pixel_size(tif), trust=bool(analyze_kwargs.get("trust_resolution_tags")))
     chosen = _stack.select_frames(frames, layout.n_frames, name=path.name)
     if sheet_frames is None:
-        pick = np.unique(np.round(np.linspace(0, len(chosen) - 1,
-                                              min(len(chosen), SHEET_FRAMES))).astype(int))
-        sheet = [chosen[i] for i in pick]
+        sheet = _evenly(chosen, SHEET_FRAMES)
     else:
         sheet = _stack.select_frames(sheet_frames, layout.n_frames, name=path.name)
         missing = sorted(set(sheet) - set(chosen))
         if missing:
             raise ValueError(f"contact-sheet frames {missing} are not among the analysed frames")
-    movie_frames = []
-    if movie:
-        pick = np.unique(np.round(np.linspace(0, len(chosen) - 1,
-                                              min(len(chosen), MOVIE_FRAMES))).astype(int))
-        movie_frames = [chosen[i] for i in pick]
+    movie_frames = _evenly(chosen, MOVIE_FRAMES) if movie else []
     keep = set(sheet) | set(movie_frames)
     kwargs = dict(analyze_kwargs)
     if kwargs.get("spacing") is None and size is not None:
@@ -282,6 +276,13 @@ def _analyze_frames(path, frames, axis, kwargs, sheet, source) -> list[dict]:
 def _thumbnail(rgb: np.ndarray) -> np.ndarray:
     step = max(1, math.ceil(max(rgb.shape[:2]) / THUMB_PX))
     return np.ascontiguousarray(rgb[::step, ::step])
+
+
+def _evenly(frames, most: int) -> list:
+    """Up to ``most`` of ``frames``, evenly spread, first and last included."""
+    pick = np.unique(np.round(np.linspace(0, len(frames) - 1,
+                                          min(len(frames), most))).astype(int))
+    return [frames[i] for i in pick]
 
 
 def _movie_label(frame: int, row) -> str:

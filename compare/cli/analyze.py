@@ -331,9 +331,7 @@ def _run_stack(p: Path, args, kwargs, out, *, single: bool) -> int:
             t = f" t = {row.time_s:.6g} s" if math.isfinite(row.time_s) else ""
             print(_text(summary).replace(f"{name}:", f"{name}{t}:", 1))
     if out:
-        written = sa.save(out, stem=p.stem, movie=False)
-        if args.movie:
-            written.append(sa.movie(out / f"{p.stem}_overlay.gif", fps=args.fps))
+        written = sa.save(out, stem=p.stem, fps=args.fps)
         if not args.json:
             print(f"{p}: {len(sa.table)} frames (axis {sa.layout.axis or '-'}, "
                   f"times {sa.layout.time_source}); wrote "
