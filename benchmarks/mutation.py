@@ -71,9 +71,6 @@ MODULES = {
 
 # Survivors that change no behaviour: mutant name (as mutmut prints it) -> reason.
 _DTYPE = "Packing holds float64 positions and radii and int64 bonds already"
-_LOCAL = ("the local event relaxation is the global one's fast path: same events, states "
-          "and bead updates (tests/test_dem_local.py); only its per-event set-up cost, wall "
-          "time, differs")
 _SCRATCH = "a fresh solver scratch workspace gives the same bits as the reused one"
 _TIE = "differs only at an exact floating-point tie with the threshold"
 _RC = "under matplotlib's default rcParams (savefig.format png, savefig.dpi 'figure' = 100)"
@@ -106,8 +103,6 @@ EQUIVALENT: dict[str, str] = {
                                                         "figure, which is the one just drawn",
     **{f"dem.drying.xǁ_Runǁ__init____mutmut_{k}": _DTYPE for k in (7, 9, 12, 14, 21, 23)},
     "dem.drying.xǁ_Runǁ__init____mutmut_25": "numpy reads reshape(-2, 2) as reshape(-1, 2)",
-    **{f"dem.drying.xǁ_Runǁ__init____mutmut_{k}": _LOCAL for k in (70, 71, 72, 81, 82, 83)},
-    "dem.drying.xǁ_Runǁbreak_until_stable__mutmut_1": _LOCAL,
     **{f"dem.drying.xǁ_Runǁ__init____mutmut_{k}": _SCRATCH for k in (68, 76, 80)},
     "dem.drying.xǁ_Runǁrelax__mutmut_13": _SCRATCH,
     "dem.drying.xǁ_Runǁrelax_increment__mutmut_25": _SCRATCH,

@@ -52,3 +52,14 @@ def pytest_runtest_makereport(item, call):
 def pytest_make_collect_report(collector):
     outcome = yield
     _fail_extra_skip(outcome.get_result())
+
+
+@pytest.fixture
+def with_packing(monkeypatch):
+    """``with_packing(p)``: the next ``dem.simulate`` calls run on packing ``p`` in place
+    of the one their parameters describe (hand-built cases, tests/_chains.py)."""
+    import dem.drying
+
+    def use(packing):
+        monkeypatch.setattr(dem.drying, "build_packing", lambda params: packing)
+    return use

@@ -19,25 +19,11 @@ import dem._local
 import dem.drying
 from dem import Params, simulate
 from dem.drying import drying_schedule
-from dem.packing import Packing
+from _chains import chain
 
 STUCK = dict(phi=2.0, delta_hat=0.1, friction=10.0, beads=4, schedule="radius",
              n_steps=6, max_overlap_step=1e6)
 GAPS = [1.900, 1.904, 1.908, 1.80]
-
-
-def chain(gaps):
-    x = np.concatenate([[0.0], np.cumsum(gaps)])
-    pos = np.column_stack([x, np.zeros_like(x)])
-    bonds = np.array([(k, k + 1) for k in range(len(gaps))], dtype=np.int64)
-    return Packing(positions=pos, radii=np.ones(len(x)), bonds=bonds)
-
-
-@pytest.fixture
-def with_packing(monkeypatch):
-    def use(packing):
-        monkeypatch.setattr(dem.drying, "build_packing", lambda params: packing)
-    return use
 
 
 def hand_events(p, gaps):

@@ -9,25 +9,9 @@ packing is handed to ``simulate`` in place of the one its parameters describe.
 import numpy as np
 import pytest
 
-import dem.drying
 from dem import Params, simulate
 from dem.drying import drying_schedule
-from dem.packing import Packing
-
-
-def chain(gaps):
-    """Beads of radius 1 on the x axis, centre distances ``gaps``, bonded in a row."""
-    x = np.concatenate([[0.0], np.cumsum(gaps)])
-    pos = np.column_stack([x, np.zeros_like(x)])
-    bonds = np.array([(k, k + 1) for k in range(len(gaps))], dtype=np.int64)
-    return Packing(positions=pos, radii=np.ones(len(x)), bonds=bonds)
-
-
-@pytest.fixture
-def with_packing(monkeypatch):
-    def use(packing):
-        monkeypatch.setattr(dem.drying, "build_packing", lambda params: packing)
-    return use
+from _chains import chain
 
 
 # Coarse, equal radius steps (0.041 each): several bonds pass contact in one increment.
