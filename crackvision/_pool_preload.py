@@ -1,8 +1,10 @@
 """Imported once by the batch pool's fork server, so that its workers start warm.
 
-skan compiles its numba graph kernels in every new process (they cannot be cached on
-disk), which costs 5-30 s, far more than analysing an image. The fork server compiles
-them once, with one tiny analysis, and every worker forked from it inherits them. Any
+A new process spends about 1.5 s importing the analysis (scikit-image, OpenCV,
+pandas) and loading its numba kernels from the disk cache, more than analysing a small
+image. The fork server does it once, with one tiny analysis, and every worker forked
+from it inherits the result. (Before crackvision walked skeleton paths with its own
+cached kernels, skan compiled its uncacheable ones here: 5-30 s per process.) Any
 failure here is ignored: the workers then compile for themselves, and a real problem
 shows up in the analyses, where it is reported.
 """

@@ -3,8 +3,8 @@
 Each image is analysed by :func:`crackvision.analyze` exactly as on its own (same
 arguments, same code, one image per task), so a batch row equals the single-image
 result. Worker processes start with the ``forkserver`` method (``spawn`` where that
-does not exist) from a server that has compiled skan's numba kernels once
-(``crackvision/_pool_preload.py``), and run OpenCV single-threaded, so that ``workers``
+does not exist) from a server that has imported the analysis and loaded its compiled
+kernels once (``crackvision/_pool_preload.py``), and run OpenCV single-threaded, so that ``workers``
 processes use ``workers`` cores. A file that cannot be analysed gives a row with an ``error``
 message, and the others go on.
 """
@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 #: Up to this many images are analysed in this process by default (starting worker
-#: processes costs about a second each, the import of scikit-image and skan).
+#: processes costs about a second each, the import of scikit-image and OpenCV).
 FEW_IMAGES = 3
 
 
@@ -88,7 +88,7 @@ def run_tasks(fn, tasks, *, workers: int = 1, progress: bool = False, desc: str 
             return
         if "forkserver" in multiprocessing.get_all_start_methods():
             ctx = multiprocessing.get_context("forkserver")
-            # workers fork from a server that has compiled skan's kernels (the preload
+            # workers fork from a server that has loaded the analysis (the preload
             # applies only if no fork server runs yet in this process)
             ctx.set_forkserver_preload(["crackvision._pool_preload"])
         else:

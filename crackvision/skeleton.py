@@ -10,7 +10,9 @@ doing that naively are removed here, with results identical to the naive route:
   junction clusters reduced to their minimum spanning tree, paths between nodes of
   degree other than 2), but selects the junction-junction edges with array masks,
   where ``skan.csr._mst_junctions`` loops in Python over every non-junction pixel
-  (about 0.2 us per pixel, half of skan's time on such images).
+  (about 0.2 us per pixel, half of skan's time on such images), and walks the paths
+  with cached numba kernels (``_pathwalk.py``), where skan's must be compiled again
+  in every process (7-11 s).
 - :func:`rethin` thins again only windows around the pixels that changed: a
   Lee-thinned skeleton is stable under thinning, so only pixels near a change can
   be deleted, and deletions spread at most a few pixels along a one-pixel line.
@@ -25,6 +27,8 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
 from skimage.morphology import skeletonize
+
+from ._pathwalk import build_paths
 
 #: Margin [px] around a changed pixel within which rethinning may delete pixels, and
 #: again around each window that is thinned (its result there is discarded).
@@ -127,16 +131,12 @@ class SkeletonGraph:
     """
 
     def __init__(self, sk):
-        from skan.csr import PathGraph
-
         sk = np.asarray(sk, bool)
         graph, pixels = _pixel_graph(sk)
         graph = _mst_junctions(graph)
-        self._pg = PathGraph.from_graph(adj=graph,
-                                        node_coordinates=np.transpose(np.unravel_index(pixels, sk.shape)))
         self.graph = graph
-        self.coordinates = self._pg.node_coordinates
-        self.paths = self._pg.paths
+        self.coordinates = np.transpose(np.unravel_index(pixels, sk.shape))
+        self.paths, self._lengths = build_paths(graph)
         self.n_paths = self.paths.shape[0]
         self.degrees = np.diff(graph.indptr)
         self.skeleton_shape = sk.shape
@@ -148,18 +148,13 @@ class SkeletonGraph:
 
     def path_lengths(self):
         """Pixel-step length of each path [px], shape (P,)."""
-        return self._pg.distances
+        return self._lengths
 
 
 def path_graph(sk):
-    """Path graph of a skeleton image: a :class:`SkeletonGraph`, or a ``skan.Skeleton``
-    with a skan that lacks ``PathGraph`` (before 0.12); the two hold the same paths."""
-    try:
-        return SkeletonGraph(sk)
-    except ImportError:
-        import skan
-
-        return skan.Skeleton(np.asarray(sk, bool))
+    """Path graph of a skeleton image, a :class:`SkeletonGraph`: the paths of
+    ``skan.Skeleton(sk)``, in its order (tests/test_vision_skeleton.py)."""
+    return SkeletonGraph(sk)
 
 
 #: Neighbour offsets (row, col) in skan's order: by distance, a stable sort of the
