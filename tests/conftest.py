@@ -63,3 +63,22 @@ def with_packing(monkeypatch):
     def use(packing):
         monkeypatch.setattr(dem.drying, "build_packing", lambda params: packing)
     return use
+
+
+# Modules that take longest (test durations on 2 cores, 2026-12-15), longest first. The
+# default run splits modules over one process per core (pyproject: ``--dist loadscope
+# --no-loadscope-reorder``) in collection order, so starting the long ones first keeps
+# both cores busy to the end instead of leaving one long module alone in the tail.
+# A module not listed keeps its place after these; a stale list costs time, not tests.
+LONGEST_FIRST = (
+    "test_compare_reproduce.py", "test_render_loop.py", "test_sweep_resume.py",
+    "test_dem_checkpoint.py", "test_vision_region.py", "test_vision_batch.py",
+    "test_vision_shattered.py", "test_vision_stack.py", "test_sweep_dem.py",
+    "test_ci_extra.py", "test_vision_real.py", "test_vision_resolution.py",
+    "test_dem_convergence.py", "test_vision_length.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable
