@@ -66,8 +66,16 @@ MODULES = {
             "test_progress_bar_is_drawn_on_stderr_and_changes_nothing",
             "test_options_in_the_stuck_limit_break_every_bond_at_0_95")],
     "crackvision/network.py": ["tests/test_vision_length.py",
-                               "tests/test_vision_network_prune.py"],
+                               "tests/test_vision_network_prune.py",
+                               "tests/test_vision_network_graph.py"],
 }
+
+# mutmut stops a mutant after (its tests' time + 1 s) x timeout_multiplier x 2 CPU
+# seconds and counts it killed (a hang is a detected change). Its default multiplier, 15,
+# lets each drying mutant that never finishes a run (a loop that stops advancing) hold a
+# core for 4 minutes; every test of the drying selection takes under 1 s, so 2 (32 CPU s
+# for the whole 7 s selection) still leaves a honest run four times its time.
+TIMEOUT_MULTIPLIER = {"dem/drying.py": 2.0}
 
 # Survivors that change no behaviour: mutant name (as mutmut prints it) -> reason.
 _DTYPE = "Packing holds float64 positions and radii and int64 bonds already"
@@ -173,6 +181,7 @@ def _mutmut_config(module: str, tests: list[str]) -> str:
             f"only_mutate = {q([module])}\n"
             f"pytest_add_cli_args_test_selection = {q(tests)}\n"
             f"pytest_add_cli_args = {q(['-p', 'no:cacheprovider', '-q', '-x', '-n', '0'])}\n"
+            f"timeout_multiplier = {TIMEOUT_MULTIPLIER.get(module, 15.0)}\n"
             "use_git_change_detection = false\n")
 
 

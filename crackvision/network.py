@@ -436,8 +436,9 @@ def _measure(skel, sk, half_w, to_edge, pack, chord, *, margin):
 
     # Junction clusters: 8-connected groups of junction pixels, one node each.
     junction_img = np.zeros(sk.shape, bool)
+    # (every pixel id counts, 0 included: skan's old 1-based ids once made a filter of
+    # id 0 necessary, and with 0-based ids it dropped a junction at the first pixel)
     jnodes = np.flatnonzero(deg >= 3)
-    jnodes = jnodes[jnodes > 0] if skel.coordinates.shape[0] > 0 else jnodes
     junction_img[icoords[jnodes, 0], icoords[jnodes, 1]] = True
     n_j, jlab = cv2.connectedComponents(junction_img.view(np.uint8), connectivity=8)
     n_j -= 1

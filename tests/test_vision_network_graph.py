@@ -409,3 +409,314 @@ def test_a_free_end_near_the_outline_is_bridged_to_it():
     # with no bridging the right end stays a free tip
     loose = build_network(sk, scale_px=S, bridge=0.0, packing=pack)
     assert sorted(loose.nodes["kind"]) == ["boundary", "tip"]
+
+
+# --- contracts found unpinned by mutation testing ------------------------------------
+
+
+def test_masks_of_any_integer_type_read_as_bool():
+    # Images arrive as 0/255 uint8 masks as often as bool ones: the same network.
+    sk, end = stub_above(12)
+    sk[20:30, 100] = True  # a loose piece, pruned
+    crack = sk.copy()
+    crack[CROSS_ROW - 2:CROSS_ROW + 3, :] = True
+    pack = blank()
+    pack[2:78, 2:118] = True
+    gap_like = sk.copy()
+    gap_like[end + 1:CROSS_ROW, 60] = True
+    as_bool = build_network(sk, crack_mask=crack, packing=pack, gap_like=gap_like,
+                            scale_px=S)
+    u8 = lambda m: m.astype(np.uint8) * 255  # noqa: E731
+    as_u8 = build_network(u8(sk), crack_mask=u8(crack), packing=u8(pack),
+                          gap_like=u8(gap_like), scale_px=S)
+    np.testing.assert_array_equal(as_u8.skeleton, as_bool.skeleton)
+    assert as_u8.skeleton.dtype == bool
+    assert as_u8.length_px == pytest.approx(as_bool.length_px)
+    assert as_bool.skeleton[end + 1:CROSS_ROW, 60].all()
+
+
+def test_table_columns_and_types():
+    net = graph(across(blank()))
+    assert list(net.branches.columns) == [
+        "src", "dst", "length_px", "raw_length_px", "n_pixels", "kind", "extension_px",
+        "width_px", "component"]
+    assert list(net.branches.index) == list(range(len(net.branches)))
+    assert list(net.nodes.columns) == ["row", "col", "kind", "degree"]
+    assert net.nodes["degree"].dtype.kind == "i"
+    assert net.skeleton.dtype == bool
+    empty = build_network(blank(), scale_px=S)
+    assert empty.skeleton.dtype == bool
+    # a lone pixel: kept in the skeleton, no path, no length, the same columns
+    sk = blank()
+    sk[ROW, 60] = True
+    dot = graph(sk)
+    assert dot.length_px == 0 and len(dot.branches) == 0 and dot.skeleton[ROW, 60]
+    assert list(dot.nodes.columns) == ["row", "col", "kind", "degree"]
+
+
+def test_a_junction_at_the_first_pixel_is_a_node():
+    # The skeleton's first pixel in raster order (row 10, column 20) is a junction: a
+    # one-pixel bump to its right and two diagonals down. It and the bump's other
+    # junction form one cluster, one node at their centroid; the bump is a link inside
+    # the cluster. (A filter of pixel id 0 once left it out of the node table.)
+    sk = blank()
+    sk[10, 20] = sk[10, 21] = True
+    for k in range(1, 15):
+        sk[10 + k, 20 + k] = sk[10 + k, 20 - k] = True
+    net = graph(sk)
+    b, nodes = net.branches, net.nodes
+    assert set(b["src"]) | set(b["dst"]) <= set(nodes.index)
+    (j,) = nodes.index[nodes["kind"] == "junction"]
+    assert tuple(nodes.loc[j, ["row", "col"]]) == (10.5, 20.5)
+    assert nodes.loc[j, "degree"] == 2 and len(b) == 2
+
+
+@pytest.mark.parametrize("a, d, lo, hi, axis, max_t, want", [
+    ((10, 10.3), (0, 1), 0, 20, 1, 20, 9.2),   # a start between pixel centres
+    ((10, 9.6), (0, 1), 0, 20, 1, 10, 9.9),    # the edge just inside max_t
+    ((10, 10), (0, 1), 0, 19, 1, 20, 8.5),     # the packing ends one column short
+    ((10, 10), (0, -1), 1, 20, 1, 20, 9.5),    # ... or starts one column in
+    ((10, 10), (1, 0), 0, 20, 0, 20, 9.5),     # down to the frame's last row
+    ((10, 10), (1, 0), 0, 19, 0, 20, 8.5),
+    ((10, 10), (-1, 0), 1, 20, 0, 20, 9.5),
+])
+def test_exit_distance_at_every_edge(a, d, lo, hi, axis, max_t, want):
+    pack = np.zeros((20, 20), bool)
+    if axis == 1:
+        pack[:, lo:hi] = True
+    else:
+        pack[lo:hi, :] = True
+    got = _exit_distance(np.array(a, float), np.array(d, float), pack, max_t=max_t)
+    assert got == pytest.approx(want, abs=0.125 + 1e-9)
+
+
+def test_exit_distance_from_outside_is_zero_and_one_step_in_is_one_step():
+    pack = np.zeros((20, 20), bool)
+    pack[:, :15] = True
+    assert _exit_distance(np.array([10.0, 16.0]), np.array([0.0, 1.0]), pack, max_t=3) == 0.0
+    # starting 0.1 px inside: the first sample past the edge is 0.25 px on
+    one = _exit_distance(np.array([10.0, 14.4]), np.array([0.0, 1.0]), pack, max_t=3)
+    assert one == pytest.approx(0.125)
+
+
+@pytest.mark.parametrize("n_px", [2, 3, 5])
+def test_a_short_piece_at_the_frame_edge_is_extended_to_it(n_px):
+    # pieces shorter than the chord: their own direction, not a neighbour's
+    sk = across(blank(), row=70)
+    sk[ROW, 3:3 + n_px] = True  # left end 3.5 px from the frame edge
+    net = graph(sk)
+    piece = net.branches[net.branches["n_pixels"] == n_px]
+    assert piece["extension_px"].iloc[0] == pytest.approx(3.5, abs=0.25)
+    assert net.skeleton[ROW, 0:3].all()
+
+
+def test_an_extension_is_drawn_to_the_first_column():
+    sk = blank()
+    sk[ROW, 4:100] = True
+    net = graph(sk)
+    assert net.skeleton[ROW, 0:4].all()
+    assert net.branches["extension_px"].iloc[0] == pytest.approx(4.5, abs=0.25)
+
+
+def test_reach_of_a_tip_is_twice_the_half_width_plus_the_margin():
+    # 1-px lines: reach 2 * 1 + 5 = 7 px. A tip 6.5 px from the edge meets it, one
+    # 7.5 px away is free.
+    for start, kind in ((6, "boundary"), (7, "tip")):
+        sk = blank()
+        sk[ROW, start:60] = True
+        sk[ROW - 20:ROW + 21, 60] = True  # a crack across the frame at column 60
+        sk[0:ROW - 20, 60] = True
+        sk[ROW + 21:, 60] = True
+        net = graph(sk)
+        left = net.nodes[(net.nodes["col"] == start) & (net.nodes["row"] == ROW)]
+        assert list(left["kind"]) == [kind]
+
+
+def test_a_horizontal_gap_is_bridged_into_one_piece():
+    sk = blank()
+    sk[:, 90] = True        # a vertical crack across the frame
+    sk[ROW, 20:75] = True   # a crack from the left, ending 14 px short
+    net = build_network(sk, scale_px=S, bridge=8.0)
+    assert net.skeleton[ROW, 20:90].all()
+    assert net.branches["component"].nunique() == 1
+
+
+def test_a_free_end_pointing_off_the_frame_stays_free():
+    sk = blank()
+    sk[:, 30] = True
+    sk[ROW, 30:105] = True  # ends 14.5 px from the right frame edge, within 8 s = 24
+    net = build_network(sk, scale_px=S, bridge=8.0)
+    # nothing to meet ahead but the frame edge, which is not the packing's outline
+    # here (the whole frame is packing): the end stays, and is not extended
+    assert not net.skeleton[ROW, 105:].any()
+    assert "tip" in set(net.nodes["kind"])
+
+
+@pytest.mark.parametrize("n_px, bridged", [(2, False), (3, True)])
+def test_only_paths_of_three_pixels_or_more_are_continued(n_px, bridged):
+    sk = across(blank(), row=CROSS_ROW)
+    sk[CROSS_ROW - 10 - n_px:CROSS_ROW - 10, 60] = True  # 9 px gap below it
+    net = build_network(sk, scale_px=S, bridge=8.0, prune=False)
+    assert net.skeleton[CROSS_ROW - 9:CROSS_ROW, 60].all() == bridged
+
+
+@pytest.mark.parametrize("gap, bridged", [(3, True), (4, False)])
+def test_lines_of_five_pixels_or_more_need_gap_like_pixels(gap, bridged):
+    # with no gap-like pixel at all, a 4-pixel line is drawn and a 5-pixel one is not
+    sk, end = stub_above(gap)
+    net = build_network(sk, scale_px=S, bridge=8.0, gap_like=sk.copy())
+    assert net.skeleton[end + 1:CROSS_ROW, 60].all() == bridged
+
+
+@pytest.mark.parametrize("n_like, bridged", [(8, True), (7, False)])
+def test_a_gap_line_of_exactly_the_least_fraction_is_bridged(n_like, bridged):
+    # gap 14: the line runs over 15 pixels (the tip's, 13 of gap, the one beside the
+    # crack); the tip and n_like gap pixels are gap-like: 9/15 = 0.6 is enough
+    sk, end = stub_above(14)
+    gap_like = sk.copy()
+    gap_like[end + 1:end + 1 + n_like, 60] = True
+    net = build_network(sk, scale_px=S, bridge=8.0, gap_like=gap_like)
+    assert net.skeleton[end + 1:CROSS_ROW, 60].all() == bridged
+
+
+def arch(sk):
+    """An arch: legs down columns 40 and 80 from a top at row 10, both ends free 12 px
+    above the crack across at ``CROSS_ROW``."""
+    sk[10, 40:81] = True
+    sk[10:CROSS_ROW - 12, 40] = True
+    sk[10:CROSS_ROW - 12, 80] = True
+    return sk
+
+
+def test_each_end_of_a_path_is_continued_along_its_own_direction():
+    sk = arch(across(blank(), row=CROSS_ROW))
+    net = build_network(sk, scale_px=S, bridge=8.0)
+    for col in (40, 80):
+        assert net.skeleton[CROSS_ROW - 12:CROSS_ROW, col].all()
+
+
+@pytest.mark.parametrize("leg", [40, 80])
+def test_a_refused_gap_at_one_end_leaves_the_other_end_bridged(leg):
+    sk = arch(across(blank(), row=CROSS_ROW))
+    gap_like = sk.copy()
+    gap_like[CROSS_ROW - 12:CROSS_ROW, leg] = True
+    net = build_network(sk, scale_px=S, bridge=8.0, gap_like=gap_like)
+    other = 120 - leg
+    assert net.skeleton[CROSS_ROW - 12:CROSS_ROW, leg].all()
+    assert not net.skeleton[CROSS_ROW - 10:CROSS_ROW - 1, other].any()
+
+
+def test_a_tip_that_meets_the_outline_is_not_continued():
+    # a tip 4.5 px from the left frame edge points down at a crack 10 px below: it is
+    # a crack meeting the outline, extended to it, and not bridged to the crack
+    sk = across(blank(), row=CROSS_ROW)
+    sk[CROSS_ROW - 40:CROSS_ROW - 10, 4] = True
+    sk[CROSS_ROW - 40, 0:4] = True  # joined to the edge at its top as well
+    net = build_network(sk, scale_px=S, bridge=8.0)
+    assert not net.skeleton[CROSS_ROW - 8:CROSS_ROW - 1, 4].any()
+
+
+def test_the_spur_and_loose_thresholds_are_strict():
+    # a spur of exactly 3 s = 9 px and a loose piece of exactly 8 s = 24 px stay
+    sk = across(blank())
+    sk[ROW - 9:ROW, 60] = True
+    assert pruned(sk).length_px == pytest.approx(W + 9, abs=ACROSS_TOL)
+    sk = across(blank(), row=10)
+    sk[50, 30:55] = True  # 25 pixels, 24 px long
+    assert pruned(sk).length_px == pytest.approx(W + 24, abs=ACROSS_TOL)
+
+
+def test_the_junction_width_term_is_three_half_widths():
+    # half width 4 at the junction: spurs under 12 px go, a 13 px one stays
+    wide = blank()
+    wide[ROW - 3:ROW + 4, :] = True
+    for n, kept in ((11, False), (13, True)):
+        sk = across(blank())
+        sk[ROW - n:ROW, 60] = True
+        net = pruned(sk, crack_mask=wide | sk)
+        assert net.length_px == pytest.approx(W + (n if kept else 0), abs=ACROSS_TOL)
+
+
+def test_faint_rule_is_relative_to_the_networks_contrast():
+    # The level is `faint` times the network's 90th percentile: scaling every
+    # contrast by 2 changes nothing.
+    sk = across(blank())
+    sk[ROW - 30:ROW, 60] = True
+    contrast = np.where(sk, 1.0, 0.0).astype(np.float32)
+    contrast[ROW - 30:ROW, 60] = 0.3
+    for scale in (1.0, 2.0, 0.5):
+        net = build_network(sk, scale_px=S, bridge=0.0, contrast=scale * contrast, faint=0.5)
+        assert net.length_px == pytest.approx(W, abs=ACROSS_TOL), scale
+    # without a contrast map the faint rule has nothing to act on, and is skipped
+    assert build_network(sk, scale_px=S, faint=0.5).length_px == pytest.approx(
+        W + 30, abs=ACROSS_TOL)
+
+
+def test_defaults_are_three_px_spur_three_and_bridge_eight():
+    # the documented defaults: scale 3 px, so a 10 px spur stays (under 4 px per bead
+    # radius it would go), a 20 px gap is bridged and a 25 px one is not; faint 0
+    sk = across(blank())
+    sk[ROW - 10:ROW, 60] = True
+    assert build_network(sk).length_px == pytest.approx(W + 10, abs=ACROSS_TOL)
+    for gap, filled in ((20, True), (25, False)):
+        sk, end = stub_above(gap)
+        assert build_network(sk).skeleton[end + 1:CROSS_ROW, 60].all() == filled
+    sk = across(blank())
+    sk[ROW - 30:ROW, 60] = True
+    contrast = np.where(sk, 1.0, 0.0).astype(np.float32)
+    contrast[ROW - 30:ROW, 60] = 0.1
+    assert build_network(sk, contrast=contrast).length_px == pytest.approx(
+        W + 30, abs=ACROSS_TOL)
+
+
+# At 16 px per bead radius the pixel-level constants double (pixel_scale 2): the
+# chord (16 px), the margin of the reach (10 px) and the first bridging pass
+# (max(3, s/2) = 8 px).
+FINE = 16.0
+
+
+def test_at_fine_sampling_the_reach_and_first_pass_scale():
+    big = (160, 400)
+    # reach 2 + 10 = 12 px: a tip 10.5 px from the edge meets it (at 3 px per radius
+    # it would be free)
+    sk = np.zeros(big, bool)
+    sk[80, 10:] = True
+    net = build_network(sk, scale_px=FINE, bridge=0.0)
+    assert set(net.nodes["kind"]) == {"boundary"}
+    assert set(build_network(sk, scale_px=S, bridge=0.0, prune=False).nodes["kind"]) == {
+        "tip", "boundary"}
+    # the first pass closes a 6 px break (under 8 px), not a 20 px one
+    for gap, closed in ((6, True), (20, False)):
+        sk = np.zeros(big, bool)
+        sk[80, :] = True
+        sk[80, 200:200 + gap] = False
+        net = build_network(sk, scale_px=FINE, bridge=0.0)
+        assert net.skeleton[80, 200:200 + gap].all() == closed
+    # ... and needs gap-like pixels for lines of five pixels or more
+    sk = np.zeros(big, bool)
+    sk[80, :] = True
+    sk[80, 200:206] = False
+    net = build_network(sk, scale_px=FINE, bridge=0.0, gap_like=sk.copy())
+    assert not net.skeleton[80, 200:206].any()
+    # bridge 1 is one bead radius: a 12 px gap
+    sk = np.zeros(big, bool)
+    sk[80, :] = True
+    sk[80, 200:212] = False
+    assert build_network(sk, scale_px=FINE, bridge=1.0).skeleton[80, 200:212].all()
+
+
+def test_at_fine_sampling_the_chord_is_one_bead_radius():
+    # A digital circle of radius 60 px: the default chord at 16 px per bead radius is
+    # 16 px, and reads it within 0.3 %; a 4 px chord follows the pixel staircase
+    # (+0.4 %) and reads it over 0.5 % longer than the 16 px one.
+    sk = np.zeros((160, 160), bool)
+    rr, cc = draw.circle_perimeter(80, 80, 60)
+    sk[rr, cc] = True
+    sk = thin(sk)
+    true = 2 * np.pi * 60
+    read = lambda **kw: build_network(sk, scale_px=FINE, prune=False, bridge=0.0,  # noqa: E731
+                                      **kw).length_px
+    default = read()
+    assert default == pytest.approx(true, rel=0.003)
+    assert default == read(chord=16)
+    assert read(chord=4) - default > 0.005 * true
