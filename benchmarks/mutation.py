@@ -103,6 +103,10 @@ EQUIVALENT: dict[str, str] = {
                                     "tolerance exactly",
     "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_10": "matplotlib reads the format name "
                                                         "case-insensitively",
+    "compare.fit.x_collapse__mutmut_73": "tq / se and tq * se are both finite or both not "
+                                          "unless se == 0 exactly (then a division error); "
+                                          "the weighted solve's rounding leaves se >= 1e-16 "
+                                          "even for identical rows",
     "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_4": _RC,
     "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_5": _RC,
     "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_7": _RC,
@@ -146,6 +150,15 @@ OPEN: dict[str, str] = {
     "dem.drying.xǁ_Runǁrelax_increment__mutmut_12": (
         "not pinned: the ratio of successive radius steps is near 1, so dividing by it "
         "instead of multiplying changes the start guess by a few percent"),
+    **{f"compare.fit.x__r2__mutmut_{k}": (
+        "test added after the run: test_r2_rounding_tolerance_is_1e_12_of_the_magnitude_per_"
+        "row (three spreads either side of the tolerance); checked by evaluating the mutated "
+        "formula on them") for k in (15, 16, 22)},
+    "compare.fit.x__bootstrap__mutmut_46": (
+        "not pinned: n_boot / 10 and n_boot // 10 differ only when exactly n_boot // 10 "
+        "resamples succeed and n_boot is not a multiple of 10"),
+    "compare.fit.x__bootstrap__mutmut_47": (
+        "not pinned: needs a table where 90-91% of the resamples are rank-deficient"),
     "dem.params.xǁParamsǁ__post_init____mutmut_25": _FRACTION,
     "dem.params.xǁParamsǁ__post_init____mutmut_26": _FRACTION,
     "crackvision.measure.x_n_from_area__mutmut_14": (
@@ -253,6 +266,12 @@ def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
             "diffs": diffs}
 
 
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 NOT_RUN = "not checked"  # mutmut's status of a mutant an interrupted run never reached
 
 
@@ -340,7 +359,7 @@ def write_report(data: dict) -> str:
             lines.append(f"| `{name}` | {st} | `{change}` | {reason} |")
         lines.append("")
     text = "\n".join(lines) + "\n"
-    (RESULTS / "mutation.md").write_text(text)
+    _write_atomic(RESULTS / "mutation.md", text)
     return text
 
 
@@ -368,15 +387,18 @@ def main(argv=None) -> int:
             if module not in MODULES:
                 raise SystemExit(f"error: unknown module {module!r}; known: {list(MODULES)}")
             print(f"[mutation] {module} ({', '.join(MODULES[module])}) ...", flush=True)
-            data[module] = run_module(module, MODULES[module], args.workdir, args.children,
-                                      resume=args.resume or args.survivors_only
-                                      or args.collect_only,
-                                      survivors_only=args.survivors_only,
-                                      collect_only=args.collect_only)
+            entry = run_module(module, MODULES[module], args.workdir, args.children,
+                               resume=args.resume or args.survivors_only
+                               or args.collect_only,
+                               survivors_only=args.survivors_only,
+                               collect_only=args.collect_only)
+            # read the store again: another run (another module) may have written it
+            data = json.loads(store.read_text()) if store.is_file() else {}
+            data[module] = entry
             total, killed, eq, surv, score = _score(data[module])
             print(f"[mutation] {module}: {killed}/{total} killed, {eq} equivalent, {surv} "
                   f"survived: {score:.1f}% ({data[module]['wall_s']:.0f} s)", flush=True)
-            store.write_text(json.dumps(data, indent=1, sort_keys=True))
+            _write_atomic(store, json.dumps(data, indent=1, sort_keys=True))
     print(write_report(data))
     return 0
 

@@ -116,6 +116,20 @@ def test_r2_of_a_table_without_spread():
     assert collapse(flat, n_boot=0).r2 == -math.inf
 
 
+@pytest.mark.parametrize("y, want", [
+    # a spread of 1e-7 is real: r2 of the mean is 0
+    (np.array([1.0, 1.0 + 1e-7, 1.0 + 2e-7]), 0.0),
+    # a spread at 1e-12 of the values' magnitude is rounding: nothing to explain
+    (1e6 + np.array([0.0, 5e-7, 1e-6]), 1.0),
+    # below magnitude 1 the tolerance is 1e-12 absolute per row: 1.5e-12 steps count
+    (np.array([0.0, 1.5e-12, 3e-12]), 0.0),
+])
+def test_r2_rounding_tolerance_is_1e_12_of_the_magnitude_per_row(y, want):
+    from compare.fit import _r2
+
+    assert _r2(y, np.full_like(y, y.mean())) == want
+
+
 # ---- free fit ----------------------------------------------------------------------
 
 def test_free_exponents_and_analytic_intervals_are_ordinary_least_squares():
