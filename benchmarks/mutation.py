@@ -54,7 +54,11 @@ MODULES = {
                        "tests/test_compare_fit.py::test_ci_coverage_is_near_nominal"],
     # drying.py: the hand-built chains plus the fast drying tests (every test there runs
     # simulate, so the slow ones would rerun for each of its mutants).
-    "dem/drying.py": ["tests/test_dem_events.py", "tests/test_dem_drying_paths.py"] + [
+    "dem/drying.py": ["tests/test_dem_events.py", "tests/test_dem_drying_paths.py",
+                      "tests/test_dem_simulate_args.py",
+                      "tests/test_dem_checkpoint.py::test_resume_in_process_is_bit_identical",
+                      "tests/test_dem_checkpoint.py::"
+                      "test_checkpoint_of_other_parameters_is_refused"] + [
         f"tests/test_dem_drying.py::{t}" for t in (
             "test_phi_one_breaks_nothing_and_nothing_moves",
             "test_fixed_coarse_steps_break_bonds_that_adaptive_drying_keeps",
@@ -113,20 +117,21 @@ EQUIVALENT: dict[str, str] = {
     "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_8": _RC,
     "compare.fit.xǁCollapseFitǁ_repr_png___mutmut_12": "plt.close(None) closes the current "
                                                         "figure, which is the one just drawn",
-    **{f"dem.drying.xǁ_Runǁ__init____mutmut_{k}": _DTYPE for k in (7, 9, 12, 14, 21, 23)},
-    "dem.drying.xǁ_Runǁ__init____mutmut_25": "numpy reads reshape(-2, 2) as reshape(-1, 2)",
-    **{f"dem.drying.xǁ_Runǁ__init____mutmut_{k}": _SCRATCH for k in (68, 76, 80)},
+    # (_Run.__init__'s numbers as of the run after its observer attribute was removed)
+    **{f"dem.drying.xǁ_Runǁ__init____mutmut_{k}": _DTYPE for k in (4, 6, 9, 11, 18, 20)},
+    "dem.drying.xǁ_Runǁ__init____mutmut_22": "numpy reads reshape(-2, 2) as reshape(-1, 2)",
+    **{f"dem.drying.xǁ_Runǁ__init____mutmut_{k}": _SCRATCH for k in (65, 73, 77)},
+    "dem.drying.xǁ_Runǁ__init____mutmut_61": "read only after the first increment has set it",
+    "dem.drying.xǁ_Runǁ__init____mutmut_62": "read only after the first increment has set it",
+    "dem.drying.xǁ_Runǁ__init____mutmut_63": "every event loop follows a relaxation, which sets it",
+    "dem.drying.xǁ_Runǁ__init____mutmut_64": "every event loop follows a relaxation, which sets it",
+    "dem.drying.xǁ_Runǁrelax__mutmut_24": _SCRATCH,
+    "dem.drying.x_simulate__mutmut_4": "the result does not depend on the thread count, bit "
+                                       "for bit (test_simulate_threads_keyword, "
+                                       "test_every_thread_count_up_to_numbas_runs...)",
     "dem.drying.xǁ_Runǁrelax__mutmut_13": _SCRATCH,
     "dem.drying.xǁ_Runǁrelax_increment__mutmut_25": _SCRATCH,
     "dem.drying.xǁ_Runǁrelax_increment__mutmut_36": _SCRATCH,
-    "dem.drying.xǁ_Runǁ__init____mutmut_64": "read only after the first increment has set it",
-    "dem.drying.xǁ_Runǁ__init____mutmut_65": "read only after the first increment has set it",
-    "dem.drying.xǁ_Runǁ__init____mutmut_66": "every event loop follows a relaxation, which sets it",
-    "dem.drying.xǁ_Runǁ__init____mutmut_67": "every event loop follows a relaxation, which sets it",
-    "dem.drying.xǁ_Runǁ__init____mutmut_1": "the default is never used: _simulate always passes "
-                                           "the relaxation",
-    "dem.drying.xǁ_Runǁ__init____mutmut_2": "the default is never used: _simulate always passes "
-                                           "the relaxation",
     "dem.drying.xǁ_Runǁrelax_increment__mutmut_35": "seeds=None is relax()'s default",
     "dem.drying.xǁ_Runǁrelax_increment__mutmut_8": "a drying increment always has drho > 0",
     "dem.drying.xǁ_Runǁoverstretched__mutmut_19": _TIE,
@@ -140,7 +145,6 @@ _FRACTION = ("test added after the run: delta_hat=Fraction(1, 10) in "
              "test_fields_are_normalised_to_their_types (the field must come out a float); "
              "checked by applying the mutant by hand")
 OPEN: dict[str, str] = {
-    "dem.drying.xǁ_Runǁ__init____mutmut_4": "the attribute was never read: removed from _Run",
     "dem.drying.xǁ_Runǁ_advance_bisection__mutmut_1": (
         "not pinned: at rho == rho_target the loop runs once more, finds nothing due and "
         "returns (one extra relaxation)"),

@@ -98,6 +98,7 @@ class Calls:
         def local_rec(obj, *a, **k):
             rep = local(obj, *a, **k)
             self.reports.append(rep)
+            self.options.append(k)
             return rep
 
         monkeypatch.setattr(dem.drying, "relax", solve_rec)
@@ -159,15 +160,17 @@ def test_zero_tie_tolerance_still_breaks_exact_ties_lowest_index_first(with_pack
 @pytest.mark.parametrize("relaxation", ["global", "local"])
 @pytest.mark.parametrize("solver", ["fista", "proximal"])
 def test_every_solver_call_gets_the_runs_options(monkeypatch, relaxation, solver):
-    # tolerance, iteration cap and acceleration are the run's, for the increments and,
-    # on the global path, for every event relaxation (those pass their seed beads)
+    # tolerance, iteration cap and acceleration are the run's, for the increments and
+    # for every event relaxation on either path (the global path passes the seed beads
+    # by keyword, the local relaxer takes them as its second argument)
     calls = Calls(monkeypatch)
     p = Params(phi=2.5, delta_hat=0.1, friction=0.02, disk_radius=3, tol=3e-5,
                max_iter=9000, solver=solver)
     r = simulate(p, relaxation=relaxation)
     assert len(r.events) > 5
     seeded = [k for k in calls.options if k.get("seeds") is not None]
-    assert (len(seeded) == len(r.events)) == (relaxation == "global")
+    assert len(seeded) == (len(r.events) if relaxation == "global" else 0)
+    assert len(calls.options) == r.stats["relaxations"]
     for k in calls.options:
         assert k["tol"] == 3e-5 and k["max_iter"] == 9000
         assert k["accelerate"] == (solver == "fista")
