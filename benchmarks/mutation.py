@@ -77,15 +77,31 @@ MODULES = {
 # mutmut stops a mutant after (its tests' time + 1 s) x timeout_multiplier x 2 CPU
 # seconds and counts it killed (a hang is a detected change). Its default multiplier, 15,
 # lets each drying mutant that never finishes a run (a loop that stops advancing) hold a
-# core for 4 minutes; every test of the drying selection takes under 1 s, so 2 (32 CPU s
-# for the whole 7 s selection) still leaves a honest run four times its time.
-TIMEOUT_MULTIPLIER = {"dem/drying.py": 2.0}
+# core for 4 minutes; every test of the drying selection takes under 1 s, so 1 (22 CPU s
+# for the whole selection of about 10 CPU s) still leaves an honest run twice its time.
+TIMEOUT_MULTIPLIER = {"dem/drying.py": 1.0}
 
 # Survivors that change no behaviour: mutant name (as mutmut prints it) -> reason.
 _DTYPE = "Packing holds float64 positions and radii and int64 bonds already"
 _SCRATCH = "a fresh solver scratch workspace gives the same bits as the reused one"
 _TIE = "differs only at an exact floating-point tie with the threshold"
 _RC = "under matplotlib's default rcParams (savefig.format png, savefig.dpi 'figure' = 100)"
+_INT_COORDS = "astype(None) is astype(float64): the same values"
+_KERNEL3 = "cv2.dilate's default kernel (None) and a float 3 x 3 one are its 3 x 3 ones"
+_PER_END = ("more paths become candidates, but each end is checked again (free tip, "
+            "away from the outline) before it is continued")
+_NEVER_ZERO = "nd is never 0: a path's tip and its back point are distinct pixels"
+_ALWAYS_COPY = "the output is always a new array (a copy of the input), so the test is true"
+_CC8 = "8 is cv2.connectedComponents' default connectivity"
+_BINCOUNT = "the largest label is jlab.max(), so the counts have that length without minlength"
+_SYMMETRIC = ("the pixel graph is symmetric: directed or weakly connected components are "
+              "the undirected ones")
+_FLOAT_COUNTS = "0/1 counts as floats compare equal to the integer counts"
+_PAD0 = "np.pad pads with 0 (False) by default, and constant_values=None is that default"
+_NO_GAP = ("bridge 0 gives a ray of no samples (arange(0.5, 0.5)): the pass draws nothing "
+           "and rethins nothing")
+_CONTRAST64 = ("a float64 contrast gives the same medians and comparisons as float32 but "
+               "at float32 rounding ties")
 EQUIVALENT: dict[str, str] = {
     "compare.fit.x__bootstrap__mutmut_11": "all weights times 2: every weighted least-squares "
                                            "solve is unchanged",
@@ -137,6 +153,56 @@ EQUIVALENT: dict[str, str] = {
     "dem.drying.xǁ_Runǁoverstretched__mutmut_19": _TIE,
     "dem.drying.xǁ_Runǁoverstretched__mutmut_22": _TIE,
     "dem.drying.xǁ_Runǁ_advance_bisection__mutmut_14": _TIE,
+    # crackvision/network.py
+    **{f"crackvision.network.x__bridge_gaps__mutmut_{k}": _INT_COORDS for k in (4,)},
+    **{f"crackvision.network.x__bridge_gaps__mutmut_{k}": _KERNEL3 for k in (20, 25, 27)},
+    "crackvision.network.x__bridge_gaps__mutmut_39": "ray samples within 2.5 px of the tip "
+                                                     "are its own and skipped, so starting "
+                                                     "at 1.5 px instead of 0.5 px changes "
+                                                     "nothing",
+    "crackvision.network.x__bridge_gaps__mutmut_51": _PER_END,
+    "crackvision.network.x__bridge_gaps__mutmut_56": _TIE,
+    "crackvision.network.x__bridge_gaps__mutmut_60": _PER_END,
+    "crackvision.network.x__bridge_gaps__mutmut_100": _TIE,
+    "crackvision.network.x__bridge_gaps__mutmut_106": "nd is 0 or at least sqrt 2 here: the "
+                                                      "back point is at least 3 px away on a "
+                                                      "path of 3 or more pixels",
+    "crackvision.network.x__bridge_gaps__mutmut_107": _NEVER_ZERO,
+    "crackvision.network.x__bridge_gaps__mutmut_141": "no two pixel centres are exactly 2.5 "
+                                                      "px apart",
+    "crackvision.network.x__bridge_gaps__mutmut_177": _ALWAYS_COPY,
+    "crackvision.network.x__keep_continuation__mutmut_31": _CC8,
+    "crackvision.network.x__keep_continuation__mutmut_33": _CC8,
+    "crackvision.network.x__keep_continuation__mutmut_47": "ends labelled 0 (not at a "
+                                                           "junction) are dropped before "
+                                                           "counting",
+    "crackvision.network.x__keep_continuation__mutmut_59": _BINCOUNT,
+    "crackvision.network.x__keep_continuation__mutmut_64": "one more zero-count label at the "
+                                                           "end, never indexed",
+    "crackvision.network.x__keep_continuation__mutmut_93": "a spur (one tip) ends at a "
+                                                           "junction, so its label j is > 0",
+    "crackvision.network.x__keep_continuation__mutmut_99": "numpy stores None as False in a "
+                                                           "bool array",
+    "crackvision.network.x__path_max__mutmut_9": "np.maximum.reduceat of no paths is empty, "
+                                                 "as the zeros of no paths are",
+    **{f"crackvision.network.x__paths__mutmut_{k}": _SYMMETRIC for k in (49, 51, 52)},
+    **{f"crackvision.network.x__paths__mutmut_{k}": _FLOAT_COUNTS for k in (56, 57, 61, 62)},
+    "crackvision.network.x__paths__mutmut_19": _TIE,
+    "crackvision.network.x__prune__mutmut_1": "every caller that prunes loose pieces passes "
+                                              "loose_px; the others (0 or 1 px) remove none",
+    "crackvision.network.x__prune_rounds__mutmut_30": _ALWAYS_COPY,
+    "crackvision.network.x__wipe_paths__mutmut_12": "numpy stores None as False in a bool "
+                                                    "array",
+    "crackvision.network.x__edt__mutmut_3": "OpenCV reads a bool array as 8-bit 0/1",
+    "crackvision.network.x__edt__mutmut_5": "OpenCV reads a bool array as 8-bit 0/1",
+    "crackvision.network.x_build_network__mutmut_53": _PAD0,
+    "crackvision.network.x_build_network__mutmut_56": _PAD0,
+    "crackvision.network.x_build_network__mutmut_121": _NO_GAP,
+    "crackvision.network.x_build_network__mutmut_122": _NO_GAP,
+    "crackvision.network.x_build_network__mutmut_149": "faint = 0 drops branches fainter "
+                                                       "than 0, and there are none",
+    "crackvision.network.x_build_network__mutmut_153": _CONTRAST64,
+    "crackvision.network.x_build_network__mutmut_155": _CONTRAST64,
 }
 
 # Survivors of the last recorded run, with what was done (still counted as survived
@@ -146,23 +212,22 @@ _FRACTION = ("test added after the run: delta_hat=Fraction(1, 10) in "
              "checked by applying the mutant by hand")
 OPEN: dict[str, str] = {
     "dem.drying.xǁ_Runǁ_advance_bisection__mutmut_1": (
-        "not pinned: at rho == rho_target the loop runs once more, finds nothing due and "
-        "returns (one extra relaxation)"),
+        "test added after the run: test_bisection_does_no_relaxation_after_the_events_of_"
+        "an_increment (bracket tolerance 0.5); checked by applying the mutant by hand"),
     "dem.drying.xǁ_Runǁadvance__mutmut_6": (
-        "not pinned: changes only the secant predictor's step ratio, which is near 1, so "
-        "the start guess and not the converged state"),
+        "test added after the run: test_secant_start_is_the_last_displacement_scaled_by_"
+        "the_radius_step"),
     "dem.drying.xǁ_Runǁrelax_increment__mutmut_12": (
-        "not pinned: the ratio of successive radius steps is near 1, so dividing by it "
-        "instead of multiplying changes the start guess by a few percent"),
+        "test added after the run: test_secant_start_is_the_last_displacement_scaled_by_"
+        "the_radius_step; checked by applying the mutant by hand"),
     **{f"compare.fit.x__r2__mutmut_{k}": (
         "test added after the run: test_r2_rounding_tolerance_is_1e_12_of_the_magnitude_per_"
         "row (three spreads either side of the tolerance); checked by evaluating the mutated "
         "formula on them") for k in (15, 16, 22)},
-    "compare.fit.x__bootstrap__mutmut_46": (
-        "not pinned: n_boot / 10 and n_boot // 10 differ only when exactly n_boot // 10 "
-        "resamples succeed and n_boot is not a multiple of 10"),
-    "compare.fit.x__bootstrap__mutmut_47": (
-        "not pinned: needs a table where 90-91% of the resamples are rank-deficient"),
+    **{f"compare.fit.x__bootstrap__mutmut_{k}": (
+        "test added after the run: test_bootstrap_needs_a_tenth_of_its_resamples_and_at_"
+        "least_20 (counts just at, and between an eleventh and a tenth of, n_boot)")
+       for k in (46, 47)},
     "dem.params.xǁParamsǁ__post_init____mutmut_25": _FRACTION,
     "dem.params.xǁParamsǁ__post_init____mutmut_26": _FRACTION,
     "crackvision.measure.x_n_from_area__mutmut_14": (
@@ -216,8 +281,9 @@ def _refresh_tests(work: Path, module: str, tests: list[str]) -> None:
 
 
 def _survivor_names(work: Path, module: str) -> list[str]:
+    """Mutants that survived, or that an interrupted run never reached."""
     meta = json.loads((work / "mutants" / f"{module}.meta").read_text())
-    return sorted(n for n, code in meta["exit_code_by_key"].items() if code == 0)
+    return sorted(n for n, code in meta["exit_code_by_key"].items() if code in (0, None))
 
 
 def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
@@ -241,7 +307,8 @@ def run_module(module: str, tests: list[str], workdir: Path, children: int, *,
     mutmut = shutil.which("mutmut") or "mutmut"
     names = []
     if survivors_only:
-        # Rerun only the mutants that survived, against the checkout's tests now.
+        # Rerun only the mutants that survived or were never run, against the
+        # checkout's tests and selection now.
         _refresh_tests(work, module, tests)
         names = _survivor_names(work, module)
     t0 = time.perf_counter()
@@ -340,12 +407,18 @@ def write_report(data: dict) -> str:
               "(71%; 114 survived, 7 had no test): the survivors were messages, bounds and "
               "type normalisation no test pinned.",
               "", "`compare/fit.py` scored 384 of 566 (67.8%) before "
-              "tests/test_compare_fit_contract.py. `dem/drying.py`: mutmut runs the fast "
-              "mutants first; the other 276 need hours on two cores (every test simulates). "
-              "`crackvision/network.py` ran on its length tests alone: the survivors are "
-              "mostly the pruning, gap bridging and measuring steps those tests do not reach "
-              "(tests/test_vision_network_prune.py, written after the run, covers the faint "
-              "pruning); its 55 mutants without tests count as survived.",
+              "tests/test_compare_fit_contract.py. `crackvision/network.py` scored 797 of "
+              "1376 (57.9%) on its length tests alone, and 1188 of 1376 (86.3%) with "
+              "tests/test_vision_network_prune.py and the first half of "
+              "tests/test_vision_network_graph.py. `dem/drying.py`: every mutant is run "
+              "since its time limit is 2x (mutmut's 15x let each mutant that stalls the "
+              "drying loop hold a core for 4 min; a stalled run is counted killed, as a "
+              "timeout).",
+              "",
+              "Reasons: *equivalent* (in `EQUIVALENT`, with why) is a change no input can "
+              "observe, or one that differs only at an exact floating-point tie; *not "
+              "pinned* (in `OPEN`) is a real change no test detects yet, with what a test "
+              "would need; *test added after the run* names the test.",
               "", "## Surviving mutants", ""]
     for module in MODULES:
         if module not in data:
@@ -375,8 +448,10 @@ def main(argv=None) -> int:
     ap.add_argument("--children", type=int, default=1, help="parallel mutants (default 1)")
     ap.add_argument("--report-only", action="store_true", help="rewrite mutation.md only")
     ap.add_argument("--survivors-only", action="store_true",
-                    help="with --resume: rerun only the mutants that survived, against the "
-                         "checkout's current tests (after adding tests for them)")
+                    help="rerun only the mutants that survived (or were never reached) in "
+                         "--workdir, against the checkout's current tests and selection "
+                         "(after adding tests for them; the module's source must not have "
+                         "changed)")
     ap.add_argument("--collect-only", action="store_true",
                     help="record what an interrupted run in --workdir has finished, without "
                          "running more (the others are reported as not run)")

@@ -200,6 +200,35 @@ def test_twenty_resamples_are_enough_for_bootstrap_intervals():
     assert fit.exponents["Phi"].ci != fit.exponents["Phi"].ci_analytic
 
 
+def test_bootstrap_needs_a_tenth_of_its_resamples_and_at_least_20():
+    # A design of full rank only when a resample of its 7 rows holds each of rows 1-4
+    # (about one in eight does): the bootstrap is used when at least
+    # max(20, n_boot // 10) of the n_boot resamples identify every coefficient, and
+    # dropped below that. The counts of good resamples are taken draw by draw with the
+    # bootstrap's generator (seed 4: one whose running count crosses each threshold).
+    from compare.fit import _bootstrap
+
+    X = np.vstack([np.eye(5), np.eye(5)[[0, 0]]])
+    y, sigma = np.arange(7.0), np.full(7, np.nan)
+    rng = np.random.default_rng(4)
+    good = np.cumsum([np.linalg.matrix_rank(X[rng.integers(0, 7, 7)]) == 5
+                      for _ in range(900)])
+    count = lambda n_boot: int(good[n_boot - 1])  # noqa: E731
+    # just enough, with n_boot not a multiple of 10 (n_boot / 10 would ask for more)
+    enough = [n for n in range(250, 900) if n % 10 and count(n) == n // 10]
+    # between a tenth and an eleventh: too few
+    short = [n for n in range(250, 900) if n // 11 <= count(n) < n // 10]
+    # at most 200 resamples: 20 good ones are needed, 19 are too few
+    small = {count(n): n for n in range(100, 201) if count(n) in (19, 20)}
+    assert enough and short and set(small) == {19, 20}
+    for n in enough[:3]:
+        assert len(_bootstrap(X, y, sigma, n, 4)) == n // 10
+    for n in short[:3]:
+        assert _bootstrap(X, y, sigma, n, 4) is None
+    assert len(_bootstrap(X, y, sigma, small[20], 4)) == 20
+    assert _bootstrap(X, y, sigma, small[19], 4) is None
+
+
 def test_defaults_are_2000_resamples_from_seed_0():
     t = law_table(12, seed=9)
     default = collapse(t)

@@ -174,3 +174,63 @@ def test_every_solver_call_gets_the_runs_options(monkeypatch, relaxation, solver
     for k in calls.options:
         assert k["tol"] == 3e-5 and k["max_iter"] == 9000
         assert k["accelerate"] == (solver == "fista")
+
+
+def test_secant_start_is_the_last_displacement_scaled_by_the_radius_step(monkeypatch):
+    # predictor="secant": each increment's solver starts at anchor + d_prev * (drho /
+    # drho_prev), d_prev the previous increment's relaxation displacement and drho the
+    # radius steps (model.md; _Run.relax_increment). Recorded at every increment call.
+    solve = dem.drying.relax
+    calls = []
+
+    def rec(x, x0, radii, *a, **k):
+        start = x.copy()
+        rep = solve(x, x0, radii, *a, **k)
+        if k.get("seeds") is None:
+            calls.append((start, x0.copy(), x.copy(), radii[0]))
+        return rep
+
+    monkeypatch.setattr(dem.drying, "relax", rec)
+    p = Params(phi=2.5, delta_hat=0.1, friction=0.02, disk_radius=3, predictor="secant",
+               events="one")
+    simulate(p, relaxation="local")
+    wet = calls[0][3]  # the wet relaxation, at rho = 1
+    rhos = [c[3] / wet for c in calls]
+    checked = 0
+    for prev, cur, k in zip(calls[1:-1], calls[2:], range(2, len(calls))):
+        d_prev = prev[2] - prev[1]
+        drho_prev, drho = rhos[k - 2] - rhos[k - 1], rhos[k - 1] - rhos[k]
+        if drho_prev <= 0 or drho <= 0:
+            continue
+        np.testing.assert_allclose(cur[0] - cur[1], d_prev * (drho / drho_prev),
+                                   rtol=1e-9, atol=1e-15)
+        checked += 1
+    assert checked > 50
+    # the steps are not all equal, so the scaling is seen (the schedule is linear in
+    # volume, not in radius)
+    steps = -np.diff(rhos[1:])
+    assert steps.max() / steps.min() > 1.05
+
+
+@pytest.mark.parametrize("tolerance", [1e-3, 0.5])
+def test_bisection_does_no_relaxation_after_the_events_of_an_increment(monkeypatch,
+                                                                       tolerance):
+    # events="bisection": an increment with a break brackets the break radius, relaxes
+    # there, breaks and re-relaxes (seeded calls on the global path); the next solver
+    # call is the next increment's, at a new radius. (With a bracket tolerance wider
+    # than the increments, every break is placed at the increment's end: the case
+    # where the loop over the bracket must stop at the target itself.)
+    solve = dem.drying.relax
+    calls = []
+
+    def rec(x, x0, radii, *a, **k):
+        calls.append((float(radii[0]), k.get("seeds") is not None))
+        return solve(x, x0, radii, *a, **k)
+
+    monkeypatch.setattr(dem.drying, "relax", rec)
+    p = Params(phi=2.5, delta_hat=0.1, friction=0.02, disk_radius=3, events="bisection",
+               bisection_tolerance=tolerance)
+    r = simulate(p, relaxation="global")
+    assert len(r.events) > 5
+    after_events = [(a, b) for a, b in zip(calls, calls[1:]) if a[1] and not b[1]]
+    assert after_events and all(b[0] < a[0] for a, b in after_events)
