@@ -720,3 +720,115 @@ def test_at_fine_sampling_the_chord_is_one_bead_radius():
     assert default == pytest.approx(true, rel=0.003)
     assert default == read(chord=16)
     assert read(chord=4) - default > 0.005 * true
+
+
+# --- second round: survivors of the mutation run on the tests above -----------------
+
+
+@pytest.mark.parametrize("from_right", [False, True])
+def test_a_horizontal_gap_is_closed_from_either_side(from_right):
+    sk = blank()
+    sk[:, 60] = True
+    if from_right:
+        sk[ROW, 75:W] = True   # from the right frame edge, ending 14 px short
+        lo, hi = 61, 76
+    else:
+        sk[ROW, 0:46] = True
+        lo, hi = 45, 60
+    net = build_network(sk, scale_px=S, bridge=8.0)
+    assert net.skeleton[ROW, lo:hi].all()
+    assert net.branches["component"].nunique() == 1
+
+
+def test_two_forks_each_keep_their_longest_tip():
+    # A crack across the frame with two forks of spurs, far apart: each junction is
+    # its own group, and each keeps its longest tip.
+    sk = blank(H, 200)
+    sk[ROW, :] = True
+    for col, (a, b) in ((50, (4, 7)), (150, (6, 3))):
+        sk[ROW + 1:ROW + 1 + 20, col] = True  # a stem down from the crack ...
+        end = ROW + 20
+        for k in range(1, a + 1):            # ... ending in two spurs
+            sk[end + k, col - k] = True
+        for k in range(1, b + 1):
+            sk[end + k, col + k] = True
+    net = build_network(sk, scale_px=S, bridge=0.0)
+    e = ROW + 20
+    assert net.skeleton[e + 7, 50 + 7] and not net.skeleton[e + 4, 50 - 4]
+    assert net.skeleton[e + 6, 150 - 6] and not net.skeleton[e + 3, 150 + 3]
+
+
+def test_a_tip_near_the_outline_is_not_bridged_to_a_crack_ahead():
+    # An L: a free end at (45, 50), a corner at (45, 12), and a tip at (60, 12) 4.5 px
+    # from the packing's outline (column 7.5), pointing down at the crack across at
+    # row 70. That tip meets the outline; it is not continued to the crack.
+    pack = blank()
+    pack[:, 8:] = True
+    sk = blank()
+    sk[CROSS_ROW, 8:] = True
+    sk[45, 12:51] = True
+    sk[45:61, 12] = True
+    net = build_network(sk, scale_px=S, bridge=8.0, packing=pack)
+    assert not net.skeleton[62:CROSS_ROW - 1, 12].any()
+
+
+def test_a_junction_end_is_not_continued():
+    # A stem up from a junction on a crack across, free at its top; another crack 11 px
+    # below the junction. Only free ends are continued: nothing is drawn between.
+    sk = blank()
+    sk[ROW, :] = True
+    sk[ROW + 12, :] = True
+    sk[12:ROW, 60] = True
+    net = build_network(sk, scale_px=S, bridge=8.0)
+    assert not net.skeleton[ROW + 2:ROW + 11, 60].any()
+
+
+@pytest.mark.parametrize("side", ["top", "left"])
+def test_a_free_end_is_bridged_to_an_outline_on_the_first_row_or_column(side):
+    pack = np.ones((H, W), bool)
+    sk = blank()
+    if side == "top":
+        pack[0, :] = False     # the outline between rows 0 and 1
+        sk[13:60, 60] = True   # free upper end 12.5 px from it
+        gap = (slice(1, 13), 60)
+    else:
+        pack[:, 0] = False
+        sk[ROW, 13:100] = True
+        gap = (ROW, slice(1, 13))
+    net = build_network(sk, scale_px=S, bridge=8.0, packing=pack)
+    assert net.skeleton[gap].all()
+
+
+def test_the_network_skeleton_stays_one_pixel_wide():
+    # After bridging a diagonal gap and pruning a diagonal spur, the drawn and wiped
+    # lines are thinned again where they changed: thinning leaves the result alone.
+    sk = across(blank(), row=CROSS_ROW)
+    for k in range(30):  # a 45-degree crack ending 12 px (diagonally) above the crack
+        sk[20 + k, 30 + k] = True
+    for k in range(1, 6):  # a 5-px diagonal spur off the crack across
+        sk[CROSS_ROW - k, 100 + k] = True
+    net = build_network(sk, scale_px=S, bridge=8.0)
+    np.testing.assert_array_equal(thin(net.skeleton), net.skeleton)
+    assert net.skeleton[CROSS_ROW - 1, 100] or not net.skeleton[CROSS_ROW - 3, 103]
+
+
+def test_a_branch_exactly_at_the_faint_level_stays():
+    # level = faint x 90th percentile = 0.5 x 1.0: a branch of median contrast 0.5 is
+    # not below it
+    sk = across(blank())
+    sk[ROW - 30:ROW, 60] = True
+    contrast = np.where(sk, 1.0, 0.0).astype(np.float32)
+    contrast[ROW - 30:ROW, 60] = 0.5
+    net = build_network(sk, scale_px=S, bridge=0.0, contrast=contrast, faint=0.5)
+    assert net.length_px == pytest.approx(W + 30, abs=ACROSS_TOL)
+
+
+def test_distance_to_an_oblique_outline_is_euclidean():
+    # The outline along a 45-degree line: the distance is measured across it, not
+    # along rows or columns (OpenCV's 5 x 5 distance mask: within 2 % here).
+    r, c = np.mgrid[:H, :W]
+    pack = (r + c) > 60
+    net = build_network(across(blank(), row=70), scale_px=S, packing=pack, prune=False,
+                        bridge=0.0)
+    want = (40 + 40 - 60.5) / np.sqrt(2)  # from (40, 40) to the line r + c = 60.5
+    assert net.to_edge[40, 40] + 0.5 == pytest.approx(want, rel=0.02)
