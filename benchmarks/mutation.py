@@ -77,9 +77,10 @@ MODULES = {
 # mutmut stops a mutant after (its tests' time + 1 s) x timeout_multiplier x 2 CPU
 # seconds and counts it killed (a hang is a detected change). Its default multiplier, 15,
 # lets each drying mutant that never finishes a run (a loop that stops advancing) hold a
-# core for 4 minutes; every test of the drying selection takes under 1 s, so 1 (22 CPU s
-# for the whole selection of about 10 CPU s) still leaves an honest run twice its time.
-TIMEOUT_MULTIPLIER = {"dem/drying.py": 1.0}
+# core for 4 minutes. 3 gives the whole selection (about 10 CPU s alone, up to twice
+# that on a loaded machine) 66 CPU s. (1 was too tight: on a loaded machine mutants
+# that change nothing ran out of time and were counted killed.)
+TIMEOUT_MULTIPLIER = {"dem/drying.py": 3.0}
 
 # Survivors that change no behaviour: mutant name (as mutmut prints it) -> reason.
 _DTYPE = "Packing holds float64 positions and radii and int64 bonds already"
@@ -102,6 +103,18 @@ _NO_GAP = ("bridge 0 gives a ray of no samples (arange(0.5, 0.5)): the pass draw
            "and rethins nothing")
 _CONTRAST64 = ("a float64 contrast gives the same medians and comparisons as float32 but "
                "at float32 rounding ties")
+_LABELS = ("the labels run 0..n_j, so the counts have n_j + 1 entries whatever the "
+           "minlength up to that")
+_TWO_PIXELS = "every path has at least two pixels (its two ends)"
+_KINDS = ("pandas stores a numpy string array as an object column, and every kind fits the "
+          "width of 'junction-junction'")
+_USED = "every node listed is an end of a listed branch, so no degree is missing"
+_IN_FRAME = "samples inside the frame round to row and column 0 or more"
+_EDGE_SAMPLE = ("a sample exactly on the frame edge counts as inside or outside: either way "
+                "the distance returned is within half a step of the edge, the function's "
+                "contract")
+_MASK_CAST = ("the crack mask is only read by a distance transform of its nonzero pixels, "
+              "so 0/255 integers act as bool")
 EQUIVALENT: dict[str, str] = {
     "compare.fit.x__bootstrap__mutmut_11": "all weights times 2: every weighted least-squares "
                                            "solve is unchanged",
@@ -203,6 +216,52 @@ EQUIVALENT: dict[str, str] = {
                                                        "than 0, and there are none",
     "crackvision.network.x_build_network__mutmut_153": _CONTRAST64,
     "crackvision.network.x_build_network__mutmut_155": _CONTRAST64,
+    "crackvision.network.x__measure__mutmut_7": _INT_COORDS,
+    "crackvision.network.x__measure__mutmut_26": _CC8,
+    "crackvision.network.x__measure__mutmut_28": _CC8,
+    **{f"crackvision.network.x__measure__mutmut_{k}": _LABELS for k in (38, 39, 52, 53, 61, 62)},
+    "crackvision.network.x__measure__mutmut_69": "the centroids are read only at junction "
+                                                 "labels, and with n_j = 0 there are none",
+    "crackvision.network.x__measure__mutmut_156": _TWO_PIXELS,
+    "crackvision.network.x__measure__mutmut_166": _NEVER_ZERO,
+    "crackvision.network.x__measure__mutmut_234": _TWO_PIXELS,
+    "crackvision.network.x__measure__mutmut_244": _TWO_PIXELS,
+    "crackvision.network.x__measure__mutmut_258": _TWO_PIXELS,
+    "crackvision.network.x__measure__mutmut_262": _KINDS,
+    "crackvision.network.x__measure__mutmut_265": _KINDS,
+    "crackvision.network.x__measure__mutmut_285": "a path with a tip at one end ends at two "
+                                                  "different nodes, so on a path from a node "
+                                                  "back to itself neither end is a tip",
+    "crackvision.network.x__measure__mutmut_294": "a closed path outside the junctions lists "
+                                                  "its start twice: 4 or more entries, never "
+                                                  "3 or fewer",
+    **{f"crackvision.network.x__measure__mutmut_{k}": _SYMMETRIC for k in (298, 300, 301)},
+    "crackvision.network.x__measure__mutmut_330": "np.concatenate of two empty columns is "
+                                                  "empty: the same empty set",
+    "crackvision.network.x__measure__mutmut_145": _TIE,
+    "crackvision.network.x__measure__mutmut_352": _TIE,
+    "crackvision.network.x__measure__mutmut_392": _USED,
+    "crackvision.network.x__measure__mutmut_394": _USED,
+    "crackvision.network.x__measure__mutmut_395": "the node table has no rows when no branch "
+                                                  "is left: a column of None or of 0 holds "
+                                                  "nothing",
+    "crackvision.network.x__measure__mutmut_398": "the node table has no rows when no branch "
+                                                  "is left: a column of 1 or of 0 holds "
+                                                  "nothing",
+    **{f"crackvision.network.x__exit_distance__mutmut_{k}": _IN_FRAME for k in (17, 30)},
+    **{f"crackvision.network.x__exit_distance__mutmut_{k}": _EDGE_SAMPLE
+       for k in (46, 50, 54, 58)},
+    "crackvision.network.x__exit_distance__mutmut_61": "r and c are clipped into the frame, "
+                                                       "so every sample indexes validly, and "
+                                                       "samples off the frame are outside "
+                                                       "already: masking them changes nothing",
+    "crackvision.network.x__exit_distance__mutmut_63": "outside[inb] is False wherever inb "
+                                                       "holds, so = and |= agree",
+    "crackvision.network.x__keep_continuation__mutmut_60": "label 0 (not a junction) is "
+                                                           "counted in branches[0], which the "
+                                                           "j > 0 test never reads",
+    "crackvision.network.x__keep_continuation__mutmut_62": _BINCOUNT,
+    **{f"crackvision.network.x_build_network__mutmut_{k}": _MASK_CAST for k in (31, 33)},
 }
 
 # Survivors of the last recorded run, with what was done (still counted as survived
@@ -228,6 +287,50 @@ OPEN: dict[str, str] = {
         "test added after the run: test_bootstrap_needs_a_tenth_of_its_resamples_and_at_"
         "least_20 (counts just at, and between an eleventh and a tenth of, n_boot)")
        for k in (46, 47)},
+    **{f"crackvision.network.x__keep_continuation__mutmut_{k}": (
+        "not pinned: the grouping of spur candidates by junction matters only when two "
+        "junctions each have several spurs in one round, which test_two_forks_each_keep_"
+        "their_longest_tip does not reach (its forks' spurs fall in different rounds)")
+       for k in (82, 84, 85, 90, 96)},
+    **{f"crackvision.network.x__keep_continuation__mutmut_{k}": (
+        "not pinned: the count of a junction cluster's links matters only for a cluster "
+        "of several pixels with spurs and exactly two other branches")
+       for k in (44, 45, 46, 48, 49, 50)},
+    **{f"crackvision.network.x__bridge_gaps__mutmut_{k}": (
+        "not pinned: the direction estimate of a free end differs only on ends that "
+        "curve within 3 chords (a hooked end); straight and L-shaped ends agree")
+       for k in (70, 78, 83, 91, 175)},
+    **{f"crackvision.network.x__bridge_gaps__mutmut_{k}": (
+        "not pinned: without rethinning, a drawn gap line can leave a corner pixel where "
+        "it meets the crack; test_the_network_skeleton_stays_one_pixel_wide's 45-degree "
+        "gap does not make one") for k in (176, 184)},
+    **{f"crackvision.network.x__prune_rounds__mutmut_{k}": (
+        "not pinned: without rethinning, a wiped branch can leave a one-pixel stub at its "
+        "junction; the drawn spurs of these tests leave none") for k in (29, 35, 36)},
+    "crackvision.network.x__drop_faint__mutmut_1": (
+        "not pinned: a fourth round of faint pruning acts only on a chain of faint "
+        "branches four deep"),
+    "crackvision.network.x_build_network__mutmut_119": (
+        "not pinned: a fifth pruning round acts only where four rounds left a new spur"),
+    "crackvision.network.x_build_network__mutmut_194": (
+        "not pinned: the dead-end removal stops when nothing changes, long before 50 rounds"),
+    "crackvision.network.x_build_network__mutmut_162": (
+        "not pinned: the reference level at the 91st instead of the 90th percentile of the "
+        "skeleton's contrast; the drawn networks have two contrast levels"),
+    "crackvision.network.x_build_network__mutmut_93": (
+        "not pinned: the first pass's least gap of 4 instead of 3 px at s = 3"),
+    "crackvision.network.x__measure__mutmut_179": (
+        "not pinned: the extension search 1 px farther along an oblique end"),
+    "crackvision.network.x__measure__mutmut_186": (
+        "not pinned: the drawn extension half a pixel shorter; its rounded end is the same "
+        "pixel on these drawings"),
+    "crackvision.network.x__measure__mutmut_293": (
+        "not pinned: a loop of two pixels off a junction cluster is dropped as a link "
+        "inside the cluster; no test draws one"),
+    **{f"crackvision.network.x_build_network__mutmut_{k}": (
+        "test added after the run: test_masks_of_any_integer_type_read_as_bool (a 0/255 "
+        "gap-like mask covering a third of a gap); checked by applying the mutant by hand")
+       for k in (17, 19)},
     "dem.params.xǁParamsǁ__post_init____mutmut_25": _FRACTION,
     "dem.params.xǁParamsǁ__post_init____mutmut_26": _FRACTION,
     "crackvision.measure.x_n_from_area__mutmut_14": (
@@ -281,9 +384,11 @@ def _refresh_tests(work: Path, module: str, tests: list[str]) -> None:
 
 
 def _survivor_names(work: Path, module: str) -> list[str]:
-    """Mutants that survived, or that an interrupted run never reached."""
+    """Mutants that survived, timed out (the time limit may have changed), or that an
+    interrupted run never reached."""
     meta = json.loads((work / "mutants" / f"{module}.meta").read_text())
-    return sorted(n for n, code in meta["exit_code_by_key"].items() if code in (0, None))
+    return sorted(n for n, code in meta["exit_code_by_key"].items()
+                  if code in (0, None) or (code is not None and code < 0))
 
 
 def run_module(module: str, tests: list[str], workdir: Path, children: int, *,

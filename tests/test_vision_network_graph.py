@@ -433,6 +433,13 @@ def test_masks_of_any_integer_type_read_as_bool():
     assert as_u8.skeleton.dtype == bool
     assert as_u8.length_px == pytest.approx(as_bool.length_px)
     assert as_bool.skeleton[end + 1:CROSS_ROW, 60].all()
+    # a gap only partly gap-like (4 of 12 pixels) is refused either way: 255 is one
+    # gap-like pixel, not 255 of them
+    part = sk.copy()
+    part[end + 1:end + 5, 60] = True
+    for mask in (part, u8(part)):
+        net = build_network(sk, gap_like=mask, scale_px=S)
+        assert not net.skeleton[end + 6:CROSS_ROW - 1, 60].any()
 
 
 def test_table_columns_and_types():
