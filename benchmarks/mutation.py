@@ -158,6 +158,12 @@ EQUIVALENT: dict[str, str] = {
     "dem.drying.x_simulate__mutmut_4": "the result does not depend on the thread count, bit "
                                        "for bit (test_simulate_threads_keyword, "
                                        "test_every_thread_count_up_to_numbas_runs...)",
+    "dem.drying.x__simulate__mutmut_1": "the default is never used: simulate always passes "
+                                        "checkpoint_every",
+    "dem.drying.x_drying_schedule__mutmut_54": "the clamp sets nxt to rho_dry exactly, "
+                                               "which both < and <= rho_dry (1 + 1e-13) "
+                                               "catch; they differ only at a step landing "
+                                               "on the upper bound itself",
     "dem.drying.xǁ_Runǁrelax__mutmut_13": _SCRATCH,
     "dem.drying.xǁ_Runǁrelax_increment__mutmut_25": _SCRATCH,
     "dem.drying.xǁ_Runǁrelax_increment__mutmut_36": _SCRATCH,
@@ -318,7 +324,8 @@ OPEN: dict[str, str] = {
         "not pinned: the reference level at the 91st instead of the 90th percentile of the "
         "skeleton's contrast; the drawn networks have two contrast levels"),
     "crackvision.network.x_build_network__mutmut_93": (
-        "not pinned: the first pass's least gap of 4 instead of 3 px at s = 3"),
+        "test added after the run: test_the_first_pass_closes_breaks_of_up_to_three_pixels; "
+        "checked by applying the mutant by hand"),
     "crackvision.network.x__measure__mutmut_179": (
         "not pinned: the extension search 1 px farther along an oblique end"),
     "crackvision.network.x__measure__mutmut_186": (
@@ -516,9 +523,11 @@ def write_report(data: dict) -> str:
               "1376 (57.9%) on its length tests alone, and 1188 of 1376 (86.3%) with "
               "tests/test_vision_network_prune.py and the first half of "
               "tests/test_vision_network_graph.py. `dem/drying.py`: every mutant is run "
-              "since its time limit is 2x (mutmut's 15x let each mutant that stalls the "
+              "since its time limit is 3x (mutmut's 15x let each mutant that stalls the "
               "drying loop hold a core for 4 min; a stalled run is counted killed, as a "
-              "timeout).",
+              "timeout). A run at 1x counted 74 timeouts on a loaded machine (the limit is "
+              "CPU time, which contention stretches); rerun at 3x, 42 of them survived, 23 "
+              "were killed by a failing test and 9 still ran out of time.",
               "",
               "Reasons: *equivalent* (in `EQUIVALENT`, with why) is a change no input can "
               "observe, or one that differs only at an exact floating-point tie; *not "
@@ -578,10 +587,13 @@ def main(argv=None) -> int:
                                collect_only=args.collect_only)
             # read the store again: another run (another module) may have written it
             data = json.loads(store.read_text()) if store.is_file() else {}
+            if entry["wall_s"] is None and module in data:  # collected: keep the run's time
+                entry["wall_s"] = data[module].get("wall_s")
             data[module] = entry
             total, killed, eq, surv, score = _score(data[module])
+            wall = "-" if entry["wall_s"] is None else f"{entry['wall_s']:.0f}"
             print(f"[mutation] {module}: {killed}/{total} killed, {eq} equivalent, {surv} "
-                  f"survived: {score:.1f}% ({data[module]['wall_s']:.0f} s)", flush=True)
+                  f"survived: {score:.1f}% ({wall} s)", flush=True)
             _write_atomic(store, json.dumps(data, indent=1, sort_keys=True))
     print(write_report(data))
     return 0

@@ -839,3 +839,12 @@ def test_distance_to_an_oblique_outline_is_euclidean():
                         bridge=0.0)
     want = (40 + 40 - 60.5) / np.sqrt(2)  # from (40, 40) to the line r + c = 60.5
     assert net.to_edge[40, 40] + 0.5 == pytest.approx(want, rel=0.02)
+
+
+@pytest.mark.parametrize("gap, closed", [(3, True), (4, False)])
+def test_the_first_pass_closes_breaks_of_up_to_three_pixels(gap, closed):
+    # max(3, s/2) = 3 px at s = 3, with no bridging after pruning
+    sk = across(blank())
+    sk[ROW, 60:60 + gap] = False
+    net = build_network(sk, scale_px=S, bridge=0.0)
+    assert net.skeleton[ROW, 60:60 + gap].all() == closed
