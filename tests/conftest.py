@@ -82,26 +82,3 @@ LONGEST_FIRST = (
 def pytest_collection_modifyitems(config, items):
     rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable
-
-
-@pytest.hookimpl(tryfirst=True)
-def pytest_sessionstart(session):
-    """Compile the numba kernels into their on-disk cache once, before the test
-    processes start (a fresh clone has no cache): otherwise every xdist worker, the
-    reproduce subprocess and its pool compile the same kernels at the same time on
-    the same two cores. In an xdist worker this is skipped (the controller did it);
-    any failure is left to the tests themselves to report."""
-    if hasattr(session.config, "workerinput") or session.config.option.collectonly:
-        return
-    try:
-        import dem
-        from crackvision import analyze
-        from crackvision.synthetic import voronoi_packing
-
-        dem.simulate(dem.Params(phi=2.0, delta_hat=0.1, friction=0.05, disk_radius=2))
-        dem.simulate(dem.Params(phi=2.0, delta_hat=0.1, friction=0.05, disk_radius=2),
-                     relaxation="global")
-        analyze(voronoi_packing((96, 96), n_cells=3, bead_radius=4, seed=0).image,
-                bead_radius_px=4)
-    except Exception:  # pragma: no cover - see the docstring
-        pass
