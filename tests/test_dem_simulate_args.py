@@ -110,20 +110,27 @@ def test_progress_bar_counts_increments_and_shows_events_and_u(monkeypatch):
     assert bar.postfix[-1]["u"] == r.u and bar.postfix[-1]["events"] == len(r.events)
 
 
+class _Stop(Exception):
+    pass
+
+
+def interrupt(checkpoint, *, at_step):
+    """Run SMALL with a checkpoint and stop it (an exception from the observer) when
+    increment ``at_step`` is reached: the checkpoint holds the increments before it."""
+
+    def stop_at(frame):
+        if frame["step"] == at_step:
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        dem.simulate(SMALL, checkpoint=checkpoint, observer=stop_at)
+
+
 def test_a_resumed_run_starts_its_bar_at_the_checkpoint(tmp_path, monkeypatch):
     import tqdm.auto
 
     ck = tmp_path / "ck.npz"
-
-    class Stop(Exception):
-        pass
-
-    def stop_at(frame):
-        if frame["step"] == 30:
-            raise Stop
-
-    with pytest.raises(Stop):
-        dem.simulate(SMALL, checkpoint=ck, observer=stop_at)
+    interrupt(ck, at_step=30)
     _Bar.made = []
     monkeypatch.setattr(tqdm.auto, "tqdm", _Bar)
     dem.simulate(SMALL, checkpoint=ck, progress=True)
@@ -134,17 +141,8 @@ def test_checkpoints_record_the_time_spent_and_resumes_add_to_it(tmp_path):
     import numpy as np
 
     ck = tmp_path / "ck.npz"
-
-    class Stop(Exception):
-        pass
-
-    def stop_at(frame):
-        if frame["step"] == 60:
-            raise Stop
-
     t0 = time.perf_counter()
-    with pytest.raises(Stop):
-        dem.simulate(SMALL, checkpoint=ck, observer=stop_at)
+    interrupt(ck, at_step=60)
     spent = time.perf_counter() - t0
     with np.load(ck) as z:
         elapsed = float(z["elapsed_s"])
