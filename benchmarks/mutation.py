@@ -116,6 +116,18 @@ _EDGE_SAMPLE = ("a sample exactly on the frame edge counts as inside or outside:
 _MASK_CAST = ("the crack mask is only read by a distance transform of its nonzero pixels, "
               "so 0/255 integers act as bool")
 EQUIVALENT: dict[str, str] = {
+    # dem/params.py field_help: the docstring has one "----------" rule and no text
+    # between it and the first field head that a changed split would let in.
+    **{f"dem.params.x_field_help__mutmut_{k}": (
+        "the Params docstring has one '----------' rule, and whatever precedes the first "
+        "field head is skipped (no field name is set yet)") for k in (2, 5, 6, 8)},
+    "dem.params.x_field_help__mutmut_22": (
+        "after the first field head a name is always set; every other line of the "
+        "section is a continuation (8 spaces) or the closing blank one, whose added space "
+        "the final strip removes"),
+    **{f"dem.params.x_field_help__mutmut_{k}": (
+        "only the first piece of the split is kept, so the number of further splits "
+        "cannot matter") for k in (49, 53)},
     "compare.fit.x__bootstrap__mutmut_11": "all weights times 2: every weighted least-squares "
                                            "solve is unchanged",
     "compare.fit.x__bootstrap__mutmut_38": "lstsq's default rcond is None since numpy 2.0",
@@ -517,7 +529,10 @@ def write_report(data: dict) -> str:
                      f"**{100.0 * all_k / (all_t - all_e):.1f}%** | |")
     lines += ["", "Before the tests this issue added, `dem/params.py` scored 301 of 422 "
               "(71%; 114 survived, 7 had no test): the survivors were messages, bounds and "
-              "type normalisation no test pinned.",
+              "type normalisation no test pinned. Rerun after the packing-disorder fields "
+              "(lattice_polydispersity, site_jitter, preparation) and the command line's "
+              "field_help were added: 441 of 520 (84.8%), the new fields' bounds and "
+              "field_help untested; now pinned.",
               "", "`compare/fit.py` scored 384 of 566 (67.8%) before "
               "tests/test_compare_fit_contract.py. `crackvision/network.py` scored 797 of "
               "1376 (57.9%) on its length tests alone, and 1188 of 1376 (86.3%) with "

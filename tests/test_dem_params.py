@@ -96,6 +96,13 @@ MESSAGES = [
     (dict(seed=1.5), "seed must be an integer, got 1.5"),
     (dict(polydispersity=0.6), "polydispersity must be <= 0.5, got 0.6"),
     (dict(polydispersity=-0.1), "polydispersity must be >= 0.0, got -0.1"),
+    (dict(lattice_polydispersity=0.6), "lattice_polydispersity must be <= 0.5, got 0.6"),
+    (dict(lattice_polydispersity=-0.1), "lattice_polydispersity must be >= 0.0, got -0.1"),
+    (dict(lattice_polydispersity="x"), "lattice_polydispersity must be a number, got 'x'"),
+    (dict(site_jitter=0.51), "site_jitter must be <= 0.5, got 0.51"),
+    (dict(site_jitter=-0.01), "site_jitter must be >= 0.0, got -0.01"),
+    (dict(site_jitter=float("inf")), "site_jitter must be finite, got inf"),
+    (dict(preparation="dry"), "preparation must be one of jammed, pendular; got 'dry'"),
     (dict(schedule="log"), "schedule must be one of volume, radius; got 'log'"),
     (dict(n_steps=0), "n_steps must be >= 1, got 0"),
     (dict(max_overlap_step=0.0), "max_overlap_step must be > 0.0, got 0.0"),
@@ -128,6 +135,9 @@ def test_each_rule_has_its_exact_message(change, message):
     dict(polydispersity=0.0), dict(polydispersity=0.5), dict(n_steps=1), dict(max_iter=1),
     dict(tie_tolerance=0.0), dict(bisection_tolerance=1e-12), dict(predictor="secant"),
     dict(predictor="none"), dict(friction_scaling="radius"), dict(delta_hat=0.999),
+    dict(lattice_polydispersity=0.0), dict(lattice_polydispersity=0.5),
+    dict(site_jitter=0.0), dict(site_jitter=0.5), dict(preparation="pendular"),
+    dict(preparation="jammed"),
 ], ids=str)
 def test_values_on_or_just_inside_a_bound_are_accepted(change):
     p = Params(**{**BASE, **change})
@@ -139,11 +149,11 @@ def test_fields_are_normalised_to_their_types():
     # Integers given for float fields become floats, integral floats for integer
     # fields become ints: the catalog's run keys hash these values.
     p = Params(phi=2, delta_hat=Fraction(1, 10), friction=0, m=2, disk_radius=13,
-               polydispersity=0,
+               polydispersity=0, lattice_polydispersity=0, site_jitter=Fraction(1, 4),
                max_overlap_step=1, tie_tolerance=0, bisection_tolerance=1, tol=1, seed=3.0,
                n_steps=50.0, max_iter=10.0)
     for name in ("phi", "delta_hat", "friction", "m", "disk_radius", "polydispersity",
-                 "max_overlap_step", "tie_tolerance", "bisection_tolerance", "tol"):
+                 "lattice_polydispersity", "site_jitter", "max_overlap_step", "tie_tolerance", "bisection_tolerance", "tol"):
         assert type(getattr(p, name)) is float, name
     for name in ("seed", "n_steps", "max_iter"):
         assert type(getattr(p, name)) is int, name
@@ -170,3 +180,28 @@ def test_from_dimensional_passes_m_and_options_on():
     assert p.phi == pytest.approx(8.0, rel=1e-12)
     assert p.delta_hat == pytest.approx(8 * math.pi / 300, rel=1e-12)
     assert p.friction == pytest.approx(0.1 / (2 * math.pi), rel=1e-12)
+
+
+def test_field_help_is_the_first_plain_sentence_of_each_field():
+    # The command line's help texts. Expected strings are read off the Params docstring
+    # by hand: inline-code and bold markup dropped, continuation lines joined with one
+    # space, cut at the first full stop followed by a capital.
+    from dem.params import field_help
+
+    helps = field_help()
+    # every field documented once (the docstring order groups related fields)
+    assert sorted(helps) == sorted(f.name for f in dataclasses.fields(Params))
+    assert helps["phi"] == "Shrinkability Phi = R_wet**3 / R_dry**3 [-], >= 1."
+    # two lines joined; the second sentence ("Per bead ...") cut
+    assert helps["friction"] == ("Static substrate friction threshold "
+                                 "f_fr = F_fr / (2*pi*gamma*R_wet) [force], >= 0.")
+    # **choice** loses its bold markers, rho**3 (not a bold word) keeps its stars
+    assert helps["schedule"] == ("Drying schedule (choice): rho**3 linear in the step count "
+                                 "(constant evaporation rate; default) or rho linear.")
+    # "i.e. d_rho" is not a sentence end; "Doubling" is
+    assert helps["max_overlap_step"] == (
+        "Adaptive drying (model.md section 8): one increment may shrink the overlap of a "
+        "bond held in place by at most this fraction of the current delta_eq(rho), i.e. "
+        "d_rho <= max_overlap_step * delta_eq(rho) / 2 (default 0.1).")
+    for name, text in helps.items():
+        assert text and "``" not in text and "  " not in text and text == text.strip(), name
