@@ -1,0 +1,218 @@
+"""Rules of ``crackvision.network`` that the mutation run left unpinned, on drawn
+skeletons whose expected outcome follows from the drawing.
+
+benchmarks/mutation.py listed survivors in: the count of branches at a junction cluster
+that decides whether its longest spur is spared, the grouping of spur candidates by
+junction, the rethinning after lines are drawn or wiped, the direction estimate of a
+free end that hooks, the caps on the pruning rounds, the reference contrast of the
+faint rule, and the extension of a tip to the outline. Each test below pins one of
+them and says why the rule matters.
+
+Scale ``s = 3`` px throughout (``pixel_scale`` 1, chord 8 px, margin 5 px), as in
+test_vision_network_graph.py: a spur goes below ``max(3 s, 3 w_j) = 9`` px, and a tip
+meets the outline within ``2 w + 5 = 7`` px on a one-pixel line.
+"""
+
+import numpy as np
+import pytest
+
+from crackvision.network import build_network
+from crackvision.skeleton import thin
+
+S = 3.0
+H, W = 80, 120
+ROW = 40
+ACROSS_TOL = 0.5
+
+
+def blank(h=H, w=W):
+    return np.zeros((h, w), bool)
+
+
+def pruned(sk, **kw):
+    """Pruning only: no gap bridging after it."""
+    kw.setdefault("bridge", 0.0)
+    return build_network(sk, scale_px=S, **kw)
+
+
+# --- the branch count of a junction (_keep_continuation) ------------------------------
+
+
+def test_a_two_pixel_spur_on_a_through_crack_is_pruned():
+    """A spur of three pixels (2 px long) hanging below a crack across the frame goes.
+
+    Its junction keeps the two halves of the crack, so nothing needs sparing: every
+    path that ends at the junction counts as a branch there, however short. (Counting
+    only paths of more than three pixels -- a rule for the links inside a junction
+    cluster -- would leave the junction one branch and spare the bump.)
+    """
+    sk = blank()
+    sk[ROW, :] = True
+    sk[ROW + 1:ROW + 3, 60] = True
+    net = pruned(sk)
+    want = blank()
+    want[ROW, :] = True
+    np.testing.assert_array_equal(net.skeleton, want)
+    assert net.length_px == pytest.approx(W, abs=ACROSS_TOL)
+
+
+def test_spurs_at_six_junctions_all_go_in_the_first_round():
+    """Six 6-px spurs up from six points of a crack across the frame all go.
+
+    The spurs are grouped by junction (one group each), and each junction keeps the
+    two halves of the crack, so none is spared: at the k-th junction the count is
+    its own three branches less its own one spur, whatever the groups before it.
+    They all go in the first round; six is more than the four rounds of pruning, so
+    a junction spared in error in one round would not be cleared by the rounds after.
+    """
+    sk = blank(w=200)
+    sk[ROW, :] = True
+    for col in (30, 58, 86, 114, 142, 170):
+        sk[ROW - 6:ROW, col] = True
+    net = pruned(sk)
+    want = blank(w=200)
+    want[ROW, :] = True
+    np.testing.assert_array_equal(net.skeleton, want)
+
+
+def test_a_fork_at_a_two_pixel_junction_cluster_keeps_its_longest_tip():
+    """A crack from the left frame edge ends at two adjacent junction pixels, (40, 40)
+    and (40, 41), with three short tips: 5 px up from column 40, 7 px down from
+    column 41, and 4 px straight on. The pair is one junction of four branches, the
+    one-pixel link between them not counted: three spurs of four branches leave one,
+    so the longest (down) tip is spared as the crack's continuation.
+
+    The second round sees what the first left (the skeleton is thinned again only
+    after the last round): (40, 41), a junction pixel, stays when the tips are
+    wiped, so (40, 40), (40, 41) and (41, 41) make a triangle, a junction cluster
+    with a three-pixel link inside it. That link must not count either, or the
+    cluster would have four branches and the spared tip would go in that round.
+    """
+    sk = blank()
+    sk[ROW, :46] = True
+    sk[ROW - 5:ROW, 40] = True      # up, 5 px
+    sk[ROW + 1:ROW + 8, 41] = True  # down, 7 px (to row 47)
+    net = pruned(sk)
+    out = net.skeleton
+    assert out[ROW + 1:ROW + 8, 41].all()      # the longest tip stays
+    assert not out[ROW - 5:ROW, 40].any()      # the others go
+    assert not out[ROW, 42:46].any()
+    assert out[ROW, :41].all()                 # and the crack with it
+    # the crack (40 px to the junction, 0.5 px extension to the frame edge) turns
+    # down into the kept tip: 40.5 + 7 px, within a pixel for the corner
+    assert net.length_px == pytest.approx(40.5 + 7, abs=1.0)
+
+
+def lollipop(spur_px):
+    """A crack up from the bottom frame edge along column 60 that ends in a ring of four
+    pixels round a one-pixel hole at (39, 60): (40, 60), (39, 59), (38, 60), (39, 61),
+    with a spur of ``spur_px`` pixels to the right from (39, 61). The junctions (40, 60)
+    and (39, 61) are one cluster; the ring from it back to it is a path of four pixels.
+    """
+    sk = blank()
+    for p in ((ROW, 60), (ROW - 1, 59), (ROW - 2, 60), (ROW - 1, 61)):
+        sk[p] = True
+    sk[ROW + 1:, 60] = True
+    sk[ROW - 1, 62:62 + spur_px] = True
+    assert (thin(sk) == sk).all()  # a thinned skeleton: the ring keeps its hole
+    return sk
+
+
+def test_a_ring_at_a_junction_counts_as_two_branches():
+    """The spur next to a ring at a crack's end goes: the ring's path leaves the junction
+    cluster and comes back to it, two branch ends, so with the crack the junction keeps
+    three branches without the spur. Only links of up to three pixels are inside the
+    cluster; the ring's path has four.
+    """
+    sk = lollipop(6)
+    net = pruned(sk)
+    assert not net.skeleton[ROW - 1, 62:68].any()
+    ring = [(ROW, 60), (ROW - 1, 59), (ROW - 2, 60), (ROW - 1, 61)]
+    assert all(net.skeleton[p] for p in ring)
+    assert net.skeleton[ROW + 1:, 60].all()
+
+
+def test_a_two_pixel_ring_off_a_junction_cluster_is_a_cycle_branch():
+    """In the tables (no pruning), the ring's four-pixel path is a branch of kind
+    ``cycle``, from the cluster's node to itself; only the one-pixel link between the
+    two junction pixels is dropped as internal. Its corrected length is 0 (the polygon
+    runs from the cluster centroid back to it), its pixel-step length 3 sqrt 2, and it
+    adds two to the junction's degree.
+    """
+    net = build_network(lollipop(6), scale_px=S, prune=False, bridge=0.0)
+    b = net.branches
+    assert sorted(b["kind"]) == ["cycle", "junction-tip", "junction-tip"]
+    cyc = b[b["kind"] == "cycle"].iloc[0]
+    assert cyc["n_pixels"] == 4 and cyc["src"] == cyc["dst"]
+    assert cyc["raw_length_px"] == pytest.approx(3 * np.sqrt(2))
+    assert cyc["length_px"] == pytest.approx(0.0)
+    j = net.nodes[net.nodes["kind"] == "junction"]
+    assert len(j) == 1 and j["degree"].iloc[0] == 4
+    # the centroid of (40, 60) and (39, 61)
+    assert (j["row"].iloc[0], j["col"].iloc[0]) == (ROW - 0.5, 60.5)
+    assert net.raw_length_px == pytest.approx(39 + 6 + 3 * np.sqrt(2), abs=1e-6)
+
+
+# --- rethinning after drawing and wiping lines ----------------------------------------
+
+
+CROSS_ROW = 70
+
+
+def test_a_gap_bridged_onto_a_crack_is_thinned_where_it_joins():
+    """A vertical crack from row 10 ends 10 px above a crack across at row 70; the gap
+    line drawn down to it makes a T at (70, 60), whose centre thinning removes (a
+    one-pixel line's junction is a Y: (69, 60) joined diagonally to (70, 59) and (70,
+    61)). The network's skeleton is thinned again where lines were drawn: thinning
+    it once more changes nothing.
+    """
+    sk = blank()
+    sk[CROSS_ROW, :] = True
+    sk[10:60, 60] = True
+    assert (thin(sk) == sk).all()
+    net = build_network(sk, scale_px=S, bridge=8.0)
+    out = net.skeleton
+    assert out[10:CROSS_ROW, 60].all()           # bridged
+    np.testing.assert_array_equal(thin(out), out)
+    assert not out[CROSS_ROW, 60]
+
+
+def test_a_pruned_spur_leaves_no_corner_pixel():
+    """A crack from the top frame edge down column 60 turns at (40, 60) to run left to
+    the left frame edge; a 5-px spur leaves the corner diagonally, down and right.
+    The spur goes, and with it the corner pixel it held: (39, 60) and (40, 59) touch
+    diagonally, so (40, 60) is one pixel too many once the spur is wiped (a junction
+    pixel: wiping keeps it, the thinning after the pruning removes it).
+    """
+    sk = blank()
+    sk[:ROW, 60] = True
+    sk[ROW, :61] = True
+    for k in range(1, 6):
+        sk[ROW + k, 60 + k] = True
+    assert (thin(sk) == sk).all()
+    net = pruned(sk)
+    out = net.skeleton
+    want = sk.copy()
+    for k in range(1, 6):
+        want[ROW + k, 60 + k] = False
+    want[ROW, 60] = False
+    np.testing.assert_array_equal(out, want)
+    np.testing.assert_array_equal(thin(out), out)
+
+
+def test_pruning_thins_again_only_around_what_it_removed():
+    """A drawn T (a branch up from a crack across, to the top frame edge at column 30)
+    is one pixel wide but not a Lee-thinned junction: thinning would take its centre
+    (40, 30). Pruning a spur 60 px away thins again only the windows around the
+    spur, as the module docstring says: the T stays as drawn, and the skeleton is
+    the drawing less the spur, pixel for pixel.
+    """
+    sk = blank()
+    sk[ROW, :] = True
+    sk[:ROW, 30] = True             # to the top frame edge: kept
+    sk[ROW + 1:ROW + 7, 90] = True  # a 6-px spur: pruned
+    assert not thin(sk)[ROW, 30]
+    net = pruned(sk)
+    want = sk.copy()
+    want[ROW + 1:ROW + 7, 90] = False
+    np.testing.assert_array_equal(net.skeleton, want)
