@@ -216,3 +216,86 @@ def test_pruning_thins_again_only_around_what_it_removed():
     want = sk.copy()
     want[ROW + 1:ROW + 7, 90] = False
     np.testing.assert_array_equal(net.skeleton, want)
+
+
+# --- the direction of a free end (_bridge_gaps) ---------------------------------------
+
+
+def arch_with_feet(foot, cross_row, h=80, w=160):
+    """An arch: a top along row 10 (columns 51..108), legs down columns 50 and 109 to row
+    40, and mirrored feet drawn by ``foot(sk, sign, col)`` from the bottom of each leg;
+    a crack across the frame at ``cross_row``. The arch is one path with two free
+    ends, the left one first (skan starts a path at its lower pixel id)."""
+    sk = np.zeros((h, w), bool)
+    sk[10, 51:w - 51] = True
+    sk[11:41, 50] = True
+    sk[11:41, w - 51] = True
+    foot(sk, -1, 50)
+    foot(sk, +1, w - 51)
+    sk[cross_row, :] = True
+    assert (thin(sk) == sk).all()
+    return sk
+
+
+def test_a_hooked_end_is_continued_along_its_last_three_chords():
+    """Each foot of the arch hooks outward: from the leg at (40, 50), one pixel
+    diagonally to (41, 49), then 15 px along row 41 to a free tip at (41, 34) (mirrored
+    on the right: (41, 125)). The crack across is at row 50.
+
+    Along the last chord (8 px) the end points straight along the hook, left, and
+    meets nothing within ``8 s = 24`` px. Along the last three chords (24 px back, at
+    (32, 50)) it points (9, -16): the ray from the tip reaches the row above the crack,
+    49, 15.5 px on (samples every half pixel), at column 34 - 15.5 * 16 / sqrt(337) =
+    20.49, i.e. (49, 20), where the gap line ends; (49, 139) on the right. From four
+    chords back ((24, 50), direction (17, -16)) it would end at (49, 27).
+    """
+    def hook(sk, sign, col):
+        sk[41, col + sign * np.arange(1, 17)] = True
+
+    sk = arch_with_feet(hook, 50)
+    net = build_network(sk, scale_px=S, bridge=8.0)
+    out = net.skeleton
+    # one gap line per foot, each ending where the three-chord direction meets the
+    # crack: the only pixels of row 49 on either side
+    np.testing.assert_array_equal(np.flatnonzero(out[49, :80]), [20])
+    np.testing.assert_array_equal(np.flatnonzero(out[49, 80:]) + 80, [159 - 20])
+    assert out[42:50, :80].any(axis=1).all() and out[42:50, 80:].any(axis=1).all()
+    assert net.branches["component"].nunique() == 1
+
+
+def test_a_hooked_end_that_meets_the_crack_along_its_last_chord_is_bridged_once():
+    """Each foot of the arch runs 8 px at 45 degrees, outward and down, from the bottom
+    of its leg (40, 50) to a free tip at (48, 42) (mirrored: (48, 117)); the crack
+    across is at row 60. The last chord (back to (40, 50)) points at the crack: the
+    gap line runs on at 45 degrees to (59, 31), beside the crack, and that end is
+    done. The direction over three chords ((24, 50) to the tip: (24, -8)) would meet
+    the crack too, at (59, 38), but a bridged end is not continued a second time.
+    """
+    def diagonal(sk, sign, col):
+        for k in range(1, 9):
+            sk[40 + k, col + sign * k] = True
+
+    sk = arch_with_feet(diagonal, 60)
+    out = build_network(sk, scale_px=S, bridge=8.0).skeleton
+    for k in range(1, 12):  # the line from (48, 42) to (59, 31), and its mirror
+        assert out[48 + k, 42 - k] and out[48 + k, 117 + k]
+    # and nothing else between the feet and the crack
+    assert out[49:60].sum() == 2 * 11
+
+
+def test_a_free_end_shorter_than_the_chord_points_along_the_whole_path():
+    """A six-pixel piece, (30, 60) down to (34, 60) then one step to (35, 61), under a
+    crack across at row 10; no pruning, so that the short piece stays. It is shorter
+    than the chord (8 px), so its upper end points along the whole piece, from its
+    other end (35, 61): (-5, -1). The ray meets row 11, beside the crack, 19 px on at
+    column 60 - 19 / sqrt(26) = 56.3: the gap line ends at (11, 56), not at (11, 60)
+    (straight up, as from the piece's second-to-last pixel (34, 60)).
+    """
+    sk = blank()
+    sk[10, :] = True
+    sk[30:35, 60] = True
+    sk[35, 61] = True
+    out = build_network(sk, scale_px=S, bridge=8.0, prune=False).skeleton
+    np.testing.assert_array_equal(np.flatnonzero(out[11]), [56])
+    assert out[11:30].any(axis=1).all()
+    assert not out[11:26, 60].any()
