@@ -15,6 +15,7 @@ meets the outline within ``2 w + 5 = 7`` px on a one-pixel line.
 
 import numpy as np
 import pytest
+from skimage import draw
 
 from crackvision.network import build_network
 from crackvision.skeleton import thin
@@ -299,3 +300,126 @@ def test_a_free_end_shorter_than_the_chord_points_along_the_whole_path():
     np.testing.assert_array_equal(np.flatnonzero(out[11]), [56])
     assert out[11:30].any(axis=1).all()
     assert not out[11:26, 60].any()
+
+
+# --- extensions to the outline (_measure) ---------------------------------------------
+
+
+def test_an_extension_reaches_the_first_pixel_outside_the_packing():
+    """A crack along row 40 from column 12 to 107 inside a packing of columns 8..111:
+    both tips are within reach (4.5 px) of the outline and are extended to it. The
+    line is drawn half a pixel past the exit point, so that it ends on the first pixel
+    outside the packing, (40, 7) and (40, 112): the crack then touches the outline, and
+    closes the clusters on either side of it.
+    """
+    pack = blank()
+    pack[:, 8:112] = True
+    sk = blank()
+    sk[ROW, 12:108] = True
+    out = build_network(sk, scale_px=S, bridge=0.0, packing=pack).skeleton
+    np.testing.assert_array_equal(np.flatnonzero(out[ROW]), np.arange(7, 113))
+    assert out.sum() == 113 - 7
+
+
+@pytest.mark.parametrize("tip_col, extended", [(4, True), (5, False)])
+def test_an_oblique_tip_is_extended_only_within_its_reach_and_two_pixels(tip_col, extended):
+    """A straight crack at slope (4, -3) down to a tip near the left frame edge, in row
+    40 and column 4 or 5 (4.5 or 5.5 px from the edge: within the 7 px reach, a
+    boundary tip either way). Along its direction (0.8, -0.6) the edge is 4.5 / 0.6 =
+    7.5 or 5.5 / 0.6 = 9.17 px away; the extension is looked for up to the reach + 2 =
+    9 px, so the first tip is extended (by 7.625 px: quarter-pixel steps) and the second
+    is not: running that obliquely, the crack is not taken to meet the edge there.
+    """
+    sk = blank()
+    rr, cc = draw.line(ROW - 32, tip_col + 24, ROW, tip_col)
+    sk[rr, cc] = True
+    net = build_network(sk, scale_px=S, bridge=0.0)
+    b = net.branches
+    assert len(b) == 1
+    assert b["extension_px"].iloc[0] == pytest.approx(7.625 if extended else 0.0)
+    tip = net.nodes[(net.nodes["row"] == ROW) & (net.nodes["col"] == tip_col)]
+    assert list(tip["kind"]) == ["boundary"]
+    assert net.skeleton[ROW:, :tip_col].any() == extended
+
+
+# --- the caps on the pruning rounds, and the faint rule's reference -------------------
+
+
+def spur_tree(sk, root, lengths, stem):
+    """A full binary tree up from ``root`` on a crack: a stem of ``stem`` px up, then at
+    each fork two children, at 45 degrees up-left and up-right, of ``lengths[k]`` px.
+    Sibling subtrees keep 6 px apart for lengths (24, 12, 6, 3)."""
+    r, c = root
+    sk[r - stem:r, c] = True
+    tops = [(r - stem, c)]
+    for n in lengths:
+        nxt = []
+        for r0, c0 in tops:
+            for side in (-1, 1):
+                for k in range(1, n + 1):
+                    sk[r0 - k, c0 + side * k] = True
+                nxt.append((r0 - n, c0 + side * n))
+        tops = nxt
+    return tops
+
+
+def test_spur_pruning_stops_after_four_rounds():
+    """A tree of spurs four forks deep (16 tips) on a crack across the frame, every
+    root-to-tip path (5 px, then 24 + 12 + 6 + 3 px diagonally: 68.6 px) under the
+    spur length (``spur=30``: 90 px). A fork of spurs keeps its longest tip, so each
+    round strips one level of forks, and the fifth round -- which would take the last
+    path, now a spur of a junction on the through crack -- is not run: pruning stops
+    after four rounds (module docstring). One root-to-tip path stays.
+    """
+    sk = blank(w=160)
+    sk[70, :] = True
+    tips = spur_tree(sk, (70, 80), (24, 12, 6, 3), 5)
+    net = build_network(sk, scale_px=S, bridge=0.0, spur=30.0)
+    b = net.branches
+    assert sorted(b["kind"]) == ["junction-tip"] * 3
+    kept = [t for t in tips if net.skeleton[t]]
+    assert len(kept) == 1
+    assert net.length_px == pytest.approx(160 + 5 + 45 * np.sqrt(2), abs=2.0)
+
+
+def test_faint_pruning_stops_after_three_rounds():
+    """The same with faint branches: a faint tree three forks deep (8 tips; branches of
+    24, 12 and 6 px, every one longer than the spur length ``spur=1``: 3 px, so that
+    the spur pruning leaves them) on a strong crack. Faint pruning keeps the longest
+    tip of a fork as spur pruning does, so it strips one level of forks a round, and
+    runs three rounds: one faint root-to-tip path stays, where a fourth round would
+    have removed it.
+    """
+    sk = blank(w=160)
+    sk[70, :] = True
+    tips = spur_tree(sk, (70, 80), (24, 12, 6), 5)
+    contrast = np.where(sk, np.float32(0.2), np.float32(0.0))
+    contrast[70, :] = 1.0  # the crack: 160 of 309 pixels, so the 90th percentile is 1
+    net = build_network(sk, scale_px=S, bridge=0.0, spur=1.0, contrast=contrast,
+                        faint=0.5)
+    kept = [t for t in tips if net.skeleton[t]]
+    assert len(kept) == 1
+    assert net.length_px == pytest.approx(160 + 5 + 42 * np.sqrt(2), abs=2.0)
+    # without the faint rule the whole tree stays
+    full = build_network(sk, scale_px=S, bridge=0.0, spur=1.0)
+    assert all(full.skeleton[t] for t in tips)
+
+
+@pytest.mark.parametrize("faint, kept", [(0.337, True), (0.34, False)])
+def test_the_faint_reference_is_the_90th_percentile_of_the_skeleton(faint, kept):
+    """A crack across the frame whose contrast rises steadily along it, 1.00, 1.01, ...,
+    2.19 (120 px), and a 31-px dead end up from it at contrast 0.69: 151 skeleton
+    pixels. Sorted, the 90th percentile is the value at index 0.9 x 150 = 135: the 31
+    dead-end values come first, so it is the crack's 105th, 2.04 (the 91st percentile
+    would be 2.055). The dead end goes when 0.69 is below ``faint`` x 2.04: at faint
+    0.34 (level 0.694), not at 0.337 (level 0.687).
+    """
+    sk = blank()
+    sk[ROW, :] = True
+    sk[ROW - 31:ROW, 60] = True
+    contrast = np.zeros((H, W), np.float32)
+    contrast[ROW, :] = 1.0 + 0.01 * np.arange(W)
+    contrast[ROW - 31:ROW, 60] = 0.69
+    net = build_network(sk, scale_px=S, bridge=0.0, contrast=contrast, faint=faint)
+    assert net.skeleton[ROW - 31:ROW, 60].all() == kept
+    assert net.length_px == pytest.approx(W + (31 if kept else 0), abs=ACROSS_TOL)
