@@ -43,9 +43,10 @@ def test_a_two_pixel_spur_on_a_through_crack_is_pruned():
     """A spur of three pixels (2 px long) hanging below a crack across the frame goes.
 
     Its junction keeps the two halves of the crack, so nothing needs sparing: every
-    path that ends at the junction counts as a branch there, however short. (Counting
-    only paths of more than three pixels -- a rule for the links inside a junction
-    cluster -- would leave the junction one branch and spare the bump.)
+    path that ends at the junction counts as a branch there, however short. (Not
+    counting paths of up to three pixels -- the rule for the links inside a junction
+    cluster -- would find two branches there, the spur one of them, and spare it as
+    the crack's continuation.)
     """
     sk = blank()
     sk[ROW, :] = True
