@@ -71,7 +71,8 @@ MODULES = {
             "test_options_in_the_stuck_limit_break_every_bond_at_0_95")],
     "crackvision/network.py": ["tests/test_vision_length.py",
                                "tests/test_vision_network_prune.py",
-                               "tests/test_vision_network_graph.py"],
+                               "tests/test_vision_network_graph.py",
+                               "tests/test_vision_network_survivors.py"],
 }
 
 # mutmut stops a mutant after (its tests' time + 1 s) x timeout_multiplier x 2 CPU
@@ -218,6 +219,13 @@ EQUIVALENT: dict[str, str] = {
     "crackvision.network.x_build_network__mutmut_56": _PAD0,
     "crackvision.network.x_build_network__mutmut_121": _NO_GAP,
     "crackvision.network.x_build_network__mutmut_122": _NO_GAP,
+    "crackvision.network.x_build_network__mutmut_194": (
+        "unreachable: the dead-end removal stops at the first round that drops nothing, "
+        "and a round strips one level of forks of free-ended branches (a fork of them "
+        "keeps its longest, as test_spur_pruning_stops_after_four_rounds shows), so "
+        "the rounds that remove something are the fork depth + 1 (binary trees 1 to 6 "
+        "forks deep: 2 to 7; thinned random 400 x 400 masks: 3); a 51st such round "
+        "needs a tree of free ends forked 50 deep, some 2**50 tips"),
     "crackvision.network.x_build_network__mutmut_149": "faint = 0 drops branches fainter "
                                                        "than 0, and there are none",
     "crackvision.network.x_build_network__mutmut_153": _CONTRAST64,
@@ -293,47 +301,9 @@ OPEN: dict[str, str] = {
         "test added after the run: test_bootstrap_needs_a_tenth_of_its_resamples_and_at_"
         "least_20 (counts just at, and between an eleventh and a tenth of, n_boot)")
        for k in (46, 47)},
-    **{f"crackvision.network.x__keep_continuation__mutmut_{k}": (
-        "not pinned: the grouping of spur candidates by junction matters only when two "
-        "junctions each have several spurs in one round, which test_two_forks_each_keep_"
-        "their_longest_tip does not reach (its forks' spurs fall in different rounds)")
-       for k in (82, 84, 85, 90, 96)},
-    **{f"crackvision.network.x__keep_continuation__mutmut_{k}": (
-        "not pinned: the count of a junction cluster's links matters only for a cluster "
-        "of several pixels with spurs and exactly two other branches")
-       for k in (44, 45, 46, 48, 49, 50)},
-    **{f"crackvision.network.x__bridge_gaps__mutmut_{k}": (
-        "not pinned: the direction estimate of a free end differs only on ends that "
-        "curve within 3 chords (a hooked end); straight and L-shaped ends agree")
-       for k in (70, 78, 83, 91, 175)},
-    **{f"crackvision.network.x__bridge_gaps__mutmut_{k}": (
-        "not pinned: without rethinning, a drawn gap line can leave a corner pixel where "
-        "it meets the crack; test_the_network_skeleton_stays_one_pixel_wide's 45-degree "
-        "gap does not make one") for k in (176, 184)},
-    **{f"crackvision.network.x__prune_rounds__mutmut_{k}": (
-        "not pinned: without rethinning, a wiped branch can leave a one-pixel stub at its "
-        "junction; the drawn spurs of these tests leave none") for k in (29, 35, 36)},
-    "crackvision.network.x__drop_faint__mutmut_1": (
-        "not pinned: a fourth round of faint pruning acts only on a chain of faint "
-        "branches four deep"),
-    "crackvision.network.x_build_network__mutmut_119": (
-        "not pinned: a fifth pruning round acts only where four rounds left a new spur"),
-    "crackvision.network.x_build_network__mutmut_194": (
-        "not pinned: the dead-end removal stops when nothing changes, long before 50 rounds"),
-    "crackvision.network.x_build_network__mutmut_162": (
-        "not pinned: the reference level at the 91st instead of the 90th percentile of the "
-        "skeleton's contrast; the drawn networks have two contrast levels"),
     "crackvision.network.x_build_network__mutmut_93": (
         "test added after the run: test_the_first_pass_closes_breaks_of_up_to_three_pixels; "
         "checked by applying the mutant by hand"),
-    "crackvision.network.x__measure__mutmut_179": (
-        "not pinned: the extension search 1 px farther along an oblique end"),
-    "crackvision.network.x__measure__mutmut_186": (
-        "not pinned: the drawn extension half a pixel shorter; its rounded end is the same "
-        "pixel on these drawings"),
-    "crackvision.network.x__measure__mutmut_293": (
-        "not pinned: a loop of two pixels off a junction cluster is dropped as a link "
-        "inside the cluster; no test draws one"),
     **{f"crackvision.network.x_build_network__mutmut_{k}": (
         "test added after the run: test_masks_of_any_integer_type_read_as_bool (a 0/255 "
         "gap-like mask covering a third of a gap); checked by applying the mutant by hand")
