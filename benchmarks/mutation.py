@@ -237,7 +237,9 @@ EQUIVALENT: dict[str, str] = {
         "keeps its longest, as test_spur_pruning_stops_after_four_rounds shows), so "
         "the rounds that remove something are the fork depth + 1 (binary trees 1 to 6 "
         "forks deep: 2 to 7; thinned random 400 x 400 masks: 3); a 51st such round "
-        "needs a tree of free ends forked 50 deep, some 2**50 tips"),
+        "needs a tree of free ends forked 50 deep, some 2**50 tips (argued and measured, "
+        "not proven for every wipe pattern: a stub left by a wipe can cost one more "
+        "round, and no case where that compounds was found)"),
     "crackvision.network.x_build_network__mutmut_149": "faint = 0 drops branches fainter "
                                                        "than 0, and there are none",
     "crackvision.network.x_build_network__mutmut_153": _CONTRAST64,
