@@ -15,7 +15,8 @@ Method
   imaged bead radius; ``spur`` default 3; ``w_j`` the crack half width at its
   junction): bumps from pores along a crack edge and the corners of wide cracks make
   such spurs. Isolated pieces shorter than ``4 s`` are removed too. A tip is *not*
-  free when it lies within ``2 w + 2`` px of the packing outline (or the frame edge):
+  free when it lies within ``2 w + 5`` px of the packing outline (or the frame edge;
+  ``_reach``: 2 px of uninspected rim and 3 px for blur, scaled with the sampling):
   that is a crack meeting the boundary, kept whatever its length, and extended along
   its direction up to the outline (thinning retracts line ends by about a half width).
   A junction keeps at least two branches (its longest tip branch is spared), so a
@@ -31,7 +32,7 @@ Method
 - **Faint branches and loose pieces.** Free-ended branches whose median contrast is
   under ``faint`` (0.5, analysis.py) of the open cracks' (90th percentile of the
   skeleton) are removed: rows of enlarged pores between touching beads, joined by
-  blur into faint wiggly lines. Loose pieces with both ends free shorter than
+  blur into faint wiggly lines (at most 3 rounds: removing one can free the next). Loose pieces with both ends free shorter than
   ``LOOSE`` (8) bead radii are removed too.
 - **Junction clusters.** Adjacent junction pixels are merged into one node at their
   centroid; every path that ends in the cluster is measured to that centroid, and the
