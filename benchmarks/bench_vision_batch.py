@@ -2,9 +2,10 @@
 
 ``--images`` synthetic 16-bit micrographs (``voronoi_packing``, bead radius 8 px, 40
 cells) written as TIFF files, analysed once in this process (``workers=1``, after one
-warm-up image: skan's numba compilation is not counted) and then with 2, 4, ... worker
+warm-up image: the numba kernels' load from the disk cache is not counted) and then with 2, 4, ... worker
 processes up to the cores available. The first pool of a process starts the fork
-server, which compiles skan's kernels once (``crackvision/_pool_preload.py``): that
+server, which imports the analysis and loads its kernels once
+(``crackvision/_pool_preload.py``): that
 one-time cost is timed on its own (two tiny images), and the rows after it include only
 each pool's worker start. Every row's table must equal the sequential one (checked).
 
@@ -45,7 +46,7 @@ def main(argv=None):
             p = Path(tmp) / f"img{i:03d}.tif"
             tifffile.imwrite(p, s.image)
             paths.append(p)
-        crackvision.analyze(paths[0], bead_radius_px=8)  # compile skan's kernels here
+        crackvision.analyze(paths[0], bead_radius_px=8)  # load the numba kernels here
         t0 = time.perf_counter()
         crackvision.analyze_many(paths[:2], workers=2, bead_radius_px=8)
         start = time.perf_counter() - t0
@@ -62,7 +63,7 @@ def main(argv=None):
             assert df["error"].isna().all()
         body = (f"{args.images} images of {args.size}x{args.size} px, bead radius 8 px, "
                 f"{cores} cores available. First pool of the process (fork server start "
-                f"and its one compilation of skan's kernels, two images): {start:.3g} s, "
+                f"and its one import and kernel load, two images): {start:.3g} s, "
                 "not in the rows below.\n\n"
                 + table(("workers", "wall s", "s/image", "speed-up", "table equal"), rows))
     write("vision_batch", "crackvision.analyze_many: wall time against workers", body)
