@@ -132,7 +132,7 @@ def test_dense_pair_forces_equal_the_per_bead_gather_bit_for_bit():
     gather, dense = np.zeros_like(x), np.zeros_like(x)
     K.csr_forces(x, radii, c.indptr, c.nbr, c.kind, deq, gather)
     K._dense_forces(x, radii, c.indptr, c.pairs, c.pair_kind, c.slot_ref, 1.0 / deq,
-                    c.pair_force, dense)
+                    c.pair_force, dense, K.PAR_MIN)
     np.testing.assert_array_equal(dense, gather)
     assert np.abs(gather).max() > 1e-3
 

@@ -28,6 +28,7 @@ N_THREADS = numba.config.NUMBA_NUM_THREADS
     ({"threads": N_THREADS + 1},
      f"threads must be an integer in 1..{N_THREADS}, got {N_THREADS + 1}"),
     ({"threads": 1.0}, f"threads must be an integer in 1..{N_THREADS}, got 1.0"),
+    ({"threads": True}, f"threads must be an integer in 1..{N_THREADS}, got True"),
 ])
 def test_bad_keywords_raise_one_message_naming_them(kwargs, message):
     with pytest.raises(ValueError) as err:
