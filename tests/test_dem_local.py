@@ -13,7 +13,7 @@ import pytest
 import dem
 from dem import _kernels as K
 from dem.drying import _Run, build_packing
-from dem.relax import Contacts, free_rows, relax
+from dem.relax import Contacts, free_rows, parallel_from, relax
 
 PHYS = dict(phi=2.0, delta_hat=0.1, friction=0.01)
 
@@ -106,22 +106,30 @@ def _shrunk_lattice(radius=75, seed=0):
     return x, radii, pk.bonds, 0.1 * 0.995 ** 6.75
 
 
-def test_solver_is_bit_identical_for_one_and_two_threads():
+def test_solver_is_bit_identical_for_one_and_two_threads_and_the_serial_twin():
     x, radii, bonds, deq = _shrunk_lattice()
     assert len(x) >= K.PAR_MIN  # large enough for the threaded loops
     out = []
+
+    def run():
+        xx = x.copy()
+        c = Contacts(bonds, np.ones(len(bonds), bool), xx, radii)
+        rep = relax(xx, x.copy(), radii, c, deq, 0.01, max_iter=40)
+        return xx, rep.iterations, rep.residual
+
+    out.append(run())  # default context: prox_solve_serial
     before = numba.get_num_threads()
+    token = parallel_from.set(K.PAR_MIN)  # the threaded kernel, as simulate(threads=2)
     try:
         for n in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
             numba.set_num_threads(n)
-            xx = x.copy()
-            c = Contacts(bonds, np.ones(len(bonds), bool), xx, radii)
-            rep = relax(xx, x.copy(), radii, c, deq, 0.01, max_iter=40)
-            out.append((xx, rep.iterations, rep.residual))
+            out.append(run())
     finally:
         numba.set_num_threads(before)
-    np.testing.assert_array_equal(out[0][0], out[1][0])
-    assert out[0][1:] == out[1][1:]
+        parallel_from.reset(token)
+    for other in out[1:]:
+        np.testing.assert_array_equal(out[0][0], other[0])
+        assert out[0][1:] == other[1:]
 
 
 def test_dense_pair_forces_equal_the_per_bead_gather_bit_for_bit():
