@@ -21,14 +21,7 @@ from skimage import draw
 from crackvision.network import _exit_distance, build_network
 from crackvision.skeleton import thin
 
-S = 3.0
-H, W = 80, 120
-ROW = 40
-ACROSS_TOL = 0.5
-
-
-def blank(h=H, w=W):
-    return np.zeros((h, w), bool)
+from _drawn_skeletons import ACROSS_TOL, H, ROW, S, W, blank
 
 
 def graph(sk, **kw):
