@@ -56,6 +56,13 @@ MODULES = {
     # simulate, so the slow ones would rerun for each of its mutants).
     "dem/drying.py": ["tests/test_dem_events.py", "tests/test_dem_drying_paths.py",
                       "tests/test_dem_simulate_args.py",
+                      # simulate's thread handling (the in-process tests; the fork ones
+                      # run subprocesses, which import the unmutated package)
+                      "tests/test_dem_threads.py::test_simulate_threads_keyword",
+                      "tests/test_dem_threads.py::"
+                      "test_every_thread_count_up_to_numbas_runs_and_the_setting_is_restored",
+                      "tests/test_dem_threads.py::"
+                      "test_one_thread_runs_the_serial_kernel_and_more_the_threaded_one",
                       "tests/test_dem_checkpoint.py::test_resume_in_process_is_bit_identical",
                       "tests/test_dem_checkpoint.py::"
                       "test_checkpoint_of_other_parameters_is_refused"] + [

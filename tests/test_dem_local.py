@@ -1,4 +1,4 @@
-"""Local event relaxation against the global reference; thread-count independence.
+"""Local event relaxation against the global reference.
 
 The local path (``dem._local``) certifies convergence over the beads an event touched;
 ``_kernels.prox_solve`` proves that every other bead keeps its residual below the
@@ -6,14 +6,13 @@ tolerance. These tests check that claim against the full certificate, and that b
 paths end in the same bond state.
 """
 
-import numba
 import numpy as np
 import pytest
 
 import dem
 from dem import _kernels as K
 from dem.drying import _Run, build_packing
-from dem.relax import Contacts, free_rows, parallel_from, relax
+from dem.relax import free_rows, relax
 
 PHYS = dict(phi=2.0, delta_hat=0.1, friction=0.01)
 
@@ -96,60 +95,3 @@ def test_local_relaxation_work_is_proportional_to_the_event():
     assert rep.converged
     # Less than one pass over the packing in all, and a tenth of it touched.
     assert rep.work < len(run.x) and len(loc.dirty) < len(run.x) / 10
-
-
-def _shrunk_lattice(radius=75, seed=0):
-    pk = dem.lattice_disk(radius, delta_hat=0.1)
-    rng = np.random.default_rng(seed)
-    x = pk.positions + rng.normal(0.0, 2e-3, pk.positions.shape)
-    radii = pk.radii * 0.995
-    return x, radii, pk.bonds, 0.1 * 0.995 ** 6.75
-
-
-def test_solver_is_bit_identical_for_one_and_two_threads_and_the_serial_twin():
-    x, radii, bonds, deq = _shrunk_lattice()
-    assert len(x) >= K.PAR_MIN  # large enough for the threaded loops
-    out = []
-
-    def run():
-        xx = x.copy()
-        c = Contacts(bonds, np.ones(len(bonds), bool), xx, radii)
-        rep = relax(xx, x.copy(), radii, c, deq, 0.01, max_iter=40)
-        return xx, rep.iterations, rep.residual
-
-    out.append(run())  # default context: prox_solve_serial
-    before = numba.get_num_threads()
-    token = parallel_from.set(K.PAR_MIN)  # the threaded kernel, as simulate(threads=2)
-    try:
-        for n in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
-            numba.set_num_threads(n)
-            out.append(run())
-    finally:
-        numba.set_num_threads(before)
-        parallel_from.reset(token)
-    for other in out[1:]:
-        np.testing.assert_array_equal(out[0][0], other[0])
-        assert out[0][1:] == other[1:]
-
-
-def test_dense_pair_forces_equal_the_per_bead_gather_bit_for_bit():
-    x, radii, bonds, deq = _shrunk_lattice(radius=8)
-    intact = np.ones(len(bonds), bool)
-    intact[::7] = False  # some broken bonds (Hertz only), listed as non-bonded pairs
-    c = Contacts(bonds, intact, x, radii)
-    gather, dense = np.zeros_like(x), np.zeros_like(x)
-    K.csr_forces(x, radii, c.indptr, c.nbr, c.kind, deq, gather)
-    K._dense_forces(x, radii, c.indptr, c.pairs, c.pair_kind, c.slot_ref, 1.0 / deq,
-                    c.pair_force, dense, K.PAR_MIN)
-    np.testing.assert_array_equal(dense, gather)
-    assert np.abs(gather).max() > 1e-3
-
-
-def test_simulate_threads_keyword():
-    p = dem.Params(disk_radius=3, **PHYS)
-    a, b = dem.simulate(p, threads=1), dem.simulate(p, threads=2)
-    np.testing.assert_array_equal(a.positions, b.positions)
-    with pytest.raises(ValueError, match="threads"):
-        dem.simulate(p, threads=0)
-    with pytest.raises(ValueError, match="relaxation"):
-        dem.simulate(p, relaxation="fast")

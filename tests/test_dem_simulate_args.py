@@ -42,15 +42,6 @@ def test_params_must_be_a_params_object():
     assert str(err.value) == "params must be a dem.Params, got dict"
 
 
-def test_every_thread_count_up_to_numbas_runs_and_the_setting_is_restored():
-    before = numba.get_num_threads()
-    ref = dem.simulate(SMALL)
-    for threads in (N_THREADS, None):
-        r = dem.simulate(SMALL, threads=threads)
-        assert r.u == ref.u and (r.positions == ref.positions).all()
-        assert numba.get_num_threads() == before
-
-
 @pytest.mark.parametrize("every", [None, 1, 40])
 def test_checkpoints_are_written_every_k_increments_and_at_the_end(tmp_path, monkeypatch,
                                                                     every):
@@ -174,23 +165,3 @@ def test_a_schedule_longer_than_the_increment_cap_is_an_error(monkeypatch):
         dem.drying.drying_schedule(SMALL)
     assert str(err.value) == (f"drying needs more than {n - 1} increments at "
                               "delta_hat=0.1, phi=1.5; raise max_overlap_step")
-
-
-@pytest.mark.parametrize("threads, kernel", [(1, "prox_solve_serial"), (2, "prox_solve"),
-                                             (None, "prox_solve")])
-def test_one_thread_runs_the_serial_kernel_and_more_the_threaded_one(monkeypatch, threads,
-                                                                      kernel):
-    # dem.relax.parallel_from: a one-thread run must not load the parallel=True kernel
-    # (loading it starts numba's thread pool, which a later fork does not survive).
-    from dem import _kernels as K
-    from dem.relax import parallel_from
-
-    calls = []
-    for name in ("prox_solve", "prox_solve_serial"):
-        real = getattr(K, name)
-        monkeypatch.setattr(K, name, lambda *a, _n=name, _r=real: (calls.append(_n), _r(*a)))
-    if threads == 2 and N_THREADS < 2:
-        pytest.skip("one numba thread on this machine")
-    dem.simulate(SMALL, threads=threads)
-    assert calls and set(calls) == {kernel}
-    assert parallel_from.get() == K.NEVER_PARALLEL  # the context is restored
