@@ -73,8 +73,9 @@ def with_packing(monkeypatch):
 LONGEST_FIRST = (
     "test_compare_reproduce.py", "test_render_loop.py", "test_sweep_resume.py",
     "test_dem_checkpoint.py", "test_vision_region.py", "test_vision_batch.py",
-    "test_vision_shattered.py", "test_vision_stack.py", "test_sweep_dem.py", "test_dem_threads.py",
-    "test_ci_extra.py", "test_vision_real.py", "test_vision_resolution.py",
+    "test_vision_shattered.py", "test_vision_stack.py", "test_sweep_dem.py",
+    "test_dem_threads.py", "test_ci_extra.py", "test_vision_real.py",
+    "test_vision_resolution.py",
     "test_dem_convergence.py", "test_vision_length.py",
 )
 
