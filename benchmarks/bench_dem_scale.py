@@ -130,7 +130,7 @@ def kernel_costs(disk_radius=180):
 
         def pair_gather():
             K._dense_forces(x, radii, c.indptr, c.pairs, c.pair_kind, c.slot_ref, 1.0 / deq,
-                            c.pair_force, out, K.PAR_MIN)
+                            c.pair_force, out)
 
         t = timeit(pair_gather)
         rows.append(("pairs once, then gather (_dense_forces)", th, m, b, t * 1e3,

@@ -61,8 +61,6 @@ MODULES = {
                       "tests/test_dem_threads.py::test_simulate_threads_keyword",
                       "tests/test_dem_threads.py::"
                       "test_every_thread_count_up_to_numbas_runs_and_the_setting_is_restored",
-                      "tests/test_dem_threads.py::"
-                      "test_one_thread_runs_the_serial_kernel_and_more_the_threaded_one",
                       "tests/test_dem_checkpoint.py::test_resume_in_process_is_bit_identical",
                       "tests/test_dem_checkpoint.py::"
                       "test_checkpoint_of_other_parameters_is_refused"] + [

@@ -20,8 +20,6 @@ All beads share one modulus ``K(rho)`` (same material, same swelling ratio), so
 
 from __future__ import annotations
 
-import types
-
 import numpy as np
 from numba import njit, prange
 
@@ -254,22 +252,18 @@ def gradient_mapping(pos, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, ou
 # bead's update reads only ``y`` and writes only its own entries, and every reduction
 # (max, restart sum, compaction of the changed list) is done afterwards in one thread
 # in a fixed order, so the result does not depend on the thread count, bit for bit.
-# The kernels take the threshold as an argument (``par_min``); NEVER_PARALLEL marks a
-# one-thread run, which calls the serial twins (see dem.relax.parallel_from).
 PAR_MIN = 16384
-NEVER_PARALLEL = np.iinfo(np.int64).max
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def _dense_forces(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force, out,
-                  par_min):
+def _dense_forces(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force, out):
     """Net force on every bead: each pair once, then a per-bead gather in CSR order.
 
     Bit for bit the per-bead gather ``_bead_force``: ``_pair`` is symmetric in its two
     beads, and the second bead's term is the exact negation of the first's.
     """
     _dense_forces_body(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force,
-                       out, par_min)
+                       out)
 
 
 # The threaded bodies are inlined into their callers (rather than called as separate
@@ -277,16 +271,16 @@ def _dense_forces(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_fo
 # function is not reliable across processes.
 @njit(cache=True, inline="always")
 def _dense_forces_body(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force,
-                       out, par_min):
+                       out):
     n_pairs = pairs.shape[0]
-    if n_pairs >= par_min:
+    if n_pairs >= PAR_MIN:
         for p in prange(n_pairs):
             _pair_term(p, y, radii, pairs, pair_kind, inv_deq, pair_force)
     else:
         for p in range(n_pairs):
             _pair_term(p, y, radii, pairs, pair_kind, inv_deq, pair_force)
     m = y.shape[0]
-    if m >= par_min:
+    if m >= PAR_MIN:
         for i in prange(m):
             _gather(i, indptr, slot_ref, n_pairs, pair_force, out)
     else:
@@ -373,9 +367,8 @@ def _max_nan(gbuf, n):
 
 
 @njit(cache=True, inline="always")
-def _mapping_over(beads, n, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr, gbuf,
-                  par_min):
-    if n >= par_min:
+def _mapping_over(beads, n, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr, gbuf):
+    if n >= PAR_MIN:
         for k in prange(n):
             _bead_mapping(k, beads, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr,
                           gbuf)
@@ -390,7 +383,7 @@ def _mapping_over(beads, n, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr
 def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair_force,
                force, delta_eq, f_fr, step, tol, max_iter,
                accelerate, seeds, ref_pos, half_skin, max_move, info, y, xn, gbuf, rbuf,
-               flag, stamp, tstamp, active, changed, touched, epoch, local, par_min):
+               flag, stamp, tstamp, active, changed, touched, epoch, local):
     """Minimise ``U(x) + f_fr * sum_i |x_i - x0_i|`` by (accelerated) proximal gradient.
 
     Parameters
@@ -447,10 +440,6 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         only. Valid when every other bead was certified (``|G| < tol``) at the same
         radii, ``delta_eq`` and ``f_fr`` with the same contact kinds, and ``x0`` equals
         the start ``x`` (the relaxation after a bond breaks), see Notes.
-    par_min : int
-        Loops over at least this many beads or pairs run on numba's threads
-        (``PAR_MIN``). The result is the same bit for bit whatever the thread count.
-        :data:`prox_solve_serial` is this function compiled without threads.
 
     Notes
     -----
@@ -497,8 +486,8 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         n_active = 0
         dense = 2 * n_changed > m
         if dense:
-            _dense_forces_body(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq,
-                               pair_force, force, par_min)
+            _dense_forces_body(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force,
+                          force)
             n_active = m
             for i in range(m):
                 active[i] = i
@@ -524,7 +513,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
                     n_touched += 1
         work += n_active
         # y is not written until the next loop, so forces and prox can share one.
-        if n_active >= par_min:
+        if n_active >= PAR_MIN:
             for k in prange(n_active):
                 _bead_update(k, active, y, x, x0, radii, indptr, nbr, kind, inv_deq, step,
                              f_fr, max_move, xn, gbuf, rbuf, dense, force)
@@ -545,7 +534,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         else:
             theta_new = 1.0
             beta = 0.0
-        if n_active >= par_min:
+        if n_active >= PAR_MIN:
             for k in prange(n_active):
                 flag[k] = _momentum(active[k], x, y, xn, beta)
         else:
@@ -593,7 +582,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
                 for i in range(m):
                     changed[i] = i
             gm = _mapping_over(changed, n_cert, x, x0, radii, indptr, nbr, kind, inv_deq,
-                               step, f_fr, gbuf, par_min)
+                               step, f_fr, gbuf)
             if gm < tol:
                 status = CONVERGED
                 break
@@ -616,24 +605,6 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     info[2] = gm
     info[3] = work
     info[4] = n_touched
-
-
-def _serial_twin(dispatcher, name):
-    """``dispatcher``'s Python function compiled again without ``parallel``: the same
-    loops in the same order (``prange`` is ``range`` there), so the same result bit for
-    bit, and calling it never starts numba's thread pool, which merely loading a
-    compiled ``parallel=True`` function does (``dem.relax.parallel_from``). The copy
-    has its own name, so that the two compilations have their own on-disk caches."""
-    f = dispatcher.py_func
-    twin = types.FunctionType(f.__code__, f.__globals__, name, f.__defaults__, f.__closure__)
-    twin.__qualname__ = name
-    twin.__module__ = f.__module__
-    twin.__doc__ = f"{f.__name__} compiled without threads (see _serial_twin)."
-    return njit(cache=True, nogil=True)(twin)
-
-
-#: :func:`prox_solve` without threads, for one-thread runs (``par_min`` is then moot).
-prox_solve_serial = _serial_twin(prox_solve, "prox_solve_serial")
 
 
 @njit(cache=True, inline="always")

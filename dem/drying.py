@@ -33,7 +33,7 @@ from dem import checkpoint as _checkpoint
 from dem.packing import Packing
 from dem.params import Params
 from dem._local import EventRelaxer
-from dem.relax import Contacts, Workspace, parallel_from, relax
+from dem.relax import Contacts, Workspace, relax
 from dem.result import EVENT_COLUMNS, Result, cluster_labels
 
 __all__ = ["simulate", "build_packing", "drying_schedule"]
@@ -291,10 +291,11 @@ def simulate(params: Params, *, progress: bool = False, observer=None,
     threads : int or None
         Numba threads for the per-bead loops of large active sets (default 1: runs are
         usually many at once on shared cores, where threads wait on each other; None:
-        numba's current setting). The result does not depend on it, bit for bit. With
-        1, numba's thread pool is never started (the serial kernel), so a process pool
-        may be forked after the run; with more, do not fork after it (GNU OpenMP's pool
-        does not survive fork).
+        numba's current setting). The result does not depend on it, bit for bit.
+        Loading the solver starts numba's thread pool, whichever the count; GNU
+        OpenMP's pool does not survive ``fork``, so fork worker processes before the
+        first run, or use the ``forkserver`` or ``spawn`` start method (as the sweeps
+        do, ``compare/sweep/_pool_preload.py``).
     checkpoint : str or Path, optional
         Checkpoint file (``dem.checkpoint``). If it exists the run resumes from it
         (it must be for the same ``params``); the state is written to it, atomically,
@@ -321,28 +322,20 @@ def simulate(params: Params, *, progress: bool = False, observer=None,
             or checkpoint_every < 1:
         raise ValueError(f"checkpoint_every must be an integer >= 1, got {checkpoint_every!r}")
     args = (params, progress, observer, relaxation, checkpoint, checkpoint_every)
-    if isinstance(threads, int) and not isinstance(threads, bool) and threads == 1:
-        # The serial kernel: numba's thread pool is never started (dem.relax.
-        # parallel_from), so this process may fork workers later.
+    if threads is None:
         return _simulate(*args)
     import numba
 
-    if threads is not None and (not isinstance(threads, int) or isinstance(threads, bool)
-                                or not 1 <= threads <= numba.config.NUMBA_NUM_THREADS):
+    if not isinstance(threads, int) or isinstance(threads, bool) \
+            or not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
         raise ValueError(f"threads must be an integer in 1..{numba.config.NUMBA_NUM_THREADS}"
                          f", got {threads!r}")
-    token = parallel_from.set(K.PAR_MIN)
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
     try:
-        if threads is None:
-            return _simulate(*args)
-        before = numba.get_num_threads()
-        numba.set_num_threads(threads)
-        try:
-            return _simulate(*args)
-        finally:
-            numba.set_num_threads(before)
+        return _simulate(*args)
     finally:
-        parallel_from.reset(token)
+        numba.set_num_threads(before)
 
 
 def _simulate(params, progress, observer, relaxation, checkpoint=None,

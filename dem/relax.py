@@ -15,7 +15,6 @@ majoriser of the pair Hessian.
 
 from __future__ import annotations
 
-import contextvars
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,16 +31,6 @@ _SKIN = 0.3
 # start with the step divided by _STEP_CUT, at most _MAX_RETRIES times.
 _STEP_CUT = 4.0
 _MAX_RETRIES = 12
-
-#: Size from which the solver's loops run on numba's threads, in the calling context
-#: (thread or task): ``dem._kernels.NEVER_PARALLEL`` by default (one thread, through
-#: ``prox_solve_serial``), ``PAR_MIN`` inside ``simulate(threads=None or > 1)``. A
-#: one-thread run must not start numba's thread pool at all, and merely loading a
-#: compiled ``parallel=True`` function starts it: GNU OpenMP's pool (numba's ``omp``
-#: layer) does not survive ``fork``, and a process forked after it was started (a
-#: worker of a fork server that ran a warm-up simulation) is terminated at its first
-#: threaded loop.
-parallel_from = contextvars.ContextVar("parallel_from", default=K.NEVER_PARALLEL)
 
 
 class Contacts:
@@ -158,15 +147,13 @@ class Workspace:
               accelerate, seeds, max_move, local):
         """One ``prox_solve`` call; returns ``info`` (iterations, status, residual, work,
         touched count). ``local`` needs ``self.y == x`` on entry (see ``prox_solve``)."""
-        par_min = parallel_from.get()
-        kernel = K.prox_solve_serial if par_min == K.NEVER_PARALLEL else K.prox_solve
-        kernel(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind,
+        K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind,
                      contacts.pairs, contacts.pair_kind, contacts.slot_ref,
                      contacts.pair_force, self.force, delta_eq,
                      f_fr, step, tol, max_iter, accelerate, seeds, contacts.ref_pos,
                      0.5 * contacts.skin, max_move, self.info, self.y, self.xn, self.gbuf,
                      self.rbuf, self.flag, self.stamp, self.tstamp, self.active,
-                     self.changed, self.touched, self.epoch, local, par_min)
+                     self.changed, self.touched, self.epoch, local)
         return self.info
 
     def touched_beads(self):

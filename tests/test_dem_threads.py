@@ -1,18 +1,17 @@
-"""Numba's threads: the threaded solver kernel gives the serial one's result bit for bit
-at any thread count, ``simulate(threads=...)`` picks the kernel, and a one-thread run
-leaves numba's thread pool unstarted, so processes forked after it can use threads.
+"""Numba's threads: the solver gives the same result bit for bit at any thread count,
+``simulate(threads=...)`` sets and restores numba's thread count, and the sweep pool's
+fork server leaves numba's thread pool unstarted, so that its workers can use threads.
 
-Every test that loads a ``parallel=True`` kernel is in this module, so that a fresh
-checkout compiles it in one test process (the subprocess tests below come after the
-in-process ones and find it in the disk cache).
+Every test that runs the solver on threads is in this module, so that a fresh checkout
+compiles the threaded loops in one test process.
 
 Fork safety: numba's ``omp`` threading layer (GNU OpenMP) does not survive ``fork``: a
 child forked from a process whose pool was started is terminated at its first threaded
-loop ("Terminating: fork() called from a process already using GNU OpenMP"). Loading a
-compiled ``parallel=True`` function starts the pool, so before the serial kernel every
-``simulate`` did, and the local sweep pool's fork server (which runs a warm-up
-simulation, then forks its workers) lost every run large enough for threaded loops
-(a 7333-bead ``reproduce`` finite-size run) to a dead worker.
+loop ("Terminating: fork() called from a process already using GNU OpenMP"). Loading
+the compiled solver (``parallel=True``) starts the pool, and the fork server used to
+run a warm-up simulation before forking its workers: a sweep lost every run large
+enough for threaded loops (full ``reproduce``'s 7333-bead finite-size runs) to a dead
+worker.
 """
 
 import subprocess
@@ -26,7 +25,7 @@ import pytest
 import dem
 import dem.drying
 from dem import _kernels as K
-from dem.relax import Contacts, parallel_from, relax
+from dem.relax import Contacts, relax
 
 PHYS = dict(phi=2.0, delta_hat=0.1, friction=0.01)
 #: 19 beads, 100 increments: a run takes milliseconds.
@@ -42,30 +41,22 @@ def _shrunk_lattice(radius=75, seed=0):
     return x, radii, pk.bonds, 0.1 * 0.995 ** 6.75
 
 
-def test_solver_is_bit_identical_for_one_and_two_threads_and_the_serial_twin():
+def test_solver_is_bit_identical_for_one_and_two_threads():
     x, radii, bonds, deq = _shrunk_lattice()
     assert len(x) >= K.PAR_MIN  # large enough for the threaded loops
     out = []
-
-    def run():
-        xx = x.copy()
-        c = Contacts(bonds, np.ones(len(bonds), bool), xx, radii)
-        rep = relax(xx, x.copy(), radii, c, deq, 0.01, max_iter=40)
-        return xx, rep.iterations, rep.residual
-
-    out.append(run())  # default context: prox_solve_serial
     before = numba.get_num_threads()
-    token = parallel_from.set(K.PAR_MIN)  # the threaded kernel, as simulate(threads=2)
     try:
-        for n in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        for n in (1, min(2, N_THREADS)):
             numba.set_num_threads(n)
-            out.append(run())
+            xx = x.copy()
+            c = Contacts(bonds, np.ones(len(bonds), bool), xx, radii)
+            rep = relax(xx, x.copy(), radii, c, deq, 0.01, max_iter=40)
+            out.append((xx, rep.iterations, rep.residual))
     finally:
         numba.set_num_threads(before)
-        parallel_from.reset(token)
-    for other in out[1:]:
-        np.testing.assert_array_equal(out[0][0], other[0])
-        assert out[0][1:] == other[1:]
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    assert out[0][1:] == out[1][1:]
 
 
 def test_dense_pair_forces_equal_the_per_bead_gather_bit_for_bit():
@@ -76,7 +67,7 @@ def test_dense_pair_forces_equal_the_per_bead_gather_bit_for_bit():
     gather, dense = np.zeros_like(x), np.zeros_like(x)
     K.csr_forces(x, radii, c.indptr, c.nbr, c.kind, deq, gather)
     K._dense_forces(x, radii, c.indptr, c.pairs, c.pair_kind, c.slot_ref, 1.0 / deq,
-                    c.pair_force, dense, K.PAR_MIN)
+                    c.pair_force, dense)
     np.testing.assert_array_equal(dense, gather)
     assert np.abs(gather).max() > 1e-3
 
@@ -100,57 +91,34 @@ def test_every_thread_count_up_to_numbas_runs_and_the_setting_is_restored():
         assert numba.get_num_threads() == before
 
 
-@pytest.mark.parametrize("threads, kernel", [(1, "prox_solve_serial"), (2, "prox_solve"),
-                                             (None, "prox_solve")])
-def test_one_thread_runs_the_serial_kernel_and_more_the_threaded_one(monkeypatch, threads,
-                                                                      kernel):
-    # dem.relax.parallel_from: a one-thread run must not load the parallel=True kernel
-    # (loading it starts numba's thread pool, which a later fork does not survive).
-    from dem import _kernels as K
-    from dem.relax import parallel_from
-
-    calls = []
-    for name in ("prox_solve", "prox_solve_serial"):
-        real = getattr(K, name)
-        monkeypatch.setattr(K, name, lambda *a, _n=name, _r=real: (calls.append(_n), _r(*a)))
-    if threads == 2 and N_THREADS < 2:
-        pytest.skip("one numba thread on this machine")
-    dem.simulate(SMALL, threads=threads)
-    assert calls and set(calls) == {kernel}
-    assert parallel_from.get() == K.NEVER_PARALLEL  # the context is restored
-
-
-
-
 def _run(code):
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
                           text=True, timeout=300)
 
 
-def test_a_one_thread_run_does_not_start_numbas_thread_pool():
+def test_the_sweep_pools_fork_server_leaves_numbas_thread_pool_unstarted():
     proc = _run("""
-        import dem
+        import compare.sweep._pool_preload
         from numba.np.ufunc import parallel
-        dem.simulate(dem.Params(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=3))
         print(parallel._is_initialized)
     """)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["False"]
 
 
-def test_a_child_forked_after_a_run_can_use_threaded_loops():
-    # The parent runs a simulation, as the fork server's warm-up does; the forked child
-    # then relaxes a 20,000-bead lattice with the threaded loops on (par_min = PAR_MIN,
-    # as simulate(threads=2) sets it) and reports its iterations.
+def test_a_worker_forked_from_the_fork_servers_state_can_use_threaded_loops():
+    # The parent is in the fork server's state (its preload imported); the forked child,
+    # as a sweep worker, relaxes a 20,000-bead lattice, large enough for the threaded
+    # loops, and reports its iterations.
     proc = _run("""
-        import multiprocessing as mp, os
+        import multiprocessing as mp
         import numpy as np
+        import compare.sweep._pool_preload
         import dem
         from dem import _kernels as K
-        from dem.relax import Contacts, parallel_from, relax
+        from dem.relax import Contacts, relax
 
         def child(q):
-            parallel_from.set(K.PAR_MIN)
             pk = dem.lattice_disk(80, delta_hat=0.1)
             x = pk.positions + np.random.default_rng(0).normal(0, 2e-3, pk.positions.shape)
             radii = pk.radii * 0.995
@@ -159,7 +127,6 @@ def test_a_child_forked_after_a_run_can_use_threaded_loops():
             rep = relax(x, x.copy(), radii, c, 0.1 * 0.995 ** 6.75, 0.01, max_iter=3)
             q.put(rep.iterations)
 
-        dem.simulate(dem.Params(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=3))
         ctx = mp.get_context("fork")
         q = ctx.Queue()
         p = ctx.Process(target=child, args=(q,))
