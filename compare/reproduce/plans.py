@@ -145,7 +145,7 @@ PLANS = {
                  phis=(2.0, 3.0, 4.0), delta_hats=(0.05, 0.1, 0.2),
                  finite_size_radii=(5, 6), matched_disk_radius=6, matched_draws=0,
                  n_boot=200, images=3, gallery=True, geometries=PHYSICAL_GEOMETRIES),
-    # The README's first command: < 3 min on two cores.
+    # The README's first command: about 3 min on two cores.
     # (matched runs, here and in "full", at disk radius 16: the size of the packings the
     # sample images were rendered from, M = 931)
     "quick": Plan("quick", disk_radius=13, seeds=(1, 2),
@@ -153,7 +153,8 @@ PLANS = {
                   phis=(1.25, 1.5, 2.0, 3.0, 4.0), delta_hats=(0.025, 0.05, 0.1, 0.2, 0.4),
                   finite_size_radii=(8, 13, 18), matched_disk_radius=16, matched_draws=0,
                   n_boot=1000, geometries=PHYSICAL_GEOMETRIES),
-    # Large packings (N << M), repeated seeds, finite-size series; < 1 h on two cores.
+    # Large packings (N << M), repeated seeds, finite-size series; about 1.5-2 h on two
+    # cores (README).
     "full": Plan("full", disk_radius=30, seeds=(1, 2, 3),
                  frictions=(0.05, 0.025, 0.0125, 0.00625, 0.003125),
                  phis=(1.25, 1.5, 2.0, 3.0, 4.0, 6.0),
