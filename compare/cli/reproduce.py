@@ -12,9 +12,10 @@ parameters that match them, run the one-at-a-time sweeps of the paper's Fig. 2d-
 collapse everything on the scaling law, and write tables, figures and report.md into
 --out. DEM runs are kept in OUT/runs/, so an interrupted run resumes.
 
---quick: 613-bead packings, one disordered seed (a few minutes at most on two cores).
-Default (full): ~3300-bead packings, three seeds, sizes up to ~7000 beads (under an
-hour on two cores, every core used).
+--quick: 613-bead packings, a lattice with 5% radius scatter and a random packing at
+seeds 1 and 2 (about 3 minutes on two cores).
+Default (full): ~3300-bead packings, three seeds, sizes up to ~7300 beads (about
+1.5-2 hours on two cores, every core used).
 """
 
 
