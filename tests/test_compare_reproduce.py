@@ -112,8 +112,10 @@ def test_report_numbers_match_the_tables(tiny):
         assert f"| {_f(dem_n)} ({name}) | {_f(r['N_image'] / dem_n)} |" in report
         comb = np.hypot(r["N_image_err"], np.nan_to_num(r["N_dem_frame_err"]))
         assert bool(r["within_error_frame"]) == bool(abs(r["N_image"] - dem_n) <= comb)
-    assert (f"({int(matched['within_error_frame'].sum())} of {len(matched)} against the "
-            "crack-length N in the image's frame)") in report
+    # the collapse's observable first, then the bond count (column N DEM)
+    assert (f"; {int(matched['within_error_frame'].sum())} of {len(matched)} agree within "
+            "the combined error bar. Against the bond count N_u") in report
+    assert f"{int(matched['within_error'].sum())} of {len(matched)} agree." in report
     assert "N_crack" in sims and np.isfinite(pd.to_numeric(sims["N_crack"])).all()
     fsize = pd.read_csv(out / "finite_size.csv")
     for _, r in fsize.iterrows():

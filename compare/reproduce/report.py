@@ -123,7 +123,7 @@ def render_report(out: Path, res) -> str:
           f"disk radius {res.plan.matched_disk_radius}"
           + (f" over {res.plan.matched_draws} draws of the uncertain inputs"
              if res.plan.matched_draws else " at the nominal values") + ".", "",
-          "| image | class | H_eff | N image | ± | N DEM | ± | ratio | renderer N_u | "
+          "| image | class | H_eff | N image | ± | N DEM (N_u) | ± | ratio | renderer N_u | "
           "L_c image/truth | DEM N (image's frame) | N image / DEM N (frame) |",
           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in matched.iterrows():
@@ -145,14 +145,14 @@ def render_report(out: Path, res) -> str:
     crack = np.array([r["N_image"] / _frame_n(r) for _, r in matched.iterrows()], float)
     crack = crack[np.isfinite(crack) & (crack > 0)]
     gm_crack = float(np.exp(np.mean(np.log(crack)))) if crack.size else math.nan
-    L += ["", f"Geometric-mean ratio N_image/N_DEM = {_f(gm)} (against the DEM's "
-          f"crack-length N in the image's frame ({_frame_names(matched)}): "
-          f"{_f(gm_crack)}); "
-          f"{int(matched['within_error'].sum())} of {len(matched)} agree within the "
-          "combined error bar"
-          + (f" ({int(matched['within_error_frame'].sum())} of {len(matched)} against the "
-             "crack-length N in the image's frame)" if "within_error_frame" in matched
-             else "") + "."
+    # Lead with the observable the collapse uses (the crack length in the image's
+    # frame); the bond count N_u, the paper's own count, follows.
+    agree = (f"; {int(matched['within_error_frame'].sum())} of {len(matched)} agree within "
+             "the combined error bar" if "within_error_frame" in matched else "")
+    L += ["", f"Geometric-mean ratio N_image/N_DEM against the DEM's crack-length N in the "
+          f"image's frame ({_frame_names(matched)}, the collapse's observable): "
+          f"{_f(gm_crack)}{agree}. Against the bond count N_u (column N DEM): {_f(gm)}; "
+          f"{int(matched['within_error'].sum())} of {len(matched)} agree."
           + (f" Crack length measured in the images over the renderer's geometric truth: "
              f"{_f(float(lc.min()))} to {_f(float(lc.max()))}." if lc.size else ""), "",
           f"## Finite-size check (base point Phi = {BASE['phi']:g}, delta_hat = "

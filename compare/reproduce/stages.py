@@ -65,6 +65,7 @@ def dem_stage(plan: Plan, exp: pd.DataFrame, out: Path, res, *, workers,
     matched = _matched_table(exp, mrows[mrows["N"].notna()])
     res.files += write_tables(matched, out / "matched", schema=False)
     ratio = np.exp(np.nanmean(np.log(matched["N_image"] / matched["N_dem"])))
+    frame = np.exp(np.nanmean(np.log(matched["N_image"] / matched["N_dem_frame"])))
 
     ok = head["N"].notna().to_numpy()
     srows = _merge_sweep_tags(head[ok], [t for (t, _), k in zip(tagged, ok) if k])
@@ -77,7 +78,8 @@ def dem_stage(plan: Plan, exp: pd.DataFrame, out: Path, res, *, workers,
     res.files += write_tables(fsize, out / "finite_size", schema=False)
     return None, (f"{dsum.total} DEM runs ({dsum.done} new, {dsum.skipped} reused, "
             f"{dsum.failed} failed): {len(mruns)} matched to the images (N_image/N_DEM "
-            f"geometric mean {ratio:.3g}), {len(srows)} in the sweeps (M = "
+            f"geometric mean {frame:.3g} in the image's frame, {ratio:.3g} against the bond "
+            f"count N_u), {len(srows)} in the sweeps (M = "
             f"{int(srows['M'].min())}-{int(srows['M'].max())}, N_u "
             f"{srows['N'].min():.3g}-{srows['N'].max():.3g}), {len(fs)} finite-size")
 
