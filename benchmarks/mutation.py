@@ -283,7 +283,7 @@ EQUIVALENT: dict[str, str] = {
                                                   "nothing",
     **{f"crackvision.network.x__exit_distance__mutmut_{k}": _IN_FRAME for k in (17, 30)},
     **{f"crackvision.network.x__exit_distance__mutmut_{k}": _EDGE_SAMPLE
-       for k in (46, 50, 54, 58)},
+       for k in (46, 50, 58)},
     "crackvision.network.x__exit_distance__mutmut_61": "r and c are clipped into the frame, "
                                                        "so every sample indexes validly, and "
                                                        "samples off the frame are outside "
@@ -297,42 +297,10 @@ EQUIVALENT: dict[str, str] = {
     **{f"crackvision.network.x_build_network__mutmut_{k}": _MASK_CAST for k in (31, 33)},
 }
 
-# Survivors of the last recorded run, with what was done (still counted as survived
-# until the module is run again).
-_FRACTION = ("test added after the run: delta_hat=Fraction(1, 10) in "
-             "test_fields_are_normalised_to_their_types (the field must come out a float); "
-             "checked by applying the mutant by hand")
-OPEN: dict[str, str] = {
-    "dem.drying.xǁ_Runǁ_advance_bisection__mutmut_1": (
-        "test added after the run: test_bisection_does_no_relaxation_after_the_events_of_"
-        "an_increment (bracket tolerance 0.5); checked by applying the mutant by hand"),
-    "dem.drying.xǁ_Runǁadvance__mutmut_6": (
-        "test added after the run: test_secant_start_is_the_last_displacement_scaled_by_"
-        "the_radius_step"),
-    "dem.drying.xǁ_Runǁrelax_increment__mutmut_12": (
-        "test added after the run: test_secant_start_is_the_last_displacement_scaled_by_"
-        "the_radius_step; checked by applying the mutant by hand"),
-    **{f"compare.fit.x__r2__mutmut_{k}": (
-        "test added after the run: test_r2_rounding_tolerance_is_1e_12_of_the_magnitude_per_"
-        "row (three spreads either side of the tolerance); checked by evaluating the mutated "
-        "formula on them") for k in (15, 16, 22)},
-    **{f"compare.fit.x__bootstrap__mutmut_{k}": (
-        "test added after the run: test_bootstrap_needs_a_tenth_of_its_resamples_and_at_"
-        "least_20 (counts just at, and between an eleventh and a tenth of, n_boot)")
-       for k in (46, 47)},
-    "crackvision.network.x_build_network__mutmut_93": (
-        "test added after the run: test_the_first_pass_closes_breaks_of_up_to_three_pixels; "
-        "checked by applying the mutant by hand"),
-    **{f"crackvision.network.x_build_network__mutmut_{k}": (
-        "test added after the run: test_masks_of_any_integer_type_read_as_bool (a 0/255 "
-        "gap-like mask covering a third of a gap); checked by applying the mutant by hand")
-       for k in (17, 19)},
-    "dem.params.xǁParamsǁ__post_init____mutmut_25": _FRACTION,
-    "dem.params.xǁParamsǁ__post_init____mutmut_26": _FRACTION,
-    "crackvision.measure.x_n_from_area__mutmut_14": (
-        "test added after the run: test_a_mean_area_under_one_unit_is_valid (areas in any "
-        "unit); checked by applying the mutant by hand"),
-}
+# Survivors of the last recorded run that are not equivalent, with what a test needs or
+# which test was added after the run (still counted as survived until the module is run
+# again). Empty since every module's rerun: add entries as a new run finds survivors.
+OPEN: dict[str, str] = {}
 
 STATUS_KILLED = {"killed", "timeout"}
 PACKAGES = ("dem/", "crackvision/", "compare/")

@@ -32,8 +32,9 @@ Method
 - **Faint branches and loose pieces.** Free-ended branches whose median contrast is
   under ``faint`` (0.5, analysis.py) of the open cracks' (90th percentile of the
   skeleton) are removed: rows of enlarged pores between touching beads, joined by
-  blur into faint wiggly lines (at most 3 rounds: removing one can free the next). Loose pieces with both ends free shorter than
-  ``LOOSE`` (8) bead radii are removed too.
+  blur into faint wiggly lines (at most 3 rounds: removing one can free the next).
+  Loose pieces with both ends free shorter than ``LOOSE`` (8) bead radii are removed
+  too.
 - **Junction clusters.** Adjacent junction pixels are merged into one node at their
   centroid; every path that ends in the cluster is measured to that centroid, and the
   links inside the cluster are dropped.

@@ -23,7 +23,6 @@ import numpy as np
 import pytest
 
 import dem
-import dem.drying
 from dem import _kernels as K
 from dem.relax import Contacts, relax
 
