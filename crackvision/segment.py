@@ -81,6 +81,7 @@ values: pixel noise, not the bead scale, sets them there.
 from __future__ import annotations
 
 import dataclasses
+import math
 import warnings
 
 import cv2
@@ -103,6 +104,21 @@ INNER_PX = 2.0
 #: Band inside a detected packing region (region.py) where background-like pixels
 #: connected to the outside are removed, as a fraction of its radius.
 DETECTED_BAND = 0.15
+#: Least |log| contrast of the bead-free background over the beads' level for voids
+#: inside a packing to be told from its beads by level (:func:`_void_blocks`).
+VOID_MIN_CONTRAST = 0.1
+#: Least number of bead blocks to fit the illumination trend of :func:`_void_blocks`.
+VOID_MIN_BLOCKS = 8
+#: Least share of a block's pixels inside the packing for it to be judged a void.
+VOID_BLOCK_FILL = 0.95
+#: Least share of a void block's packing pixels without bead texture.
+VOID_SMOOTH = 0.15
+#: Least number of joined void blocks (8-connected) for a void to be taken out of the
+#: illumination.
+VOID_MIN_SPAN = 2
+#: A block is a void when its log median lies this share of the background's log
+#: contrast over the beads beyond the trend, towards the background.
+VOID_SHARE = 0.8
 
 
 def pixel_scale(s: float) -> float:
@@ -260,7 +276,7 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
         g = g - lo
     g = g / max(float(np.percentile(g, 99.9)), 1e-12)
 
-    source = "given"
+    source, parts = "given", None
     if region is not None:
         packing, fills, beads = np.asarray(region, bool), False, None
     elif p.packing == "full":
@@ -280,7 +296,22 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     # Beads -> 1: the packing's block medians are its beads' level, unless the beads
     # are islands in mostly bead-free background (find_packing); then only the bead
     # pixels are lit.
-    illum = illumination(g, packing if beads is None else beads, block=block)
+    # The raw level of the bead-free outside next to the packing: blocks of a hole in
+    # the packing at that level are voids, not beads (illumination()).
+    void_level = None
+    if not fills and beads is None:
+        win = 2 * round(s) + 1
+        d_out = _dist(~packing)
+        ring = (d_out > win) & (d_out <= 3 * s + win)
+        if source == "detected":
+            ring &= ~_textured(parts)
+        if ring.sum() > 50:
+            void_level = float(np.median(g[ring]))
+    smooth_px = None
+    if void_level is not None:
+        smooth_px = ~_textured(parts if parts is not None else local_moments(g, s))
+    illum = illumination(g, packing if beads is None else beads, block=block,
+                         void_level=void_level, smooth=smooth_px)
     flat = g / illum
     denoise = p.denoise if p.denoise is not None else DENOISE_PX * pixel_scale(s)
     smooth = cv2.GaussianBlur(flat, (0, 0), denoise) if denoise > 0 else flat
@@ -632,7 +663,7 @@ def _drop_clutter_stubs(mask, coarse, background_like, s: float):
     return mask & ~stub[lab] if stub.any() else mask
 
 
-def illumination(g, mask, *, block: int):
+def illumination(g, mask, *, block: int, void_level: float | None = None, smooth=None):
     """Slowly varying illumination of the masked region, shape of ``g``.
 
     Parameters
@@ -642,6 +673,15 @@ def illumination(g, mask, *, block: int):
         Pixels whose gray level represents the lit packing.
     block : int
         Block side [px] for the local medians.
+    void_level : float, optional
+        Gray level of the bead-free background (the outside of the packing). Given, a
+        block whose median lies nearer this level than the beads' is taken for a void
+        inside the packing (:func:`_void_blocks`) and filled from its neighbours like an
+        empty block, so that a bead-free hole wider than half a block is not flattened
+        into the beads' level and lost.
+    smooth : (H, W) ndarray of bool, optional
+        Pixels without bead texture. With ``void_level``, a void block must be mostly
+        smooth (:data:`VOID_SMOOTH`): a block of beads is textured whatever its level.
 
     Returns
     -------
@@ -662,6 +702,24 @@ def illumination(g, mask, *, block: int):
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN blocks are filled below
         med = np.nanmedian(np.where(count[..., None] >= max(4, bs * bs // 8), blocks, np.nan), axis=2)
     good = np.isfinite(med)
+    if void_level is not None and good.sum() >= VOID_MIN_BLOCKS:
+        # only blocks wholly inside the packing: a rim block's packing pixels include
+        # the band by which the outline overreaches into the background
+        inside = count >= VOID_BLOCK_FILL * bs * bs
+        void = _void_blocks(med, good, void_level) & inside
+        if smooth is not None:
+            sp = np.zeros((nby * bs, nbx * bs), np.float32)
+            sp[: gs.shape[0], : gs.shape[1]] = smooth[::step, ::step] & ms
+            smooth_share = sp.reshape(nby, bs, nbx, bs).sum(axis=(1, 3)) / np.maximum(count, 1)
+            void &= smooth_share >= VOID_SMOOTH
+        # a hole spanning several blocks (each some 4 bead diameters wide) is a void
+        # where beads pulled apart; one block at the background's level can be a large
+        # pore between intact beads, which the crack rules leave to the beads' light
+        lab, _ = ndimage.label(void, structure=np.ones((3, 3), bool))
+        sizes = np.bincount(lab.ravel())
+        sizes[0] = 0
+        good &= ~(sizes[lab] >= VOID_MIN_SPAN)
+        med = np.where(good, med, np.nan)
     if not good.any():
         fallback = float(np.median(g[mask])) if mask.any() else float(np.median(g))
         return np.full(g.shape, max(fallback, 1e-6), np.float32)
@@ -672,6 +730,63 @@ def illumination(g, mask, *, block: int):
                        interpolation=cv2.INTER_LINEAR)[:h, :w]
     floor = max(float(np.median(med)) * 1e-3, 1e-9)
     return np.maximum(light, floor).astype(np.float32)
+
+
+def _void_blocks(med, good, void_level: float, *, rounds: int = 3):
+    """Blocks whose median gray level is the bead-free background's, not the beads'.
+
+    Gradient and vignetting make the lit level vary over the frame by tens of percent,
+    as much as the contrast of beads against background in places, so a block is judged
+    against a smooth trend rather than a global level: a quadratic in the block
+    coordinates fitted to the log medians of the blocks held to be beads. The fit is
+    repeated up to ``rounds`` times, each without the blocks past half the log contrast
+    of the background over the beads (towards the background), so that a wide void does
+    not pull the trend to its level. A block is a void when its log median lies beyond
+    the final trend by more than :data:`VOID_SHARE` of that contrast: mostly bead-free.
+    Nothing is flagged when the contrast is under :data:`VOID_MIN_CONTRAST` or when
+    beads would be left in fewer than :data:`VOID_MIN_BLOCKS` blocks.
+
+    Level alone is not enough (:func:`illumination` adds the rest): at 16 px per bead
+    radius the beads' lighter centres put blocks of beads with open pores at the
+    background's level, so a void must also be smooth (:data:`VOID_SMOOTH`); and a lone
+    block can be one large pore, so a void must span :data:`VOID_MIN_SPAN` blocks.
+
+    Parameters
+    ----------
+    med : (BY, BX) ndarray of float
+        Block medians (NaN where a block holds too few packing pixels).
+    good : (BY, BX) ndarray of bool
+        Blocks with a median.
+    void_level : float
+        Gray level of the bead-free background, same scale as ``med``.
+
+    Returns
+    -------
+    (BY, BX) ndarray of bool
+    """
+    flagged = np.zeros(med.shape, bool)
+    lm = np.log(np.maximum(np.where(good, med, 1.0), 1e-9))
+    contrast = math.log(max(void_level, 1e-9)) - float(np.median(lm[good]))
+    if abs(contrast) < VOID_MIN_CONTRAST:
+        return flagged
+    yy, xx = np.mgrid[0:med.shape[0], 0:med.shape[1]].astype(float)
+    yy, xx = yy / max(med.shape[0] - 1, 1) - 0.5, xx / max(med.shape[1] - 1, 1) - 0.5
+    basis = np.stack([np.ones_like(xx), xx, yy, xx * xx, xx * yy, yy * yy], axis=-1)
+    for _ in range(rounds):
+        use = good & ~flagged
+        if use.sum() < VOID_MIN_BLOCKS:
+            return np.zeros(med.shape, bool)
+        coef, *_ = np.linalg.lstsq(basis[use], lm[use], rcond=None)
+        toward = (lm - basis @ coef) * np.sign(contrast) / abs(contrast)
+        # blocks past half the contrast are left out of the next fit (a wide void
+        # would pull the trend towards the background) ...
+        new = good & (toward > 0.5)
+        if np.array_equal(new, flagged):
+            break
+        flagged = new
+    # ... but only those well past it, mostly bead-free, are voids: a block of beads
+    # with a few pores between them stays the beads' level
+    return good & (toward > VOID_SHARE)
 
 
 def remove_specks(mask, *, min_extent: float):

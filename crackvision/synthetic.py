@@ -94,7 +94,8 @@ def voronoi_packing(shape=(1024, 1024), *, n_cells: int = 30, packing_radius: fl
                     bead_radius: float = 6.0, crack_width=(2.0, 8.0), cracks: str = "bright",
                     blur: float = 1.0, noise: float = 0.02, gradient: float = 0.3,
                     vignetting: float = 0.15, rim: float = 0.25, pixel_size_um: float | None = None,
-                    dtype="uint16", seed=None, grown: float = 1.0) -> SyntheticPacking:
+                    dtype="uint16", seed=None, grown: float = 1.0,
+                    holes=()) -> SyntheticPacking:
     """Render a disk of beads cut by a Voronoi crack network.
 
     Parameters
@@ -132,6 +133,9 @@ def voronoi_packing(shape=(1024, 1024), *, n_cells: int = 30, packing_radius: fl
         first: a network growing from the centre, frame by frame, for one seed (0: an
         uncracked packing). ``segments`` holds the drawn ones; ``cell_labels`` stays
         that of the whole network.
+    holes : sequence of (float, float, float)
+        Bead-free disks ``(row, col, radius)`` [px] inside the packing, drawn as
+        background like the cracks: the voids of a packing dried into strands.
 
     Returns
     -------
@@ -192,6 +196,10 @@ def voronoi_packing(shape=(1024, 1024), *, n_cells: int = 30, packing_radius: fl
         cover = np.clip(wd / 2 - d + 0.5, 0, 1) * inside[r0:r1, c0:c1]
         sub = scene[r0:r1, c0:c1]
         sub[...] = sub * (1 - cover) + bg * cover
+
+    for hr, hc, hrad in holes:
+        cover = np.clip(hrad - np.hypot(rows - hr, cols - hc) + 0.5, 0, 1) * inside
+        scene[...] = scene * (1 - cover) + bg * cover
 
     # Illumination: linear gradient in a random direction and radial vignetting.
     ang = rng.uniform(0, 2 * np.pi)
