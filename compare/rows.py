@@ -142,7 +142,9 @@ def normalize_metadata(meta) -> pd.DataFrame:
     Required columns (any accepted spelling): image file, ``Phi``, ``delta_wet_um``,
     ``R_wet_um``, height ``H`` [bead monolayers]; optional ``_err`` columns, ``F_fr``
     (reduced friction, default :data:`EXPERIMENT_FRICTION`), ``pixel_size_um``,
-    ``bead_class``.
+    ``bead_class``, ``packing`` (``ordered``, ``disordered`` or ``lattice``: the DEM
+    packing matched to the image, :data:`compare.matching.PACKINGS`), ``packing_fraction``
+    and ``packing_fraction_err`` (the beads' area fraction, given to crackvision).
     """
     if not isinstance(meta, pd.DataFrame):
         path = Path(meta)
@@ -173,14 +175,23 @@ def normalize_metadata(meta) -> pd.DataFrame:
     return out
 
 
+def _text(value) -> str:
+    """A metadata cell as text ('' for a missing or NaN cell)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    return str(value).strip()
+
+
 def experiment_row(summary, meta_row, *, label: str | None = None) -> dict:
     """One run-table row from a crackvision summary and its metadata row.
 
     ``delta_hat = delta_wet/R_wet`` and ``H_eff = H/F_fr`` with first-order uncertainty
     propagation: ``(s_dh/dh)**2 = (s_d/d)**2 + (s_R/R)**2``, ``s_Heff = s_H/F_fr``.
     ``N`` and ``N_err`` are the image analysis's own (crackvision, model.md §6). ``M`` is
-    the imaged packing's bead count ``eta*(R_p/R)**2`` (close packing, imaged radii),
-    when the packing and bead radii are known (summary or metadata).
+    the imaged packing's bead count ``eta*(R_p/R)**2`` (imaged radii; ``eta`` the
+    metadata's ``packing_fraction``, else close packing), when the packing and bead
+    radii are known (summary or metadata). ``packing`` is the metadata's packing name
+    (``""`` when it gives none; :func:`compare.matching.packing_geometry`).
     """
     s = _summary_of(summary)
     g = {k: meta_row[k] for k in meta_row.index} if hasattr(meta_row, "index") else dict(meta_row)
@@ -193,7 +204,9 @@ def experiment_row(summary, meta_row, *, label: str | None = None) -> dict:
     # image rows can be checked for N << M like simulation rows
     rp = float(s.get("packing_radius_um", g.get("packing_radius_um", np.nan)))
     rb = float(s.get("bead_radius_um", g.get("bead_radius_um", np.nan)))
-    m_img = HEX_PACKING_FRACTION * (rp / rb) ** 2 if rp > 0 and rb > 0 else np.nan
+    eta = g.get("packing_fraction")
+    eta = float(eta) if eta is not None and pd.notna(eta) else HEX_PACKING_FRACTION
+    m_img = eta * (rp / rb) ** 2 if rp > 0 and rb > 0 else np.nan
     row = {
         "source": "experiment",
         "label": label or f"{g.get('bead_class') or 'exp'} {Path(str(g['image'])).stem}",
@@ -207,6 +220,8 @@ def experiment_row(summary, meta_row, *, label: str | None = None) -> dict:
         "L_c_um": float(s.get("crack_length_um", np.nan)),
         "n_clusters": s.get("n_clusters", np.nan),
         "packing_radius_um": rp, "bead_radius_um": rb, "M": m_img,
+        # the packing the matched DEM runs use (compare.matching.packing_geometry)
+        "packing": _text(g.get("packing")),
         "image": str(s.get("image", g["image"])),
         "version": _version(),
     }

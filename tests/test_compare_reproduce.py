@@ -102,16 +102,20 @@ def test_report_numbers_match_the_tables(tiny):
     matched = pd.read_csv(out / "matched.csv")
     exp = read_table(out / "experiments.csv")
     assert np.allclose(matched["N_image"], exp["N"])
-    for (_, r), frame in zip(matched.iterrows(), exp["N_frame"]):
-        assert f"| {_f(r['N_image'])} | {_f(r['N_image_err'])} | {_f(r['N_dem'])} |" in report
-        # The matched runs' crack-length N in the image's frame sits beside N_u, from
-        # the same runs: N_cells for the cell frame, N_crack for the solid one.
+    for (_, r), frame, packing in zip(matched.iterrows(), exp["N_frame"], exp["packing"]):
+        # The matched runs' crack-length N in the image's frame comes first, from the
+        # same runs as N_u: N_cells for the cell frame, N_crack for the solid one.
         dem_n = {"cells": r["N_dem_cells"], "solid": r["N_dem_crack"]}[frame]
         name = {"cells": "N_cells", "solid": "N_crack"}[frame]
         assert r["N_dem_frame"] == pytest.approx(dem_n, rel=1e-12)
-        assert f"| {_f(dem_n)} ({name}) | {_f(r['N_image'] / dem_n)} |" in report
         comb = np.hypot(r["N_image_err"], np.nan_to_num(r["N_dem_frame_err"]))
-        assert bool(r["within_error_frame"]) == bool(abs(r["N_image"] - dem_n) <= comb)
+        agrees = bool(abs(r["N_image"] - dem_n) <= comb)
+        assert bool(r["within_error_frame"]) == agrees
+        assert r["packing"] == packing
+        assert (f"| {packing} | {_f(r['H_eff'])} | {_f(r['N_image'])} | "
+                f"{_f(r['N_image_err'])} | {_f(dem_n)} ({name}) | "
+                f"{_f(r['N_dem_frame_err'])} | {_f(r['N_image'] / dem_n)} | "
+                f"{'yes' if agrees else 'no'} | {_f(r['N_dem'])} |") in report
     # the collapse's observable first, then the bond count (column N DEM)
     assert (f"; {int(matched['within_error_frame'].sum())} of {len(matched)} agree within "
             "the combined error bar. Against the bond count N_u") in report

@@ -52,9 +52,27 @@ def test_each_image_carries_its_pixel_size_and_truth():
         truth = json.loads(truth_path(path).read_text())
         assert truth["pixel_size_um"] == pytest.approx(row["pixel_size_um"], rel=1e-6)
         assert truth["crack_length_um"] == pytest.approx(row["truth_L_c_um"], rel=1e-6)
-        # Drawn at the dry radius R_wet Phi^(-1/3).
+        # Drawn at the dry radius R_wet Phi^(-1/3): the mean over the packing's
+        # radii, which scatter by a few percent (polydisperse beads), about 600 of them.
         assert truth["bead_radius_um"] == pytest.approx(
-            row["R_wet_um"] * row["Phi"] ** (-1 / 3), rel=1e-6)
+            row["R_wet_um"] * row["Phi"] ** (-1 / 3), rel=5e-3)
+        assert truth["N_cells"] == pytest.approx(row["truth_N_cells"], rel=1e-6)
+        assert row["packing"] in ("ordered", "disordered")
+
+
+def test_disordered_and_ordered_packings_both_appear():
+    # Real micrographs of these packings are disordered; one class is ordered so that
+    # reproduce meets both (compare/data/README.md). The metadata's geometry columns
+    # are the packing's dem.Params fields.
+    from compare.matching import PACKINGS
+
+    meta = pd.read_csv(META)
+    assert set(meta["packing"]) == {"ordered", "disordered"}
+    for _, row in meta.iterrows():
+        geometry = PACKINGS[row["packing"]]
+        assert bool(row["disordered"]) == geometry["disordered"]
+        assert row["lattice_polydispersity"] == geometry.get("lattice_polydispersity", 0.0)
+    assert (meta["packing_fraction"] < 0.9069).all()  # not the close-packed default
 
 
 def test_compare_reads_the_table():

@@ -26,6 +26,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
 import dem  # noqa: E402
+from compare.matching import PACKINGS  # noqa: E402
 
 # Paper, Fig. 1 caption (d-f): measured class properties with their uncertainties.
 CLASSES = [
@@ -36,15 +37,26 @@ CLASSES = [
 ]
 HEIGHTS = (4, 8, 16)         # packing height H [bead monolayers]
 F_FR = 0.02                  # reduced substrate friction of the experiments (paper)
-DISK_RADIUS = 16             # lattice disk radius [spacings]: M = 931 beads
-PX_PER_RADIUS = 6.0          # pixels per drawn (dry) bead radius
-DISORDERED = False           # ordered lattice disks (see README: why)
+DISK_RADIUS = 13             # packing disk radius [lattice spacings]: M = 613 (the paper's Fig. 2a-c)
+PX_PER_RADIUS = 8.0          # pixels per drawn (dry) bead radius (the loop benchmark's)
+DEM_SEED = 0                 # outside reproduce's seeds (1, 2, 3): the matched runs are
+                             # other realisations of the imaged packing, not its replay
+# The packing of each class (compare.matching.PACKINGS), fixed before the images were
+# seen: real micrographs of these packings are disordered, and one class is drawn
+# ordered (a lattice with 5% radius scatter) so that reproduce meets both.
+PACKING = {"fig1d": "disordered", "fig1e": "ordered", "fig1f": "disordered"}
+# The beads' area fraction inside the solid (bead-covered) area, as a user would give it:
+# the mean and spread over the DEM's dried states of that packing (probe of the nine
+# classes x heights at disk radius 16, seed 1: ordered 0.84-0.93, disordered 0.81-0.93),
+# not each image's own truth.
+PACKING_FRACTION = {"ordered": (0.88, 0.04), "disordered": (0.85, 0.04)}
 
 COLUMNS = ["image", "bead_class", "Phi", "Phi_err", "delta_wet_um", "delta_wet_um_err",
            "R_wet_um", "R_wet_um_err", "H", "H_err", "F_fr", "pixel_size_um",
            "bead_radius_um", "packing_radius_um", "delta_hat", "dem_friction", "H_eff", "M",
-           "disordered", "seed", "truth_L_c_um", "truth_N_u", "truth_N_crack",
-           "truth_n_clusters"]
+           "packing", "packing_fraction", "packing_fraction_err", "disordered",
+           "lattice_polydispersity", "dem_seed", "seed", "truth_L_c_um", "truth_N_u",
+           "truth_N_crack", "truth_N_cells", "truth_n_clusters"]
 
 
 def make(out: Path, *, verbose: bool = True) -> list[dict]:
@@ -54,8 +66,10 @@ def make(out: Path, *, verbose: bool = True) -> list[dict]:
     for k, (name, phi, phi_err, d_wet, d_err, r_wet, r_err) in enumerate(CLASSES):
         for h in HEIGHTS:
             t0 = time.perf_counter()
+            packing = PACKING[name]
+            geometry = PACKINGS[packing]
             params = dem.Params(phi=phi, delta_hat=d_wet / r_wet, friction=F_FR / h,
-                                disk_radius=DISK_RADIUS, disordered=DISORDERED, seed=0)
+                                disk_radius=DISK_RADIUS, seed=DEM_SEED, **geometry)
             result = dem.simulate(params)
             seed = 1000 * k + h
             rendering = dem.render(result, px_per_radius=PX_PER_RADIUS, wet_radius_um=r_wet,
@@ -71,16 +85,22 @@ def make(out: Path, *, verbose: bool = True) -> list[dict]:
                 "bead_radius_um": round(t["bead_radius_um"], 9),
                 "packing_radius_um": round(t["packing_radius_um"], 6),
                 "delta_hat": round(d_wet / r_wet, 9), "dem_friction": F_FR / h,
-                "H_eff": h / F_FR, "M": t["M"], "disordered": DISORDERED, "seed": seed,
+                "H_eff": h / F_FR, "M": t["M"], "packing": packing,
+                "packing_fraction": PACKING_FRACTION[packing][0],
+                "packing_fraction_err": PACKING_FRACTION[packing][1],
+                "disordered": params.disordered,
+                "lattice_polydispersity": params.lattice_polydispersity,
+                "dem_seed": DEM_SEED, "seed": seed,
                 "truth_L_c_um": round(t["crack_length_um"], 6),
                 "truth_N_u": "" if t["N_u"] is None else round(t["N_u"], 6),
                 "truth_N_crack": "" if t["N_crack"] is None else round(t["N_crack"], 6),
+                "truth_N_cells": "" if t.get("N_cells") is None else round(t["N_cells"], 6),
                 "truth_n_clusters": t["n_clusters"],
             })
             if verbose:
-                print(f"{image}: {t['image_shape'][1]}x{t['image_shape'][0]} px, "
+                print(f"{image} ({packing}): {t['image_shape'][1]}x{t['image_shape'][0]} px, "
                       f"{t['pixel_size_um']:.3f} um/px, u = {t['u']}, N_u = {t['N_u']:.1f}, "
-                      f"N_crack = {t['N_crack']:.1f}, "
+                      f"N_cells = {t['N_cells']:.1f}, "
                       f"{t['n_clusters']} clusters ({time.perf_counter() - t0:.1f} s)",
                       flush=True)
     with open(out / "metadata.csv", "w", newline="", encoding="utf-8") as fh:

@@ -75,6 +75,11 @@ def analyse_images(data_dir: Path, *, limit=None, overlay_dir=None, progress=Tru
         kwargs = {"bead_radius": _bead_radius_um(g, path)}
         if "pixel_size_um" in g and pd.notna(g["pixel_size_um"]):
             kwargs["spacing"] = float(g["pixel_size_um"])
+        # the packing's bead area fraction when the metadata knows it (a random packing
+        # fills less than crackvision's close-packed default, 0.9069), with its error
+        for key in ("packing_fraction", "packing_fraction_err"):
+            if key in g and pd.notna(g[key]):
+                kwargs[key] = float(g[key])
         res = crackvision.analyze(path, **kwargs)
         s = dict(res.summary())
         s.setdefault("image", str(path))

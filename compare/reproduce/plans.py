@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from compare.matching import PACKINGS
 from compare.window import K_MIN, N_MIN, in_window
 
 #: Centre of the sweeps (reduced units): the paper's ``Phi = 2``, ``delta_hat = 0.1``,
@@ -38,8 +39,9 @@ DEFAULT_GEOMETRIES = ({"disordered": False}, {"disordered": True})
 #: beside the random polydisperse packing bonded where touching at jamming. The perfect
 #: lattice is the idealised limit; it cracks into clusters about 1.2-1.5 times the
 #: disordered lattice's and the random packing's N_cells, path-chaotically.
-PHYSICAL_GEOMETRIES = ({"disordered": False, "lattice_polydispersity": 0.05},
-                       {"disordered": True})
+#: They are :data:`compare.matching.PACKINGS`' ``"ordered"`` and ``"disordered"``, the
+#: packings matched to the images too.
+PHYSICAL_GEOMETRIES = (PACKINGS["ordered"], PACKINGS["disordered"])
 
 
 @dataclass(frozen=True)
@@ -145,13 +147,13 @@ PLANS = {
                  phis=(2.0, 3.0, 4.0), delta_hats=(0.05, 0.1, 0.2),
                  finite_size_radii=(5, 6), matched_disk_radius=6, matched_draws=0,
                  n_boot=200, images=3, gallery=True, geometries=PHYSICAL_GEOMETRIES),
-    # The README's first command: about 3 min on two cores.
-    # (matched runs, here and in "full", at disk radius 16: the size of the packings the
-    # sample images were rendered from, M = 931)
+    # The README's first command: about 4 min on two cores (README).
+    # (matched runs, here and in "full", at disk radius 13: the size of the packings the
+    # sample images were rendered from, M = 613 ordered and about 580 disordered)
     "quick": Plan("quick", disk_radius=13, seeds=(1, 2),
                   frictions=(0.05, 0.025, 0.0125, 0.00625),
                   phis=(1.25, 1.5, 2.0, 3.0, 4.0), delta_hats=(0.025, 0.05, 0.1, 0.2, 0.4),
-                  finite_size_radii=(8, 13, 18), matched_disk_radius=16, matched_draws=0,
+                  finite_size_radii=(8, 13, 18), matched_disk_radius=13, matched_draws=0,
                   n_boot=1000, geometries=PHYSICAL_GEOMETRIES),
     # Large packings (N << M), repeated seeds, finite-size series; about 1.5-2 h on two
     # cores (README).
@@ -159,7 +161,7 @@ PLANS = {
                  frictions=(0.05, 0.025, 0.0125, 0.00625, 0.003125),
                  phis=(1.25, 1.5, 2.0, 3.0, 4.0, 6.0),
                  delta_hats=(0.0125, 0.025, 0.05, 0.1, 0.2, 0.4),
-                 finite_size_radii=(5, 9, 13, 20, 30, 45), matched_disk_radius=16,
+                 finite_size_radii=(5, 9, 13, 20, 30, 45), matched_disk_radius=13,
                  matched_draws=3, n_boot=2000, geometries=PHYSICAL_GEOMETRIES),
 }
 

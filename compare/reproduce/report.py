@@ -118,25 +118,36 @@ def render_report(out: Path, res) -> str:
                  f"n = {f['n_points']}. Free exponents: " + ", ".join(
                      f"{k} {_f(e['value'])} {_ci(e['ci'])}" if e["free"] else
                      f"{k} held" for k, e in f["exponents"].items()) + ".")
+    plan = res.plan
     L += ["", "## Images against matched DEM runs", "",
           "Each image's (Phi, delta_hat = delta_wet/R_wet, H_eff = H/F_fr) simulated at "
-          f"disk radius {res.plan.matched_disk_radius}"
-          + (f" over {res.plan.matched_draws} draws of the uncertain inputs"
-             if res.plan.matched_draws else " at the nominal values") + ".", "",
-          "| image | class | H_eff | N image | ± | N DEM (N_u) | ± | ratio | renderer N_u | "
-          "L_c image/truth | DEM N (image's frame) | N image / DEM N (frame) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          f"disk radius {plan.matched_disk_radius} on the packing its metadata names "
+          "(column `packing`: ordered = triangular lattice with 5% radius scatter, "
+          "disordered = random jammed packing; disordered when not given), one run per "
+          f"seed ({', '.join(str(k) for k in plan.seeds)}; one for a perfect lattice)"
+          + (f", at {plan.matched_draws} draws of the uncertain inputs"
+             if plan.matched_draws else ", at the nominal values")
+          + ". The DEM's ± is the spread (standard deviation) over those runs; an image "
+          "agrees when |N image - N DEM| is within the root sum of squares of the two ±.",
+          "",
+          "| image | class | packing | H_eff | N image | ± | DEM N (image's frame) | ± | "
+          "image / DEM | agrees | N DEM (N_u) | ± | image / N_u | L_c image/truth |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in matched.iterrows():
+        packing = r.get("packing", "")
+        packing = packing if isinstance(packing, str) and packing else "-"
+        head = (f"| {r['image']} | {r['bead_class']} | {packing} | {_f(r['H_eff'])} | "
+                f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | ")
         if not math.isfinite(r["N_dem"]):
-            L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
-                     f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | n/a (run failed) | | | | "
-                     f"{_f(r['L_c_ratio'])} | | |")
+            L.append(head + "n/a (run failed) | | | | | | | " + f"{_f(r['L_c_ratio'])} |")
             continue
-        L.append(f"| {r['image']} | {r['bead_class']} | {_f(r['H_eff'])} | "
-                 f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | {_f(r['N_dem'])} | "
-                 f"{_f(r['N_dem_err'])} | {_f(r['ratio'])} | {_f(r['truth_N_u'])} | "
-                 f"{_f(r['L_c_ratio'])} | {_f(_frame_n(r))} {_frame_name(r)} | "
-                 f"{_f(r['N_image'] / _frame_n(r))} |")
+        agrees = r.get("within_error_frame")
+        L.append(head + f"{_f(_frame_n(r))} {_frame_name(r)} | "
+                 f"{_f(r.get('N_dem_frame_err', math.nan))} | "
+                 f"{_f(r['N_image'] / _frame_n(r))} | "
+                 f"{'yes' if agrees is True or agrees == 1 else 'no'} | "
+                 f"{_f(r['N_dem'])} | {_f(r['N_dem_err'])} | {_f(r['ratio'])} | "
+                 f"{_f(r['L_c_ratio'])} |")
     fin = matched["ratio"].to_numpy(float)
     gm = float(np.exp(np.mean(np.log(fin[np.isfinite(fin)])))) if np.isfinite(fin).any() \
         else math.nan

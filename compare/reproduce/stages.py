@@ -27,17 +27,29 @@ from compare.window import exclusion_counts, exclusion_reasons, window_text
 # ----------------------------------------------------------------------------- stage 2: DEM
 
 def _matched_runs(exp: pd.DataFrame, plan: Plan) -> tuple[list[dict], list]:
-    """DEM runs matched to each image (nominal, or ``plan.matched_draws`` draws), and the
-    image index each belongs to."""
-    from compare.matching import match_experiment, sample_matches
+    """DEM runs matched to each image, and the image index each belongs to.
+
+    Each image gets its metadata's packing (:func:`compare.matching.packing_geometry`)
+    as an ensemble: one run per plan seed (one for the seedless perfect lattice), or
+    ``plan.matched_draws`` runs when more, run ``j`` at draw ``j`` of the uncertain
+    inputs (nominal values without draws) and seed ``plan.seeds[j % len]``. The sample
+    images were made at DEM seed 0, outside every plan's seeds, so that the matched
+    ensemble is independent of the imaged state.
+    """
+    from compare.matching import match_experiment, packing_geometry, sample_matches
+    from compare.reproduce.plans import seeded
 
     mruns, owner = [], []
     for i, row in exp.iterrows():
-        draws = (sample_matches(row, plan.matched_draws, rng=1000 + i)
-                 if plan.matched_draws else [match_experiment(row)])
-        for d in draws:
+        geometry = packing_geometry(row)
+        seeds = plan.seeds if seeded(geometry) else (0,)
+        n = max(plan.matched_draws, len(seeds))
+        draws = (sample_matches(row, n, rng=1000 + i) if plan.matched_draws
+                 else [match_experiment(row)] * n)
+        for j, d in enumerate(draws):
             d = {k: v for k, v in d.items() if k not in ("H_eff", "draw")}
-            mruns.append({**d, "disk_radius": plan.matched_disk_radius})
+            mruns.append({**d, **geometry, "seed": seeds[j % len(seeds)],
+                          "disk_radius": plan.matched_disk_radius})
             owner.append(i)
     return mruns, owner
 
@@ -303,7 +315,9 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
         n_frame_err = (float(pd.to_numeric(g[frame_size], errors="coerce").std(ddof=1))
                        if frame_size and n > 1 and frame_size in g else math.nan)
         rows.append({
-            "image": e["image"], "bead_class": e.get("bead_class", ""), "Phi": e["Phi"],
+            "image": e["image"], "bead_class": e.get("bead_class", ""),
+            "packing": e.get("packing", "") if isinstance(e.get("packing"), str) else "",
+            "Phi": e["Phi"],
             "delta_hat": e["delta_hat"], "H_eff": e["H_eff"], "N_image": ni,
             "N_image_err": ne, "N_dem": n_dem, "N_dem_err": n_dem_err, "n_runs": n,
             "M_dem": int(g["M"].iloc[0]) if n else 0, "ratio": ni / n_dem,
