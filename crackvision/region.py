@@ -35,9 +35,14 @@ from skimage import filters
 COMPACT = 0.9
 #: Least area of a detected packing, as a fraction of the frame.
 MIN_AREA = 0.03
-#: Crack area above this fraction of the packing is implausible for a packing that
-#: is not yet shattered (the synthetic cracked packings of the tests read 8-15 %).
-CRACK_AREA_WARN = 0.25
+#: Crack area above this fraction of the packing is implausible for a packing that is
+#: not shattered (shattered ones are read as islands and not judged). A drying packing
+#: held at its outline leaves up to ``1 - 0.9 Phi^(-2/3)`` of it bare, 43% at Phi 2 and
+#: more at higher Phi: the sample micrographs (Phi 2 and 8.5) read 34-47% and the
+#: synthetic Voronoi packings 8-15%, while a wrong polarity amid clutter read 0-5% in
+#: the region tests. So the area alone flags only a reading where the beads are the
+#: minority (was 0.25, which warned on every sample image).
+CRACK_AREA_WARN = 0.6
 #: A detected region overlapping the region found by segment.py by less than this
 #: (intersection over union) replaces it.
 SAME = 0.8
@@ -274,6 +279,7 @@ def region_warnings(packing, cracks, *, fills_frame: bool, source: str) -> list[
     frac = np.count_nonzero(cracks) / area if area else 0.0
     if frac > CRACK_AREA_WARN:
         out.append(f"{frac:.0%} of the packing reads as crack, implausibly much for a "
-                   "packing that is not shattered: check the crack polarity (--cracks), "
-                   "the threshold and the packing region on the overlay")
+                   "packing that is not shattered (the beads are the minority): check the "
+                   "crack polarity (--cracks), the threshold and the packing region on the "
+                   "overlay")
     return out

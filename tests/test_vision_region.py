@@ -239,3 +239,31 @@ def test_cli_bad_region_values_exit_2_with_one_line(tmp_path, flags):
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and "Traceback" not in proc.stderr
+
+
+# ---- the crack-area warning -----------------------------------------------------------
+
+def _disk_masks(crack_share):
+    yy, xx = np.mgrid[0:200, 0:200]
+    packing = (yy - 100) ** 2 + (xx - 100) ** 2 <= 80 ** 2
+    cracks = packing & ((xx % 100) < 100 * crack_share)  # vertical bands
+    return packing, cracks
+
+
+@pytest.mark.parametrize("share, warned", [(0.45, False), (0.55, False), (0.7, True)])
+def test_crack_area_warning_only_where_beads_are_the_minority(share, warned):
+    from crackvision.region import region_warnings
+
+    packing, cracks = _disk_masks(share)
+    out = region_warnings(packing, cracks, fills_frame=True, source="full")
+    assert any("reads as crack" in w for w in out) is warned
+
+
+def test_the_dried_sample_packings_raise_no_crack_area_warning():
+    # They leave 34-47% of the packing bare at Phi 2 and 8.5 (compare/data): a dried
+    # packing, not a misreading.
+    from compare.data import sample_dir
+
+    for path in sorted(sample_dir().glob("fig1d_H*.tif")):
+        res = crackvision.analyze(path)
+        assert not any("reads as crack" in w for w in res.warnings), path.name
