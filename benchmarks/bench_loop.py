@@ -54,14 +54,30 @@ BEAD_RADIUS_UM = 25.0
 L_TOL, N_TOL = 0.05, 0.15
 
 
-def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=0, result=None):
+# The paper's Fig. 1 bead classes (Phi, delta_wet/R_wet) at H = 4, 8, 16 (f_fr = 0.02/H):
+# the sample data's parameters, on both physical packings (compare.matching.PACKINGS) at
+# seed 1. At Phi 8.5 they hold the strand-like states with bead-free holes.
+PAPER_CLASSES = (("fig1d", 2.0, 1.0 / 34.0), ("fig1e", 8.5, 21.0 / 59.0),
+                 ("fig1f", 8.5, 15.0 / 86.0))
+PAPER_PACKINGS = {"ord5": dict(disordered=False, lattice_polydispersity=0.05),
+                  "dis": dict(disordered=True)}
+PAPER_SETS = [(f"{name}-H{h}-{pk}", dict(phi=phi, delta_hat=dh, friction=0.02 / h,
+                                          disk_radius=13, seed=1, **geom))
+              for name, phi, dh in PAPER_CLASSES for h in (4, 8, 16)
+              for pk, geom in PAPER_PACKINGS.items()]
+# Panel targets (issue 13): median and worst |N / N_cells - 1|, median |L_c error|.
+PANEL_N_MEDIAN, PANEL_N_WORST, PANEL_L_MEDIAN = 0.05, 0.10, 0.03
+
+
+def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=0, result=None,
+             blur_px=0.8):
     """One pass of the loop; returns a dict of the numbers and stage wall times [s]."""
     t0 = time.perf_counter()
     if result is None:
         result = dem.simulate(dem.Params(**params))
     t1 = time.perf_counter()
     r = render(result, px_per_radius=px_per_radius, bead_radius_um=BEAD_RADIUS_UM, seed=seed,
-               photons=photons)
+               photons=photons, blur_px=blur_px)
     t2 = time.perf_counter()
     a = crackvision.analyze(r.image, spacing=r.truth["pixel_size_um"],
                             bead_radius=r.truth["bead_radius_um"],
@@ -194,6 +210,53 @@ def main(argv=None) -> int:
             print(lines[-1], flush=True)
     lines += ["", _frame_summary(robust, "the robustness cases")]
 
+    # Optical blur on one state (the renderer's default is 0.8 px).
+    blurred = []
+    if "ord-d" in kept:
+        lines += ["", "## Blur (state ord-d, 8 px per radius, 2000 photons)", "",
+                  "| blur [px] | L_c err | solid area err | N / N_cells - 1 |", "|---|---|---|---|"]
+        for blur in (0.4, 1.6, 2.4):
+            row = loop_one(None, result=kept["ord-d"]["result"], blur_px=blur)
+            blurred.append(row)
+            lines.append(f"| {blur:g} | {row['L_err']:+.1%} | {row['A_err']:+.1%} "
+                         f"| {row['N_cells_err']:+.1%} |")
+            print(lines[-1], flush=True)
+
+    # The paper's bead classes on both packings: Phi 2 and 8.5, strands and holes.
+    paper = []
+    if not args.quick:
+        lines += ["", "## The paper's bead classes (sample-data parameters, seed 1)", "",
+                  "Disk radius 13, 8 px per radius, 2000 photons; `ord5` the lattice with 5% "
+                  "radius scatter, `dis` the random packing.", "",
+                  "| state | Phi | delta_hat | f_fr | M | clusters | N_cells | eta "
+                  "| L_c err | vs resolvable | solid area err | N / N_cells - 1 | t_sim [s] |",
+                  "|" + "---|" * 13]
+        for label, params in PAPER_SETS:
+            row = loop_one(params)
+            paper.append(row)
+            t = row["truth"]
+            lines.append(f"| {label} | {params['phi']:g} | {params['delta_hat']:.3g} "
+                         f"| {params['friction']:g} | {t['M']} | {t['n_clusters']} "
+                         f"| {_fmt(t['N_cells'])} | {t['area_fraction']:.3f} "
+                         f"| {row['L_err']:+.1%} | {row['L_res_err']:+.1%} "
+                         f"| {row['A_err']:+.1%} | {row['N_cells_err']:+.1%} "
+                         f"| {row['t_sim']:.1f} |")
+            print(lines[-1], flush=True)
+        lines += ["", _frame_summary(paper, "the paper's classes")]
+
+    # The panel: every state above, against the issue's targets.
+    panel = list(kept.values()) + robust + blurred + paper
+    n_err = np.abs([r["N_cells_err"] for r in panel if np.isfinite(r["N_cells_err"])])
+    l_err = np.abs([r["L_err"] for r in panel if np.isfinite(r["L_err"])])
+    lines += ["", "## Panel", "",
+              f"{len(panel)} rendered states (the sets, the robustness and blur cases, the "
+              "paper's classes): "
+              f"median |N / N_cells - 1| {np.median(n_err):.1%} (target "
+              f"{PANEL_N_MEDIAN:.0%}), worst {n_err.max():.1%} (target {PANEL_N_WORST:.0%}), "
+              f"{int((n_err <= PANEL_N_WORST).sum())} within {PANEL_N_WORST:.0%}; median "
+              f"|L_c error| {np.median(l_err):.1%} (target {PANEL_L_MEDIAN:.0%})."]
+    print(lines[-1], flush=True)
+
     # Render speed on a 2048 x 2048 frame (best of 5, after warm-up).
     p = dem.lattice_disk(dem.lattice_disk_radius_for_beads(2000), delta_hat=0.05)
     st = dict(positions=p.positions, radii=p.radii, bonds=p.bonds,
@@ -251,7 +314,16 @@ def main(argv=None) -> int:
               "- Resolution: at 4 px per radius 6-10% of a disordered packing's true L_c "
               "(17% of ord-a's) lies in gaps under 2 px, which no image resolves, so the "
               "disordered states read 6-15% short there; at 16 px they read within 5% "
-              "(crackvision's pixel-level constants grow with the bead radius above 8 px)."]
+              "(crackvision's pixel-level constants grow with the bead radius above 8 px).",
+              "- The paper's classes: the lattice with 5% radius scatter (`ord5`) reads "
+              "worst, L_c 5-10% short and N 17-29% high on five of nine states, where its "
+              "cracks run along lattice rows as hairlines (1 to 5 clusters; the resolvable "
+              "truth is 3-6% short of the full one) or between strands of beads (Phi 8.5, "
+              "H 16). The random packings read within 10% on seven of nine. Voids between "
+              "strands narrower than the illumination's block (8 bead radii) still share "
+              "the beads' light; wider ones are found since session 9 "
+              "(`crackvision.segment._void_blocks`: fig1e at H 16 on a random packing, "
+              "disk radius 16, read N 2.7 times the DEM's before, 1.04 after)."]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")
