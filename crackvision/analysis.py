@@ -532,7 +532,7 @@ def _reading_warnings(res, seg) -> None:
             "give --packing-circle or --mask")
     if not seg.islands:  # a shattered packing is mostly background between islands
         res.warnings += _region.region_warnings(seg.packing, seg.cracks, fills_frame=seg.fills_frame,
-                                                source=seg.region_source)
+                                                source=seg.region_source, contrast=seg.contrast)
 
 
 def _cluster_sizes(res, *, R, R_err, bead, rp_given, rp_given_err, packing_area,

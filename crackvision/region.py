@@ -43,6 +43,14 @@ MIN_AREA = 0.03
 #: the region tests. So the area alone flags only a reading where the beads are the
 #: minority (was 0.25, which warned on every sample image).
 CRACK_AREA_WARN = 0.6
+#: What tells a misreading by area: crack pixels barely brighter than the beads. Where
+#: more than :data:`FAINT_AREA` of the packing reads as crack and the median crack
+#: pixel's contrast (background 1, beads 0) is under :data:`FAINT_CONTRAST`, the bead
+#: texture or pores were taken for cracks (a threshold far too low: medians 0.09-0.13 on
+#: the tests' uncracked packings at threshold 0.01-0.05), not bead-free cracks (medians
+#: 1.0-2.5 on the sample micrographs, 1.2-1.3 on the synthetic ones).
+FAINT_AREA = 0.15
+FAINT_CONTRAST = 0.4
 #: A detected region overlapping the region found by segment.py by less than this
 #: (intersection over union) replaces it.
 SAME = 0.8
@@ -252,7 +260,8 @@ def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | No
     return None
 
 
-def region_warnings(packing, cracks, *, fills_frame: bool, source: str) -> list[str]:
+def region_warnings(packing, cracks, *, fills_frame: bool, source: str,
+                    contrast=None) -> list[str]:
     """One-line warnings about a packing reading (empty when it looks sound).
 
     Parameters
@@ -263,6 +272,9 @@ def region_warnings(packing, cracks, *, fills_frame: bool, source: str) -> list[
         Whether the packing was taken to fill the frame (no outline).
     source : str
         How the region was chosen (``"auto"``, ``"detected"``, ``"circle"``, ...).
+    contrast : (H, W) ndarray of float, optional
+        Crack contrast (0 at the beads' level, 1 at the background's); with it, a large
+        crack area of faint pixels is warned about too (:data:`FAINT_CONTRAST`).
     """
     out = []
     if not fills_frame and source in ("auto", "detected"):
@@ -277,9 +289,17 @@ def region_warnings(packing, cracks, *, fills_frame: bool, source: str) -> list[
                        "--roi, --packing-circle or --mask")
     area = np.count_nonzero(packing)
     frac = np.count_nonzero(cracks) / area if area else 0.0
+    faint = None
+    if contrast is not None and frac > FAINT_AREA:
+        faint = float(np.median(np.asarray(contrast)[cracks]))
     if frac > CRACK_AREA_WARN:
         out.append(f"{frac:.0%} of the packing reads as crack, implausibly much for a "
                    "packing that is not shattered (the beads are the minority): check the "
                    "crack polarity (--cracks), the threshold and the packing region on the "
                    "overlay")
+    elif faint is not None and faint < FAINT_CONTRAST:
+        out.append(f"{frac:.0%} of the packing reads as crack, implausibly much, and most "
+                   f"of it barely brighter than the beads (median contrast {faint:.2f} of "
+                   "the background's): bead texture or pores taken for cracks; check the "
+                   "threshold, the crack polarity (--cracks) and the overlay")
     return out

@@ -267,3 +267,17 @@ def test_the_dried_sample_packings_raise_no_crack_area_warning():
     for path in sorted(sample_dir().glob("fig1d_H*.tif")):
         res = crackvision.analyze(path)
         assert not any("reads as crack" in w for w in res.warnings), path.name
+
+
+@pytest.mark.parametrize("level, warned", [(0.1, True), (1.0, False)])
+def test_a_large_faint_crack_area_is_warned_about(level, warned):
+    # 30% of the packing as crack: a dried packing when its crack pixels are at the
+    # background's level, bead texture when they are barely brighter than the beads.
+    from crackvision.region import region_warnings
+
+    packing, cracks = _disk_masks(0.3)
+    contrast = np.where(cracks, level, 0.0)
+    out = region_warnings(packing, cracks, fills_frame=True, source="full", contrast=contrast)
+    assert any("barely brighter than the beads" in w for w in out) is warned
+    # without the contrast the area alone does not tell
+    assert not region_warnings(packing, cracks, fills_frame=True, source="full")
