@@ -293,42 +293,37 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
             if found is not None:
                 packing, fills, region, source = found, False, found, "detected"
     block = int(np.clip(8 * s, 16, max(16, min(g.shape) // 4)))
-    # Beads -> 1: the packing's block medians are its beads' level, unless the beads
-    # are islands in mostly bead-free background (find_packing); then only the bead
-    # pixels are lit.
-    # The raw level of the bead-free outside next to the packing: blocks of a hole in
-    # the packing at that level are voids, not beads (illumination()).
-    void_level = None
-    if not fills and beads is None:
+    # The ring of outside background next to the packing, skipping the half window by
+    # which the texture mask may overreach. Amid clutter it crosses clamp tips and frame
+    # corners: only its smooth pixels are taken (clutter and beads are textured).
+    ring, textured = None, None
+    if not fills:
         win = 2 * round(s) + 1
         d_out = _dist(~packing)
         ring = (d_out > win) & (d_out <= 3 * s + win)
         if source == "detected":
-            ring &= ~_textured(parts)
-        if ring.sum() > 50:
-            void_level = float(np.median(g[ring]))
-    smooth_px = None
-    if void_level is not None:
-        smooth_px = ~_textured(parts if parts is not None else local_moments(g, s))
+            textured = _textured(parts)
+            ring &= ~textured
+        if ring.sum() <= 50:
+            ring = None
+    # Beads -> 1: the packing's block medians are its beads' level, unless the beads
+    # are islands in mostly bead-free background (find_packing); then only the bead
+    # pixels are lit. Blocks of a hole in the packing at the outside's raw level, and
+    # smooth, are voids, not beads (illumination()).
+    void_level, smooth_px = None, None
+    if ring is not None and beads is None:
+        void_level = float(np.median(g[ring]))
+        if textured is None:
+            textured = _textured(parts if parts is not None else local_moments(g, s))
+        smooth_px = ~textured
     illum = illumination(g, packing if beads is None else beads, block=block,
                          void_level=void_level, smooth=smooth_px)
     flat = g / illum
     denoise = p.denoise if p.denoise is not None else DENOISE_PX * pixel_scale(s)
     smooth = cv2.GaussianBlur(flat, (0, 0), denoise) if denoise > 0 else flat
 
-    outside_level = None
-    if not fills:
-        # The outside background near the packing, flattened by the extrapolated light;
-        # skip the half window by which the texture mask may overreach.
-        win = 2 * round(s) + 1
-        d_out = _dist(~packing)
-        near = (d_out > win) & (d_out <= 3 * s + win)
-        if source == "detected":
-            # Amid clutter the ring crosses clamp tips and frame corners: take the
-            # background from its smooth pixels only (clutter and beads are textured).
-            near &= ~_textured(parts)
-        if near.sum() > 50:
-            outside_level = float(np.median(smooth[near]))
+    # The outside background level, flattened by the extrapolated light.
+    outside_level = float(np.median(smooth[ring])) if ring is not None else None
     # A detected or given region: the polarity from the packing's own levels (its
     # surroundings may be clutter); the ring outside it still gives the background
     # level when it lies on the cracks' side.
