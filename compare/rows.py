@@ -171,6 +171,11 @@ def normalize_metadata(meta) -> pd.DataFrame:
     for col in ("Phi_err", "delta_wet_um_err", "R_wet_um_err", "H_err"):
         if col not in out:
             out[col] = np.nan
+    if "packing" in out:  # refused before any image is read, not at the DEM stage
+        from compare.matching import packing_geometry
+
+        for value in out["packing"]:
+            packing_geometry({"packing": value})
     out["image_key"] = [Path(str(p)).name for p in out["image"]]
     return out
 

@@ -106,3 +106,30 @@ def test_images_are_read_with_the_metadata_packing_fraction(tmp_path, monkeypatc
     assert seen == {"bead_radius": 25.0, "spacing": 2.0, "packing_fraction": 0.84,
                     "packing_fraction_err": 0.03}
     assert exp["packing"].tolist() == ["disordered"]
+
+
+def test_a_metadata_table_with_an_unknown_packing_is_refused_when_read():
+    from compare.rows import normalize_metadata
+
+    table = pd.DataFrame([{**ROW, "packing": "ordered"}, {**ROW, "packing": "hcp"}])
+    with pytest.raises(ValueError, match="unknown packing 'hcp'"):
+        normalize_metadata(table)
+    assert len(normalize_metadata(table.iloc[:1])) == 1
+
+
+def test_reproduce_exits_2_on_an_unknown_packing(tmp_path):
+    import shutil
+
+    from _cli_helpers import run_cli
+    from compare.data import sample_dir
+
+    data = tmp_path / "data"
+    shutil.copytree(sample_dir(), data)
+    meta = pd.read_csv(data / "metadata.csv")
+    meta.loc[0, "packing"] = "hexagonal"
+    meta.to_csv(data / "metadata.csv", index=False)
+    proc = run_cli("reproduce", "--tiny", "--out", tmp_path / "out", "--data", data,
+                   "--no-progress")
+    assert proc.returncode == 2
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "unknown packing 'hexagonal'" in lines[0], proc.stderr
