@@ -15,7 +15,7 @@ collapse everything on the scaling law, and write tables, figures and report.md 
 --quick: 613-bead packings, a lattice with 5% radius scatter and a random packing at
 seeds 1 and 2 (about 4 minutes on two cores).
 Default (full): ~3300-bead packings, three seeds, sizes up to ~7300 beads (about
-1.5-2 hours on two cores, every core used).
+70 minutes on two cores, every core used).
 """
 
 
