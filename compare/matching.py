@@ -27,59 +27,6 @@ from compare.rows import EXPERIMENT_FRICTION
 #: Range of ``delta_hat`` that the DEM handles (model.md §1); draws are truncated to it.
 DELTA_HAT_RANGE = (1e-3, 0.5)
 
-#: The DEM packing matched to an experiment's ``packing`` (metadata column; issue 11's
-#: physical geometries, benchmarks/results/disorder.md): ``"ordered"`` is a triangular
-#: lattice whose bead radii scatter by 5% as every real bead batch does, ``"disordered"``
-#: the random polydisperse packing bonded where touching at jamming, ``"lattice"`` the
-#: perfect lattice (the idealised limit). Values are ``dem.Params`` fields.
-PACKINGS = {
-    "ordered": {"disordered": False, "lattice_polydispersity": 0.05},
-    "disordered": {"disordered": True},
-    "lattice": {"disordered": False},
-}
-
-#: Packing assumed for an experiment whose metadata gives none: real packings of beads
-#: poured and dried are disordered.
-DEFAULT_PACKING = "disordered"
-
-
-def packing_geometry(row) -> dict:
-    """The ``dem.Params`` fields of the packing matched to one experiment.
-
-    Parameters
-    ----------
-    row : mapping or pandas.Series
-        An experiment's metadata; its ``packing`` entry (``"ordered"``,
-        ``"disordered"`` or ``"lattice"``, :data:`PACKINGS`) names the packing. Missing
-        or blank: :data:`DEFAULT_PACKING`.
-
-    Returns
-    -------
-    dict
-        A copy of the :data:`PACKINGS` entry.
-
-    Raises
-    ------
-    ValueError
-        For a name not in :data:`PACKINGS`.
-
-    Examples
-    --------
-    >>> packing_geometry({"packing": "ordered"})
-    {'disordered': False, 'lattice_polydispersity': 0.05}
-    >>> packing_geometry({})
-    {'disordered': True}
-    """
-    name = row.get("packing") if hasattr(row, "get") else None
-    if name is None or (isinstance(name, float) and math.isnan(name)) or not str(name).strip():
-        name = DEFAULT_PACKING
-    name = str(name).strip().lower()
-    if name not in PACKINGS:
-        raise ValueError(f"unknown packing {name!r} in the metadata: use one of "
-                         f"{', '.join(PACKINGS)}")
-    return dict(PACKINGS[name])
-
-
 def _get(row, *names, default=None):
     for n in names:
         if n in row and row[n] is not None and not (isinstance(row[n], float)

@@ -16,6 +16,7 @@ import pandas as pd
 
 from _crackscale_io import to_jsonable
 from compare.law import M_DEFAULT
+from compare.packings import packing_geometry
 from compare.tables import _SUMMARY_OBSERVABLES, order_columns
 
 #: Area fraction of close-packed disks, pi/(2 sqrt 3).
@@ -143,7 +144,7 @@ def normalize_metadata(meta) -> pd.DataFrame:
     ``R_wet_um``, height ``H`` [bead monolayers]; optional ``_err`` columns, ``F_fr``
     (reduced friction, default :data:`EXPERIMENT_FRICTION`), ``pixel_size_um``,
     ``bead_class``, ``packing`` (``ordered``, ``disordered`` or ``lattice``: the DEM
-    packing matched to the image, :data:`compare.matching.PACKINGS`), ``packing_fraction``
+    packing matched to the image, :data:`compare.packings.PACKINGS`), ``packing_fraction``
     and ``packing_fraction_err`` (the beads' area fraction, given to crackvision).
     """
     if not isinstance(meta, pd.DataFrame):
@@ -172,8 +173,6 @@ def normalize_metadata(meta) -> pd.DataFrame:
         if col not in out:
             out[col] = np.nan
     if "packing" in out:  # refused before any image is read, not at the DEM stage
-        from compare.matching import packing_geometry
-
         for value in out["packing"]:
             packing_geometry({"packing": value})
     out["image_key"] = [Path(str(p)).name for p in out["image"]]
@@ -196,7 +195,7 @@ def experiment_row(summary, meta_row, *, label: str | None = None) -> dict:
     the imaged packing's bead count ``eta*(R_p/R)**2`` (imaged radii; ``eta`` the
     metadata's ``packing_fraction``, else close packing), when the packing and bead
     radii are known (summary or metadata). ``packing`` is the metadata's packing name
-    (``""`` when it gives none; :func:`compare.matching.packing_geometry`).
+    (``""`` when it gives none; :func:`compare.packings.packing_geometry`).
     """
     s = _summary_of(summary)
     g = {k: meta_row[k] for k in meta_row.index} if hasattr(meta_row, "index") else dict(meta_row)
@@ -225,7 +224,7 @@ def experiment_row(summary, meta_row, *, label: str | None = None) -> dict:
         "L_c_um": float(s.get("crack_length_um", np.nan)),
         "n_clusters": s.get("n_clusters", np.nan),
         "packing_radius_um": rp, "bead_radius_um": rb, "M": m_img,
-        # the packing the matched DEM runs use (compare.matching.packing_geometry)
+        # the packing the matched DEM runs use (compare.packings.packing_geometry)
         "packing": _text(g.get("packing")),
         "image": str(s.get("image", g["image"])),
         "version": _version(),

@@ -5,7 +5,7 @@ import dataclasses
 import pandas as pd
 import pytest
 
-from compare.matching import DEFAULT_PACKING, PACKINGS, packing_geometry
+from compare.packings import DEFAULT_PACKING, PACKINGS, packing_geometry
 from compare.reproduce.plans import PHYSICAL_GEOMETRIES, PLANS
 from compare.reproduce.stages import _matched_runs
 from compare.rows import experiment_row

@@ -64,7 +64,7 @@ def test_disordered_and_ordered_packings_both_appear():
     # Real micrographs of these packings are disordered; one class is ordered so that
     # reproduce meets both (compare/data/README.md). The metadata's geometry columns
     # are the packing's dem.Params fields.
-    from compare.matching import PACKINGS
+    from compare.packings import PACKINGS
 
     meta = pd.read_csv(META)
     assert set(meta["packing"]) == {"ordered", "disordered"}

@@ -26,7 +26,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
 import dem  # noqa: E402
-from compare.matching import PACKINGS  # noqa: E402
+from compare.packings import PACKINGS  # noqa: E402
 
 # Paper, Fig. 1 caption (d-f): measured class properties with their uncertainties.
 CLASSES = [
@@ -41,7 +41,7 @@ DISK_RADIUS = 13             # packing disk radius [lattice spacings]: M = 613 (
 PX_PER_RADIUS = 8.0          # pixels per drawn (dry) bead radius (the loop benchmark's)
 DEM_SEED = 0                 # outside reproduce's seeds (1, 2, 3): the matched runs are
                              # other realisations of the imaged packing, not its replay
-# The packing of each class (compare.matching.PACKINGS), fixed before the images were
+# The packing of each class (compare.packings.PACKINGS), fixed before the images were
 # seen: real micrographs of these packings are disordered, and one class is drawn
 # ordered (a lattice with 5% radius scatter) so that reproduce meets both.
 PACKING = {"fig1d": "disordered", "fig1e": "ordered", "fig1f": "disordered"}

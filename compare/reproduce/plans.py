@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from compare.matching import PACKINGS
+from compare.packings import PACKINGS
 from compare.window import K_MIN, N_MIN, in_window
 
 #: Centre of the sweeps (reduced units): the paper's ``Phi = 2``, ``delta_hat = 0.1``,
@@ -39,7 +39,7 @@ DEFAULT_GEOMETRIES = ({"disordered": False}, {"disordered": True})
 #: beside the random polydisperse packing bonded where touching at jamming. The perfect
 #: lattice is the idealised limit; it cracks into clusters about 1.2-1.5 times the
 #: disordered lattice's and the random packing's N_cells, path-chaotically.
-#: They are :data:`compare.matching.PACKINGS`' ``"ordered"`` and ``"disordered"``, the
+#: They are :data:`compare.packings.PACKINGS`' ``"ordered"`` and ``"disordered"``, the
 #: packings matched to the images too.
 PHYSICAL_GEOMETRIES = (PACKINGS["ordered"], PACKINGS["disordered"])
 

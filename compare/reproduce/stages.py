@@ -29,14 +29,15 @@ from compare.window import exclusion_counts, exclusion_reasons, window_text
 def _matched_runs(exp: pd.DataFrame, plan: Plan) -> tuple[list[dict], list]:
     """DEM runs matched to each image, and the image index each belongs to.
 
-    Each image gets its metadata's packing (:func:`compare.matching.packing_geometry`)
+    Each image gets its metadata's packing (:func:`compare.packings.packing_geometry`)
     as an ensemble: one run per plan seed (one for the seedless perfect lattice), or
     ``plan.matched_draws`` runs when more, run ``j`` at draw ``j`` of the uncertain
     inputs (nominal values without draws) and seed ``plan.seeds[j % len]``. The sample
     images were made at DEM seed 0, outside every plan's seeds, so that the matched
     ensemble is independent of the imaged state.
     """
-    from compare.matching import match_experiment, packing_geometry, sample_matches
+    from compare.matching import match_experiment, sample_matches
+    from compare.packings import packing_geometry
     from compare.reproduce.plans import seeded
 
     mruns, owner = [], []
