@@ -310,12 +310,15 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     # are islands in mostly bead-free background (find_packing); then only the bead
     # pixels are lit. Blocks of a hole in the packing at the outside's raw level, and
     # smooth, are voids, not beads (illumination()).
-    void_level, smooth_px = None, None
+    void_level = None
     if ring is not None and beads is None:
         void_level = float(np.median(g[ring]))
-        if textured is None:
-            textured = _textured(parts if parts is not None else local_moments(g, s))
-        smooth_px = ~textured
+
+    def smooth_px():  # only asked for when a block is at the background's level
+        t = textured if textured is not None else _textured(
+            parts if parts is not None else local_moments(g, s))
+        return ~t
+
     illum = illumination(g, packing if beads is None else beads, block=block,
                          void_level=void_level, smooth=smooth_px)
     flat = g / illum
@@ -674,9 +677,10 @@ def illumination(g, mask, *, block: int, void_level: float | None = None, smooth
         inside the packing (:func:`_void_blocks`) and filled from its neighbours like an
         empty block, so that a bead-free hole wider than half a block is not flattened
         into the beads' level and lost.
-    smooth : (H, W) ndarray of bool, optional
+    smooth : (H, W) ndarray of bool, or a callable returning one, optional
         Pixels without bead texture. With ``void_level``, a void block must be mostly
         smooth (:data:`VOID_SMOOTH`): a block of beads is textured whatever its level.
+        A callable is called only when some block is at the background's level.
 
     Returns
     -------
@@ -702,7 +706,9 @@ def illumination(g, mask, *, block: int, void_level: float | None = None, smooth
         # the band by which the outline overreaches into the background
         inside = count >= VOID_BLOCK_FILL * bs * bs
         void = _void_blocks(med, good, void_level) & inside
-        if smooth is not None:
+        if smooth is not None and void.any():
+            if callable(smooth):
+                smooth = smooth()
             sp = np.zeros((nby * bs, nbx * bs), np.float32)
             sp[: gs.shape[0], : gs.shape[1]] = smooth[::step, ::step] & ms
             smooth_share = sp.reshape(nby, bs, nbx, bs).sum(axis=(1, 3)) / np.maximum(count, 1)
