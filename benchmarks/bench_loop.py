@@ -65,6 +65,11 @@ PAPER_SETS = [(f"{name}-H{h}-{pk}", dict(phi=phi, delta_hat=dh, friction=0.02 / 
                                           disk_radius=13, seed=1, **geom))
               for name, phi, dh in PAPER_CLASSES for h in (4, 8, 16)
               for pk, geom in PAPER_PACKINGS.items()]
+# The ends of the panel's Phi span (1.5 and 6) at reproduce's sweep centre
+# (compare.reproduce.plans.BASE), on both packings.
+SPAN_SETS = [(f"phi{phi:g}-{pk}", dict(phi=phi, delta_hat=0.1, friction=0.0125, disk_radius=13,
+                                       seed=1, **geom))
+             for phi in (1.5, 6.0) for pk, geom in PAPER_PACKINGS.items()]
 # Panel targets (issue 13): median and worst |N / N_cells - 1|, median |L_c error|.
 PANEL_N_MEDIAN, PANEL_N_WORST, PANEL_L_MEDIAN = 0.05, 0.10, 0.03
 
@@ -225,13 +230,15 @@ def main(argv=None) -> int:
     # The paper's bead classes on both packings: Phi 2 and 8.5, strands and holes.
     paper = []
     if not args.quick:
-        lines += ["", "## The paper's bead classes (sample-data parameters, seed 1)", "",
+        lines += ["", "## The paper's bead classes (sample-data parameters, seed 1) and the "
+                  "ends of the Phi span", "",
                   "Disk radius 13, 8 px per radius, 2000 photons; `ord5` the lattice with 5% "
-                  "radius scatter, `dis` the random packing.", "",
+                  "radius scatter, `dis` the random packing; `phi1.5-*` and `phi6-*` at "
+                  "reproduce's sweep centre (delta_hat 0.1, f_fr 0.0125).", "",
                   "| state | Phi | delta_hat | f_fr | M | clusters | N_cells | eta "
                   "| L_c err | vs resolvable | solid area err | N / N_cells - 1 | t_sim [s] |",
                   "|" + "---|" * 13]
-        for label, params in PAPER_SETS:
+        for label, params in PAPER_SETS + SPAN_SETS:
             row = loop_one(params)
             paper.append(row)
             t = row["truth"]
@@ -242,7 +249,7 @@ def main(argv=None) -> int:
                          f"| {row['A_err']:+.1%} | {row['N_cells_err']:+.1%} "
                          f"| {row['t_sim']:.1f} |")
             print(lines[-1], flush=True)
-        lines += ["", _frame_summary(paper, "the paper's classes")]
+        lines += ["", _frame_summary(paper, "the paper's classes and the Phi span")]
 
     # The panel: every state above, against the issue's targets.
     panel = list(kept.values()) + robust + blurred + paper
@@ -250,7 +257,7 @@ def main(argv=None) -> int:
     l_err = np.abs([r["L_err"] for r in panel if np.isfinite(r["L_err"])])
     lines += ["", "## Panel", "",
               f"{len(panel)} rendered states (the sets, the robustness and blur cases, the "
-              "paper's classes): "
+              "paper's classes and the Phi span): "
               f"median |N / N_cells - 1| {np.median(n_err):.1%} (target "
               f"{PANEL_N_MEDIAN:.0%}), worst {n_err.max():.1%} (target {PANEL_N_WORST:.0%}), "
               f"{int((n_err <= PANEL_N_WORST).sum())} within {PANEL_N_WORST:.0%}; median "
@@ -315,6 +322,12 @@ def main(argv=None) -> int:
               "(17% of ord-a's) lies in gaps under 2 px, which no image resolves, so the "
               "disordered states read 6-15% short there; at 16 px they read within 5% "
               "(crackvision's pixel-level constants grow with the bead radius above 8 px).",
+              "- The Phi span: at Phi 1.5 (one cluster, hairline cracks) N reads 12-13% low; "
+              "at Phi 6 the packings shatter into 270-370 clusters of about two beads (N_cells "
+              "1.7-2.4, below the collapse's window N >= 4) and L_c reads 12-22% short, almost "
+              "all of it in gaps under 2 px (against the resolvable truth -1% and -4%): the "
+              "panel's worst N errors (+30%, +77%) are these sub-pixel gaps, which no image at "
+              "8 px per radius resolves.",
               "- The paper's classes: the lattice with 5% radius scatter (`ord5`) reads "
               "worst, L_c 5-10% short and N 17-29% high on five of nine states, where its "
               "cracks run along lattice rows as hairlines (1 to 5 clusters; the resolvable "
