@@ -48,7 +48,7 @@ OPTIONAL_COLUMNS = (
     "friction", "disordered", "seed", "n_seeds", "disk_radius", "beads", "wall_s",
     # experiment side
     "bead_class", "H", "H_err", "F_fr", "delta_wet_um", "delta_wet_um_err", "R_wet_um",
-    "R_wet_um_err", "pixel_size_um", "L_c_um", "N_image", "N_image_err", "image",
+    "R_wet_um_err", "pixel_size_um", "L_c_um", "N_image", "N_image_err", "image", "packing",
     # provenance
     "sweep", "params_json", "version",
 )
