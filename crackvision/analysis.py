@@ -532,7 +532,8 @@ def _reading_warnings(res, seg) -> None:
             "give --packing-circle or --mask")
     if not seg.islands:  # a shattered packing is mostly background between islands
         res.warnings += _region.region_warnings(seg.packing, seg.cracks, fills_frame=seg.fills_frame,
-                                                source=seg.region_source, contrast=seg.contrast)
+                                                source=seg.region_source, contrast=seg.contrast,
+                                                scale_px=seg.scale_px)
 
 
 def _cluster_sizes(res, *, R, R_err, bead, rp_given, rp_given_err, packing_area,

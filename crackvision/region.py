@@ -31,8 +31,15 @@ import cv2
 import numpy as np
 from skimage import filters
 
+from .morphology import _close
+
 #: Least solidity (area / convex-hull area) of a compact packing.
 COMPACT = 0.9
+#: Notches of the outline up to this many bead radii are closed before its compactness
+#: is judged: a dried packing's rim is cut by crack mouths (sample fig1f H16, a random
+#: packing at Phi 8.5: solidity 0.80 as read, 0.95 closed), while clutter joined to the
+#: packing (a bar: 0.75) is no notch.
+NOTCH_RADII = 5.0
 #: Least area of a detected packing, as a fraction of the frame.
 MIN_AREA = 0.03
 #: Crack area above this fraction of the packing is implausible for a packing that is
@@ -156,10 +163,17 @@ def touches_frame(mask) -> bool:
     return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
 
 
-def solidity(mask) -> float:
-    """Area over convex-hull area of the largest component of ``mask`` (1 for a disk)."""
+def solidity(mask, *, close_px: float = 0.0) -> float:
+    """Area over convex-hull area of the largest component of ``mask`` (1 for a disk).
+
+    ``close_px`` [px of ``mask``]: the mask is first closed by a disk of that radius (on
+    the coarse grid the measure uses), so that notches narrower than it do not count.
+    """
     step = max(1, max(mask.shape) // DETECT_SIDE)
-    m = np.ascontiguousarray(mask[::step, ::step], np.uint8)
+    m = mask[::step, ::step]
+    if close_px / step >= 0.5:
+        m = _close(m, close_px / step)
+    m = np.ascontiguousarray(m, np.uint8)
     contours, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
         return 0.0
@@ -261,7 +275,7 @@ def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | No
 
 
 def region_warnings(packing, cracks, *, fills_frame: bool, source: str,
-                    contrast=None) -> list[str]:
+                    contrast=None, scale_px: float = 0.0) -> list[str]:
     """One-line warnings about a packing reading (empty when it looks sound).
 
     Parameters
@@ -275,6 +289,10 @@ def region_warnings(packing, cracks, *, fills_frame: bool, source: str,
     contrast : (H, W) ndarray of float, optional
         Crack contrast (0 at the beads' level, 1 at the background's); with it, a large
         crack area of faint pixels is warned about too (:data:`FAINT_CONTRAST`).
+    scale_px : float
+        Bead radius [px]: the compactness is judged with notches up to
+        :data:`NOTCH_RADII` bead radii wide closed (the crack mouths of a dried packing's
+        ragged rim).
     """
     out = []
     if not fills_frame and source in ("auto", "detected"):
@@ -282,7 +300,7 @@ def region_warnings(packing, cracks, *, fills_frame: bool, source: str,
             out.append("the packing found touches the frame edge: the image may show "
                        "clutter around it (frame, clamps, background); check the overlay, "
                        "or give --roi, --packing-circle or --mask")
-        sol = solidity(packing)
+        sol = solidity(packing, close_px=NOTCH_RADII * scale_px)
         if sol < COMPACT:
             out.append(f"the packing found is not compact (solidity {sol:.2f}, a disk "
                        "gives 1): it may include clutter; check the overlay, or give "

@@ -281,3 +281,27 @@ def test_a_large_faint_crack_area_is_warned_about(level, warned):
     assert any("barely brighter than the beads" in w for w in out) is warned
     # without the contrast the area alone does not tell
     assert not region_warnings(packing, cracks, fills_frame=True, source="full")
+
+
+def test_compactness_forgives_crack_mouths_but_not_clutter():
+    # A disk with crack mouths 3 bead radii wide cut into its rim, and the same disk
+    # with a clamp-like bar joined to it (bead radius 6 px).
+    from crackvision.region import region_warnings
+
+    yy, xx = np.mgrid[0:600, 0:900]
+    disk = (yy - 300) ** 2 + (xx - 300) ** 2 <= 200 ** 2
+    ang = np.arctan2(yy - 300, xx - 300)
+    rim = (yy - 300) ** 2 + (xx - 300) ** 2 > 120 ** 2
+    mouths = np.zeros_like(disk)
+    for a in np.linspace(-np.pi, np.pi, 12, endpoint=False):  # wedges 18 px wide at the rim
+        mouths |= rim & (np.abs(np.angle(np.exp(1j * (ang - a)))) < 0.045)
+    ragged = disk & ~mouths
+    bar = (np.abs(yy - 300) < 40) & (xx > 300) & (xx < 880)
+    no_cracks = np.zeros_like(disk)
+
+    def compact_warning(mask, scale):
+        out = region_warnings(mask, no_cracks, fills_frame=False, source="auto", scale_px=scale)
+        return any("not compact" in w for w in out)
+
+    assert not compact_warning(ragged, 6.0)
+    assert compact_warning(disk | bar, 6.0)
