@@ -112,6 +112,10 @@ def test_report_numbers_match_the_tables(tiny):
         agrees = bool(abs(r["N_image"] - dem_n) <= comb)
         assert bool(r["within_error_frame"]) == agrees
         assert r["packing"] == packing
+        # the image against its own rendered state, beside the comparison with the runs
+        truth = pd.read_csv(DATA / "metadata.csv").set_index("image")["truth_N_cells"]
+        assert r["N_truth_ratio"] == pytest.approx(r["N_image"] / truth[r["image"]], rel=1e-6)
+        assert f"{_f(r['L_c_ratio'])} | {_f(r['N_truth_ratio'])} |" in report
         assert (f"| {packing} | {_f(r['H_eff'])} | {_f(r['N_image'])} | "
                 f"{_f(r['N_image_err'])} | {_f(dem_n)} ({name}) | "
                 f"{_f(r['N_dem_frame_err'])} | {_f(r['N_image'] / dem_n)} | "

@@ -52,8 +52,8 @@ def analyse_images(data_dir: Path, *, limit=None, overlay_dir=None, progress=Tru
     Returns
     -------
     pandas.DataFrame
-        Run-table rows (``source = experiment``), plus ``truth_N_u`` and
-        ``truth_L_c_um`` when the renderer's ``.truth.json`` is beside the image.
+        Run-table rows (``source = experiment``), plus ``truth_N_u``, ``truth_L_c_um``
+        and ``truth_N_cells`` when the renderer's ``.truth.json`` is beside the image.
     """
     import crackvision
 
@@ -91,7 +91,8 @@ def analyse_images(data_dir: Path, *, limit=None, overlay_dir=None, progress=Tru
         # DEM observable of the same frame (compare.law.FRAME_DEM_SIZES)
         row["N_frame"] = (s.get("N_radii") or {}).get("packing")
         t = _truth(path)
-        for src, dst in (("N_u", "truth_N_u"), ("crack_length_um", "truth_L_c_um")):
+        for src, dst in (("N_u", "truth_N_u"), ("crack_length_um", "truth_L_c_um"),
+                         ("N_cells", "truth_N_cells")):
             if src in t:
                 row[dst] = float(t[src])
         rows.append(row)

@@ -131,15 +131,17 @@ def render_report(out: Path, res) -> str:
           "agrees when |N image - N DEM| is within the root sum of squares of the two ±.",
           "",
           "| image | class | packing | H_eff | N image | ± | DEM N (image's frame) | ± | "
-          "image / DEM | agrees | N DEM (N_u) | ± | image / N_u | L_c image/truth |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          "image / DEM | agrees | N DEM (N_u) | ± | image / N_u | L_c image/truth | "
+          "N image/truth |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in matched.iterrows():
         packing = r.get("packing", "")
         packing = packing if isinstance(packing, str) and packing else "-"
         head = (f"| {r['image']} | {r['bead_class']} | {packing} | {_f(r['H_eff'])} | "
                 f"{_f(r['N_image'])} | {_f(r['N_image_err'])} | ")
+        own = _f(r.get("N_truth_ratio", math.nan))
         if not math.isfinite(r["N_dem"]):
-            L.append(head + "n/a (run failed) | | | | | | | " + f"{_f(r['L_c_ratio'])} |")
+            L.append(head + "n/a (run failed) | | | | | | | " + f"{_f(r['L_c_ratio'])} | {own} |")
             continue
         agrees = r.get("within_error_frame")
         L.append(head + f"{_f(_frame_n(r))} {_frame_name(r)} | "
@@ -147,12 +149,15 @@ def render_report(out: Path, res) -> str:
                  f"{_f(r['N_image'] / _frame_n(r))} | "
                  f"{'yes' if agrees is True or agrees == 1 else 'no'} | "
                  f"{_f(r['N_dem'])} | {_f(r['N_dem_err'])} | {_f(r['ratio'])} | "
-                 f"{_f(r['L_c_ratio'])} |")
+                 f"{_f(r['L_c_ratio'])} | {own} |")
     fin = matched["ratio"].to_numpy(float)
     gm = float(np.exp(np.mean(np.log(fin[np.isfinite(fin)])))) if np.isfinite(fin).any() \
         else math.nan
     lc = matched["L_c_ratio"].to_numpy(float)
     lc = lc[np.isfinite(lc)]
+    own = pd.to_numeric(matched.get("N_truth_ratio", pd.Series(dtype=float)),
+                        errors="coerce").to_numpy(float)
+    own = own[np.isfinite(own)]
     crack = np.array([r["N_image"] / _frame_n(r) for _, r in matched.iterrows()], float)
     crack = crack[np.isfinite(crack) & (crack > 0)]
     gm_crack = float(np.exp(np.mean(np.log(crack)))) if crack.size else math.nan
@@ -165,7 +170,11 @@ def render_report(out: Path, res) -> str:
           f"{_f(gm_crack)}{agree}. Against the bond count N_u (column N DEM): {_f(gm)}; "
           f"{int(matched['within_error'].sum())} of {len(matched)} agree."
           + (f" Crack length measured in the images over the renderer's geometric truth: "
-             f"{_f(float(lc.min()))} to {_f(float(lc.max()))}." if lc.size else ""), "",
+             f"{_f(float(lc.min()))} to {_f(float(lc.max()))}." if lc.size else "")
+          + (f" N read in the images over their own states' N_cells (column N image/truth; "
+             f"the image analysis's share of a disagreement, the rest is the DEM's "
+             f"run-to-run spread): {_f(float(own.min()))} to {_f(float(own.max()))}."
+             if own.size else ""), "",
           f"## Finite-size check (base point Phi = {BASE['phi']:g}, delta_hat = "
           f"{BASE['delta_hat']:g}, f_fr = {BASE['friction']:g})", "",
           f"| M | disordered | runs | N ({fs.get('dem_size', 'N_u')}) | ± | N/M | N_u |",

@@ -335,6 +335,9 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
             # isolates the image analysis from the N definitions
             "L_c_ratio": float(e.get("L_c_um", math.nan)) / float(e.get("truth_L_c_um",
                                                                          math.nan)),
+            # the image's N over its own state's (a rendered image): the image analysis's
+            # share of the disagreement, the rest being the DEM's run-to-run spread
+            "N_truth_ratio": ni / float(e.get("truth_N_cells", math.nan)),
         })
     return pd.DataFrame(rows)
 
