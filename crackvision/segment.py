@@ -672,15 +672,17 @@ def illumination(g, mask, *, block: int, void_level: float | None = None, smooth
     block : int
         Block side [px] for the local medians.
     void_level : float, optional
-        Gray level of the bead-free background (the outside of the packing). Given, a
-        block whose median lies nearer this level than the beads' is taken for a void
-        inside the packing (:func:`_void_blocks`) and filled from its neighbours like an
-        empty block, so that a bead-free hole wider than half a block is not flattened
-        into the beads' level and lost.
-    smooth : (H, W) ndarray of bool, or a callable returning one, optional
-        Pixels without bead texture. With ``void_level``, a void block must be mostly
-        smooth (:data:`VOID_SMOOTH`): a block of beads is textured whatever its level.
-        A callable is called only when some block is at the background's level.
+        Gray level of the bead-free background (the outside of the packing). Given, the
+        blocks of a void inside the packing are filled from their neighbours like empty
+        blocks, so that a bead-free hole is not flattened into the beads' level and
+        lost. A void block lies wholly inside the packing, at the background's level
+        against the beads' trend (:func:`_void_blocks`), is mostly smooth
+        (:data:`VOID_SMOOTH`, with ``smooth``) and joins :data:`VOID_MIN_SPAN` - 1 other
+        such blocks.
+    smooth : callable, optional
+        Returns the (H, W) bool pixels without bead texture (a block of beads is
+        textured whatever its level); called only when some block is a void candidate,
+        so that the texture is not computed for images without any.
 
     Returns
     -------
@@ -707,10 +709,8 @@ def illumination(g, mask, *, block: int, void_level: float | None = None, smooth
         inside = count >= VOID_BLOCK_FILL * bs * bs
         void = _void_blocks(med, good, void_level) & inside
         if smooth is not None and void.any():
-            if callable(smooth):
-                smooth = smooth()
             sp = np.zeros((nby * bs, nbx * bs), np.float32)
-            sp[: gs.shape[0], : gs.shape[1]] = smooth[::step, ::step] & ms
+            sp[: gs.shape[0], : gs.shape[1]] = smooth()[::step, ::step] & ms
             smooth_share = sp.reshape(nby, bs, nbx, bs).sum(axis=(1, 3)) / np.maximum(count, 1)
             void &= smooth_share >= VOID_SMOOTH
         # a hole spanning several blocks (each some 4 bead diameters wide) is a void
