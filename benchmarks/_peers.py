@@ -3,7 +3,11 @@
 - FIRE 2.0 (Guenole et al., Comput. Mater. Sci. 175, 109584, 2020: the minimiser of
   LAMMPS, HOOMD, ASE and jax-md), written here in numba with its published defaults and
   the semi-implicit Euler integrator, unit masses;
-- scipy's L-BFGS-B on the total energy.
+- scipy's L-BFGS-B on the total energy;
+- ``prox_fire``: FIRE 2.0's velocity adaptation carried over to static substrate
+  friction, for the drying increments (``study_increment_relaxation.py``): the
+  acceleration is the engine's proximal-gradient displacement, so the friction
+  threshold is the engine's and ``dt = 1`` is the engine's own step.
 
 Both use the same pair law and the same force kernel as the engine
 (``dem._kernels._dense_forces``, on one thread), and stop on the same residual: the largest per-bead
@@ -19,7 +23,7 @@ from numba import njit
 
 from dem import _kernels as K
 
-__all__ = ["fire2", "lbfgs", "max_force", "energy"]
+__all__ = ["fire2", "lbfgs", "max_force", "energy", "prox_fire"]
 
 
 @njit(cache=True)
@@ -176,3 +180,98 @@ def lbfgs(x, radii, contacts, delta_eq, *, tol=1e-8, max_iter=1_000_000, maxcor=
                                 maxiter=max_iter, maxfun=max_iter))
     x[:] = res.x.reshape(-1, 2)
     return int(res.nit), evals[0], max_force(x, radii, c, delta_eq), str(res.message)
+
+
+@njit(cache=True)
+def _prox_fire_loop(x, x0, radii, indptr, pairs, pair_kind, slot_ref, pair_force, inv_deq,
+                    f_fr, step, tol, max_iter, dt_max, n_delay, f_inc, f_dec, alpha0, f_alpha,
+                    out_info):
+    m = x.shape[0]
+    v = np.zeros_like(x)
+    f = np.zeros_like(x)
+    d = np.zeros_like(x)
+    dt = 0.5 * dt_max
+    alpha = alpha0
+    n_pos = 0
+    n_neg = 0
+    it = 0
+    gmax = np.inf
+    while it < max_iter:
+        _pair_gather(x, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force, f)
+        # d_i = prox(x_i + t_i F_i) - x_i: the engine's step, friction included;
+        # |d_i| / t_i is its gradient-mapping norm (the residual both solvers stop on).
+        gmax = 0.0
+        power = 0.0
+        for i in range(m):
+            t = step[i]
+            px, py = K._prox(x[i, 0], x[i, 1], f[i, 0], f[i, 1], x0[i, 0], x0[i, 1], t,
+                             t * f_fr)
+            d[i, 0] = px - x[i, 0]
+            d[i, 1] = py - x[i, 1]
+            g = np.sqrt(d[i, 0] ** 2 + d[i, 1] ** 2) / t
+            if g > gmax or g != g:
+                gmax = g
+            power += (d[i, 0] * v[i, 0] + d[i, 1] * v[i, 1]) / t
+        if gmax < tol or gmax != gmax:
+            break
+        if power > 0.0:
+            n_pos += 1
+            if n_pos > n_delay:
+                dt = min(dt * f_inc, dt_max)
+                alpha *= f_alpha
+        else:
+            n_pos = 0
+            n_neg += 1
+            dt = max(dt * f_dec, 0.02 * dt_max)
+            alpha = alpha0
+            for i in range(m):  # step back half a step, stop
+                x[i, 0] -= 0.5 * dt * v[i, 0]
+                x[i, 1] -= 0.5 * dt * v[i, 1]
+                v[i, 0] = 0.0
+                v[i, 1] = 0.0
+        vn = 0.0
+        dn = 0.0
+        for i in range(m):
+            v[i, 0] += dt * d[i, 0]
+            v[i, 1] += dt * d[i, 1]
+            vn += v[i, 0] ** 2 + v[i, 1] ** 2
+            dn += d[i, 0] ** 2 + d[i, 1] ** 2
+        mix = alpha * np.sqrt(vn / dn) if dn > 0.0 else 0.0
+        for i in range(m):
+            v[i, 0] = (1.0 - alpha) * v[i, 0] + mix * d[i, 0]
+            v[i, 1] = (1.0 - alpha) * v[i, 1] + mix * d[i, 1]
+            x[i, 0] += dt * v[i, 0]
+            x[i, 1] += dt * v[i, 1]
+        it += 1
+    out_info[0] = it
+    out_info[1] = n_neg
+    out_info[2] = gmax
+
+
+def prox_fire(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=1_000_000,
+              dt_max=1.0, alpha0=0.25):
+    """Relax ``x (M, 2)`` in place to the friction-limited equilibrium anchored at ``x0``
+    with FIRE 2.0's adaptation; returns ``(iterations, uphill restarts, final residual)``.
+
+    Mass-scaled: bead i has mass ``D_i`` (the engine's curvature bound), so its
+    acceleration over a unit time is the engine's proximal-gradient displacement
+    ``d_i = prox(x_i + F_i/D_i) - x_i`` (friction included exactly as in the engine)
+    and ``dt = 1`` with no velocity is the engine's plain step. Stops on the engine's
+    residual, ``max_i |d_i| D_i < tol`` [force]. A stuck bead approaches its anchor
+    only asymptotically (there is no exact snap as in the engine's iterates), which
+    the residual accounts for. Semi-implicit Euler, ``dt_start = dt_max/2``, N_delay
+    5, f_inc 1.1, f_dec 0.5, f_alpha 0.99.
+    """
+    c = contacts
+    rows = np.empty(len(x))
+    K.stiffness_bound(x, radii, c.indptr, c.nbr, c.kind, delta_eq, rows)
+    free = rows <= 0
+    if free.any():
+        from dem.relax import free_rows
+
+        rows[free] = free_rows(radii[free], delta_eq)
+    info = np.zeros(3)
+    _prox_fire_loop(x, np.ascontiguousarray(x0), radii, c.indptr, c.pairs, c.pair_kind,
+                    c.slot_ref, c.pair_force, 1.0 / delta_eq, float(f_fr), 1.0 / rows, tol,
+                    max_iter, dt_max, 5, 1.1, 0.5, alpha0, 0.99, info)
+    return int(info[0]), int(info[1]), float(info[2])

@@ -51,3 +51,45 @@ def test_small_lattice_reaches_our_minimum(name):
     np.testing.assert_allclose(ov(x), ov(ours), atol=1e-7)
     assert abs(ov(start) - deq).max() > 1e-3  # a real relaxation
     np.testing.assert_allclose(ov(x), deq, atol=1e-7)
+
+
+def test_prox_fire_stuck_bead_stays_and_slider_stops_at_threshold():
+    # Two bonded beads squeezed to 1.4 delta_eq: the pair pushes each bead with
+    # |F| = sqrt(R_eff d)(d/deq - 1). Friction above |F| holds both exactly; below it,
+    # each slides until |F| = f_fr (the residual's definition of equilibrium).
+    deq = 0.05
+    start = np.array([[0.0, 0.0], [2.0 - 1.4 * deq, 0.0]])
+    radii = np.ones(2)
+    d0 = 1.4 * deq
+    f0 = np.sqrt(0.5 * d0) * (d0 / deq - 1.0)
+    for f_fr in (1.5 * f0, 0.5 * f0):
+        x = start.copy()
+        c = Contacts(np.array([[0, 1]]), np.ones(1, bool), x, radii)
+        its, _, res = _peers.prox_fire(x, start.copy(), radii, c, deq, f_fr, tol=1e-12)
+        assert res < 1e-12
+        d = 2.0 - np.linalg.norm(x[1] - x[0])
+        if f_fr > f0:
+            np.testing.assert_allclose(x, start, atol=1e-12)
+        else:
+            assert np.sqrt(0.5 * d) * (d / deq - 1.0) == pytest.approx(f_fr, rel=1e-9)
+            np.testing.assert_allclose(x.mean(axis=0), start.mean(axis=0), atol=1e-12)
+
+
+def test_prox_fire_matches_our_frictional_equilibrium_on_a_small_lattice():
+    # 37-bead disk after one 2% radius step with friction: most beads slide, so the
+    # answer is path dependent only through the friction's flat directions; both
+    # solvers reach the engine's residual and the same bond overlaps within 1e-6.
+    pk = lattice_disk(3, delta_hat=0.1)
+    radii = pk.radii * 0.98
+    deq = 0.1 * 0.98 ** 6.75
+    x0 = pk.positions.copy()
+    ours = x0.copy()
+    c = Contacts(pk.bonds, np.ones(len(pk.bonds), bool), ours, radii)
+    assert relax(ours, x0.copy(), radii, c, deq, 0.002, tol=1e-10).converged
+    x = x0.copy()
+    its, _, res = _peers.prox_fire(x, x0, radii, c, deq, 0.002, tol=1e-10)
+    assert res < 1e-10 and its > 10
+    i, j = pk.bonds.T
+    ov = lambda z: radii[i] + radii[j] - np.linalg.norm(z[i] - z[j], axis=1)  # noqa: E731
+    assert abs(ov(ours) - deq).max() > 1e-4  # friction leaves the bonds strained
+    np.testing.assert_allclose(ov(x), ov(ours), atol=1e-6)
