@@ -23,7 +23,7 @@ from numba import njit
 
 from dem import _kernels as K
 
-__all__ = ["fire2", "lbfgs", "max_force", "energy", "prox_fire"]
+__all__ = ["fire2", "lbfgs", "max_force", "energy", "objective", "prox_fire"]
 
 
 @njit(cache=True)
@@ -56,6 +56,12 @@ def energy(x, radii, contacts, delta_eq):
 def _forces(x, radii, c, delta_eq, out):
     _pair_gather(x, radii, c.indptr, c.pairs, c.pair_kind, c.slot_ref, 1.0 / delta_eq,
                  c.pair_force, out)
+
+
+def objective(x, x0, radii, contacts, delta_eq, f_fr):
+    """The increment's objective ``U(x) + f_fr sum_i |x_i - x0_i|`` [energy]."""
+    slide = float(np.sqrt(((x - x0) ** 2).sum(axis=1)).sum())
+    return energy(x, radii, contacts, delta_eq) + f_fr * slide
 
 
 def max_force(x, radii, contacts, delta_eq):

@@ -13,7 +13,11 @@ bonds, ``delta_eq``, ``f_fr``, the engine's answer) to solve again:
    error, better than any extrapolation from earlier increments);
 3. an inertial solver instead of FISTA: ``_peers.prox_fire`` (FIRE 2.0's adaptation,
    friction as in the engine; 1.8-3.6x fewer iterations than ours on the frictionless
-   benchmark in ``relax_peers.md``).
+   benchmark in ``relax_peers.md``);
+4. which equilibrium each solver lands on: the plain proximal gradient (the engine's
+   ``solver="proximal"``, no momentum: the overdamped path of beads sliding against
+   friction) is the reference, and the table gives each solver's distance to it and
+   its objective ``U + f_fr sum |x - x0|`` less the reference's.
 
 Every solve stops on the engine's residual (``tol`` 1e-8). Writes
 ``benchmarks/results/increment_relaxation.md``.
@@ -89,6 +93,16 @@ def resolve(problem):
         its, _, res = _peers.prox_fire(x, x0, radii, c, deq, ffr, tol=TOL, dt_max=dt)
         out[f"fire dt_max={dt:g}"] = (its, float(np.abs(x - answer).max()), res < TOL,
                                       time.perf_counter() - t0)
+        out[f"fire dt_max={dt:g} x"] = x
+    x = x0.copy()
+    c = Contacts(problem["bonds"], problem["intact"].copy(), x, radii)
+    rep = relax(x, x0.copy(), radii, c, deq, ffr, tol=TOL, accelerate=False,
+                max_iter=5_000_000)
+    ref_j = _peers.objective(x, x0, radii, c, deq, ffr)
+    out["proximal"] = (rep.iterations, rep.converged)
+    for name, z in (("engine", answer), ("fire", out[f"fire dt_max={FIRE_DT[0]:g} x"])):
+        out[f"{name} vs proximal"] = (float(np.abs(z - x).max()),
+                                      _peers.objective(z, x0, radii, c, deq, ffr) - ref_j)
     moved = np.linalg.norm(answer - x0, axis=1)
     out["moved"] = (float((moved > 0).mean()), float(moved.max()))
     return out
@@ -145,7 +159,7 @@ def main(argv=None):
     header = ["M", "increment", "rho", "engine iterations", "moved", "max move [R_wet]"]
     labels = [f"f={f:g}" for f in FRACTIONS] + [f"fire dt_max={dt:g}" for dt in FIRE_DT]
     header += [f"{lab} iterations" for lab in labels] + ["fire max |dx|"]
-    rows = []
+    rows, paths = [], []
     for m in sizes:
         for k, prob in sorted(runs[m][2].items()):
             r = resolve(prob)
@@ -155,7 +169,17 @@ def main(argv=None):
                 row.append(f"{its}" + ("" if ok else " (not converged)"))
             row.append(f"{max(r[f'fire dt_max={dt:g}'][1] for dt in FIRE_DT):.1e}")
             rows.append(row)
+            its, ok = r["proximal"]
+            paths.append([m, k, f"{its}" + ("" if ok else " (not converged)"),
+                          *[f"{v:.2g}" for v in r["engine vs proximal"]],
+                          *[f"{v:.2g}" for v in r["fire vs proximal"]]])
     body += [table(header, rows), ""]
+    body += ["## 4. Which equilibrium: each solver against the overdamped path", "",
+             "Reference: the plain proximal gradient (no momentum) from the anchor. "
+             "`max |dx|` [R_wet] to it; `dJ`: objective less the reference's [energy] "
+             f"(negative: a lower minimum). fire at dt_max {FIRE_DT[0]:g}.", "",
+             table(["M", "increment", "proximal iterations", "engine max |dx|", "engine dJ",
+                    "fire max |dx|", "fire dJ"], paths), ""]
     write("increment_relaxation", "Issue 12: what the increment relaxations' iterations are made of",
           "\n".join(body))
 
