@@ -248,7 +248,7 @@ def polygon_perimeter(poly):
 
 # --------------------------------------------------------------------------- clipping
 
-def inside_lengths(a, b, polygons, *, chunk=2_000_000):
+def inside_lengths(a, b, polygons):
     """Length of each segment ``a[s] -> b[s]`` that lies inside the union of ``polygons``.
 
     Parameters
@@ -256,14 +256,52 @@ def inside_lengths(a, b, polygons, *, chunk=2_000_000):
     a, b : (S, 2) ndarray of float
     polygons : list of (K, 2) ndarray of float
         Closed polygons (last vertex joins the first).
+
+    Returns
+    -------
+    (S,) ndarray of float
+
+    Notes
+    -----
+    Only segment-edge pairs whose midpoints lie within half the segment's length plus
+    half the longest edge's of each other can cross (the crossing point is within half
+    its length of each midpoint), so a k-d tree of the edges' midpoints hands each
+    segment its few candidate edges: cost ~ (S + E) log E, where testing every pair
+    costs S x E (~M^1.5 for a packing's outline of ~sqrt(M) edges; 10 s of a
+    36,000-bead run's summary, and 150 MB of pair arrays). The crossings, and so the
+    lengths, are bit for bit those of testing every pair (:func:`_inside_lengths_all_pairs`,
+    the reference the tests compare with).
     """
+    a, b, d, p0, q, inside = _segments_and_edges(a, b, polygons)
+    if len(a) == 0:
+        return np.zeros(0)
+    if len(p0) == 0:
+        return np.zeros(len(a))
+    from scipy.spatial import cKDTree
+
+    reach = 0.5 * np.linalg.norm(d, axis=1) + 0.5 * float(np.linalg.norm(q, axis=1).max())
+    # a tiny margin: the midpoint test must not lose a crossing to round-off
+    reach = reach * (1.0 + 1e-9) + 1e-12
+    hits = cKDTree(p0 + 0.5 * q).query_ball_point(a + 0.5 * d, reach)
+    counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
+    seg = np.repeat(np.arange(len(a)), counts)
+    edge = (np.concatenate([np.asarray(h, dtype=np.int64) for h in hits if h])
+            if counts.sum() else np.zeros(0, dtype=np.int64))
+    t, hit = _crossings(a[seg], d[seg], p0[edge], q[edge])
+    crossings = [[] for _ in range(len(a))]
+    for s_, t_ in zip(seg[hit], t[hit]):
+        crossings[s_].append(t_)
+    return _lengths(a, b, d, crossings, inside)
+
+
+def _segments_and_edges(a, b, polygons):
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
-    out = np.zeros(len(a))
-    if len(a) == 0:
-        return out
-    p0 = np.concatenate(polygons, axis=0)
-    p1 = np.concatenate([np.roll(p, -1, axis=0) for p in polygons], axis=0)
+    if polygons:
+        p0 = np.concatenate(polygons, axis=0)
+        p1 = np.concatenate([np.roll(p, -1, axis=0) for p in polygons], axis=0)
+    else:
+        p0 = p1 = np.zeros((0, 2))
 
     def inside(points):
         hit = np.zeros(len(points), dtype=bool)
@@ -271,29 +309,45 @@ def inside_lengths(a, b, polygons, *, chunk=2_000_000):
             hit |= points_in_polygon(points, poly)
         return hit
 
-    d = b - a
-    q = p1 - p0
-    crossings = [[] for _ in range(len(a))]
-    step = max(1, chunk // max(len(p0), 1))
-    for s0 in range(0, len(a), step):
-        sl = slice(s0, s0 + step)
-        da, dd = a[sl, None, :], d[sl, None, :]
-        w = p0[None, :, :] - da
-        den = dd[..., 0] * q[None, :, 1] - dd[..., 1] * q[None, :, 0]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (w[..., 0] * q[None, :, 1] - w[..., 1] * q[None, :, 0]) / den
-            u = (w[..., 0] * dd[..., 1] - w[..., 1] * dd[..., 0]) / den
-        hit = (den != 0) & (t > 0) & (t < 1) & (u >= 0) & (u < 1)
-        for s, e in zip(*np.nonzero(hit)):
-            crossings[s0 + s].append(t[s, e])
+    return a, b, b - a, p0, p1 - p0, inside
+
+
+def _crossings(da, dd, p0, q):
+    """Parameter ``t`` along each segment (start ``da``, direction ``dd``) of its
+    crossing with the edge (start ``p0``, direction ``q``), and whether they cross;
+    arrays broadcast (the same arithmetic for one pair or a block of pairs)."""
+    w = p0 - da
+    den = dd[..., 0] * q[..., 1] - dd[..., 1] * q[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (w[..., 0] * q[..., 1] - w[..., 1] * q[..., 0]) / den
+        u = (w[..., 0] * dd[..., 1] - w[..., 1] * dd[..., 0]) / den
+    return t, (den != 0) & (t > 0) & (t < 1) & (u >= 0) & (u < 1)
+
+
+def _lengths(a, b, d, crossings, inside):
+    out = np.zeros(len(a))
     length = np.linalg.norm(d, axis=1)
-    simple = np.array([not c for c in crossings])
+    simple = np.array([not c for c in crossings], dtype=bool)
     out[simple] = np.where(inside(0.5 * (a[simple] + b[simple])), length[simple], 0.0)
     for s in np.nonzero(~simple)[0]:
         ts = np.concatenate([[0.0], np.sort(crossings[s]), [1.0]])
         mids = a[s] + 0.5 * (ts[:-1] + ts[1:])[:, None] * d[s]
         out[s] = length[s] * float(np.sum(np.diff(ts)[inside(mids)]))
     return out
+
+
+def _inside_lengths_all_pairs(a, b, polygons, *, chunk=2_000_000):
+    """:func:`inside_lengths` testing every segment against every edge (the slow
+    reference, S x E)."""
+    a, b, d, p0, q, inside = _segments_and_edges(a, b, polygons)
+    crossings = [[] for _ in range(len(a))]
+    step = max(1, chunk // max(len(p0), 1))
+    for s0 in range(0, len(a), step):
+        sl = slice(s0, s0 + step)
+        t, hit = _crossings(a[sl, None, :], d[sl, None, :], p0[None, :, :], q[None, :, :])
+        for s, e in zip(*np.nonzero(hit)):
+            crossings[s0 + s].append(t[s, e])
+    return _lengths(a, b, d, crossings, inside)
 
 
 # --------------------------------------------------------------------------- cracks

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import dem
-from dem.geometry import crack_geometry, inside_lengths
+from dem.geometry import _inside_lengths_all_pairs, crack_geometry, inside_lengths
 from dem.rendering import _load_state, render
 
 SPACING = 2.0 - 0.05  # lattice_disk(delta_hat=0.05): neighbour distance [R_wet]
@@ -201,6 +201,45 @@ def test_inside_lengths_of_segments_against_a_square():
     a = np.array([[0.5, 0.5], [-1.0, 0.5], [-1.0, -1.0], [0.2, 0.2]])
     b = np.array([[0.7, 0.5], [2.0, 0.5], [-0.5, -1.0], [2.2, 0.2]])
     np.testing.assert_allclose(inside_lengths(a, b, square), [0.2, 1.0, 0.0, 0.8])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_inside_lengths_equal_the_all_pairs_reference_bit_for_bit(seed):
+    # Star-shaped (non-convex) polygons, one holding a hole-like second polygon, and
+    # segments of every length: short ones near edges, long ones crossing many edges,
+    # ones starting on a vertex or along an edge.
+    rng = np.random.default_rng(seed)
+    ang = np.sort(rng.uniform(0, 2 * np.pi, 60))
+    star = np.column_stack([np.cos(ang), np.sin(ang)]) * rng.uniform(0.5, 1.5, (60, 1))
+    inner = 0.2 * np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+    polys = [star, inner + 3.0, star * 0.5 + [3.0, 0.0]]
+    a = rng.uniform(-2, 4, (400, 2))
+    b = a + rng.normal(0, 1, (400, 2)) * rng.choice([0.01, 0.2, 3.0], (400, 1))
+    a[:5] = star[:5]  # on vertices
+    b[5:10] = star[5:10]
+    a[10:15] = 0.5 * (star[10:15] + star[11:16])  # on edges
+    fast = inside_lengths(a, b, polys)
+    ref = _inside_lengths_all_pairs(a, b, polys)
+    assert np.array_equal(fast, ref)
+    assert 0 < np.count_nonzero(fast) < len(fast)  # some in, some out
+    partial = (fast > 0) & (fast < np.linalg.norm(b - a, axis=1) * (1 - 1e-9))
+    assert partial.sum() > 20  # many segments cross an edge
+
+
+def test_inside_lengths_of_a_cracked_state_equal_the_reference():
+    # A real outline and medial segments (the truth's own call), bit for bit.
+    from dem.crack_size import crack_network
+
+    p = dem.lattice_disk(8, delta_hat=0.05)
+    right = p.positions[:, 0] > 0.1
+    cut = right[p.bonds[:, 0]] != right[p.bonds[:, 1]]
+    pos = p.positions + np.where(right, 0.6, 0.0)[:, None] * [1.0, 0.0]  # open the crack
+    geo = crack_network(pos, p.radii, right.astype(int), p.bonds, ~cut)
+    seg = geo["medial_segments"]
+    assert len(seg) > 5
+    fast = inside_lengths(seg[:, 0], seg[:, 1], geo["outlines"])
+    assert np.array_equal(fast, _inside_lengths_all_pairs(seg[:, 0], seg[:, 1], geo["outlines"]))
+    assert fast.sum() > 0
 
 
 def test_three_clusters_meet_at_a_junction():
