@@ -162,6 +162,18 @@ def _latest(runs, kind, threads):
     return out
 
 
+def _when(r):
+    return time.mktime(time.strptime(r["date"], "%Y-%m-%d %H:%M UTC"))
+
+
+def _partner(runs, today_run):
+    """The new engine's 1-thread run at the same M nearest in time to a run of today's
+    engine: the back-to-back partner, in the same machine state."""
+    same = [r for r in runs if r["engine_kind"] == "new" and r["threads"] == 1
+            and r["M"] == today_run["M"]]
+    return min(same, key=lambda r: abs(_when(r) - _when(today_run))) if same else None
+
+
 def _exponent(a, b, key):
     return math.log(b[key] / a[key]) / math.log(b["M"] / a["M"])
 
@@ -206,8 +218,9 @@ def report(issue_note=""):
                  "the tree before issue 12, single-threaded.\n\n")
         rows = []
         for m in sorted(today):
-            if m in new1:
-                t, n = today[m], new1[m]
+            n = _partner(runs, today[m])
+            if n is not None:
+                t = today[m]
                 rows.append((m, t["wall_s"], n["wall_s"], t["cpu_s"], n["cpu_s"],
                              t["cpu_s"] / n["cpu_s"], t["events"], n["events"],
                              t["iterations"], n["iterations"]))
@@ -219,12 +232,16 @@ def report(issue_note=""):
         body += "\n## 1 against 2 threads (new engine)\n\n"
         rows = []
         for m in sorted(new2):
+            b = new2[m]
             if m in new1:
-                a, b = new1[m], new2[m]
+                a = new1[m]
                 rows.append((m, a["wall_s"], b["wall_s"], a["cpu_s"], b["cpu_s"],
                              a["wall_s"] / b["wall_s"],
                              "yes" if (a["events"], a["iterations"], a["u"]) ==
                              (b["events"], b["iterations"], b["u"]) else "NO",
+                             f"{b['load_start']:.1f}"))
+            else:  # only run threaded (the largest packings)
+                rows.append((m, "-", b["wall_s"], "-", b["cpu_s"], "-", "-",
                              f"{b['load_start']:.1f}"))
         body += table(("M", "wall 1 thr [s]", "wall 2 thr [s]", "CPU 1 thr [s]",
                        "CPU 2 thr [s]", "wall speed-up", "same events/iterations/u",

@@ -67,8 +67,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "every K drying increments; the same command resumes from it after "
                         "a kill, with the identical final state")
     g.add_argument("--threads", type=int, default=1, metavar="N",
-                   help="numba threads for the solver loops of large packings (default 1); "
-                        "results do not depend on it")
+                   help="numba threads for the solver loops of packings of 16384 beads or "
+                        "more (default 1); results do not depend on it, bit for bit. On an "
+                        "otherwise idle 2-core machine 2 threads ran 36,295 beads 1.66x "
+                        "faster; beside other jobs they wait on each other")
     g.add_argument("--json", action="store_true", help="print the summary as one JSON line")
     g.add_argument("--trajectory", metavar="FILE.gsd",
                    help="write the drying frames to a HOOMD-schema GSD file (needs gsd; "
