@@ -49,6 +49,7 @@ load = os.getloadavg()[0]
 t0, c0 = time.perf_counter(), time.process_time()
 r = dem.simulate(p, **extra)
 wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+run_peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # before the summary
 s = r.summary()
 print(json.dumps({"M": s["M"], "beads": kw["beads"], "threads": th, "wall_s": wall,
                   "cpu_s": cpu, "events": s["events"], "relaxations": s["relaxations"],
@@ -57,6 +58,7 @@ print(json.dumps({"M": s["M"], "beads": kw["beads"], "threads": th, "wall_s": wa
                   "max_residual": r.stats["max_residual"],
                   "unconverged": r.stats["unconverged"],
                   "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "peak_rss_run_mb": run_peak,
                   "load_start": load, "load_end": os.getloadavg()[0],
                   "engine": os.path.dirname(dem.__file__)}))
 """
@@ -228,6 +230,19 @@ def report(issue_note=""):
                        "CPU speed-up", "events today", "events new", "iterations today",
                        "iterations new"), rows) + "\n"
     new2 = _latest(runs, "new", 2)
+    # Runs since session 10 also record the peak before the result's summary (the
+    # crack observables' post-processing), i.e. the engine's own.
+    for label, d in (("1 thread", new1), ("2 threads", new2)):
+        ms_run = sorted(m for m, r in d.items() if "peak_rss_run_mb" in r)
+        if len(ms_run) >= 2:
+            big, small = d[ms_run[-1]], d[ms_run[-2]]
+            per = (big["peak_rss_run_mb"] - small["peak_rss_run_mb"]) * 1024 * 1024 / (
+                big["M"] - small["M"])
+            body += (f"\nMemory of the run alone ({label}, peak before the summary): "
+                     f"{big['peak_rss_run_mb']:.0f} MB at M={big['M']}, "
+                     f"{small['peak_rss_run_mb']:.0f} MB at M={small['M']}: {per:.0f} bytes "
+                     f"per additional bead (with the summary: {big['peak_rss_mb']:.0f} and "
+                     f"{small['peak_rss_mb']:.0f} MB).\n")
     if new2:
         body += "\n## 1 against 2 threads (new engine)\n\n"
         rows = []
