@@ -71,6 +71,36 @@ def max_force(x, radii, contacts, delta_eq):
     return float(np.sqrt((f * f).sum(axis=1)).max()) if len(x) else 0.0
 
 
+@njit(cache=True, inline="always")
+def _stop_half_back(x, v, dt):
+    """FIRE's uphill response: step back half a step, stop."""
+    for i in range(x.shape[0]):
+        x[i, 0] -= 0.5 * dt * v[i, 0]
+        x[i, 1] -= 0.5 * dt * v[i, 1]
+        v[i, 0] = 0.0
+        v[i, 1] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _euler_mix(x, v, acc, dt, alpha):
+    """Semi-implicit Euler with FIRE's mixing: v += dt a, v towards a, x += dt v."""
+    vn = 0.0
+    an = 0.0
+    for i in range(x.shape[0]):
+        v[i, 0] += dt * acc[i, 0]
+        v[i, 1] += dt * acc[i, 1]
+        vn += v[i, 0] ** 2 + v[i, 1] ** 2
+        an += acc[i, 0] ** 2 + acc[i, 1] ** 2
+    vn = np.sqrt(vn)
+    an = np.sqrt(an)
+    mix = alpha * vn / an if an > 0.0 else 0.0
+    for i in range(x.shape[0]):
+        v[i, 0] = (1.0 - alpha) * v[i, 0] + mix * acc[i, 0]
+        v[i, 1] = (1.0 - alpha) * v[i, 1] + mix * acc[i, 1]
+        x[i, 0] += dt * v[i, 0]
+        x[i, 1] += dt * v[i, 1]
+
+
 @njit(cache=True)
 def _fire2_loop(x, radii, indptr, pairs, pair_kind, slot_ref, pair_force, inv_deq, tol,
                 max_iter, dt, dt_max, dt_min, n_delay, f_inc, f_dec, alpha0, f_alpha,
@@ -106,27 +136,8 @@ def _fire2_loop(x, radii, indptr, pairs, pair_kind, slot_ref, pair_force, inv_de
                 if dt * f_dec >= dt_min:
                     dt *= f_dec
                 alpha = alpha0
-            for i in range(m):  # step back half a step, stop
-                x[i, 0] -= 0.5 * dt * v[i, 0]
-                x[i, 1] -= 0.5 * dt * v[i, 1]
-                v[i, 0] = 0.0
-                v[i, 1] = 0.0
-        # Semi-implicit Euler: v += dt F, mix v towards F, x += dt v.
-        vn = 0.0
-        fn = 0.0
-        for i in range(m):
-            v[i, 0] += dt * f[i, 0]
-            v[i, 1] += dt * f[i, 1]
-            vn += v[i, 0] ** 2 + v[i, 1] ** 2
-            fn += f[i, 0] ** 2 + f[i, 1] ** 2
-        vn = np.sqrt(vn)
-        fn = np.sqrt(fn)
-        mix = alpha * vn / fn if fn > 0.0 else 0.0
-        for i in range(m):
-            v[i, 0] = (1.0 - alpha) * v[i, 0] + mix * f[i, 0]
-            v[i, 1] = (1.0 - alpha) * v[i, 1] + mix * f[i, 1]
-            x[i, 0] += dt * v[i, 0]
-            x[i, 1] += dt * v[i, 1]
+            _stop_half_back(x, v, dt)
+        _euler_mix(x, v, f, dt, alpha)
         _pair_gather(x, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force, f)
         evals += 1
         it += 1
@@ -230,24 +241,8 @@ def _prox_fire_loop(x, x0, radii, indptr, pairs, pair_kind, slot_ref, pair_force
             n_neg += 1
             dt = max(dt * f_dec, 0.02 * dt_max)
             alpha = alpha0
-            for i in range(m):  # step back half a step, stop
-                x[i, 0] -= 0.5 * dt * v[i, 0]
-                x[i, 1] -= 0.5 * dt * v[i, 1]
-                v[i, 0] = 0.0
-                v[i, 1] = 0.0
-        vn = 0.0
-        dn = 0.0
-        for i in range(m):
-            v[i, 0] += dt * d[i, 0]
-            v[i, 1] += dt * d[i, 1]
-            vn += v[i, 0] ** 2 + v[i, 1] ** 2
-            dn += d[i, 0] ** 2 + d[i, 1] ** 2
-        mix = alpha * np.sqrt(vn / dn) if dn > 0.0 else 0.0
-        for i in range(m):
-            v[i, 0] = (1.0 - alpha) * v[i, 0] + mix * d[i, 0]
-            v[i, 1] = (1.0 - alpha) * v[i, 1] + mix * d[i, 1]
-            x[i, 0] += dt * v[i, 0]
-            x[i, 1] += dt * v[i, 1]
+            _stop_half_back(x, v, dt)
+        _euler_mix(x, v, d, dt, alpha)
         it += 1
     out_info[0] = it
     out_info[1] = n_neg
