@@ -491,8 +491,45 @@ def _pair_keys(i, j, n):
     return np.minimum(i, j) * n + np.maximum(i, j)
 
 
+def _side(u, v, w):
+    """Sign of the turn u -> v -> w (+1 left, -1 right, 0 collinear); broadcasts."""
+    return np.sign((v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1])
+                   - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0]))
+
+
 def _crosses_broken(centres, i, j, broken):
-    """Whether segment i-j is a broken bond or crosses one (so a crack lies between)."""
+    """Whether segment i-j is a broken bond or crosses one (so a crack lies between).
+
+    Candidates come from a k-d tree of the broken bonds' midpoints (a crossing lies
+    within half of each segment's length of its midpoint); all candidate pairs are then
+    tested at once, with the arithmetic of :func:`_crosses_broken_loop`.
+    """
+    out = np.zeros(len(i), dtype=bool)
+    if len(i) == 0 or len(broken) == 0:
+        return out
+    from scipy.spatial import cKDTree
+
+    bi, bj = broken[:, 0], broken[:, 1]
+    mid_b = 0.5 * (centres[bi] + centres[bj])
+    half_b = 0.5 * np.linalg.norm(centres[bj] - centres[bi], axis=1).max()
+    mid_e = 0.5 * (centres[i] + centres[j])
+    half_e = 0.5 * np.linalg.norm(centres[j] - centres[i], axis=1)
+    hits = cKDTree(mid_b).query_ball_point(mid_e, half_e + half_b + 1e-9)
+    counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
+    if counts.sum() == 0:
+        return out
+    e = np.repeat(np.arange(len(i)), counts)
+    near = np.concatenate([np.asarray(h, dtype=np.int64) for h in hits if h])
+    p, q = centres[i[e]], centres[j[e]]
+    a, b = centres[bi[near]], centres[bj[near]]
+    same = ((bi[near] == i[e]) & (bj[near] == j[e])) | ((bi[near] == j[e]) & (bj[near] == i[e]))
+    proper = (_side(p, q, a) * _side(p, q, b) < 0) & (_side(a, b, p) * _side(a, b, q) < 0)
+    out[np.unique(e[same | proper])] = True
+    return out
+
+
+def _crosses_broken_loop(centres, i, j, broken):
+    """:func:`_crosses_broken` one segment at a time (the slow reference)."""
     out = np.zeros(len(i), dtype=bool)
     if len(i) == 0 or len(broken) == 0:
         return out

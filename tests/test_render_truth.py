@@ -242,6 +242,25 @@ def test_inside_lengths_of_a_cracked_state_equal_the_reference():
     assert fast.sum() > 0
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_crosses_broken_equals_the_one_at_a_time_reference(seed):
+    from dem.geometry import _crosses_broken, _crosses_broken_loop
+
+    # Random points, random candidate segments and broken bonds, some of them the
+    # same pair (either order), some sharing an end, many crossing.
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(0, 10, (300, 2))
+    i, j = rng.integers(0, 300, (2, 500))
+    keep = i != j
+    i, j = i[keep], j[keep]
+    broken = rng.integers(0, 300, (200, 2))
+    broken = broken[broken[:, 0] != broken[:, 1]]
+    broken[:20] = np.column_stack([j[:20], i[:20]])  # the same pairs, reversed
+    fast = _crosses_broken(centres, i, j, broken)
+    assert np.array_equal(fast, _crosses_broken_loop(centres, i, j, broken))
+    assert fast[:20].all() and 0 < fast[20:].sum() < len(fast) - 20
+
+
 def test_three_clusters_meet_at_a_junction():
     # A lattice disk cut into three 120-degree sectors: three cracks of about the outline
     # radius each, meeting near the centre.
