@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -89,10 +88,8 @@ def resolve(problem):
     for dt in FIRE_DT:
         x = x0.copy()
         c = Contacts(problem["bonds"], problem["intact"].copy(), x, radii)
-        t0 = time.perf_counter()
         its, _, res = _peers.prox_fire(x, x0, radii, c, deq, ffr, tol=TOL, dt_max=dt)
-        out[f"fire dt_max={dt:g}"] = (its, float(np.abs(x - answer).max()), res < TOL,
-                                      time.perf_counter() - t0)
+        out[f"fire dt_max={dt:g}"] = (its, float(np.abs(x - answer).max()), res < TOL)
         out[f"fire dt_max={dt:g} x"] = x
     x = x0.copy()
     c = Contacts(problem["bonds"], problem["intact"].copy(), x, radii)
@@ -113,9 +110,7 @@ def main(argv=None):
     ap.add_argument("--beads", type=int, nargs="+", default=[3259, 10969])
     ap.add_argument("--increments", type=int, nargs="+", default=[20, 60, 100])
     args = ap.parse_args(argv)
-    # compile the peers' kernel and the engine once on a tiny case
-    tiny = dem.simulate(dem.Params(disk_radius=2, **CASE))
-    del tiny
+    dem.simulate(dem.Params(disk_radius=2, **CASE))  # load the engine's kernels first
     runs = {}
     for m in args.beads:
         res, per_inc, rhos, kept = run_and_capture(m, set(args.increments))
@@ -153,7 +148,7 @@ def main(argv=None):
 
     body += ["## 2-3. Kept increments solved again", "",
              "`f`: the engine's solver (FISTA) started from anchor + f x (its own answer); "
-             "`f=0` repeats what the engine did (a check: same iterations). `fire`: `_peers.prox_fire` from the anchor. "
+             "`f=0` repeats the engine's solve with a freshly built neighbour list (a check: the same iterations, up to a list rebuild's difference). `fire`: `_peers.prox_fire` from the anchor. "
              "`max |dx|`: largest distance to the engine's answer [R_wet]; `moved`: "
              "fraction of beads the engine's answer moved, and the largest move.", ""]
     header = ["M", "increment", "rho", "engine iterations", "moved", "max move [R_wet]"]

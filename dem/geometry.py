@@ -282,11 +282,7 @@ def inside_lengths(a, b, polygons):
     reach = 0.5 * np.linalg.norm(d, axis=1) + 0.5 * float(np.linalg.norm(q, axis=1).max())
     # a tiny margin: the midpoint test must not lose a crossing to round-off
     reach = reach * (1.0 + 1e-9) + 1e-12
-    hits = cKDTree(p0 + 0.5 * q).query_ball_point(a + 0.5 * d, reach)
-    counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
-    seg = np.repeat(np.arange(len(a)), counts)
-    edge = (np.concatenate([np.asarray(h, dtype=np.int64) for h in hits if h])
-            if counts.sum() else np.zeros(0, dtype=np.int64))
+    seg, edge = _flatten_hits(cKDTree(p0 + 0.5 * q).query_ball_point(a + 0.5 * d, reach))
     t, hit = _crossings(a[seg], d[seg], p0[edge], q[edge])
     crossings = [[] for _ in range(len(a))]
     for s_, t_ in zip(seg[hit], t[hit]):
@@ -491,6 +487,28 @@ def _pair_keys(i, j, n):
     return np.minimum(i, j) * n + np.maximum(i, j)
 
 
+def _flatten_hits(hits):
+    """``(owner, other)`` int64 index arrays of a k-d tree's per-query neighbour lists."""
+    counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
+    owner = np.repeat(np.arange(len(hits)), counts)
+    other = (np.concatenate([np.asarray(h, dtype=np.int64) for h in hits if h])
+             if counts.sum() else np.zeros(0, dtype=np.int64))
+    return owner, other
+
+
+def _broken_candidates(centres, i, j, broken):
+    """Per segment i-j, the broken bonds that can cross it: midpoints closer than half
+    the segment's length plus half the longest broken bond's (a list of lists)."""
+    from scipy.spatial import cKDTree
+
+    bi, bj = broken[:, 0], broken[:, 1]
+    mid_b = 0.5 * (centres[bi] + centres[bj])
+    half_b = 0.5 * np.linalg.norm(centres[bj] - centres[bi], axis=1).max()
+    mid_e = 0.5 * (centres[i] + centres[j])
+    half_e = 0.5 * np.linalg.norm(centres[j] - centres[i], axis=1)
+    return cKDTree(mid_b).query_ball_point(mid_e, half_e + half_b + 1e-9)
+
+
 def _side(u, v, w):
     """Sign of the turn u -> v -> w (+1 left, -1 right, 0 collinear); broadcasts."""
     return np.sign((v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1])
@@ -507,19 +525,8 @@ def _crosses_broken(centres, i, j, broken):
     out = np.zeros(len(i), dtype=bool)
     if len(i) == 0 or len(broken) == 0:
         return out
-    from scipy.spatial import cKDTree
-
     bi, bj = broken[:, 0], broken[:, 1]
-    mid_b = 0.5 * (centres[bi] + centres[bj])
-    half_b = 0.5 * np.linalg.norm(centres[bj] - centres[bi], axis=1).max()
-    mid_e = 0.5 * (centres[i] + centres[j])
-    half_e = 0.5 * np.linalg.norm(centres[j] - centres[i], axis=1)
-    hits = cKDTree(mid_b).query_ball_point(mid_e, half_e + half_b + 1e-9)
-    counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
-    if counts.sum() == 0:
-        return out
-    e = np.repeat(np.arange(len(i)), counts)
-    near = np.concatenate([np.asarray(h, dtype=np.int64) for h in hits if h])
+    e, near = _flatten_hits(_broken_candidates(centres, i, j, broken))
     p, q = centres[i[e]], centres[j[e]]
     a, b = centres[bi[near]], centres[bj[near]]
     same = ((bi[near] == i[e]) & (bj[near] == j[e])) | ((bi[near] == j[e]) & (bj[near] == i[e]))
@@ -533,26 +540,15 @@ def _crosses_broken_loop(centres, i, j, broken):
     out = np.zeros(len(i), dtype=bool)
     if len(i) == 0 or len(broken) == 0:
         return out
-    from scipy.spatial import cKDTree
-
     bi, bj = broken[:, 0], broken[:, 1]
-    mid_b = 0.5 * (centres[bi] + centres[bj])
-    half_b = 0.5 * np.linalg.norm(centres[bj] - centres[bi], axis=1).max()
-    mid_e = 0.5 * (centres[i] + centres[j])
-    half_e = 0.5 * np.linalg.norm(centres[j] - centres[i], axis=1)
-    tree = cKDTree(mid_b)
-    for e, near in enumerate(tree.query_ball_point(mid_e, half_e + half_b + 1e-9)):
+    for e, near in enumerate(_broken_candidates(centres, i, j, broken)):
         if not near:
             continue
         near = np.asarray(near)
         p, q = centres[i[e]], centres[j[e]]
         a, b = centres[bi[near]], centres[bj[near]]
         same = ((bi[near] == i[e]) & (bj[near] == j[e])) | ((bi[near] == j[e]) & (bj[near] == i[e]))
-
-        def side(u, v, w):
-            return np.sign((v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1])
-                           - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0]))
-        proper = (side(p, q, a) * side(p, q, b) < 0) & (side(a, b, p) * side(a, b, q) < 0)
+        proper = (_side(p, q, a) * _side(p, q, b) < 0) & (_side(a, b, p) * _side(a, b, q) < 0)
         out[e] = bool(np.any(same | proper))
     return out
 
