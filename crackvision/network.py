@@ -2,8 +2,9 @@
 
 Method
 ------
-- **Thinning** with ``skimage.morphology.skeletonize(method="lee")``: it keeps
-  lines at every angle, where the default (Zhang) thinning erodes 45-degree lines.
+- **Thinning** by Lee's method (``skimage.morphology.skeletonize(method="lee")``,
+  computed pixel for pixel alike by ``skeleton.thin``, faster): it keeps lines at
+  every angle, where the default (Zhang) thinning erodes 45-degree lines.
 - **Graph**: skan's path graph (paths between junction and tip pixels), built by
   ``skeleton.path_graph`` (the same graph, faster); after a pass removes or draws
   lines, only the windows around the change are thinned again (``skeleton.rethin``).

@@ -1,4 +1,4 @@
-"""Skeleton primitives shared by the network passes: Lee thinning, local rethinning,
+"""Skeleton primitives shared by the network passes: Lee thinning (``_lee.py``), local rethinning,
 and the skan path graph built without skan's per-pixel Python loop.
 
 A 16-megapixel crack image has a few hundred thousand skeleton pixels; the pruning,
@@ -26,8 +26,7 @@ import cv2
 import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
-from skimage.morphology import skeletonize
-
+from ._lee import thin_lee
 from ._pathwalk import build_paths
 
 #: Margin [px] around a changed pixel within which rethinning may delete pixels, and
@@ -38,9 +37,11 @@ RETHIN_MARGIN = 6
 def thin(mask) -> np.ndarray:
     """Lee thinning of a binary mask, (H, W) bool -> (H, W) bool.
 
-    Only the bounding box of the mask (with a blank margin) is thinned: thinning
-    visits the foreground pixels in raster order and decides from their 3 x 3
-    neighbourhoods, so the result is the same, at the cost of the box alone.
+    Equal to ``skimage.morphology.skeletonize(mask, method="lee")`` pixel for pixel,
+    4-5x faster on a crack mask (``_lee.py``). Only the bounding box of the mask
+    (with a blank margin) is thinned: thinning visits the foreground pixels in raster
+    order and decides from their 3 x 3 neighbourhoods, so the result is the same, at
+    the cost of the box alone.
     """
     mask = np.asarray(mask, bool)
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
@@ -49,7 +50,7 @@ def thin(mask) -> np.ndarray:
         return out
     r0, r1 = max(0, rows[0] - 2), min(mask.shape[0], rows[-1] + 3)
     c0, c1 = max(0, cols[0] - 2), min(mask.shape[1], cols[-1] + 3)
-    out[r0:r1, c0:c1] = skeletonize(mask[r0:r1, c0:c1], method="lee").astype(bool)
+    out[r0:r1, c0:c1] = thin_lee(mask[r0:r1, c0:c1])
     return out
 
 
