@@ -293,36 +293,45 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
             if found is not None:
                 packing, fills, region, source = found, False, found, "detected"
     block = int(np.clip(8 * s, 16, max(16, min(g.shape) // 4)))
+    denoise = p.denoise if p.denoise is not None else DENOISE_PX * pixel_scale(s)
+    win = 2 * round(s) + 1
+    # From here on every step looks no further than the ring outside the packing and
+    # the blur's reach: it runs in a box around the packing, and the results are put
+    # back in the frame (the same pixels; see _packing_box).
+    full_shape, full_packing = g.shape, packing
+    box = None if fills else _packing_box(packing, 3 * s + win + 4 * denoise + 4)
+    gb = g if box is None else g[box]
+    if box is not None:
+        packing = packing[box]
     # The ring of outside background next to the packing, skipping the half window by
     # which the texture mask may overreach. Amid clutter it crosses clamp tips and frame
     # corners: only its smooth pixels are taken (clutter and beads are textured).
     ring, textured = None, None
     if not fills:
-        win = 2 * round(s) + 1
         d_out = _dist(~packing)
         ring = (d_out > win) & (d_out <= 3 * s + win)
         if source == "detected":
             textured = _textured(parts)
-            ring &= ~textured
+            ring &= ~(textured if box is None else textured[box])
         if ring.sum() <= 50:
             ring = None
     # Beads -> 1: the packing's block medians are its beads' level, unless the beads
     # are islands in mostly bead-free background (find_packing); then only the bead
     # pixels are lit. Blocks of a hole in the packing at the outside's raw level, and
-    # smooth, are voids, not beads (illumination()).
+    # smooth, are voids, not beads (illumination()). The blocks are those of the whole
+    # frame, so that the light does not depend on the box.
     void_level = None
     if ring is not None and beads is None:
-        void_level = float(np.median(g[ring]))
+        void_level = float(np.median(gb[ring]))
 
     def smooth_px():  # only asked for when a block is at the background's level
         t = textured if textured is not None else _textured(
             parts if parts is not None else local_moments(g, s))
         return ~t
 
-    illum = illumination(g, packing if beads is None else beads, block=block,
+    illum = illumination(g, full_packing if beads is None else beads, block=block,
                          void_level=void_level, smooth=smooth_px)
-    flat = g / illum
-    denoise = p.denoise if p.denoise is not None else DENOISE_PX * pixel_scale(s)
+    flat = gb / (illum if box is None else illum[box])
     smooth = cv2.GaussianBlur(flat, (0, 0), denoise) if denoise > 0 else flat
 
     # The outside background level, flattened by the extrapolated light.
@@ -371,6 +380,8 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     mask = remove_specks(mask, min_extent=p.min_extent * s)
     mask = _fill_small_holes(mask, max_area=max(s * s, 4.0))
     mask &= inner
+    if box is not None:
+        packing, mask, contrast = (_into_frame(a, box, full_shape) for a in (packing, mask, contrast))
     return Segmentation(packing=packing, cracks=mask, fills_frame=fills, polarity=polarity,
                         contrast=contrast, background_contrast=float(d_bg), scale_px=s,
                         islands=beads is not None, region_source=source,
@@ -820,6 +831,35 @@ def _polarity(values, outside_level):
         return "bright" if outside_level > 1.0 else "dark"
     lo, hi = _tails(values)
     return "dark" if lo >= hi else "bright"
+
+
+def _packing_box(mask, margin: float, *, min_saving: float = 0.05):
+    """Slices of the box around ``mask`` widened by ``margin`` px (clipped to the
+    frame), or None when the mask is empty or the box would save under
+    ``min_saving`` of the frame.
+
+    Each step after the outline search reads pixels at most ``margin`` from the
+    packing, and outside the packing the box holds only background: its edge is then
+    the frame edge as far as those steps see (hole filling, distance to the outline,
+    components reaching the edge), so the box gives the same pixels as the frame.
+    """
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if rows.size == 0:
+        return None
+    m = int(math.ceil(margin))
+    h, w = mask.shape
+    r0, r1 = max(0, rows[0] - m), min(h, rows[-1] + 1 + m)
+    c0, c1 = max(0, cols[0] - m), min(w, cols[-1] + 1 + m)
+    if (r1 - r0) * (c1 - c0) > (1 - min_saving) * h * w:
+        return None
+    return np.s_[r0:r1, c0:c1]
+
+
+def _into_frame(a, box, shape):
+    """``a`` computed in ``box``, put in a frame of ``shape`` that is 0 elsewhere."""
+    out = np.zeros(shape, a.dtype)
+    out[box] = a
+    return out
 
 
 def _label(mask, connectivity=8):
