@@ -17,7 +17,9 @@ from .clusters import Clusters, find_clusters
 from .measure import (DEFAULT_PACKING_AREA, HEX_PACKING_FRACTION, PACKING_AREAS, n_from_area,
                       n_from_length)
 from .network import Network, build_network, thin
-from .segment import INNER_PX, SegmentParams, Segmentation, _close, pixel_scale, segment
+from .skeleton import RETHIN_CELL
+from .segment import (INNER_PX, SegmentParams, Segmentation, _close, _into_frame, _packing_box,
+                      pixel_scale, segment)
 
 #: Relative standard uncertainty of the measured ``L_c`` used in ``N_err`` by default:
 #: the accuracy the estimator reaches on the synthetic networks (tests/test_vision_*).
@@ -416,14 +418,25 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     params = SegmentParams(threshold=threshold, denoise=denoise, packing=packing, hysteresis=hysteresis)
     seg = segment(pixels, scale_px=r_img, cracks=cracks, params=params, region=given)
     s = seg.scale_px
-    skel = thin(seg.cracks)
-    net = build_network(skel, crack_mask=seg.cracks, packing=seg.packing, scale_px=s, spur=spur,
+    # The network, clusters and outline need nothing beyond the packing but the
+    # outline's blur: they are found in a box around it (see _packing_box).
+    # (Aligned to rethinning's window grid, skeleton.RETHIN_CELL.)
+    pbox = None if seg.fills_frame else _packing_box(seg.packing, _OUTLINE_BLUR_PX + 4,
+                                                    align=RETHIN_CELL)
+    sub = seg if pbox is None else _crop_segmentation(seg, pbox)
+    skel = thin(sub.cracks)
+    net = build_network(skel, crack_mask=sub.cracks, packing=sub.packing, scale_px=s, spur=spur,
                         bridge=bridge, dead_ends=dead_ends,
-                        gap_like=seg.contrast > GAP_LEVEL * params.threshold,
-                        contrast=seg.contrast, faint=FAINT)
+                        gap_like=sub.contrast > GAP_LEVEL * params.threshold,
+                        contrast=sub.contrast, faint=FAINT)
     min_area = min_cluster_area * (math.pi * s * s if r_img is not None else 1.0)
-    clu = find_clusters(seg.packing, _separator(seg, net), min_area_px=min_area)
-    boundary, outline = _outline(seg.packing, envelope=OUTLINE_ENVELOPE * s) if not seg.fills_frame else (0.0, np.zeros_like(seg.packing))
+    clu = find_clusters(sub.packing, _separator(sub, net), min_area_px=min_area)
+    boundary, outline = (_outline(sub.packing, envelope=OUTLINE_ENVELOPE * s,
+                                  offset=(0, 0) if pbox is None else (pbox[0].start, pbox[1].start),
+                                  shape=seg.packing.shape)
+                         if not seg.fills_frame else (0.0, np.zeros_like(seg.packing)))
+    if pbox is not None:
+        net, clu = _box_into_frame(net, clu, pbox, seg.packing.shape)
 
     res = CrackAnalysis(name=mg.name, image=pixels, pixel_size_um=px,
                         pixel_size_source=mg.pixel_size_source, segmentation=seg, network=net,
@@ -587,6 +600,36 @@ def _cluster_sizes(res, *, R, R_err, bead, rp_given, rp_given_err, packing_area,
             area_scale_rel_err=2 * Rp_err / Rp)
 
 
+#: Reach of the outline's Gaussian (sigma 2 px, truncated at 4 sigma) beyond the mask [px].
+_OUTLINE_BLUR_PX = 8
+
+
+def _crop_segmentation(seg, box):
+    """``seg`` with its (H, W) arrays cut to ``box``."""
+    return dataclasses.replace(seg, packing=seg.packing[box], cracks=seg.cracks[box],
+                               contrast=seg.contrast[box])
+
+
+def _box_into_frame(net, clu, box, shape):
+    """Network and clusters found in ``box``, in frame coordinates."""
+    r0, c0 = box[0].start, box[1].start
+    nodes = net.nodes.copy()
+    nodes["row"] += r0
+    nodes["col"] += c0
+    half_width, to_edge = net.half_width, net.to_edge
+    if to_edge is not None:  # (None for an empty network)
+        half_width = _into_frame(half_width, box, shape)
+        to_edge = np.full(shape, -0.5, net.to_edge.dtype)  # its value outside the packing
+        to_edge[box] = net.to_edge
+    net = dataclasses.replace(net, skeleton=_into_frame(net.skeleton, box, shape), nodes=nodes,
+                              half_width=half_width, to_edge=to_edge)
+    table = clu.table.copy()
+    table["row"] += r0
+    table["col"] += c0
+    clu = dataclasses.replace(clu, labels=_into_frame(clu.labels, box, shape), table=table)
+    return net, clu
+
+
 def _separator(seg, net):
     """Pixels that separate clusters: the centre lines, and near the outline the
     crack pixels themselves, so that a crack mouth closes its clusters even where
@@ -609,7 +652,8 @@ def _separator(seg, net):
     return sep
 
 
-def _outline(mask, *, sigma: float = 2.0, chord: int = 8, envelope: float = 0.0):
+def _outline(mask, *, sigma: float = 2.0, chord: int = 8, envelope: float = 0.0,
+             offset=(0, 0), shape=None):
     """Length [px] of the outline of ``mask`` inside the frame, and its pixels.
 
     The mask is smoothed by a ``sigma``-px Gaussian and contoured at level 0.5
@@ -621,17 +665,23 @@ def _outline(mask, *, sigma: float = 2.0, chord: int = 8, envelope: float = 0.0)
     ``envelope > 0`` [px] the mask is first closed with a disk of that radius: the
     outline is then the smooth envelope of the outer beads, running straight across
     the notches of the rim, not bead by bead into them.
+
+    ``mask`` may be a box cut from a frame of ``shape`` at ``offset`` (row, column):
+    the pixels are then those of the frame (the contour is rounded to pixels in frame
+    coordinates, where a vertex half-way between two pixels rounds to the even one).
     """
     if envelope > 0:
         mask = _close(mask, envelope)
     m = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), sigma)
     total = 0.0
-    pix = np.zeros(mask.shape, bool)
+    shape = mask.shape if shape is None else shape
+    pix = np.zeros(shape, bool)
     for c in skmeasure.find_contours(m, 0.5):
         if len(c) < 2:
             continue
+        c = c + np.asarray(offset, float)
         keep = np.unique(np.r_[np.arange(0, len(c), chord), len(c) - 1])
         total += float(np.hypot(*np.diff(c[keep], axis=0).T).sum())
         rc = np.round(c).astype(int)
-        pix[np.clip(rc[:, 0], 0, mask.shape[0] - 1), np.clip(rc[:, 1], 0, mask.shape[1] - 1)] = True
+        pix[np.clip(rc[:, 0], 0, shape[0] - 1), np.clip(rc[:, 1], 0, shape[1] - 1)] = True
     return total, pix

@@ -833,10 +833,11 @@ def _polarity(values, outside_level):
     return "dark" if lo >= hi else "bright"
 
 
-def _packing_box(mask, margin: float, *, min_saving: float = 0.05):
+def _packing_box(mask, margin: float, *, min_saving: float = 0.05, align: int = 1):
     """Slices of the box around ``mask`` widened by ``margin`` px (clipped to the
     frame), or None when the mask is empty or the box would save under
-    ``min_saving`` of the frame.
+    ``min_saving`` of the frame. Its first row and column are multiples of ``align``
+    (widening it further), for steps that work on a grid anchored at the origin.
 
     Each step after the outline search reads pixels at most ``margin`` from the
     packing, and outside the packing the box holds only background: its edge is then
@@ -848,8 +849,8 @@ def _packing_box(mask, margin: float, *, min_saving: float = 0.05):
         return None
     m = int(math.ceil(margin))
     h, w = mask.shape
-    r0, r1 = max(0, rows[0] - m), min(h, rows[-1] + 1 + m)
-    c0, c1 = max(0, cols[0] - m), min(w, cols[-1] + 1 + m)
+    r0, r1 = max(0, rows[0] - m) // align * align, min(h, rows[-1] + 1 + m)
+    c0, c1 = max(0, cols[0] - m) // align * align, min(w, cols[-1] + 1 + m)
     if (r1 - r0) * (c1 - c0) > (1 - min_saving) * h * w:
         return None
     return np.s_[r0:r1, c0:c1]

@@ -32,6 +32,9 @@ from ._pathwalk import build_paths
 #: Margin [px] around a changed pixel within which rethinning may delete pixels, and
 #: again around each window that is thinned (its result there is discarded).
 RETHIN_MARGIN = 6
+#: Side [px] of the grid cells on which rethinning groups the changed pixels into
+#: windows; the grid is anchored at the frame's origin.
+RETHIN_CELL = 8
 
 
 def thin(mask) -> np.ndarray:
@@ -81,7 +84,7 @@ def rethin(sk, changed, *, margin: int = RETHIN_MARGIN) -> np.ndarray:
     h, w = sk.shape
     # Windows: groups of changed pixels found on a grid of `cell`-px cells (cheap on
     # a large frame), widened by the margin where thinning may act.
-    cell = 8
+    cell = RETHIN_CELL
     rr, cc = np.nonzero(changed)
     grid = np.zeros((h // cell + 1, w // cell + 1), np.uint8)
     grid[rr // cell, cc // cell] = 1
