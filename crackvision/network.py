@@ -175,34 +175,53 @@ def build_network(skeleton, *, crack_mask=None, packing=None, scale_px: float = 
     half_w = _edt(crack)
     to_edge = _edt(np.pad(pack, 1, constant_values=False))[1:-1, 1:-1] - 0.5
     margin = _MARGIN_PX * k  # see _reach
+    graph = _LastGraph()
 
     if prune and sk.any():
         # Short breaks first, before pruning can eat the loose ends.
-        sk = _bridge_gaps(path_graph(sk), sk, half_w, to_edge, pack,
+        sk = _bridge_gaps(graph(sk), sk, half_w, to_edge, pack,
                           max_gap=max(3.0, 0.5 * scale_px), chord=chord, gap_like=gap_like,
                           margin=margin)
     sk = _prune(sk, half_w, to_edge, spur_px=spur * scale_px, piece_px=4 * scale_px,
-                loose_px=LOOSE * scale_px, rounds=4 if prune else 0, margin=margin)
+                loose_px=LOOSE * scale_px, rounds=4 if prune else 0, margin=margin, graph=graph)
     if bridge > 0 and sk.any():
-        sk = _bridge_gaps(path_graph(sk), sk, half_w, to_edge, pack,
+        sk = _bridge_gaps(graph(sk), sk, half_w, to_edge, pack,
                           max_gap=bridge * scale_px, chord=chord,
                           gap_like=gap_like, margin=margin)
     if prune and contrast is not None and faint > 0 and sk.any():
         contrast = np.asarray(contrast, np.float32)
         ref = float(np.percentile(contrast[sk], 90))
-        sk = _drop_faint(sk, contrast, half_w, to_edge, level=faint * ref, margin=margin)
+        sk = _drop_faint(sk, contrast, half_w, to_edge, level=faint * ref, margin=margin,
+                         graph=graph)
     if not dead_ends and sk.any():
         sk = _prune(sk, half_w, to_edge, spur_px=np.inf, piece_px=np.inf, rounds=50,
-                    margin=margin)
+                    margin=margin, graph=graph)
     if not sk.any():
         return _empty(shape)
-    skel = path_graph(sk)
+    skel = graph(sk)
     net = _measure(skel, sk, half_w, to_edge, pack, chord, margin=margin)
     net.half_width, net.to_edge = half_w, to_edge
     return net
 
 
-def _prune_rounds(sk, half_w, to_edge, *, rounds, choose, margin):
+class _LastGraph:
+    """``path_graph`` that keeps the last skeleton's graph.
+
+    Consecutive passes often see the same skeleton (a pruning round or gap pass that
+    changed nothing hands it on as it was), and a build costs tens of milliseconds on
+    a 16-megapixel image where the comparison costs a few. The graphs are only read.
+    """
+
+    def __init__(self):
+        self._sk, self._graph = None, None
+
+    def __call__(self, sk):
+        if self._sk is None or self._sk.shape != sk.shape or not np.array_equal(self._sk, sk):
+            self._sk, self._graph = sk.copy(), path_graph(sk)
+        return self._graph
+
+
+def _prune_rounds(sk, half_w, to_edge, *, rounds, choose, margin, graph=path_graph):
     """Repeatedly remove the skeleton paths that ``choose(skel, info)`` flags.
 
     Each round rebuilds the path graph (cheap: skeleton.py), since removing a branch
@@ -213,7 +232,7 @@ def _prune_rounds(sk, half_w, to_edge, *, rounds, choose, margin):
     for _ in range(rounds):
         if not sk.any():
             break
-        skel = path_graph(sk)
+        skel = graph(sk)
         drop = choose(skel, _paths(skel, half_w, to_edge, margin))
         if not drop.any():
             break
@@ -221,7 +240,8 @@ def _prune_rounds(sk, half_w, to_edge, *, rounds, choose, margin):
     return rethin(sk, sk != start) if sk is not start else sk
 
 
-def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0, margin):
+def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0, margin,
+           graph=path_graph):
     """Remove free-ended branches shorter than ``max(spur_px, 3 w_j)`` and isolated
     pieces with a free end shorter than ``piece_px``, repeating up to ``rounds`` times."""
 
@@ -236,10 +256,11 @@ def _prune(sk, half_w, to_edge, *, spur_px, piece_px, rounds, loose_px=0.0, marg
                  & (comp_len[info["comp"]] < loose_px))
         return drop
 
-    return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose, margin=margin)
+    return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose, margin=margin,
+                         graph=graph)
 
 
-def _drop_faint(sk, contrast, half_w, to_edge, *, level, rounds=3, margin):
+def _drop_faint(sk, contrast, half_w, to_edge, *, level, rounds=3, margin, graph=path_graph):
     """Remove free-ended branches much fainter than the network (see ``build_network``)."""
 
     def choose(skel, info):
@@ -251,7 +272,8 @@ def _drop_faint(sk, contrast, half_w, to_edge, *, level, rounds=3, margin):
         return _keep_continuation(skel, drop & (info["tips"] == 1), info["raw"]) | (
             drop & (info["tips"] == 2))
 
-    return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose, margin=margin)
+    return _prune_rounds(sk, half_w, to_edge, rounds=rounds, choose=choose, margin=margin,
+                         graph=graph)
 
 
 def _path_median(indptr, v):
