@@ -50,6 +50,10 @@ def check_workers(workers, n_tasks: int) -> int:
 def _init_worker() -> None:
     import cv2
 
+    from ._memory import reuse_freed_memory
+
+    reuse_freed_memory()
+
     if cv2.getNumThreads() != 1:  # one core per worker process
         cv2.setNumThreads(1)
 

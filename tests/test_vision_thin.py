@@ -68,3 +68,4 @@ def test_empty_and_full_masks():
     assert not thin_lee(np.zeros((5, 7), bool)).any()
     full = np.ones((9, 9), bool)
     assert np.array_equal(thin_lee(full), skeletonize(full, method="lee").astype(bool))
+

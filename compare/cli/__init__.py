@@ -93,6 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    from crackvision._memory import reuse_freed_memory
+
+    reuse_freed_memory()  # a process that runs analyses: about a fifth faster (see there)
     try:
         return int(args._run(args) or EXIT_OK)
     except KeyboardInterrupt:
