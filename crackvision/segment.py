@@ -346,7 +346,8 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
         polarity = _polarity(levels, None if inside_only else outside_level)
         if inside_only:
             evidence = polarity_evidence(levels)
-    d = (1 - smooth) if polarity == "dark" else (smooth - 1)
+    # (in place: smooth is this function's own array and is not needed again)
+    d = np.subtract(1, smooth, out=smooth) if polarity == "dark" else np.subtract(smooth, 1, out=smooth)
     d_ring = None
     if outside_level is not None:
         d_ring = (1 - outside_level) if polarity == "dark" else (outside_level - 1)
@@ -357,7 +358,7 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     if not d_bg > 1e-3:
         raise ValueError(f"no {polarity} cracks against the beads: the background does not "
                          "differ from the packing (try --cracks bright or dark)")
-    contrast = (d / d_bg).astype(np.float32)
+    contrast = np.divide(d, np.float32(d_bg), out=d)  # float32, as d / d_bg would be
     if not fills:
         # A detected region is coarse, and may hold the background between the rim
         # and a nearby clamp: refine it over a wider band.
