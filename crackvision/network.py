@@ -60,6 +60,8 @@ import dataclasses
 import cv2
 import numpy as np
 import pandas as pd
+from scipy import sparse
+from scipy.sparse import csgraph
 from skimage import draw
 
 from .segment import INNER_PX, pixel_scale
@@ -296,6 +298,42 @@ def _wipe_paths(sk, skel, drop):
     return sk
 
 
+def _junction_labels(skel):
+    """8-connected groups of junction pixels (degree >= 3): ``(n, labels)`` with
+    ``labels`` per pixel id, 0 off junctions and 1..n numbered as
+    ``cv2.connectedComponents`` numbers them on the junction image (tested); found
+    among the junction pixels alone, not over the whole frame."""
+    deg = skel.degrees
+    labels = np.zeros(deg.size, np.int32)
+    jn = np.flatnonzero(deg >= 3)
+    if jn.size == 0:
+        return 0, labels
+    h, w = skel.skeleton_shape
+    ic = np.round(skel.coordinates[jn]).astype(np.int64)
+    key = ic[:, 0] * w + ic[:, 1]
+    order = np.argsort(key, kind="stable")
+    skey = key[order]
+    a, b = [], []
+    for dr, dc in ((0, 1), (1, -1), (1, 0), (1, 1)):  # each neighbour pair once
+        ok = (ic[:, 1] + dc >= 0) & (ic[:, 1] + dc < w)
+        nk = key + dr * w + dc
+        pos = np.minimum(np.searchsorted(skey, nk), skey.size - 1)
+        hit = ok & (skey[pos] == nk)
+        a.append(np.flatnonzero(hit))
+        b.append(order[pos[hit]])
+    a, b = np.concatenate(a), np.concatenate(b)
+    adj = sparse.coo_matrix((np.ones(a.size, np.int8), (a, b)), shape=(jn.size, jn.size))
+    n, comp = csgraph.connected_components(adj, directed=False)
+    # cv2's 8-connected labelling scans 2 x 2 blocks: a group is numbered by the first
+    # block of it in raster order
+    first = np.full(n, np.iinfo(np.int64).max)
+    np.minimum.at(first, comp, (ic[:, 0] // 2) * w + ic[:, 1] // 2)
+    rank = np.empty(n, np.int32)
+    rank[np.argsort(first, kind="stable")] = np.arange(1, n + 1, dtype=np.int32)
+    labels[jn] = rank[comp]
+    return n, labels
+
+
 def _keep_continuation(skel, drop, length):
     """Never strip a junction of all but one branch: keep its longest tip branch.
 
@@ -310,12 +348,8 @@ def _keep_continuation(skel, drop, length):
     indptr, idx = skel.paths.indptr, skel.paths.indices
     src, dst = idx[indptr[:-1]], idx[indptr[1:] - 1]
     deg = skel.degrees
-    ic = np.round(skel.coordinates).astype(int)
-    jimg = np.zeros(skel.skeleton_shape, bool)
-    jn = np.flatnonzero(deg >= 3)
-    jimg[ic[jn, 0], ic[jn, 1]] = True
-    _, jlab = cv2.connectedComponents(jimg.view(np.uint8), connectivity=8)
-    cs, cd = jlab[ic[src, 0], ic[src, 1]], jlab[ic[dst, 0], ic[dst, 1]]
+    _, jlab = _junction_labels(skel)
+    cs, cd = jlab[src], jlab[dst]
     n_per = np.diff(indptr)
     internal = (cs == cd) & (cs > 0) & (n_per <= 3)
     ends = np.concatenate([cs[~internal], cd[~internal]])
@@ -460,17 +494,14 @@ def _measure(skel, sk, half_w, to_edge, pack, chord, *, margin):
     icoords = np.round(coords).astype(int)
 
     # Junction clusters: 8-connected groups of junction pixels, one node each.
-    junction_img = np.zeros(sk.shape, bool)
     # (every pixel id counts, 0 included: skan's old 1-based ids once made a filter of
     # id 0 necessary, and with 0-based ids it dropped a junction at the first pixel)
-    jnodes = np.flatnonzero(deg >= 3)
-    junction_img[icoords[jnodes, 0], icoords[jnodes, 1]] = True
-    n_j, jlab = cv2.connectedComponents(junction_img.view(np.uint8), connectivity=8)
-    n_j -= 1
+    n_j, jlab = _junction_labels(skel)
     if n_j:
-        cnt = np.bincount(jlab.ravel(), minlength=n_j + 1)[1:]
-        rr, cc = np.nonzero(jlab)
-        lab = jlab[rr, cc]
+        jn = np.flatnonzero(jlab)
+        jn = jn[np.lexsort((icoords[jn, 1], icoords[jn, 0]))]  # raster order
+        rr, cc, lab = icoords[jn, 0], icoords[jn, 1], jlab[jn]
+        cnt = np.bincount(lab, minlength=n_j + 1)[1:]
         cen = np.column_stack([np.bincount(lab, rr, n_j + 1)[1:], np.bincount(lab, cc, n_j + 1)[1:]])
         cen /= cnt[:, None]
     else:
@@ -480,14 +511,13 @@ def _measure(skel, sk, half_w, to_edge, pack, chord, *, margin):
 
     def node_of(node):
         """Node id: junction cluster (0..n_j-1) or n_j + pixel id for a tip."""
-        r, c = icoords[node, 0], icoords[node, 1]
-        j = jlab[r, c]
+        j = jlab[node]
         return np.where(j > 0, j - 1, n_j + node)
 
     nsrc, ndst = node_of(src), node_of(dst)
     pts = coords[idx].copy()
     first, last = indptr[:-1], indptr[1:] - 1
-    js, jd = jlab[icoords[src, 0], icoords[src, 1]], jlab[icoords[dst, 0], icoords[dst, 1]]
+    js, jd = jlab[src], jlab[dst]
     pts[first[js > 0]] = cen[js[js > 0] - 1]
     pts[last[jd > 0]] = cen[jd[jd > 0] - 1]
 
