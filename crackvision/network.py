@@ -58,6 +58,7 @@ from __future__ import annotations
 import dataclasses
 
 import cv2
+import numba
 import numpy as np
 import pandas as pd
 from scipy import sparse
@@ -384,52 +385,98 @@ def _bridge_gaps(skel, sk, half_w, to_edge, pack, *, max_gap, chord, gap_like=No
     # Thicken the targets by one pixel so a ray cannot slip between diagonal pixels.
     target = cv2.dilate(sk.view(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     out = sk.copy()
-    h, w = sk.shape
     t = np.arange(0.5, max_gap + 0.5, 0.5)
     # Only paths with a free end can be continued: pick them first.
     ends_at = np.stack([idx[indptr[:-1]], idx[indptr[1:] - 1]])
     free = (deg[ends_at] == 1) & (to_edge[ic[ends_at, 0], ic[ends_at, 1]] > reach)
     cand = np.flatnonzero(free.any(axis=0) & (np.diff(indptr) >= 3))
+    # For each candidate path, its two ends, each with the direction over the last
+    # `chord` pixels and then over three times as many (an end that hooks, e.g. into
+    # a bead rim, points astray at first); the first network or outside pixel ahead
+    # of each is found for all at once (_first_hits), then tried in this order.
+    ends = []
     for p in cand:
         path = idx[indptr[p]:indptr[p + 1]]
         n = path.size - 1
-        # The end's direction over the last `chord` pixels, then over three times as
-        # many (an end that hooks, e.g. into a bead rim, points astray at first).
-        ends = [(path[0], path[min(k, n)]) for k in (chord, 3 * chord)]
-        ends += [(path[-1], path[-1 - min(k, n)]) for k in (chord, 3 * chord)]
-        done = set()
-        for tip, back in ends:
-            if tip in done or deg[tip] != 1 or to_edge[ic[tip, 0], ic[tip, 1]] <= reach[p]:
+        ends += [(p, path[0], path[min(k, n)]) for k in (chord, 3 * chord)]
+        ends += [(p, path[-1], path[-1 - min(k, n)]) for k in (chord, 3 * chord)]
+    if not ends:
+        return out
+    ends = np.array(ends, np.int64)
+    hits = _first_hits(coords, ends[:, 1], ends[:, 2], t, target, pack)
+    done = set()
+    for (p, tip, _), (hr, hc) in zip(ends, hits):
+        if (p, tip) in done or deg[tip] != 1 or to_edge[ic[tip, 0], ic[tip, 1]] <= reach[p]:
+            continue
+        if hr < 0:
+            continue
+        rr, cc = draw.line(ic[tip, 0], ic[tip, 1], hr, hc)
+        ok = pack[rr, cc]
+        if gap_like is not None and ok.sum() > 4:
+            # The line must run along gap-like pixels, not through beads.
+            if gap_like[rr[ok], cc[ok]].mean() < min_fraction:
                 continue
-            d = coords[tip] - coords[back]
-            nd = np.hypot(*d)
-            if nd == 0:
-                continue
-            d /= nd
-            q = coords[tip][None, :] + t[:, None] * d[None, :]
-            r = np.round(q[:, 0]).astype(int)
-            c = np.round(q[:, 1]).astype(int)
-            inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-            r, c = r[inside], c[inside]
-            own = np.hypot(r - coords[tip, 0], c - coords[tip, 1]) < 2.5
-            hit = (target[r, c] & ~own) | ~pack[r, c]
-            k = np.flatnonzero(hit)
-            if k.size == 0:
-                continue
-            rr, cc = draw.line(ic[tip, 0], ic[tip, 1], r[k[0]], c[k[0]])
-            ok = pack[rr, cc]
-            if gap_like is not None and ok.sum() > 4:
-                # The line must run along gap-like pixels, not through beads.
-                if gap_like[rr[ok], cc[ok]].mean() < min_fraction:
-                    continue
-            out[rr[ok], cc[ok]] = True
-            done.add(tip)
+        out[rr[ok], cc[ok]] = True
+        done.add((p, tip))
     return rethin(out, out & ~sk) if out is not sk else out
 
 
 def _edt(mask):
     m = np.ascontiguousarray(mask, np.uint8)
     return cv2.distanceTransform(m, cv2.DIST_L2, 5)
+
+
+@numba.njit(cache=True, nogil=True)
+def _first_hits(coords, tips, backs, t, target, pack):
+    """First pixel ahead of each free end that is network or outside the packing.
+
+    The ray from ``coords[tip]`` along the unit direction from ``coords[back]`` is
+    sampled at the distances ``t`` and rounded to pixels; samples off the frame are
+    skipped, and the end's own pixels (within 2.5 px) are not a hit. Returns (n, 2)
+    int64 (row, column), -1 where nothing is hit or the direction is undefined.
+    (The loop it replaces, numpy per end, is kept as _first_hits_reference.)
+    """
+    h, w = pack.shape
+    out = np.full((tips.size, 2), -1, np.int64)
+    for i in range(tips.size):
+        tr, tc = coords[tips[i], 0], coords[tips[i], 1]
+        d0, d1 = tr - coords[backs[i], 0], tc - coords[backs[i], 1]
+        nd = np.hypot(d0, d1)
+        if nd == 0:
+            continue
+        d0, d1 = d0 / nd, d1 / nd
+        for j in range(t.size):
+            r = np.int64(np.rint(tr + t[j] * d0))
+            c = np.int64(np.rint(tc + t[j] * d1))
+            if r < 0 or r >= h or c < 0 or c >= w:
+                continue
+            own = np.hypot(r - tr, c - tc) < 2.5
+            if (target[r, c] and not own) or not pack[r, c]:
+                out[i, 0], out[i, 1] = r, c
+                break
+    return out
+
+
+def _first_hits_reference(coords, tips, backs, t, target, pack):
+    """:func:`_first_hits` with numpy, one end at a time (the slow reference)."""
+    h, w = pack.shape
+    out = np.full((len(tips), 2), -1, np.int64)
+    for i, (tip, back) in enumerate(zip(tips, backs)):
+        d = coords[tip] - coords[back]
+        nd = np.hypot(*d)
+        if nd == 0:
+            continue
+        d = d / nd
+        q = coords[tip][None, :] + t[:, None] * d[None, :]
+        r = np.round(q[:, 0]).astype(int)
+        c = np.round(q[:, 1]).astype(int)
+        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        r, c = r[inside], c[inside]
+        own = np.hypot(r - coords[tip, 0], c - coords[tip, 1]) < 2.5
+        k = np.flatnonzero((target[r, c] & ~own) | ~pack[r, c])
+        if k.size:
+            out[i] = r[k[0]], c[k[0]]
+    return out
 
 
 def _path_max(skel, values):

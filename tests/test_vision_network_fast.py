@@ -44,3 +44,24 @@ def test_junction_labels_of_a_cross_and_of_no_junction():
     line[2, 1:8] = True
     n, lab = _junction_labels(path_graph(line))
     assert n == 0 and not lab.any()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_first_hits_equal_the_numpy_reference(seed):
+    from crackvision.network import _first_hits, _first_hits_reference
+
+    rng = np.random.default_rng(seed)
+    h, w = 120, 150
+    target = rng.random((h, w)) < 0.02
+    yy, xx = np.mgrid[:h, :w]
+    pack = (yy - 60) ** 2 + (xx - 75) ** 2 < 55 ** 2
+    coords = np.column_stack([rng.uniform(-2, h + 2, 400), rng.uniform(-2, w + 2, 400)])
+    coords[::7] = np.round(coords[::7])  # pixel centres, and exact ties of rounding
+    coords[5] = coords[6]  # a zero direction
+    tips, backs = rng.integers(0, 400, 300), rng.integers(0, 400, 300)
+    tips[0], backs[0] = 5, 6
+    t = np.arange(0.5, 40.5, 0.5)
+    fast = _first_hits(coords, tips, backs, t, target, pack)
+    ref = _first_hits_reference(coords, tips, backs, t, target, pack)
+    assert np.array_equal(fast, ref)
+    assert (fast[:, 0] >= 0).sum() > 100 and fast[0, 0] == -1
