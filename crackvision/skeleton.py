@@ -23,6 +23,7 @@ doing that naively are removed here, with results identical to the naive route:
 from __future__ import annotations
 
 import cv2
+import numba
 import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
@@ -168,19 +169,48 @@ _OFFSETS = np.array([(-1, 0), (0, -1), (0, 1), (1, 0), (-1, -1), (-1, 1), (1, -1
 
 def _pixel_graph(sk):
     """``skan.csr.pixel_graph(sk, mask=sk, connectivity=2)``: the same COO entries in
-    the same order, with a lookup image where skan maps ids through a hash table."""
-    padded = np.pad(sk, 1)
-    wp = padded.shape[1]
-    nodes_padded = np.flatnonzero(padded)
-    n = nodes_padded.size
-    lut = np.full(padded.size, -1, np.int32)
-    lut[nodes_padded] = np.arange(n, dtype=np.int32)
-    nb = lut[nodes_padded[:, None] + (_OFFSETS[:, 0] * wp + _OFFSETS[:, 1])[None, :]]
+    the same order; the neighbours' ids are found by :func:`_neighbour_ids`, where
+    skan maps ids through a hash table."""
+    pixels = np.flatnonzero(sk)
+    nb = _neighbour_ids(np.ascontiguousarray(sk, np.bool_), pixels, _OFFSETS)
     ok = nb >= 0
     dist = np.broadcast_to(np.hypot(_OFFSETS[:, 0], _OFFSETS[:, 1]), nb.shape)
-    rows = np.repeat(np.arange(n), ok.sum(axis=1))
-    graph = sparse.coo_matrix((dist[ok], (rows, nb[ok].astype(np.int64))), shape=(n, n)).tocsr()
-    return graph, np.flatnonzero(sk)
+    rows = np.repeat(np.arange(pixels.size), ok.sum(axis=1))
+    graph = sparse.coo_matrix((dist[ok], (rows, nb[ok].astype(np.int64))),
+                              shape=(pixels.size, pixels.size)).tocsr()
+    return graph, pixels
+
+
+@numba.njit(cache=True, nogil=True)
+def _neighbour_ids(sk, pixels, offsets):
+    """(n, 8) int32: the id (rank in raster order) of each neighbour of each of the
+    ``pixels`` (flat indices of ``sk``'s set pixels, ascending), in ``offsets``'
+    order, -1 where it is unset or off the frame.
+
+    Ids run in raster order, so a neighbour's id is found by a binary search among
+    its row's set pixels: no lookup image of the frame's size (which cost as much
+    as the rest of the graph on a 16-megapixel frame).
+    """
+    h, w = sk.shape
+    n = pixels.size
+    row_start = np.searchsorted(pixels, np.arange(h + 1) * w)
+    nb = np.full((n, offsets.shape[0]), -1, np.int32)
+    for k in range(n):
+        r, c = pixels[k] // w, pixels[k] % w
+        for o in range(offsets.shape[0]):
+            rr, cc = r + offsets[o, 0], c + offsets[o, 1]
+            if rr < 0 or rr >= h or cc < 0 or cc >= w or not sk[rr, cc]:
+                continue
+            key = rr * w + cc
+            lo, hi = row_start[rr], row_start[rr + 1]
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if pixels[mid] < key:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            nb[k, o] = lo
+    return nb
 
 
 def _mst_junctions(g):
