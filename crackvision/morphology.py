@@ -9,8 +9,14 @@ import numpy as np
 
 
 def _dist(mask):
-    """Distance of every pixel to the nearest False pixel of ``mask`` [px]."""
-    return cv2.distanceTransform(np.ascontiguousarray(mask, np.uint8), cv2.DIST_L2, 5)
+    """Distance of every pixel to the nearest False pixel of ``mask`` [px].
+
+    Beyond the frame OpenCV sees no False pixel (an all-True mask gives float32's
+    largest value everywhere): the frame edge does not erode a mask.
+    """
+    m = np.ascontiguousarray(mask)
+    m = m.view(np.uint8) if m.dtype == np.bool_ else m.astype(np.uint8)  # (no copy for bool)
+    return cv2.distanceTransform(m, cv2.DIST_L2, 5)
 
 
 def _dilate(mask, r):
@@ -20,9 +26,7 @@ def _dilate(mask, r):
 def _erode(mask, r):
     if r < 0.5:
         return mask
-    # pad with True so the frame edge does not erode the mask
-    m = np.pad(mask, 1, constant_values=True)
-    return (_dist(m) > r)[1:-1, 1:-1]
+    return _dist(mask) > r
 
 
 def _close(mask, r):
@@ -38,8 +42,9 @@ def _open(mask, r):
 
 def _fill_small_holes(mask, *, max_area):
     """Fill holes (4-connected background regions off the frame edge) up to ``max_area`` px."""
-    n, lab, stats, _ = cv2.connectedComponentsWithStats((~mask).view(np.uint8), connectivity=4)
-    small = stats[:, cv2.CC_STAT_AREA] <= max_area
+    # (the areas by bincount: OpenCV's statistics pass costs twice the labelling)
+    n, lab = cv2.connectedComponents((~mask).view(np.uint8), connectivity=4)
+    small = np.bincount(lab.ravel(), minlength=n) <= max_area
     for border in (lab[0], lab[-1], lab[:, 0], lab[:, -1]):
         small[border] = False
     small[0] = False

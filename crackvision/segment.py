@@ -804,10 +804,11 @@ def _void_blocks(med, good, void_level: float, *, rounds: int = 3):
 
 def remove_specks(mask, *, min_extent: float):
     """Drop connected components whose bounding box is shorter than ``min_extent`` px."""
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(np.ascontiguousarray(mask, np.uint8),
-                                                         connectivity=8)
-    keep = np.maximum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= min_extent
-    keep[0] = False
+    # (the boxes by find_objects: OpenCV's statistics pass costs twice the labelling)
+    n, lab = cv2.connectedComponents(np.ascontiguousarray(mask, np.uint8), connectivity=8)
+    keep = np.zeros(n, bool)
+    for i, (rows, cols) in enumerate(ndimage.find_objects(lab), start=1):
+        keep[i] = max(rows.stop - rows.start, cols.stop - cols.start) >= min_extent
     return keep[lab]
 
 

@@ -1,0 +1,63 @@
+"""Disk morphology through the distance transform (crackvision.morphology)."""
+
+import numpy as np
+import pytest
+
+from crackvision.morphology import _close, _dilate, _dist, _erode, _fill_small_holes
+
+
+def _disk_reference(mask, r, op):
+    """Brute force: a pixel of the eroded (dilated) mask has every (some) pixel of the
+    Euclidean disk of radius r around it set; pixels beyond the frame count as set
+    for erosion (the frame edge does not erode) and unset for dilation."""
+    h, w = mask.shape
+    k = int(np.ceil(r)) + 1
+    pad = np.pad(mask, k, constant_values=(op == "erode"))
+    offs = [(dr, dc) for dr in range(-k, k + 1) for dc in range(-k, k + 1) if dr * dr + dc * dc <= r * r]
+    stack = np.stack([pad[k + dr:k + dr + h, k + dc:k + dc + w] for dr, dc in offs])
+    return stack.all(axis=0) if op == "erode" else stack.any(axis=0)
+
+
+def test_distance_is_infinite_beyond_the_frame():
+    d = _dist(np.ones((5, 6), bool))
+    assert np.all(d > 1e30)
+    m = np.ones((5, 7), bool)
+    m[2, 3] = False
+    d = _dist(m)
+    assert d[2, 3] == 0 and d[2, 2] == pytest.approx(1.0) and d[0, 0] > 3
+
+
+@pytest.mark.parametrize("r", [1.0, 2.0, 3.5])
+def test_erosion_and_dilation_match_the_disk_on_a_mask_touching_the_frame(r):
+    rng = np.random.default_rng(int(r * 10))
+    import cv2
+
+    m = cv2.GaussianBlur(rng.random((40, 50)).astype(np.float32), (0, 0), 3) > 0.5
+    m[:, :4] = True  # touches the frame edge
+    # the chamfer distance is within a few percent of Euclidean: compare off the
+    # pixels whose exact distance lies within 5 % of r
+    for op, fn in (("erode", _erode), ("dilate", _dilate)):
+        got, ref = fn(m, r), _disk_reference(m, r, op)
+        near = _disk_reference(m, r * 1.06, op) != _disk_reference(m, r * 0.94, op)
+        assert np.array_equal(got[~near], ref[~near]), op
+    # the frame edge does not erode the mask
+    assert _erode(m, r)[:, 0][10:30].all() == _disk_reference(m, r, "erode")[:, 0][10:30].all()
+
+
+def test_closing_fills_a_narrow_gap_and_leaves_the_frame_edge_alone():
+    m = np.zeros((30, 40), bool)
+    m[5:25, 2:18] = True
+    m[5:25, 21:38] = True  # a 3-px gap
+    c = _close(m, 2.5)
+    assert c[7:23, 18:21].all()  # (the gap's ends stay: no disk fits there)
+    assert not c[:, 0].any() and not c[0].any()  # not glued to the frame
+    assert not c[:4].any()
+
+
+def test_small_holes_filled_large_and_edge_ones_kept():
+    m = np.ones((30, 30), bool)
+    m[5, 5] = False  # 1 px hole
+    m[10:20, 10:20] = False  # 100 px hole
+    m[0, 15] = False  # on the frame edge
+    f = _fill_small_holes(m, max_area=4)
+    assert f[5, 5] and not f[15, 15] and not f[0, 15]
