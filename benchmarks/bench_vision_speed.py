@@ -13,10 +13,13 @@ crack masks, Zhang thinning, skan branch lengths with one round of spur pruning,
 ``skimage.measure.perimeter`` for the outline), side by side: time and L_c error.
 
 Runs on one core (``os.sched_setaffinity`` and ``cv2.setNumThreads(1)``) unless
-``--all-cores``.
+``--all-cores``. ``--reuse-freed-memory`` first calls
+``crackvision.reuse_freed_memory()``, as the ``crackscale`` command and the batch
+workers do (a library import does not): run the script with and without it for the
+two rows of the results file.
 
     python benchmarks/bench_vision_speed.py [--sizes 512 1024 2048 4096] [--repeat 3]
-        [--no-dense] [--out benchmarks/results/vision_speed.md]
+        [--no-dense] [--reuse-freed-memory] [--out benchmarks/results/vision_speed.md]
 """
 
 from __future__ import annotations
@@ -73,6 +76,9 @@ def main(argv=None):
     ap.add_argument("--bead-radius", type=float, default=8.0)
     ap.add_argument("--no-dense", action="store_true", help="skip the dense 16-MP case")
     ap.add_argument("--all-cores", action="store_true", help="do not pin to one core")
+    ap.add_argument("--reuse-freed-memory", action="store_true",
+                    help="call crackvision.reuse_freed_memory() first, as the crackscale "
+                         "command does")
     ap.add_argument("--out", help="also write the tables to this markdown file")
     args = ap.parse_args(argv)
 
@@ -86,6 +92,11 @@ def main(argv=None):
     import crackvision
     from crackvision.synthetic import voronoi_packing
 
+    allocator = "default allocator"
+    if args.reuse_freed_memory:
+        allocator = ("reuse_freed_memory()" if crackvision.reuse_freed_memory()
+                     else "reuse_freed_memory() unavailable: default allocator")
+
     lines = []
 
     def say(text=""):
@@ -96,7 +107,7 @@ def main(argv=None):
     crackvision.analyze(warm.image, bead_radius_px=4)  # compile numba kernels once
     naive_length(warm.image, 4)
     cores = "1 core" if not args.all_cores else f"{os.cpu_count()} cores"
-    say(f"{cores}, bead radius {args.bead_radius:g} px, uint16 input, load average "
+    say(f"{cores}, bead radius {args.bead_radius:g} px, uint16 input, {allocator}, load average "
         f"{os.getloadavg()[0]:.1f}")
     say(f"{'size':>11} {'MP':>6} {'best s':>8} {'median s':>9} {'cpu s':>7} {'s/MP':>6} {'L_c err':>8}")
     rows = []
