@@ -5,6 +5,7 @@ small-hole filling; shared by segment.py and region.py."""
 from __future__ import annotations
 
 import cv2
+import numba
 import numpy as np
 
 
@@ -49,3 +50,26 @@ def _fill_small_holes(mask, *, max_area):
         small[border] = False
     small[0] = False
     return mask | small[lab]
+
+
+@numba.njit(cache=True, nogil=True)
+def label_extents(lab, n):
+    """Longer side of the bounding box of each label 0..n-1 of ``lab`` [px], (n,) int64
+    (0 for a label that does not occur): OpenCV's statistics pass, or scipy's
+    find_objects, cost 4-6x as much on a frame with tens of thousands of specks."""
+    h, w = lab.shape
+    r0 = np.full(n, h, np.int64)
+    r1 = np.full(n, -1, np.int64)
+    c0 = np.full(n, w, np.int64)
+    c1 = np.full(n, -1, np.int64)
+    for r in range(h):
+        for c in range(w):
+            k = lab[r, c]
+            if r < r0[k]:
+                r0[k] = r
+            r1[k] = r  # rows are visited in order: the last is the largest
+            if c < c0[k]:
+                c0[k] = c
+            if c > c1[k]:
+                c1[k] = c
+    return np.maximum(np.maximum(r1 - r0 + 1, c1 - c0 + 1), 0)

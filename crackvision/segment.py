@@ -91,6 +91,7 @@ from skimage import filters
 
 from . import region as _region
 from .morphology import _close, _dilate, _dist, _erode, _fill_small_holes, _open  # noqa: F401
+from .morphology import label_extents
 
 DEFAULT_SCALE_PX = 3.0
 #: Sampling [px per bead radius] at which the pixel-level constants were tuned (the
@@ -804,11 +805,9 @@ def _void_blocks(med, good, void_level: float, *, rounds: int = 3):
 
 def remove_specks(mask, *, min_extent: float):
     """Drop connected components whose bounding box is shorter than ``min_extent`` px."""
-    # (the boxes by find_objects: OpenCV's statistics pass costs twice the labelling)
     n, lab = cv2.connectedComponents(np.ascontiguousarray(mask, np.uint8), connectivity=8)
-    keep = np.zeros(n, bool)
-    for i, (rows, cols) in enumerate(ndimage.find_objects(lab), start=1):
-        keep[i] = max(rows.stop - rows.start, cols.stop - cols.start) >= min_extent
+    keep = label_extents(lab, n) >= min_extent
+    keep[0] = False
     return keep[lab]
 
 

@@ -61,3 +61,18 @@ def test_small_holes_filled_large_and_edge_ones_kept():
     m[0, 15] = False  # on the frame edge
     f = _fill_small_holes(m, max_area=4)
     assert f[5, 5] and not f[15, 15] and not f[0, 15]
+
+
+def test_label_extents_equal_opencvs_boxes():
+    import cv2
+
+    from crackvision.morphology import label_extents
+
+    rng = np.random.default_rng(3)
+    m = rng.random((80, 120)) < 0.3
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(m.view(np.uint8), connectivity=8)
+    ref = np.maximum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT])
+    assert n > 100
+    assert np.array_equal(label_extents(lab, n), ref)
+    # a label that does not occur has extent 0
+    assert label_extents(np.zeros((3, 3), np.int32), 2).tolist() == [3, 0]
