@@ -15,6 +15,8 @@ import cv2
 import numpy as np
 import pandas as pd
 
+from .morphology import label_moments
+
 
 @dataclasses.dataclass
 class Clusters:
@@ -66,8 +68,10 @@ def find_clusters(packing, skeleton, *, min_area_px: float) -> Clusters:
     Clusters
     """
     free = np.asarray(packing, bool) & ~np.asarray(skeleton, bool)
-    n, lab, stats, cent = cv2.connectedComponentsWithStats(free.view(np.uint8), connectivity=4)
-    area = stats[:, cv2.CC_STAT_AREA].astype(float)
+    n, lab = cv2.connectedComponents(free.view(np.uint8), connectivity=4)
+    area, cen = label_moments(lab, n)
+    area = area.astype(float)
+    cent = cen[:, ::-1]  # (x, y), as OpenCV gives centroids
     keep = area >= min_area_px
     keep[0] = False  # background (network and outside)
     new = np.zeros(n, np.int32)

@@ -76,3 +76,22 @@ def test_label_extents_equal_opencvs_boxes():
     assert np.array_equal(label_extents(lab, n), ref)
     # a label that does not occur has extent 0
     assert label_extents(np.zeros((3, 3), np.int32), 2).tolist() == [3, 0]
+
+
+def test_label_moments_equal_opencvs_statistics():
+    import cv2
+
+    from crackvision.morphology import label_moments
+
+    rng = np.random.default_rng(4)
+    m = rng.random((90, 70)) < 0.6
+    n, lab, stats, cent = cv2.connectedComponentsWithStats(m.view(np.uint8), connectivity=4)
+    area, cen = label_moments(lab, n)
+    assert np.array_equal(area, stats[:, cv2.CC_STAT_AREA])
+    assert np.array_equal(cen[:, ::-1], cent)  # bit for bit
+    # hand-checked: an L of three pixels
+    lab = np.zeros((4, 4), np.int32)
+    lab[1, 1] = lab[2, 1] = lab[2, 2] = 1
+    area, cen = label_moments(lab, 3)
+    assert area.tolist() == [13, 3, 0]
+    assert cen[1].tolist() == [5 / 3, 4 / 3] and np.isnan(cen[2]).all()
