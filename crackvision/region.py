@@ -235,10 +235,14 @@ def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | No
     for group in candidates:  # texture first, then either gray level
         best, best_area = None, 0
         for cand in group:
-            # fill the packing's cracks, not the inside of a frame drawn all round
-            filled = _fill_small_holes(_close(cand, close_r), max_area=HOLE * cand.size)
-            for frac in (0.02, 0.04, 0.08, 0.16):
-                opened = _open(filled, max(1.0, frac * side))
+            # fill the packing's cracks, not the inside of a frame drawn all round; and
+            # also try it unfilled: background enclosed by clamps, the frame and the
+            # packing's rim is a "hole" too, and filled it joins the packing to the
+            # frame (a 900 x 1100 cell with a 320 px packing)
+            closed = _close(cand, close_r)
+            filled = _fill_small_holes(closed, max_area=HOLE * cand.size)
+            for frac, base in [(f, m) for m in (filled, closed) for f in (0.02, 0.04, 0.08, 0.16)]:
+                opened = _open(base, max(1.0, frac * side))
                 n, lab, stats, _ = cv2.connectedComponentsWithStats(opened.view(np.uint8), connectivity=8)
                 for k in range(1, n):
                     x, y, bw, bh, area = stats[k]
