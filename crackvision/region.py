@@ -208,7 +208,9 @@ def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | No
         textured by ``TEXTURED`` at least (share of its pixels on the textured side
         of the Otsu split): a region found with a large smooth part (a plate, the
         background inside a frame) is not the packing, while on a noisy image whose
-        background is as textured as the packing the region found stays.
+        background is as textured as the packing the region found stays. A region
+        found that is not compact (solidity under ``COMPACT`` with notches of
+        ``NOTCH_RADII`` closed) is replaced without the texture test.
     """
     from .morphology import _close, _fill_small_holes, _open
 
@@ -270,7 +272,12 @@ def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | No
                 textured = lsd > t_tex
                 share = [np.count_nonzero(textured & m) / max(np.count_nonzero(m), 1)
                          for m in (best, other)]
-                if (overlap(best, other) >= SAME or share[0] - share[1] < TEXTURED
+                # the region found is no packing either when it is not compact (its
+                # notches closed): clutter as textured as the packing (a textured
+                # mount) then joined it, and the texture test cannot tell them apart
+                ragged = solidity(other, close_px=NOTCH_RADII * s / f) < COMPACT
+                if (overlap(best, other) >= SAME
+                        or (share[0] - share[1] < TEXTURED and not ragged)
                         or best_area < MIN_SHARE * np.count_nonzero(other)):
                     return None
             full = cv2.resize(best.view(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST)
