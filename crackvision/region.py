@@ -70,6 +70,11 @@ TEXTURED = 0.2
 MIN_SHARE = 0.2
 #: Largest hole filled in a candidate region, as a fraction of the frame.
 HOLE = 0.02
+#: The region read with the clutter opened away first replaces the one read with
+#: holes filled first when it holds at least this share of its area (and little
+#: outside it): the difference is then background enclosed by clutter, not cracks.
+#: (A shattered packing opened first keeps a few fragments: far less.)
+OPENED_SHARE = 0.9
 #: Side of the coarse grid the detection works on [px].
 DETECT_SIDE = 512
 
@@ -235,26 +240,37 @@ def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | No
     side = min(m1.shape)
     close_r = max(s / f, 1.0)  # a bead radius: crack mouths, not the gap to a clamp
     for group in candidates:  # texture first, then either gray level
-        best, best_area = None, 0
+        # Two ways to read each candidate. Filled: the packing's cracks are filled
+        # before the openings, so that wide cracks do not break it up. Opened first:
+        # background that clamps, the frame and the packing's rim enclose is a "hole"
+        # too, and filled it joins the packing to the frame (a 900 x 1100 cell with a
+        # 320 px packing) or adds a lobe of background between clamp tips and the rim
+        # (a 1000 x 800 cell); opened first, by the widest disk that leaves a packing
+        # (a packing is wider than its clutter: a disk is unchanged by an opening with
+        # any smaller disk), the clutter comes off and such background opens to the
+        # outside, while the packing's own holes are filled afterwards.
+        best = {"filled": (None, 0), "opened": (None, 0)}
         for cand in group:
-            # fill the packing's cracks, not the inside of a frame drawn all round; and
-            # also try it unfilled: background enclosed by clamps, the frame and the
-            # packing's rim is a "hole" too, and filled it joins the packing to the
-            # frame (a 900 x 1100 cell with a 320 px packing)
             closed = _close(cand, close_r)
             filled = _fill_small_holes(closed, max_area=HOLE * cand.size)
-            for frac, base in [(f, m) for m in (filled, closed) for f in (0.02, 0.04, 0.08, 0.16)]:
-                opened = _open(base, max(1.0, frac * side))
-                n, lab, stats, _ = cv2.connectedComponentsWithStats(opened.view(np.uint8), connectivity=8)
-                for k in range(1, n):
-                    x, y, bw, bh, area = stats[k]
-                    if area < MIN_AREA * opened.size or area <= best_area:
-                        continue
-                    if x == 0 or y == 0 or x + bw >= opened.shape[1] or y + bh >= opened.shape[0]:
-                        continue  # reaches the frame edge: frame, clamp or background
-                    comp = lab == k
-                    if solidity(comp) >= COMPACT:
-                        best, best_area = comp, area
+            for frac in (0.02, 0.04, 0.08, 0.16):  # filled: the largest region found
+                comp, area = _largest_compact(_open(filled, max(1.0, frac * side)))
+                if comp is not None and area > best["filled"][1]:
+                    best["filled"] = (comp, area)
+            for frac in (0.16, 0.08, 0.04, 0.02):  # opened: the widest opening that finds one
+                opened = _fill_small_holes(_open(closed, max(1.0, frac * side)),
+                                           max_area=HOLE * cand.size)
+                comp, area = _largest_compact(opened)
+                if comp is not None:
+                    if area > best["opened"][1]:
+                        best["opened"] = (comp, area)
+                    break
+        (best, best_area), (alt, alt_area) = best["filled"], best["opened"]
+        # the filled reading, unless the opened one is nearly the same region: then
+        # what the filled one adds is background enclosed by clutter
+        if alt is not None and (best is None or (alt_area >= OPENED_SHARE * best_area
+                                                 and np.count_nonzero(alt & ~best) <= (1 - OPENED_SHARE) * alt_area)):
+            best, best_area = alt, alt_area
         if best is not None:
             # Stubs of clutter still attached (clamp ends, a frame corner) come off
             # with an opening of a quarter of the region's radius, which leaves a
@@ -283,6 +299,23 @@ def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | No
             full = cv2.resize(best.view(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST)
             return full.astype(bool)
     return None
+
+
+def _largest_compact(opened):
+    """The largest component of ``opened`` that covers at least ``MIN_AREA`` of it,
+    does not reach the frame edge and is compact: ``(mask, area)``, or ``(None, 0)``."""
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(opened.view(np.uint8), connectivity=8)
+    best, best_area = None, 0
+    for k in range(1, n):
+        x, y, bw, bh, area = stats[k]
+        if area < MIN_AREA * opened.size or area <= best_area:
+            continue
+        if x == 0 or y == 0 or x + bw >= opened.shape[1] or y + bh >= opened.shape[0]:
+            continue  # reaches the frame edge: frame, clamp or background
+        comp = lab == k
+        if solidity(comp) >= COMPACT:
+            best, best_area = comp, area
+    return best, best_area
 
 
 def region_warnings(packing, cracks, *, fills_frame: bool, source: str,

@@ -146,11 +146,7 @@ def test_real_photograph_disk_found_amid_clutter():
     assert found.interior_crack_length_px == pytest.approx(given.interior_crack_length_px, rel=0.05)
 
 
-@pytest.mark.parametrize("cracks", [
-    "bright",
-    pytest.param("dark", marks=pytest.mark.xfail(strict=True, reason=(
-        "polarity read as bright: the levels of the coarse detected region (its rim, "
-        "clamp tips) outvote the dark cracks' (issue 15)")))])
+@pytest.mark.parametrize("cracks", ["bright", "dark"])
 def test_large_cell_with_clamps_near_the_rim(cracks):
     # A 900 x 1100 cell with 6-px beads (the detection works on a 3x coarser grid):
     # the coarse region took in clamp tips and the background between them and the
@@ -174,18 +170,30 @@ def test_large_cell_with_clamps_near_the_rim(cracks):
 
 
 def test_a_polarity_read_on_weak_evidence_is_warned_about():
-    # bench_region.py's 900 x 1100 cell, packing radius 250: the detected region's
-    # levels are nearly symmetric and the dark cracks are read as bright. The reading
-    # is wrong, and the user is told that it is weak.
+    # A region of symmetric noise (no cracks, no rim inside the circle): its levels
+    # give no side, and the user is told that the polarity is a guess.
+    rng = np.random.default_rng(0)
+    img = np.full((400, 400), 0.3)
+    yy, xx = np.mgrid[:400, :400]
+    disk = (yy - 200) ** 2 + (xx - 200) ** 2 < 150 ** 2
+    img[disk] = 0.6 + 0.05 * rng.standard_normal(disk.sum())
+    img = (img * 40000).astype(np.uint16)
+    res = crackvision.analyze(img, bead_radius_px=4.0, packing_circle=(200, 200, 140))
+    assert res.segmentation.polarity_evidence < 1.1
+    assert any("on weak evidence" in w for w in res.warnings)
+    # with the polarity given, no such warning (and no evidence to report)
+    res = crackvision.analyze(img, bead_radius_px=4.0, packing_circle=(200, 200, 140),
+                              cracks="dark")
+    assert res.segmentation.polarity_evidence is None
+    assert not any("on weak evidence" in w for w in res.warnings)
+    # bench_region.py's 900 x 1100 cell, packing radius 250, whose dark cracks were
+    # read as bright on weak evidence until the region was read with the clutter
+    # opened away first (session 11): now dark, without the warning
     s = voronoi_packing((900, 1100), n_cells=14, packing_radius=250.0, bead_radius=6.0,
                         crack_width=(2, 5), cracks="dark", seed=8, grown=1.0)
     img = apparatus(s.image, center=s.center, radius=250.0, cracks="dark", seed=8)
     res = crackvision.analyze(img, bead_radius_px=6.0)
-    assert res.segmentation.polarity_evidence < 1.2
-    assert any("on weak evidence" in w for w in res.warnings)
-    # with the polarity given, no such warning (and no evidence to report)
-    res = crackvision.analyze(img, bead_radius_px=6.0, cracks="dark")
-    assert res.segmentation.polarity_evidence is None
+    assert res.segmentation.polarity == "dark"
     assert not any("on weak evidence" in w for w in res.warnings)
     # a clearly cracked packing found amid clutter reads one-sided levels
     s, img = _cell("bright", 1.0)
