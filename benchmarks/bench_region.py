@@ -18,8 +18,9 @@ few percent, an uncracked frame nearly uncracked, growth never reading shorter):
 
 The first two geometries are the 900 x 1100 cell with 6-px beads that issue 15's note
 reported failing (packing radii 280 and 320 px, both looked at while fixing it); the
-last is the cell of tests/test_vision_region.py. The four between were held out: never
-looked at before the fix was written.
+seventh is the cell of tests/test_vision_region.py. The four between were held out in
+session 10, and were looked at in session 11 while the detection was changed; the
+last four (``HELD_OUT``) were held out then, chosen before any was run.
 
     python benchmarks/bench_region.py      # ~1 min; writes results/region.md
 """
@@ -39,6 +40,15 @@ GEOMETRIES = [
     ((800, 1000), 8.0, 300.0, 30.0, 7),
     ((1200, 1200), 7.0, 420.0, 25.0, 9),
     ((480, 600), 4.0, 150.0, 20.0, 5),
+]
+#: Held out in session 11: chosen before any of them was run or looked at, after the
+#: changes of that session (opened-first reading, ragged regions replaced) were
+#: written against the panel above; run once, reported as they came.
+HELD_OUT = [
+    ((1000, 1000), 6.0, 350.0, 25.0, 11),
+    ((850, 1200), 7.0, 300.0, 20.0, 12),
+    ((700, 700), 5.0, 250.0, 15.0, 13),
+    ((1100, 900), 6.0, 380.0, 30.0, 14),
 ]
 INFO = "found as a compact region amid clutter"
 
@@ -75,7 +85,9 @@ def main(argv=None):
     ap.add_argument("--name", default="region", help="results file stem (default region)")
     ap.add_argument("--title", default="", help="added to the results title")
     args = ap.parse_args(argv)
-    rows = [run_state(*g, cracks, grown) for g in GEOMETRIES
+    held = {tuple(g) for g in HELD_OUT}
+    rows = [dict(run_state(*g, cracks, grown), held_out=tuple(g) in held)
+            for g in GEOMETRIES + HELD_OUT
             for cracks in ("bright", "dark") for grown in (0.0, 0.5, 1.0)]
     body = []
     for x in rows:
@@ -90,9 +102,14 @@ def main(argv=None):
     by_geo = {}
     for x in rows:
         by_geo.setdefault((x["shape"], x["r"], x["rp"]), []).append(x["ok"])
+    held_rows = [x for x in rows if x["held_out"]]
+    h_ok = sum(x["ok"] for x in held_rows)
+    h_silent = sum((not x["ok"]) and not x["warned"] for x in held_rows)
     lines = [__doc__.split("\n\n")[1], "",
              f"**{n_ok} of {n} states pass; {n - n_ok - n_silent} fail with a warning; "
-             f"{n_silent} fail silently.**", "",
+             f"{n_silent} fail silently.** Of these, the session-11 held-out geometries "
+             f"(the last {len(HELD_OUT)}): {h_ok} of {len(held_rows)} pass, "
+             f"{len(held_rows) - h_ok - h_silent} fail with a warning, {h_silent} silently.", "",
              "Per geometry (passing states of 6): " + "; ".join(
                  f"{k[0]}, R {k[1]:g}, Rp {k[2]:g}: {sum(v)}" for k, v in by_geo.items()), "",
              _report.table(("frame", "R [px]", "Rp [px]", "gap", "seed", "cracks", "grown",

@@ -68,6 +68,9 @@ TEXTURED = 0.2
 #: (clutter taken for packing enlarged it 2-3 times in the cases seen; a small
 #: textured patch inside a packing with wide smooth cracks is not the packing).
 MIN_SHARE = 0.2
+#: Least area of a compact region, as a fraction of a ragged region found otherwise,
+#: for it to replace that one without the texture test (``find_compact_packing``).
+RAGGED_SHARE = 0.5
 #: Largest hole filled in a candidate region, as a fraction of the frame.
 HOLE = 0.02
 #: The region read with the clutter opened away first replaces the one read with
@@ -291,7 +294,9 @@ def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | No
                 # the region found is no packing either when it is not compact (its
                 # notches closed): clutter as textured as the packing (a textured
                 # mount) then joined it, and the texture test cannot tell them apart
-                ragged = solidity(other, close_px=NOTCH_RADII * s / f) < COMPACT
+                # (and the compact one is no fragment of it: at least RAGGED_SHARE of it)
+                ragged = (solidity(other, close_px=NOTCH_RADII * s / f) < COMPACT
+                          and best_area >= RAGGED_SHARE * np.count_nonzero(other))
                 if (overlap(best, other) >= SAME
                         or (share[0] - share[1] < TEXTURED and not ragged)
                         or best_area < MIN_SHARE * np.count_nonzero(other)):
