@@ -219,7 +219,7 @@ class _LastGraph:
         self._sk, self._graph = None, None
 
     def __call__(self, sk):
-        if self._sk is None or self._sk.shape != sk.shape or not np.array_equal(self._sk, sk):
+        if self._sk is None or not np.array_equal(self._sk, sk):
             self._sk, self._graph = sk.copy(), path_graph(sk)
         return self._graph
 
@@ -227,8 +227,9 @@ class _LastGraph:
 def _prune_rounds(sk, half_w, to_edge, *, rounds, choose, margin, graph=path_graph):
     """Repeatedly remove the skeleton paths that ``choose(skel, info)`` flags.
 
-    Each round rebuilds the path graph (cheap: skeleton.py), since removing a branch
-    can turn its neighbour into a new spur. Stops when nothing is flagged or after ``rounds`` rounds; a junction
+    Each round takes the path graph of the skeleton as it now stands (``graph``:
+    built afresh, or kept from the pass before when the skeleton is unchanged), since
+    removing a branch can turn its neighbour into a new spur. Stops when nothing is flagged or after ``rounds`` rounds; a junction
     pixel left with one neighbour is a 1-pixel stub, removed by the final rethinning.
     """
     start = sk

@@ -271,8 +271,9 @@ def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | No
         (best, best_area), (alt, alt_area) = best["filled"], best["opened"]
         # the filled reading, unless the opened one is nearly the same region: then
         # what the filled one adds is background enclosed by clutter
-        if alt is not None and (best is None or (alt_area >= OPENED_SHARE * best_area
-                                                 and np.count_nonzero(alt & ~best) <= (1 - OPENED_SHARE) * alt_area)):
+        if alt is not None and (best is None or (
+                alt_area >= OPENED_SHARE * best_area
+                and np.count_nonzero(alt & ~best) <= (1 - OPENED_SHARE) * alt_area)):
             best, best_area = alt, alt_area
         if best is not None:
             # Stubs of clutter still attached (clamp ends, a frame corner) come off
@@ -291,15 +292,17 @@ def find_compact_packing(g, s: float, *, parts, against=None) -> np.ndarray | No
                 textured = lsd > t_tex
                 share = [np.count_nonzero(textured & m) / max(np.count_nonzero(m), 1)
                          for m in (best, other)]
-                # the region found is no packing either when it is not compact (its
-                # notches closed): clutter as textured as the packing (a textured
-                # mount) then joined it, and the texture test cannot tell them apart
-                # (and the compact one is no fragment of it: at least RAGGED_SHARE of it)
-                ragged = (solidity(other, close_px=NOTCH_RADII * s / f) < COMPACT
-                          and best_area >= RAGGED_SHARE * np.count_nonzero(other))
-                if (overlap(best, other) >= SAME
-                        or (share[0] - share[1] < TEXTURED and not ragged)
-                        or best_area < MIN_SHARE * np.count_nonzero(other)):
+                n_other = np.count_nonzero(other)
+                if overlap(best, other) >= SAME or best_area < MIN_SHARE * n_other:
+                    return None
+                # not more textured: the region found stays, unless it is no packing
+                # either, not being compact (its notches closed): clutter as textured
+                # as the packing (a textured mount) then joined it, and the texture
+                # test cannot tell them apart (and the compact one must be no fragment
+                # of it: at least RAGGED_SHARE of it)
+                if share[0] - share[1] < TEXTURED and not (
+                        best_area >= RAGGED_SHARE * n_other
+                        and solidity(other, close_px=NOTCH_RADII * s / f) < COMPACT):
                     return None
             full = cv2.resize(best.view(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST)
             return full.astype(bool)
