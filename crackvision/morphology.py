@@ -4,9 +4,12 @@ small-hole filling; shared by segment.py and region.py."""
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numba
 import numpy as np
+from scipy import ndimage
 
 
 def _dist(mask):
@@ -20,14 +23,106 @@ def _dist(mask):
     return cv2.distanceTransform(m, cv2.DIST_L2, 5)
 
 
+# Tiles of the band-limited threshold (_dist_above): side [px], and the share of
+# tiles near the mask's edge above which one transform of the whole frame is cheaper.
+DIST_TILE = 128
+DIST_TILE_SHARE = 0.4
+
+
+def _dist_above(mask, r):
+    """``_dist(mask) > r``, computed only near the edges of ``mask``.
+
+    The distance of a pixel to the nearest False pixel is at least their Chebyshev
+    distance (every step of OpenCV's 5 x 5 chamfer mask costs at least its longest
+    side), so a pixel's answer depends only on the pixels within ``ceil(r)`` of it.
+    Cells (``DIST_TILE / 4`` px square) with no False pixel within that reach are True,
+    cells of False pixels are False, and the transform runs only on the tiles that
+    hold a cell between, each padded by the reach: the same pixels as one transform of
+    the frame, at a cost that follows the length of the mask's edge instead of its
+    area. Masks with edges everywhere (a crack mask) take the one transform.
+
+    Parameters
+    ----------
+    mask : (H, W) ndarray of bool
+    r : float
+        Distance threshold [px], >= 0.
+
+    Returns
+    -------
+    (H, W) ndarray of bool
+    """
+    m = np.ascontiguousarray(mask, dtype=bool)
+    reach = int(math.ceil(r)) + 1
+    t = max(DIST_TILE, 4 * reach)
+    q = t // 4  # cell side; a tile is 4 x 4 cells, and reach <= q
+    h, w = m.shape
+    if h < 3 * t or w < 3 * t:
+        return _dist(m) > r
+    any_false, any_true = _tile_flags(m.view(np.uint8), q)
+    near_false = ndimage.maximum_filter(any_false, size=3, mode="constant", cval=False)
+    between = near_false & any_true
+    ny, nx = -(-h // t), -(-w // t)
+    cells = np.zeros((4 * ny, 4 * nx), bool)
+    cells[:between.shape[0], :between.shape[1]] = between
+    mixed = cells.reshape(ny, 4, nx, 4).any(axis=(1, 3))
+    if np.count_nonzero(mixed) > DIST_TILE_SHARE * mixed.size:
+        return _dist(m) > r
+    out = np.empty((h, w), bool)
+    _fill_tiles(out.view(np.uint8), (~near_false).view(np.uint8), q)
+    for ty, tx in zip(*np.nonzero(mixed)):
+        y0, x0 = ty * t, tx * t
+        y1, x1 = min(y0 + t, h), min(x0 + t, w)
+        wy0, wx0 = max(y0 - reach, 0), max(x0 - reach, 0)
+        window = np.ascontiguousarray(m[wy0:min(y1 + reach, h), wx0:min(x1 + reach, w)])
+        d = _dist(window)
+        out[y0:y1, x0:x1] = d[y0 - wy0:y1 - wy0, x0 - wx0:x1 - wx0] > r
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _tile_flags(m, t):
+    """Whether each t x t cell of ``m`` (uint8 0/1) holds a 0 and a 1: two
+    (ceil(H/t), ceil(W/t)) bool arrays."""
+    h, w = m.shape
+    ny, nx = (h + t - 1) // t, (w + t - 1) // t
+    any_false = np.zeros((ny, nx), np.bool_)
+    any_true = np.zeros((ny, nx), np.bool_)
+    lo = np.empty(w, np.uint8)  # OR and AND of a band of t rows, column by column
+    hi = np.empty(w, np.uint8)
+    for ty in range(ny):
+        lo[:] = 0
+        hi[:] = 1
+        for r in range(ty * t, min(ty * t + t, h)):
+            for c in range(w):  # (contiguous: the compiler vectorises this)
+                lo[c] |= m[r, c]
+                hi[c] &= m[r, c]
+        for c in range(w):
+            if lo[c]:
+                any_true[ty, c // t] = True
+            if not hi[c]:
+                any_false[ty, c // t] = True
+    return any_false, any_true
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill_tiles(out, value, t):
+    """Set every pixel of ``out`` (uint8) to its t x t cell's entry of ``value``."""
+    h, w = out.shape
+    nx = value.shape[1]
+    for r in range(h):
+        ty = r // t
+        for tx in range(nx):
+            out[r, tx * t:min(tx * t + t, w)] = value[ty, tx]
+
+
 def _dilate(mask, r):
-    return _dist(~mask) <= r
+    return ~_dist_above(~mask, r)
 
 
 def _erode(mask, r):
     if r < 0.5:
         return mask
-    return _dist(mask) > r
+    return _dist_above(mask, r)
 
 
 def _close(mask, r):

@@ -95,3 +95,37 @@ def test_label_moments_equal_opencvs_statistics():
     area, cen = label_moments(lab, 3)
     assert area.tolist() == [13, 3, 0]
     assert cen[1].tolist() == [5 / 3, 4 / 3] and np.isnan(cen[2]).all()
+
+
+def _band_cases():
+    """Masks the band-limited threshold meets: a large disk (few edge tiles), one that
+    runs off the frame, a ragged one with specks, noise (edges everywhere), all set and
+    none set."""
+    rng = np.random.default_rng(7)
+    yy, xx = np.mgrid[:700, :820]
+    disk = (yy - 350) ** 2 + (xx - 400) ** 2 < 300**2
+    off = (yy - 650) ** 2 + (xx - 60) ** 2 < 420**2
+    ragged = disk ^ (rng.random(disk.shape) < 0.002)
+    return {"disk": disk, "off the frame": off, "ragged": ragged,
+            "noise": rng.random(disk.shape) < 0.5, "all": np.ones(disk.shape, bool),
+            "none": np.zeros(disk.shape, bool)}
+
+
+@pytest.mark.parametrize("name", list(_band_cases()))
+@pytest.mark.parametrize("r", [0.7, 2.0, 2.5, 16.0, 31.9, 40.0])
+def test_band_limited_threshold_equals_one_transform_of_the_frame(name, r):
+    from crackvision.morphology import _dist_above
+
+    m = _band_cases()[name]
+    assert np.array_equal(_dist_above(m, r), _dist(m) > r)
+    assert np.array_equal(_dilate(m, r), _dist(~m) <= r)
+
+
+def test_band_limited_threshold_on_tiles_of_a_disk_edge():
+    # the disk's edge crosses only some tiles: the rest are filled, not transformed
+    from crackvision import morphology
+
+    m = _band_cases()["disk"]
+    af, at = morphology._tile_flags(m.view(np.uint8), 32)
+    assert af.shape == (22, 26) and at[10, 12] and not af[10, 12] and af[0, 0] and not at[0, 0]
+    assert np.array_equal(morphology._dist_above(m, 8.0), _dist(m) > 8.0)
