@@ -91,7 +91,7 @@ from skimage import filters
 
 from . import region as _region
 from .morphology import _close, _dilate, _dist, _erode, _fill_small_holes, _open  # noqa: F401
-from .morphology import label_extents
+from .morphology import _dist_above, label_extents
 
 DEFAULT_SCALE_PX = 3.0
 #: Sampling [px per bead radius] at which the pixel-level constants were tuned (the
@@ -309,8 +309,8 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     # corners: only its smooth pixels are taken (clutter and beads are textured).
     ring, textured = None, None
     if not fills:
-        d_out = _dist(~packing)
-        ring = (d_out > win) & (d_out <= 3 * s + win)
+        # (as (d > win) & (d <= 3 s + win) of d = _dist(~packing), near the outline only)
+        ring = _dist_above(~packing, win) & ~_dist_above(~packing, 3 * s + win)
         if source == "detected":
             textured = _textured(parts)
             ring &= ~(textured if box is None else textured[box])
@@ -566,7 +566,7 @@ def _island_beads(b, mask, out, inside, s, *, min_step, bead_percentile=10.0,
     mid = 0.5 * (out + bead)
     gap = (b > mid) if bright else (b < mid)
     win = 2 * round(s) + 1
-    far = _dist(~mask) > win
+    far = _dist_above(~mask, win)
     n_far = np.count_nonzero(far)
     if n_far < 16 or np.count_nonzero(far & ~gap) > outside_beads * n_far:
         return None  # no bead-free outside to compare with
