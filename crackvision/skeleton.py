@@ -162,30 +162,30 @@ def path_graph(sk):
     return SkeletonGraph(sk)
 
 
-#: Neighbour offsets (row, col) in skan's order: by distance, a stable sort of the
-#: 3 x 3 neighbourhood in raster order.
-_OFFSETS = np.array([(-1, 0), (0, -1), (0, 1), (1, 0), (-1, -1), (-1, 1), (1, -1), (1, 1)])
+#: Neighbour offsets (row, col) in raster order: the order of their ids, which is the
+#: order scipy's COO -> CSR conversion (in skan) sorts each row's entries into.
+_OFFSETS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 
 
 def _pixel_graph(sk):
-    """``skan.csr.pixel_graph(sk, mask=sk, connectivity=2)``: the same COO entries in
-    the same order; the neighbours' ids are found by :func:`_neighbour_ids`, where
-    skan maps ids through a hash table."""
+    """``skan.csr.pixel_graph(sk, mask=sk, connectivity=2)``: the same CSR matrix (the
+    same entries in the same order); built in one pass by
+    :func:`_pixel_csr`, where skan maps ids through a hash table and goes through
+    COO."""
     pixels = np.flatnonzero(sk)
-    nb = _neighbour_ids(np.ascontiguousarray(sk, np.bool_), pixels, _OFFSETS)
-    ok = nb >= 0
-    dist = np.broadcast_to(np.hypot(_OFFSETS[:, 0], _OFFSETS[:, 1]), nb.shape)
-    rows = np.repeat(np.arange(pixels.size), ok.sum(axis=1))
-    graph = sparse.coo_matrix((dist[ok], (rows, nb[ok].astype(np.int64))),
-                              shape=(pixels.size, pixels.size)).tocsr()
+    steps = np.hypot(_OFFSETS[:, 0], _OFFSETS[:, 1])
+    indptr, indices, data = _pixel_csr(np.ascontiguousarray(sk, np.bool_), pixels,
+                                       _OFFSETS, steps)
+    graph = sparse.csr_matrix((data, indices, indptr), shape=(pixels.size, pixels.size))
     return graph, pixels
 
 
 @numba.njit(cache=True, nogil=True)
-def _neighbour_ids(sk, pixels, offsets):
-    """(n, 8) int32: the id (rank in raster order) of each neighbour of each of the
-    ``pixels`` (flat indices of ``sk``'s set pixels, ascending), in ``offsets``'
-    order, -1 where it is unset or off the frame.
+def _pixel_csr(sk, pixels, offsets, steps):
+    """CSR arrays (indptr, indices, data) of the 8-neighbour graph of the ``pixels``
+    (flat indices of ``sk``'s set pixels, ascending): row k lists the ids (ranks in
+    raster order) of pixel k's set neighbours in ``offsets``' order, with the step
+    lengths ``steps`` as values. int32 indices, as scipy chooses for such a matrix.
 
     Ids run in raster order, so a neighbour's id is found by a binary search among
     its row's set pixels: no lookup image of the frame's size (which cost as much
@@ -193,11 +193,15 @@ def _neighbour_ids(sk, pixels, offsets):
     """
     h, w = sk.shape
     n = pixels.size
+    no = offsets.shape[0]
     row_start = np.searchsorted(pixels, np.arange(h + 1) * w)
-    nb = np.full((n, offsets.shape[0]), -1, np.int32)
+    indptr = np.zeros(n + 1, np.int32)
+    indices = np.empty(n * no, np.int32)
+    data = np.empty(n * no, np.float64)
+    e = 0
     for k in range(n):
         r, c = pixels[k] // w, pixels[k] % w
-        for o in range(offsets.shape[0]):
+        for o in range(no):
             rr, cc = r + offsets[o, 0], c + offsets[o, 1]
             if rr < 0 or rr >= h or cc < 0 or cc >= w or not sk[rr, cc]:
                 continue
@@ -209,8 +213,11 @@ def _neighbour_ids(sk, pixels, offsets):
                     lo = mid + 1
                 else:
                     hi = mid
-            nb[k, o] = lo
-    return nb
+            indices[e] = lo
+            data[e] = steps[o]
+            e += 1
+        indptr[k + 1] = e
+    return indptr, indices[:e].copy(), data[:e].copy()
 
 
 def _mst_junctions(g):

@@ -84,3 +84,23 @@ def test_a_straight_line_is_one_path_of_its_length():
 def test_an_empty_skeleton_has_no_paths():
     g = path_graph(np.zeros((10, 10), bool))
     assert g.n_paths == 0 and g.path_lengths().size == 0
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pixel_graph_is_skans_csr_entry_for_entry(seed):
+    import cv2
+    from skan.csr import pixel_graph
+    from skimage.morphology import skeletonize
+
+    from crackvision.skeleton import _pixel_graph
+
+    rng = np.random.default_rng(seed)
+    m = cv2.GaussianBlur(rng.random((90, 130)).astype(np.float32), (0, 0), 2) > 0.55
+    m[:, :3] = True  # lines along the frame edge
+    sk = skeletonize(m)
+    ref, nodes = pixel_graph(sk, mask=sk, connectivity=2)
+    got, pixels = _pixel_graph(sk)
+    assert np.array_equal(pixels, nodes)
+    for part in ("indptr", "indices", "data"):
+        assert np.array_equal(getattr(got, part), getattr(ref, part)), part
+        assert getattr(got, part).dtype == getattr(ref, part).dtype, part
