@@ -138,13 +138,60 @@ def _open(mask, r):
 
 def _fill_small_holes(mask, *, max_area):
     """Fill holes (4-connected background regions off the frame edge) up to ``max_area`` px."""
-    # (the areas by bincount: OpenCV's statistics pass costs twice the labelling)
-    n, lab = cv2.connectedComponents((~mask).view(np.uint8), connectivity=4)
-    small = np.bincount(lab.ravel(), minlength=n) <= max_area
+    n, lab = label4(~mask)
+    fill = label_areas(lab, n) <= max_area
     for border in (lab[0], lab[-1], lab[:, 0], lab[:, -1]):
-        small[border] = False
-    small[0] = False
-    return mask | small[lab]
+        fill[border] = False
+    fill[0] = True  # the mask's own pixels
+    return take(fill, lab)
+
+
+def label4(mask):
+    """4-connected components of ``mask`` with OpenCV: ``(count with the background,
+    labels int32)``, as ``cv2.connectedComponents(mask, connectivity=4)``.
+
+    For callers that do not depend on the labels' numbering: Spaghetti labelling costs
+    three quarters of OpenCV's default for 4-connectivity.
+    """
+    m = np.ascontiguousarray(mask)
+    m = m.view(np.uint8) if m.dtype == np.bool_ else m.astype(np.uint8)
+    return cv2.connectedComponentsWithAlgorithm(m, 4, cv2.CV_32S, cv2.CCL_SPAGHETTI)
+
+
+@numba.njit(cache=True, nogil=True)
+def label_areas(lab, n):
+    """Pixel count of each label 0..n-1 of ``lab``, (n,) int64: ``np.bincount(lab.ravel(),
+    minlength=n)`` at a third of its cost."""
+    area = np.zeros(n, np.int64)
+    h, w = lab.shape
+    for r in range(h):
+        for c in range(w):
+            area[lab[r, c]] += 1
+    return area
+
+
+@numba.njit(cache=True, nogil=True)
+def take(table, lab):
+    """``table[lab]`` for a bool ``table``, (H, W) bool, at half numpy's cost."""
+    out = np.empty(lab.shape, np.bool_)
+    h, w = lab.shape
+    for r in range(h):
+        for c in range(w):
+            out[r, c] = table[lab[r, c]]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def labels_reaching(lab, n, image, level):
+    """Whether each label 0..n-1 of ``lab`` holds a pixel where ``image > level``, (n,)
+    bool."""
+    hit = np.zeros(n, np.bool_)
+    h, w = lab.shape
+    for r in range(h):
+        for c in range(w):
+            if image[r, c] > level:
+                hit[lab[r, c]] = True
+    return hit
 
 
 @numba.njit(cache=True, nogil=True)

@@ -91,7 +91,7 @@ from skimage import filters
 
 from . import region as _region
 from .morphology import _close, _dilate, _dist, _erode, _fill_small_holes, _open  # noqa: F401
-from .morphology import _dist_above, label_extents
+from .morphology import _dist_above, label4, label_areas, label_extents, labels_reaching, take
 
 DEFAULT_SCALE_PX = 3.0
 #: Sampling [px per bead radius] at which the pixel-level constants were tuned (the
@@ -343,7 +343,8 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     inside_only = region is not None
     polarity, evidence = cracks, None
     if cracks == "auto":
-        levels = smooth[packing]
+        # (the levels are read only where the outside's level does not decide)
+        levels = smooth[packing] if inside_only or outside_level is None else None
         polarity = _polarity(levels, None if inside_only else outside_level)
         if inside_only:
             evidence = polarity_evidence(levels)
@@ -636,7 +637,7 @@ def refine_outline(coarse, background_like, s: float, *, band: float | None = No
     is_out = np.zeros(n + 1, bool)
     is_out[lab[~coarse]] = True
     is_out[0] = False
-    outside = is_out[lab]
+    outside = take(is_out, lab)
     mask = coarse & ~outside
     if detected:
         mask = _drop_clutter_stubs(mask, coarse, background_like, s)
@@ -808,7 +809,7 @@ def remove_specks(mask, *, min_extent: float):
     n, lab = cv2.connectedComponents(np.ascontiguousarray(mask, np.uint8), connectivity=8)
     keep = label_extents(lab, n) >= min_extent
     keep[0] = False
-    return keep[lab]
+    return take(keep, lab)
 
 
 def _tails(values):
@@ -872,14 +873,14 @@ def _label(mask, connectivity=8):
 
 def _fill_holes(mask):
     """Fill the holes of ``mask``: background components not touching the frame edge."""
-    lab, n = _label(~mask, 4)
-    if n == 0:
+    n, lab = label4(~mask)
+    if n == 1:
         return mask
-    edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
-    keep = np.zeros(n + 1, bool)
-    keep[edge] = True
-    keep[0] = True
-    return mask | ~keep[lab]
+    fill = np.ones(n, bool)  # the mask's pixels (label 0) and its holes
+    for border in (lab[0], lab[-1], lab[:, 0], lab[:, -1]):
+        fill[border] = False
+    fill[0] = True
+    return take(fill, lab)
 
 
 def _main_region(mask, r, *, share=0.9, widen=1.5, max_factor=8.0):
@@ -906,7 +907,7 @@ def _largest(mask):
     lab, n = _label(mask)
     if n <= 1:
         return mask
-    return lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
+    return lab == (np.argmax(label_areas(lab, n + 1)[1:]) + 1)
 
 
 def _hysteresis(image, low, high):
@@ -914,6 +915,7 @@ def _hysteresis(image, low, high):
     lab, n = _label(image > low)
     if n == 0:
         return np.zeros(image.shape, bool)
-    keep = np.bincount(lab[image > high], minlength=n + 1) > 0
+    # (the level in the image's type, as numpy compares a float32 image with a float)
+    keep = labels_reaching(lab, n + 1, image, image.dtype.type(high))
     keep[0] = False
-    return keep[lab]
+    return take(keep, lab)

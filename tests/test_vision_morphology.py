@@ -129,3 +129,51 @@ def test_band_limited_threshold_on_tiles_of_a_disk_edge():
     af, at = morphology._tile_flags(m.view(np.uint8), 32)
     assert af.shape == (22, 26) and at[10, 12] and not af[10, 12] and af[0, 0] and not at[0, 0]
     assert np.array_equal(morphology._dist_above(m, 8.0), _dist(m) > 8.0)
+
+
+def _blobs(seed, shape=(120, 150)):
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    m = cv2.GaussianBlur(rng.random(shape).astype(np.float32), (0, 0), 2) > 0.5
+    return m ^ (rng.random(shape) < 0.01)  # pinholes and specks, some on the frame edge
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_label_helpers_equal_numpy_and_opencv(seed):
+    import cv2
+
+    from crackvision.morphology import label4, label_areas, labels_reaching, take
+
+    m = _blobs(seed)
+    n, lab = label4(m)
+    n_ref, lab_ref = cv2.connectedComponents(m.view(np.uint8), connectivity=4)
+    # the same components (their numbering is not relied on)
+    pairs = np.unique(np.stack([lab.ravel(), lab_ref.ravel()]), axis=1)
+    assert n == n_ref and pairs.shape[1] == n and np.array_equal(lab == 0, lab_ref == 0)
+    assert np.array_equal(label_areas(lab, n), np.bincount(lab.ravel(), minlength=n))
+    table = np.random.default_rng(seed).random(n) < 0.5
+    assert np.array_equal(take(table, lab), table[lab])
+    # a level float32 cannot hold: compared in the image's type, as numpy does
+    image = np.random.default_rng(seed + 10).random(m.shape).astype(np.float32)
+    level = np.float32(0.35)
+    image.flat[::97] = level
+    ref = np.bincount(lab[image > 0.35], minlength=n) > 0
+    assert np.array_equal(labels_reaching(lab, n, image, level), ref)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_hole_filling_equals_the_labelling_reference(seed):
+    from scipy import ndimage
+
+    from crackvision.segment import _fill_holes
+
+    m = _blobs(seed)
+    assert np.array_equal(_fill_holes(m), ndimage.binary_fill_holes(m))
+    for max_area in (1, 4, 30):
+        lab, n = ndimage.label(~m)  # 4-connected background components
+        area = np.bincount(lab.ravel())
+        on_edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+        small = (area <= max_area) & ~np.isin(np.arange(area.size), on_edge)
+        small[0] = False
+        assert np.array_equal(_fill_small_holes(m, max_area=max_area), m | small[lab]), max_area
