@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from .morphology import label_moments
+from .morphology import label_moments, take
 
 
 @dataclasses.dataclass
@@ -77,7 +77,7 @@ def find_clusters(packing, skeleton, *, min_area_px: float) -> Clusters:
     new = np.zeros(n, np.int32)
     m = int(keep.sum())
     new[keep] = np.arange(1, m + 1)
-    labels = new[lab]
+    labels = take(new, lab)
     edge = np.zeros(n, bool)
     for border in (lab[0], lab[-1], lab[:, 0], lab[:, -1]):
         edge[border] = True

@@ -172,8 +172,8 @@ def label_areas(lab, n):
 
 @numba.njit(cache=True, nogil=True)
 def take(table, lab):
-    """``table[lab]`` for a bool ``table``, (H, W) bool, at half numpy's cost."""
-    out = np.empty(lab.shape, np.bool_)
+    """``table[lab]``, (H, W) of ``table``'s type, at half numpy's cost."""
+    out = np.empty(lab.shape, table.dtype)
     h, w = lab.shape
     for r in range(h):
         for c in range(w):

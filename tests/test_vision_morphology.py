@@ -154,6 +154,8 @@ def test_label_helpers_equal_numpy_and_opencv(seed):
     assert np.array_equal(label_areas(lab, n), np.bincount(lab.ravel(), minlength=n))
     table = np.random.default_rng(seed).random(n) < 0.5
     assert np.array_equal(take(table, lab), table[lab])
+    ids = np.arange(n, dtype=np.int32)[::-1].copy()
+    assert take(ids, lab).dtype == np.int32 and np.array_equal(take(ids, lab), ids[lab])
     # a level float32 cannot hold: compared in the image's type, as numpy does
     image = np.random.default_rng(seed + 10).random(m.shape).astype(np.float32)
     level = np.float32(0.35)
