@@ -91,7 +91,7 @@ from skimage import filters
 
 from . import region as _region
 from .morphology import _close, _dilate, _dist, _erode, _fill_small_holes, _open  # noqa: F401
-from .morphology import _dist_above, label4, label_areas, label_extents, labels_reaching, take
+from .morphology import _dist_above, label4, label_areas, label_extents, labels_reaching, take  # noqa: E501
 
 DEFAULT_SCALE_PX = 3.0
 #: Sampling [px per bead radius] at which the pixel-level constants were tuned (the
@@ -105,6 +105,9 @@ INNER_PX = 2.0
 #: Band inside a detected packing region (region.py) where background-like pixels
 #: connected to the outside are removed, as a fraction of its radius.
 DETECTED_BAND = 0.15
+#: An island of a detected region that holds no disk of this radius [bead radii] is
+#: not beads (_drop_clutter_stubs).
+ISLAND_BEAD = 0.7
 #: Least |log| contrast of the bead-free background over the beads' level for voids
 #: inside a packing to be told from its beads by level (:func:`_void_blocks`).
 VOID_MIN_CONTRAST = 0.1
@@ -640,7 +643,11 @@ def refine_outline(coarse, background_like, s: float, *, band: float | None = No
     outside = take(is_out, lab)
     mask = coarse & ~outside
     if detected:
-        mask = _drop_clutter_stubs(mask, coarse, background_like, s)
+        # A sliver of the gap between rim and clamp, where its level is not quite the
+        # background's (the blur of the rim's edge), would be closed onto the rim with
+        # the gap between read as crack. No bead fits in it, while a bead at the rim
+        # holds a disk of nearly its radius: the opening by that disk removes it.
+        mask = _drop_clutter_stubs(_open(mask, ISLAND_BEAD * s), coarse, background_like, s)
     return _main_region(_fill_holes(_close(mask, max(2 * s, 3.0))), max(2 * s, 3.0))
 
 
@@ -666,13 +673,13 @@ def _drop_clutter_stubs(mask, coarse, background_like, s: float):
     if n <= 1:
         return mask
     beyond = _dilate(~coarse & ~background_like, 2.0)  # next to an object outside
-    sizes = np.bincount(lab.ravel(), minlength=n + 1)
+    sizes = label_areas(lab, n + 1)
     sizes[0] = 0
     touching = np.bincount(lab[beyond & mask], minlength=n + 1)
     stub = touching >= max(2.0 * s, 5.0)
     stub[0] = False
     stub[int(np.argmax(sizes))] = False
-    return mask & ~stub[lab] if stub.any() else mask
+    return mask & ~take(stub, lab) if stub.any() else mask
 
 
 def illumination(g, mask, *, block: int, void_level: float | None = None, smooth=None):

@@ -169,6 +169,25 @@ def test_large_cell_with_clamps_near_the_rim(cracks):
     assert lengths[1] > lengths[0]
 
 
+def test_a_sliver_of_the_gap_by_a_clamp_is_not_closed_onto_the_rim():
+    # 1000 x 800 cell, 5-px beads, clamps 15 px from the rim (bench_region): the gap
+    # between rim and clamp holds slivers a little darker than the background (the
+    # blur of the rim's edge); closed onto the rim they enclosed the gap as crack,
+    # 11.5 % of the outline on the uncracked frame and +16 % half grown, no warning.
+    rp, r = 300.0, 5.0
+    for grown, bound in ((0.0, 0.05), (0.5, 0.08)):
+        s = voronoi_packing((1000, 800), n_cells=14, packing_radius=rp, bead_radius=r,
+                            crack_width=(2, 5), cracks="bright", seed=6, grown=grown)
+        img = apparatus(s.image, center=s.center, radius=rp, cracks="bright", gap=15.0, seed=6)
+        res = crackvision.analyze(img, bead_radius_px=r)
+        assert res.segmentation.region_source == "detected"
+        assert res.packing_radius_px == pytest.approx(rp, rel=0.03)
+        if grown == 0:
+            assert res.interior_crack_length_px < bound * s.boundary_length_px
+        else:
+            assert res.interior_crack_length_px == pytest.approx(s.interior_length_px, rel=bound)
+
+
 def test_a_polarity_read_on_weak_evidence_is_warned_about():
     # A region of symmetric noise (no cracks, no rim inside the circle): its levels
     # give no side, and the user is told that the polarity is a guess.
