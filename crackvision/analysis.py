@@ -48,6 +48,14 @@ IMPLAUSIBLE_N = 3.0
 #: polarity errors, which it turns from silent into warned, and six right readings,
 #: four of them uncracked frames, where there are no cracks to tell the side.
 POLARITY_CLEAR = 1.2
+#: Crack running along the outline of a detected region, within RIM_BAND bead radii of
+#: it and beyond what the cracks that end on it account for (RIM_BAND on either side of
+#: each mouth), is warned about above RIM_ALONG of the outline's length: the gap between
+#: the rim and a clamp read as crack. On the 66 cells of benchmarks/bench_region.py
+#: (looked at while choosing it) the detected regions read correctly stay under 0.01;
+#: the two silent failures of 900 x 1100 with packing radius 250 read 0.031.
+RIM_BAND = 1.5
+RIM_ALONG = 0.02
 
 
 def _um_or_none(px, size, power=1):
@@ -543,10 +551,28 @@ def _reading_warnings(res, seg) -> None:
             "the packing was found as a compact region amid clutter (frame, clamps, "
             f"background): radius {res.packing_radius_px:.0f} px; check the overlay, or "
             "give --packing-circle or --mask")
+        along = _crack_along_rim(res.network, seg.packing, seg.scale_px)
+        if res.boundary_length_px > 0 and along > RIM_ALONG * res.boundary_length_px:
+            res.warnings.append(
+                f"{along:.0f} px of crack runs along the outline of the detected packing "
+                f"(within {RIM_BAND:g} bead radii of it, besides the cracks that end on it): "
+                "often the gap between the rim and a clamp read as crack; check the "
+                "overlay, or give --packing-circle or --mask")
     if not seg.islands:  # a shattered packing is mostly background between islands
         res.warnings += _region.region_warnings(seg.packing, seg.cracks, fills_frame=seg.fills_frame,
                                                 source=seg.region_source, contrast=seg.contrast,
                                                 scale_px=seg.scale_px)
+
+
+def _crack_along_rim(net, packing, s: float) -> float:
+    """Skeleton pixels of ``net`` inside ``packing`` within ``RIM_BAND * s`` of the
+    outline, less ``2 RIM_BAND s`` for each crack that ends on the outline [px]."""
+    if net.to_edge is None or not len(net.nodes):
+        return 0.0
+    band = RIM_BAND * s
+    along = np.count_nonzero(net.skeleton & packing & (net.to_edge <= band))
+    mouths = int(np.count_nonzero(net.nodes["kind"].to_numpy() == "boundary"))
+    return float(along - 2 * band * mouths)
 
 
 def _cluster_sizes(res, *, R, R_err, bead, rp_given, rp_given_err, packing_area,

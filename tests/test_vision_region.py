@@ -188,6 +188,23 @@ def test_a_sliver_of_the_gap_by_a_clamp_is_not_closed_onto_the_rim():
             assert res.interior_crack_length_px == pytest.approx(s.interior_length_px, rel=bound)
 
 
+def test_crack_along_the_rim_of_a_detected_packing_is_warned_about():
+    # 900 x 1100 cell, packing radius 250 (bench_region): slivers of the gap by two
+    # clamps still read as crack along the rim of the uncracked frame (8.5 % of the
+    # outline); a correct reading of a cracked cell gives no such warning.
+    s = voronoi_packing((900, 1100), n_cells=14, packing_radius=250.0, bead_radius=6.0,
+                        crack_width=(2, 5), cracks="bright", seed=8, grown=0.0)
+    img = apparatus(s.image, center=s.center, radius=250.0, cracks="bright", gap=20.0, seed=8)
+    res = crackvision.analyze(img, bead_radius_px=6.0)
+    assert res.segmentation.region_source == "detected"
+    assert any("runs along the outline" in w for w in res.warnings)
+    s, img = _cell("bright", 1.0)
+    res = crackvision.analyze(img, bead_radius_px=R)
+    assert res.segmentation.region_source == "detected"
+    assert res.interior_crack_length_px == pytest.approx(s.interior_length_px, rel=0.08)
+    assert not any("runs along the outline" in w for w in res.warnings)
+
+
 def test_a_polarity_read_on_weak_evidence_is_warned_about():
     # A region of symmetric noise (no cracks, no rim inside the circle): its levels
     # give no side, and the user is told that the polarity is a guess.
