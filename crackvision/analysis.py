@@ -18,8 +18,8 @@ from .measure import (DEFAULT_PACKING_AREA, HEX_PACKING_FRACTION, PACKING_AREAS,
                       n_from_length)
 from .network import Network, build_network, thin
 from .skeleton import RETHIN_CELL
-from .segment import (INNER_PX, SegmentParams, Segmentation, _close, _into_frame, _packing_box,
-                      pixel_scale, segment)
+from .segment import (DEFAULT_SCALE_PX, INNER_PX, SegmentParams, Segmentation, _close,
+                      _into_frame, _packing_box, pixel_scale, segment)
 
 #: Relative standard uncertainty of the measured ``L_c`` used in ``N_err`` by default:
 #: the accuracy the estimator reaches on the synthetic networks (tests/test_vision_*).
@@ -451,6 +451,14 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
                         clusters=clu, boundary_length_px=boundary, outline=outline,
                         N=None, N_err=None, N_area=None, N_area_err=None, radii={},
                         warnings=list(mg.warnings), roi=box)
+    if r_img is None:
+        # The method's lengths (spurs, bridged gaps, crack mouths, the smallest
+        # cluster) scale with the bead radius; on the sample data's 8-px beads the
+        # 3-px default reads L_c 9-43 % long and finds 1.5-4x the clusters.
+        res.warnings.append(
+            f"no bead radius given: the method's length scales assume beads of "
+            f"{DEFAULT_SCALE_PX:g} px radius, and on larger beads L_c reads long and cells "
+            "split; give --bead-radius or --bead-radius-px")
     _reading_warnings(res, seg)
     R = r_wet if r_wet is not None else r_img
     if R is None:

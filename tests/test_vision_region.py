@@ -91,6 +91,9 @@ def test_warnings_frame_edge_and_implausible_crack():
         s = voronoi_packing(shape, n_cells=n, bead_radius=R, seed=seed)
         res = crackvision.analyze(s.image, bead_radius_px=R)
         assert res.segmentation.region_source == "auto" and res.warnings == []
+    # without a bead radius the default scale is said to be assumed
+    res = crackvision.analyze(s.image)
+    assert [w for w in res.warnings if w.startswith("no bead radius given")]
 
 
 @pytest.mark.parametrize("dpi, default", [(72.0, True), (96.0, True), (300.0, False)])
