@@ -91,7 +91,8 @@ from skimage import filters
 
 from . import region as _region
 from .morphology import _close, _dilate, _dist, _erode, _fill_small_holes, _open  # noqa: F401
-from .morphology import _dist_above, label4, label_areas, label_extents, labels_reaching, take  # noqa: E501
+from .morphology import (_dist_above, label4, label_areas, label_extents, labels_reaching,
+                         take)
 
 DEFAULT_SCALE_PX = 3.0
 #: Sampling [px per bead radius] at which the pixel-level constants were tuned (the
@@ -105,8 +106,8 @@ INNER_PX = 2.0
 #: Band inside a detected packing region (region.py) where background-like pixels
 #: connected to the outside are removed, as a fraction of its radius.
 DETECTED_BAND = 0.15
-#: An island of a detected region that holds no disk of this radius [bead radii] is
-#: not beads (_drop_clutter_stubs).
+#: Parts of a detected region's outline that hold no disk of this radius [bead radii]
+#: are not beads, and are opened away (refine_outline).
 ISLAND_BEAD = 0.7
 #: Least |log| contrast of the bead-free background over the beads' level for voids
 #: inside a packing to be told from its beads by level (:func:`_void_blocks`).
