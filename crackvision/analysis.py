@@ -56,6 +56,11 @@ POLARITY_CLEAR = 1.2
 #: the two silent failures of 900 x 1100 with packing radius 250 read 0.031.
 RIM_BAND = 1.5
 RIM_ALONG = 0.02
+#: A detected region with less than this share of its pixels, cracks aside, showing
+#: bead texture is warned about: it holds background or a plate. On the same panel the
+#: regions read correctly give 0.84-1.00, the two remaining silent failures (1100 x 900,
+#: dark, grown: half the packing and the dark window beside it) 0.70-0.71.
+REGION_TEXTURED = 0.8
 
 
 def _um_or_none(px, size, power=1):
@@ -559,6 +564,11 @@ def _reading_warnings(res, seg) -> None:
             "the packing was found as a compact region amid clutter (frame, clamps, "
             f"background): radius {res.packing_radius_px:.0f} px; check the overlay, or "
             "give --packing-circle or --mask")
+        if seg.region_texture is not None and seg.region_texture < REGION_TEXTURED:
+            res.warnings.append(
+                f"only {seg.region_texture:.0%} of the detected packing (cracks aside) shows "
+                "bead texture: the region found may hold background or clutter; check the "
+                "overlay, or give --packing-circle or --mask")
         along = _crack_along_rim(res.network, seg.packing, seg.scale_px)
         if res.boundary_length_px > 0 and along > RIM_ALONG * res.boundary_length_px:
             res.warnings.append(

@@ -225,6 +225,10 @@ class Segmentation:
         or given region, ``cracks="auto"``): their longer tail over the shorter
         (:func:`polarity_evidence`). Near 1 the levels are symmetric and the reading
         is weak (no clear cracks, or clutter in the region). None otherwise.
+    region_texture : float or None
+        For a detected region: the share of its pixels, cracks aside, on the textured
+        side of the local deviation's Otsu split (beads are textured; background and
+        plates are smooth). None otherwise.
     """
 
     packing: np.ndarray
@@ -238,6 +242,7 @@ class Segmentation:
     region_source: str = "auto"
     region: np.ndarray | None = dataclasses.field(default=None, repr=False)
     polarity_evidence: float | None = None
+    region_texture: float | None = None
 
 
 def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
@@ -387,13 +392,18 @@ def segment(gray, *, scale_px: float | None = None, cracks: str = "auto",
     mask = remove_specks(mask, min_extent=p.min_extent * s)
     mask = _fill_small_holes(mask, max_area=max(s * s, 4.0))
     mask &= inner
+    texture = None
+    if textured is not None:  # a detected region: how much of it, cracks aside, is beads
+        solid = packing & ~mask
+        tex = textured if box is None else textured[box]
+        texture = float(np.count_nonzero(tex & solid) / max(np.count_nonzero(solid), 1))
     if box is not None:
         packing, mask, contrast = (_into_frame(a, box, full_shape) for a in (packing, mask, contrast))
     return Segmentation(packing=packing, cracks=mask, fills_frame=fills, polarity=polarity,
                         contrast=contrast, background_contrast=float(d_bg), scale_px=s,
                         islands=beads is not None, region_source=source,
                         region=None if region is None else np.asarray(region, bool),
-                        polarity_evidence=evidence)
+                        polarity_evidence=evidence, region_texture=texture)
 
 
 def local_moments(g, s: float):

@@ -208,6 +208,24 @@ def test_crack_along_the_rim_of_a_detected_packing_is_warned_about():
     assert not any("runs along the outline" in w for w in res.warnings)
 
 
+def test_a_detected_region_without_bead_texture_is_warned_about():
+    # 1100 x 900 cell whose packing (radius 380) nearly fills the frame's window
+    # (bench_region, held out in session 11): the region found is half the packing and
+    # the dark window beside it, the polarity reads bright and no crack is found. A
+    # third of that region is smooth: said so. A correct reading is not.
+    s = voronoi_packing((1100, 900), n_cells=14, packing_radius=380.0, bead_radius=6.0,
+                        crack_width=(2, 5), cracks="dark", seed=14, grown=1.0)
+    img = apparatus(s.image, center=s.center, radius=380.0, cracks="dark", gap=30.0, seed=14)
+    res = crackvision.analyze(img, bead_radius_px=6.0)
+    assert res.segmentation.region_source == "detected"
+    assert res.segmentation.region_texture < 0.8
+    assert any("shows bead texture" in w for w in res.warnings)
+    s, img = _cell("dark", 1.0)
+    res = crackvision.analyze(img, bead_radius_px=R)
+    assert res.segmentation.region_texture > 0.9
+    assert not any("shows bead texture" in w for w in res.warnings)
+
+
 def test_a_polarity_read_on_weak_evidence_is_warned_about():
     # A region of symmetric noise (no cracks, no rim inside the circle): its levels
     # give no side, and the user is told that the polarity is a guess.
