@@ -13,6 +13,13 @@ from crackvision.synthetic import apparatus, voronoi_packing
 SHAPE, RP, R = (480, 600), 150.0, 4.0
 
 
+def _panel_cell(shape, r, rp, gap, seed, cracks, grown):
+    """A state of benchmarks/bench_region.py's clutter panel: (truth, image)."""
+    s = voronoi_packing(shape, n_cells=14, packing_radius=rp, bead_radius=r,
+                        crack_width=(2, 5), cracks=cracks, seed=seed, grown=grown)
+    return s, apparatus(s.image, center=s.center, radius=rp, cracks=cracks, gap=gap, seed=seed)
+
+
 def _cell(cracks, grown, seed=5):
     s = voronoi_packing(SHAPE, n_cells=8, packing_radius=RP, bead_radius=R, crack_width=(2, 5),
                         cracks=cracks, seed=seed, grown=grown)
@@ -179,9 +186,7 @@ def test_a_sliver_of_the_gap_by_a_clamp_is_not_closed_onto_the_rim():
     # 11.5 % of the outline on the uncracked frame and +16 % half grown, no warning.
     rp, r = 300.0, 5.0
     for grown, bound in ((0.0, 0.05), (0.5, 0.08)):
-        s = voronoi_packing((1000, 800), n_cells=14, packing_radius=rp, bead_radius=r,
-                            crack_width=(2, 5), cracks="bright", seed=6, grown=grown)
-        img = apparatus(s.image, center=s.center, radius=rp, cracks="bright", gap=15.0, seed=6)
+        s, img = _panel_cell((1000, 800), r, rp, 15.0, 6, "bright", grown)
         res = crackvision.analyze(img, bead_radius_px=r)
         assert res.segmentation.region_source == "detected"
         assert res.packing_radius_px == pytest.approx(rp, rel=0.03)
@@ -195,9 +200,7 @@ def test_crack_along_the_rim_of_a_detected_packing_is_warned_about():
     # 900 x 1100 cell, packing radius 250 (bench_region): slivers of the gap by two
     # clamps still read as crack along the rim of the uncracked frame (8.5 % of the
     # outline); a correct reading of a cracked cell gives no such warning.
-    s = voronoi_packing((900, 1100), n_cells=14, packing_radius=250.0, bead_radius=6.0,
-                        crack_width=(2, 5), cracks="bright", seed=8, grown=0.0)
-    img = apparatus(s.image, center=s.center, radius=250.0, cracks="bright", gap=20.0, seed=8)
+    s, img = _panel_cell((900, 1100), 6.0, 250.0, 20.0, 8, "bright", 0.0)
     res = crackvision.analyze(img, bead_radius_px=6.0)
     assert res.segmentation.region_source == "detected"
     assert any("runs along the outline" in w for w in res.warnings)
@@ -213,9 +216,7 @@ def test_a_detected_region_without_bead_texture_is_warned_about():
     # (bench_region, held out in session 11): the region found is half the packing and
     # the dark window beside it, the polarity reads bright and no crack is found. A
     # third of that region is smooth: said so. A correct reading is not.
-    s = voronoi_packing((1100, 900), n_cells=14, packing_radius=380.0, bead_radius=6.0,
-                        crack_width=(2, 5), cracks="dark", seed=14, grown=1.0)
-    img = apparatus(s.image, center=s.center, radius=380.0, cracks="dark", gap=30.0, seed=14)
+    s, img = _panel_cell((1100, 900), 6.0, 380.0, 30.0, 14, "dark", 1.0)
     res = crackvision.analyze(img, bead_radius_px=6.0)
     assert res.segmentation.region_source == "detected"
     assert res.segmentation.region_texture < 0.8
