@@ -18,9 +18,13 @@ def _dist(mask):
     Beyond the frame OpenCV sees no False pixel (an all-True mask gives float32's
     largest value everywhere): the frame edge does not erode a mask.
     """
+    return cv2.distanceTransform(_u8(mask), cv2.DIST_L2, 5)
+
+
+def _u8(mask):
+    """``mask`` as the contiguous uint8 image OpenCV takes (a view of a bool array)."""
     m = np.ascontiguousarray(mask)
-    m = m.view(np.uint8) if m.dtype == np.bool_ else m.astype(np.uint8)  # (no copy for bool)
-    return cv2.distanceTransform(m, cv2.DIST_L2, 5)
+    return m.view(np.uint8) if m.dtype == np.bool_ else m.astype(np.uint8)
 
 
 # Tiles of the band-limited threshold (_dist_above): side [px], and the share of
@@ -136,10 +140,13 @@ def _open(mask, r):
     return _dilate(_erode(mask, r), r)
 
 
-def _fill_small_holes(mask, *, max_area):
-    """Fill holes (4-connected background regions off the frame edge) up to ``max_area`` px."""
+def _fill_small_holes(mask, *, max_area=None):
+    """Fill holes (4-connected background regions off the frame edge) up to ``max_area``
+    px; every hole when ``max_area`` is None."""
     n, lab = label4(~mask)
-    fill = label_areas(lab, n) <= max_area
+    if n == 1:  # no background pixel: no hole
+        return mask
+    fill = np.ones(n, bool) if max_area is None else label_areas(lab, n) <= max_area
     for border in (lab[0], lab[-1], lab[:, 0], lab[:, -1]):
         fill[border] = False
     fill[0] = True  # the mask's own pixels
@@ -153,9 +160,7 @@ def label4(mask):
     For callers that do not depend on the labels' numbering: Spaghetti labelling costs
     three quarters of OpenCV's default for 4-connectivity.
     """
-    m = np.ascontiguousarray(mask)
-    m = m.view(np.uint8) if m.dtype == np.bool_ else m.astype(np.uint8)
-    return cv2.connectedComponentsWithAlgorithm(m, 4, cv2.CV_32S, cv2.CCL_SPAGHETTI)
+    return cv2.connectedComponentsWithAlgorithm(_u8(mask), 4, cv2.CV_32S, cv2.CCL_SPAGHETTI)
 
 
 @numba.njit(cache=True, nogil=True)

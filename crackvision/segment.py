@@ -91,8 +91,7 @@ from skimage import filters
 
 from . import region as _region
 from .morphology import _close, _dilate, _dist, _erode, _fill_small_holes, _open  # noqa: F401
-from .morphology import (_dist_above, label4, label_areas, label_extents, labels_reaching,
-                         take)
+from .morphology import _dist_above, label_areas, label_extents, labels_reaching, take
 
 DEFAULT_SCALE_PX = 3.0
 #: Sampling [px per bead radius] at which the pixel-level constants were tuned (the
@@ -891,14 +890,7 @@ def _label(mask, connectivity=8):
 
 def _fill_holes(mask):
     """Fill the holes of ``mask``: background components not touching the frame edge."""
-    n, lab = label4(~mask)
-    if n == 1:
-        return mask
-    fill = np.ones(n, bool)  # the mask's pixels (label 0) and its holes
-    for border in (lab[0], lab[-1], lab[:, 0], lab[:, -1]):
-        fill[border] = False
-    fill[0] = True
-    return take(fill, lab)
+    return _fill_small_holes(mask)
 
 
 def _main_region(mask, r, *, share=0.9, widen=1.5, max_factor=8.0):
