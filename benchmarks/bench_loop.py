@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 
 import crackvision  # noqa: E402
 import dem  # noqa: E402
-from dem.rendering import render  # noqa: E402
+from dem.rendering import RESOLVABLE_GAP_PX, render  # noqa: E402
 
 # (label, Params keywords). Spans N from a few to a few hundred, ordered and disordered;
 # tests/test_render_loop.py runs the same sets (test_bench_sets_match_the_tests).
@@ -96,6 +96,15 @@ def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=
     def rel(x, ref):
         return x / ref - 1.0 if (x and ref) else float("nan")
 
+    # The DEM's N on the network an image at this sampling can resolve: N_cells scales
+    # as 1 / L_eff**2, so leaving out the interior cracks under RESOLVABLE_GAP_PX scales
+    # it by (L_eff / L_eff_resolvable)**2. A diagnostic of how much of an N error the
+    # sampling, not the method, sets; the comparison itself stays against N_cells.
+    l_eff = t["interior_crack_length_um"] + 0.5 * t["boundary_length_um"]
+    l_eff_res = t["resolvable_interior_crack_length_um"] + 0.5 * t["boundary_length_um"]
+    n_cells_res = (t["N_cells"] * (l_eff / l_eff_res) ** 2
+                   if (t["N_cells"] and l_eff_res > 0) else None)
+
     return dict(result=result, truth=t, measured=s,
                 L_true=t["crack_length_um"], L_meas=s["crack_length_um"],
                 L_err=s["crack_length_um"] / t["crack_length_um"] - 1.0,
@@ -105,6 +114,8 @@ def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=
                 N_area=s.get("N_area"), N_err=rel(n_solid, t["N_u"]),
                 N_open_err=rel(n_solid, t["N_open"]), N_crack_err=rel(n_solid, t["N_crack"]),
                 N_cells_err=rel(s["N"], t["N_cells"]),
+                unresolved=1.0 - l_eff_res / l_eff if l_eff > 0 else float("nan"),
+                N_cells_res=n_cells_res, N_res_err=rel(s["N"], n_cells_res),
                 A_err=rel(s["solid_area_um2"], t["solid_area_um2"]),
                 A_out_err=rel(s["packing_area_um2"], t["packing_area_um2"]),
                 t_sim=t1 - t0, t_render=t2 - t1, t_analyze=t3 - t2, shape=r.image.shape)
@@ -118,6 +129,29 @@ def _frame_summary(rows, what) -> str:
                 f"{int((e <= N_TOL).sum())} of {len(e)} within {N_TOL:.0%}")
     return (f"N against the DEM over {what}: cell frame (N / N_cells) {stats('N_cells_err')}; "
             f"solid frame (N_solid / N_crack) {stats('N_crack_err')}.")
+
+
+def _resolution_split(panel) -> str:
+    """How much of the panel's N error the sampling sets: the same statistics against
+    the resolvable truth, and split by the share of the truth's ``L_eff`` in gaps
+    under ``RESOLVABLE_GAP_PX``."""
+    def stats(rows, key):
+        e = np.abs([r[key] for r in rows if np.isfinite(r[key])])
+        if not len(e):
+            return "none"
+        return (f"median {np.median(e):.1%}, worst {e.max():.1%}, "
+                f"{int((e <= PANEL_N_WORST).sum())} of {len(e)} within {PANEL_N_WORST:.0%}")
+    lines = [f"Against the resolvable truth (`N_cells` with the cracks under "
+             f"{RESOLVABLE_GAP_PX:g} px left out): {stats(panel, 'N_res_err')}.", "",
+             "| truth's L_eff in unresolved gaps | states | N / N_cells - 1 "
+             "| N / N_cells(resolvable) - 1 |", "|---|---|---|---|"]
+    bins = ((0.0, 0.01), (0.01, 0.03), (0.03, 0.06), (0.06, np.inf))
+    for lo, hi in bins:
+        rows = [r for r in panel if lo <= r["unresolved"] < hi]
+        top = "" if hi == np.inf else f"{hi:.0%}"
+        lines.append(f"| {lo:.0%}-{top} | {len(rows)} | {stats(rows, 'N_cells_err')} "
+                     f"| {stats(rows, 'N_res_err')} |")
+    return "\n".join(lines)
 
 
 def _fmt(x, spec=".3g"):
@@ -149,10 +183,10 @@ def main(argv=None) -> int:
              "| N_crack | N_cells | eta | L_c true [um] | L_c meas [um] | L_c err "
              "| vs resolvable | interior true/meas [um] | boundary true/meas [um] "
              "| solid area err | outline area err | N (image, cells) | N / N_cells - 1 "
-             "| N (image, solid) | N_solid / N_crack - 1 | N_solid / N_open - 1 "
+             "| unresolved L_eff | N / N_cells(resolvable) - 1 | N (image, solid) | N_solid / N_crack - 1 | N_solid / N_open - 1 "
              "| N_solid / N_u - 1 | both bounds (cells) | both bounds (solid) "
              "| image | t_sim [s] | t_render [s] | t_analyze [s] |",
-             "|" + "---|" * 32]
+             "|" + "---|" * 34]
     kept, passed, passed_solid = {}, [], []
     for label, params in sets:
         row = loop_one(params)
@@ -174,7 +208,8 @@ def main(argv=None) -> int:
             f"| {t['interior_crack_length_um']:.0f} / "
             f"{s['interior_crack_length_um']:.0f} | {t['boundary_length_um']:.0f} / "
             f"{s['boundary_length_um']:.0f} | {row['A_err']:+.1%} | {row['A_out_err']:+.1%} "
-            f"| {_fmt(row['N'])} | {row['N_cells_err']:+.1%} | {_fmt(row['N_solid'])} "
+            f"| {_fmt(row['N'])} | {row['N_cells_err']:+.1%} | {row['unresolved']:.1%} "
+            f"| {row['N_res_err']:+.1%} | {_fmt(row['N_solid'])} "
             f"| {row['N_crack_err']:+.1%} | {row['N_open_err']:+.0%} | {row['N_err']:+.0%} "
             f"| {'yes' if ok else 'no'} | {'yes' if ok_solid else 'no'} "
             f"| {row['shape'][1]}x{row['shape'][0]} | {row['t_sim']:.2f} "
@@ -199,9 +234,9 @@ def main(argv=None) -> int:
         lines += ["", f"## Robustness (state {base_label})", "",
                   "| px per radius | photons | L_c true [um] | L_c meas [um] | L_c err "
                   "| vs resolvable | solid area err | outline area err | N (cells) "
-                  "| N / N_cells - 1 | N (solid) | N_solid / N_crack - 1 | t_render [s] "
-                  "| t_analyze [s] |",
-                  "|" + "---|" * 14]
+                  "| N / N_cells - 1 | unresolved L_eff | N / N_cells(resolvable) - 1 "
+                  "| N (solid) | N_solid / N_crack - 1 | t_render [s] | t_analyze [s] |",
+                  "|" + "---|" * 16]
         for ppr, photons in ((4, 2000.0), (8, 2000.0), (16, 2000.0), (8, 500.0), (8, 200.0),
                              (4, 200.0)):
             row = loop_one(None, px_per_radius=ppr, photons=photons, result=base)
@@ -209,7 +244,8 @@ def main(argv=None) -> int:
             lines.append(f"| {ppr} | {photons:g} | {row['L_true']:.0f} | {row['L_meas']:.0f} "
                          f"| {row['L_err']:+.1%} | {row['L_res_err']:+.1%} "
                          f"| {row['A_err']:+.1%} | {row['A_out_err']:+.1%} | {_fmt(row['N'])} "
-                         f"| {row['N_cells_err']:+.1%} | {_fmt(row['N_solid'])} "
+                         f"| {row['N_cells_err']:+.1%} | {row['unresolved']:.1%} "
+                         f"| {row['N_res_err']:+.1%} | {_fmt(row['N_solid'])} "
                          f"| {row['N_crack_err']:+.1%} | {row['t_render']:.2f} "
                          f"| {row['t_analyze']:.2f} |")
             print(lines[-1], flush=True)
@@ -236,8 +272,9 @@ def main(argv=None) -> int:
                   "radius scatter, `dis` the random packing; `phi1.5-*` and `phi6-*` at "
                   "reproduce's sweep centre (delta_hat 0.1, f_fr 0.0125).", "",
                   "| state | Phi | delta_hat | f_fr | M | clusters | N_cells | eta "
-                  "| L_c err | vs resolvable | solid area err | N / N_cells - 1 | t_sim [s] |",
-                  "|" + "---|" * 13]
+                  "| L_c err | vs resolvable | solid area err | N / N_cells - 1 "
+                  "| unresolved L_eff | N / N_cells(resolvable) - 1 | t_sim [s] |",
+                  "|" + "---|" * 15]
         for label, params in PAPER_SETS + SPAN_SETS:
             row = loop_one(params)
             paper.append(row)
@@ -247,6 +284,7 @@ def main(argv=None) -> int:
                          f"| {_fmt(t['N_cells'])} | {t['area_fraction']:.3f} "
                          f"| {row['L_err']:+.1%} | {row['L_res_err']:+.1%} "
                          f"| {row['A_err']:+.1%} | {row['N_cells_err']:+.1%} "
+                         f"| {row['unresolved']:.1%} | {row['N_res_err']:+.1%} "
                          f"| {row['t_sim']:.1f} |")
             print(lines[-1], flush=True)
         lines += ["", _frame_summary(paper, "the paper's classes and the Phi span")]
@@ -262,7 +300,8 @@ def main(argv=None) -> int:
               f"{PANEL_N_MEDIAN:.0%}), worst {n_err.max():.1%} (target {PANEL_N_WORST:.0%}), "
               f"{int((n_err <= PANEL_N_WORST).sum())} within {PANEL_N_WORST:.0%}; median "
               f"|L_c error| {np.median(l_err):.1%} (target {PANEL_L_MEDIAN:.0%})."]
-    print(lines[-1], flush=True)
+    lines += ["", _resolution_split(panel)]
+    print("\n".join(lines[-3:]), flush=True)
 
     # Render speed on a 2048 x 2048 frame (best of 5, after warm-up).
     p = dem.lattice_disk(dem.lattice_disk_radius_for_beads(2000), delta_hat=0.05)
@@ -284,6 +323,19 @@ def main(argv=None) -> int:
               "than 2 px (`resolvable_crack_length_um`), which no image at that sampling "
               "resolves: the part of the error that the resolution, not the method, sets "
               "shows as the difference between the two columns.",
+              "- `unresolved L_eff`: the share of the truth's `L_eff` (interior + outline/2) "
+              "in cracks narrower than 2 px; `N / N_cells(resolvable) - 1`: the image's N "
+              "against `N_cells` computed without them (`N_cells` scales as "
+              "`1 / L_eff**2`). The panel's split by that share (section Panel) says how "
+              "much of the N error the sampling sets: if the image missed exactly the "
+              "unresolvable cracks, the second column would be the smaller. It is not: "
+              "the states with under 1% of `L_eff` unresolved read N 15% off (ord-b, "
+              "ord-f and their robustness cases, whose L_c reads 3-5% long), and the image "
+              "reads part of the 1-2 px gaps (`vs resolvable` is positive on most sets), "
+              "so leaving them all out of the truth overcorrects. The remaining N error "
+              "is the method's and the crack definition's (dead-end cracks that the "
+              "image sees to their tip and the truth's hop rule shortens or drops, as on "
+              "ord-b's overlay), not the sampling's.",
               "- `N_cells` and `N_crack` (`dem.crack_size`): the truth's crack length as a "
               "cluster size with the state's own bead count, `L_eff` = interior + "
               "outline/2. Cell frame: `N_cells = 2 sqrt(3) M A_outline / L_eff^2`, the "
@@ -317,7 +369,13 @@ def main(argv=None) -> int:
               "the cell frame halves (N -13%, solid frame -18%); ord-d (since issue 12's "
               "engine) has 2.6% of its L_c in gaps under 2 px (L_c -5%). dis-b, torn into fragments "
               "in bead-free background, is read as bead islands (crackvision's "
-              "`islands`, with a warning that sub-2-px gaps go unresolved).",
+              "`islands`, with a warning that sub-2-px gaps go unresolved). fig1f-H16-ord5 "
+              "reads L_c 1.5 points shorter (-6.5%, N +21%) since session 12's opening of "
+              "slivers in a detected region (`segment.ISLAND_BEAD`, for the clamp gap of "
+              "the clutter panel), which cuts a neck of this strand-like packing at its "
+              "rim; limiting the opening to slivers next to an object outside does not "
+              "restore it, because beads left outside the coarse region count as such "
+              "objects.",
               "- Resolution: at 4 px per radius 6-10% of a disordered packing's true L_c "
               "(17% of ord-a's) lies in gaps under 2 px, which no image resolves, so the "
               "disordered states read 6-15% short there; at 16 px they read within 5% "
