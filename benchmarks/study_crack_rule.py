@@ -61,7 +61,7 @@ def main(argv=None):
         "image is read once, the truth's `N_cells` is computed with each hop rule (the "
         f"default is {CRACK_RULE['crack_hops']}).", "",
         "## The panel against each hop rule", "",
-        table(("crack_hops", "median |N / N_cells - 1|", "worst", "within 10%"), summary),
+        table(("crack_hops", "median abs(N / N_cells - 1)", "worst", "within 10%"), summary),
         "", "## State by state: truth N_cells (image N against it)", "",
         table(("state", "image N", *(f"crack_hops {k}" for k in HOPS)), rows),
     ])
