@@ -34,7 +34,8 @@ from ._pathwalk import build_paths
 #: again around each window that is thinned (its result there is discarded).
 RETHIN_MARGIN = 6
 #: Side [px] of the grid cells on which rethinning groups the changed pixels into
-#: windows; the grid is anchored at the frame's origin.
+#: windows; the grid is anchored at the frame's origin (which decides how windows are
+#: grouped, not the result: only pixels within the margin of a change are rewritten).
 RETHIN_CELL = 8
 
 
@@ -78,7 +79,9 @@ def rethin(sk, changed, *, margin: int = RETHIN_MARGIN) -> np.ndarray:
     Returns
     -------
     (H, W) ndarray of bool
-        Equal to ``thin(sk)`` (checked on the test and benchmark images).
+        Equal to ``thin(sk)`` (checked on the test and benchmark images). Pixels
+        farther than ``margin`` from every change keep their value, so a line drawn
+        (not Lee-thinned) there stays as drawn, wherever the image lies in the frame.
     """
     if not changed.any():
         return sk
@@ -97,8 +100,9 @@ def rethin(sk, changed, *, margin: int = RETHIN_MARGIN) -> np.ndarray:
         a0, a1 = max(0, r0 - margin), min(h, r1 + margin)
         b0, b1 = max(0, c0 - margin), min(w, c1 + margin)
         boxes.append((a0, a1, b0, b1, r0, r1, c0, c1))
-    # Shelf packing: tallest first, rows of crops up to `width` px wide.
-    gutter = 2
+    # Shelf packing: tallest first, rows of crops up to `width` px wide. The gutter
+    # keeps crops apart for thinning (2 px) and for the margin's dilation below.
+    gutter = max(2, margin)
     width = max(256, min(w, 2048))
     boxes.sort(key=lambda b: b[0] - b[1])
     place, r, c, row_h = [], 0, 0, 0
@@ -109,10 +113,19 @@ def rethin(sk, changed, *, margin: int = RETHIN_MARGIN) -> np.ndarray:
         place.append((r, c))
         c += bw + gutter
         row_h = max(row_h, bh)
-    mosaic = np.zeros((r + row_h, max(width, max(b[3] - b[2] for b in boxes))), bool)
+    shape = (r + row_h, max(width, max(b[3] - b[2] for b in boxes)))
+    mosaic = np.zeros(shape, bool)
+    moved = np.zeros(shape, np.uint8)
     for (a0, a1, b0, b1, *_), (r, c) in zip(boxes, place):
         mosaic[r:r + a1 - a0, c:c + b1 - b0] = sk[a0:a1, b0:b1]
-    mosaic = thin(mosaic)
+        moved[r:r + a1 - a0, c:c + b1 - b0] = changed[a0:a1, b0:b1]
+    # Only pixels within the margin of a change take the thinned value. A window's
+    # extent depends on where the grid's cells fall, so without this a line that was
+    # drawn (not Lee-thinned) 7-13 px from a change was thinned or left as drawn
+    # according to the image's position in the frame. The gutter is at least the
+    # margin, so the dilation does not reach the next crop.
+    near = cv2.dilate(moved, np.ones((2 * margin + 1, 2 * margin + 1), np.uint8)).view(bool)
+    mosaic = np.where(near, thin(mosaic), mosaic)
     out = sk.copy()
     for (a0, _, b0, _, r0, r1, c0, c1), (r, c) in zip(boxes, place):
         out[r0:r1, c0:c1] = mosaic[r + r0 - a0:r + r1 - a0, c + c0 - b0:c + c1 - b0]

@@ -12,7 +12,7 @@ import pytest
 import skan
 from skimage import draw
 
-from crackvision.skeleton import path_graph, thin
+from crackvision.skeleton import RETHIN_MARGIN, path_graph, rethin, thin
 
 
 def lines_and_rings(seed, shape=(120, 160)):
@@ -104,3 +104,35 @@ def test_pixel_graph_is_skans_csr_entry_for_entry(seed):
     for part in ("indptr", "indices", "data"):
         assert np.array_equal(getattr(got, part), getattr(ref, part)), part
         assert getattr(got, part).dtype == getattr(ref, part).dtype, part
+
+
+def _t_beside_a_change(offset, dist):
+    """A line across row 40 + offset with a drawn T (its stem up column c + 20, not
+    Lee-thinned: thinning takes the junction pixel) and a wiped 3-px spur ``dist``
+    columns to the right of the stem; returns (skeleton, changed, junction pixel)."""
+    sk = np.zeros((96, 136), bool)
+    r0, c0 = 40 + offset, 20 + offset
+    sk[r0, c0:c0 + 80] = True
+    sk[r0 - 30:r0, c0 + 20] = True
+    changed = np.zeros_like(sk)
+    changed[r0 + 1:r0 + 4, c0 + 20 + dist] = True
+    return sk, changed, (r0, c0 + 20)
+
+
+@pytest.mark.parametrize("dist", [4, RETHIN_MARGIN, RETHIN_MARGIN + 1, 10, 13, 20])
+def test_rethin_does_not_depend_on_where_the_image_lies(dist):
+    # Rethinning groups changes on a grid anchored at the frame's origin. Its result
+    # must not: the drawn T is thinned when its junction lies within the margin of
+    # the change and left as drawn beyond it, for every offset of the grid. Before
+    # the write-back was limited to the margin, a T 7-13 px away was thinned at some
+    # offsets and not at others.
+    kept = []
+    for offset in range(8):
+        sk, changed, (jr, jc) = _t_beside_a_change(offset, dist)
+        assert not thin(sk)[jr, jc]  # the full thinning takes the junction
+        out = rethin(sk, changed)
+        kept.append(bool(out[jr, jc]))
+        r0, c0 = 40 + offset, 20 + offset
+        np.testing.assert_array_equal(out[r0 - 35:r0 + 10, c0 - 5:c0 + 85],
+                                      rethin(*_t_beside_a_change(0, dist)[:2])[5:50, 15:105])
+    assert kept == [dist > RETHIN_MARGIN] * 8
