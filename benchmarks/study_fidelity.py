@@ -21,6 +21,9 @@ missing runs, so the study can be stopped and resumed.
 
     python benchmarks/study_fidelity.py --workers 2            # M ~ 1500, all configs
     python benchmarks/study_fidelity.py --beads 3259 --configs reference "random jammed"
+    # large packings, one sweep (fidelity_phi_series.md: the exponent against M)
+    python benchmarks/study_fidelity.py --beads 99943 --configs reference --sweep phi \
+        --values 1.5 3 4 --seeds 1
 """
 
 from __future__ import annotations
@@ -77,12 +80,17 @@ def points():
     return out
 
 
-def runs(config: str, beads: int):
+def runs(config: str, beads: int, *, sweep: str | None = None, seeds=None, values=None):
+    """The runs of one configuration: every point (or, with ``sweep``, the centre and
+    that sweep's points only, or its ``values``) at every seed (``seeds`` overrides
+    :data:`SEEDS`)."""
     over = CONFIGS[config][1]
     seeded = over.get("disordered") or over.get("lattice_polydispersity", 0) > 0 \
         or over.get("site_jitter", 0) > 0
-    seeds = SEEDS if seeded else (0,)
-    return [{**p, **over, "beads": beads, "seed": s} for p in points() for s in seeds]
+    seeds = (tuple(seeds) if seeds else SEEDS) if seeded else (0,)
+    pts = points() if sweep is None else [dict(CENTRE)] + [
+        {**CENTRE, sweep: v} for v in (values or SWEEPS[sweep])]
+    return [{**p, **over, "beads": beads, "seed": s} for p in pts for s in seeds]
 
 
 def _key(p: dict) -> str:
@@ -302,12 +310,122 @@ def finite_size_report() -> str:
             + _report.table(head, body))
 
 
+def _slope(x, y):
+    """Least-squares slope of ``y`` on ``x`` and its standard error (nan below 3 points)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if len(x) < 2:
+        return math.nan, math.nan
+    xc = x - x.mean()
+    b = float((xc * (y - y.mean())).sum() / (xc * xc).sum())
+    if len(x) < 3:
+        return b, math.nan
+    res = y - y.mean() - b * xc
+    return b, float(math.sqrt((res * res).sum() / (len(x) - 2) / (xc * xc).sum()))
+
+
+def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_cells") -> str:
+    """One sweep's ensemble ``N`` at every packing size in the cache, and its local
+    exponent (slope of ln N on ln of the swept variable) over the points that lie in
+    the window at every size, and over each size's own window points.
+
+    The finite-size question of issue 11: does the exponent move with ``M``? Every
+    size with at least three of the sweep's points cached enters, each point with the
+    seeds it has (at least one). A third table gives the local exponent between
+    neighbouring points: the law is a power law only where it is constant."""
+    var = {"phi": "Phi", "delta_hat": "delta_hat", "friction": "H_eff"}[sweep]
+    sizes = sorted({r["beads"] for r in all_rows.values()})
+    tabs, separation = {}, {}
+    for beads in sizes:
+        want = runs(config, beads, sweep=sweep, seeds=(1, 2, 3, 4, 5, 6, 7, 8))
+        rows = [all_rows[_key(p)] for p in want if _key(p) in all_rows]
+        if len({(r["phi"], r["delta_hat"], r["friction"]) for r in rows}) < 3:
+            continue  # fewer than three points give no exponent with an error
+        tabs[beads] = ensemble_table(rows, observable).sort_values(var)
+        # Clusters per cell of the crack network (cells K = M / N_cells): 1 when the
+        # cracks close into the clusters' outlines, near 0 when they end inside a
+        # packing that holds together (dead-end cracks).
+        sep = {}
+        for r in rows:
+            v = r[sweep] if sweep != "friction" else 1.0 / r[sweep]
+            sep.setdefault(round(v, 12), []).append(r["n_clusters"] * r["N_outline"] / r["M"])
+        separation[beads] = {v: float(np.mean(x)) for v, x in sep.items()}
+    if not tabs:
+        return "(no size has three points of the sweep)"
+    values = sorted(set().union(*(set(t[var]) for t in tabs.values())))
+    head = (var, *(f"M = {int(t['M'].iloc[0])} (seeds)" for t in tabs.values()),
+            "in the window at every M")
+    body = []
+    common = []
+    for v in values:
+        cells, inside = [f"{v:g}"], True
+        for t in tabs.values():
+            hit = t[np.isclose(t[var], v)]
+            if hit.empty:
+                cells.append("not run")
+                inside = False
+                continue
+            r = hit.iloc[0]
+            sd = f", sd_ln {r['sd_log']:.3f}" if r["n_seeds"] > 1 else ""
+            cells.append(f"{r['N']:.3g} ({int(r['n_seeds'])}{sd})"
+                         + ("" if r["in_window"] else " *"))
+            inside &= bool(r["in_window"])
+        body.append((*cells, "yes" if inside else "no"))
+        if inside:
+            common.append(v)
+    head2 = ("M", "seeds per point", f"{var} exponent, common window points ({len(common)})",
+             f"{var} exponent, own window points", "all points")
+    body2 = []
+    for t in tabs.values():
+        lx = np.log(t[var].to_numpy(float))
+        ly = np.log(t["N"].to_numpy(float))
+        sel = np.isin(t[var].to_numpy(float), common)
+        own = t["in_window"].to_numpy(bool)
+        cells = [int(t["M"].iloc[0]), int(t["n_seeds"].min())]
+        for mask in (sel, own, np.ones_like(own)):
+            b, e = _slope(lx[mask], ly[mask])
+            cells.append(f"{b:.2f} ± {e:.2f} ({int(mask.sum())} points)" if e == e
+                         else (f"{b:.2f} ({int(mask.sum())} points)" if b == b else "-"))
+        body2.append(tuple(cells))
+    head3 = ("M", *(f"{a:g} to {b:g}" for a, b in zip(values, values[1:])))
+    body3 = []
+    for t in tabs.values():
+        by = dict(zip(t[var].round(12), t["N"]))
+        cells = [int(t["M"].iloc[0])]
+        for a, b in zip(values, values[1:]):
+            na, nb = by.get(round(a, 12)), by.get(round(b, 12))
+            cells.append(f"{math.log(nb / na) / math.log(b / a):.2f}" if na and nb else "-")
+        body3.append(tuple(cells))
+    head4 = ("M", *(f"{v:g}" for v in values))
+    body4 = [(int(t["M"].iloc[0]), *(f"{separation[b].get(round(v, 12), math.nan):.2f}"
+                                     for v in values)) for b, t in tabs.items()]
+    return (f"Configuration `{config}` ({CONFIGS[config][0]}), observable `{observable}`, "
+            f"the `{sweep}` sweep around {CENTRE}; ensemble N is the geometric mean over "
+            "the seeds run; * marks a point outside the window (4 <= N <= M/10). "
+            "Exponent: least-squares slope of ln N on ln " + var + " with its standard "
+            "error (other variables at the centre, so this is the law's " + var +
+            " exponent alone).\n\n" + _report.table(head, body) + "\n\n"
+            + _report.table(head2, body2) + "\n\nLocal exponent between neighbouring "
+            f"points, d ln N / d ln {var}:\n\n" + _report.table(head3, body3)
+            + "\n\nClusters per cell of the crack network (`n_clusters N_cells / M`, "
+            "mean over seeds): 1 where the cracks close into the clusters' outlines, "
+            "near 0 where they end inside a packing that holds together:\n\n"
+            + _report.table(head4, body4))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--beads", type=int, default=1500)
     ap.add_argument("--configs", nargs="*", default=list(CONFIGS))
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--sweep", choices=tuple(SWEEPS),
+                    help="run only the centre and this sweep (large packings); the "
+                         "report is then the sweep's exponent against M "
+                         "(fidelity_<sweep>_series.md)")
+    ap.add_argument("--values", type=float, nargs="*",
+                    help="with --sweep: only these values of the swept variable")
+    ap.add_argument("--seeds", type=int, nargs="*",
+                    help=f"seeds of the seeded configurations (default {SEEDS})")
     ap.add_argument("--finite-size", action="store_true",
                     help="write fidelity_M3259_observables.md from study_observables.py's runs")
     args = ap.parse_args(argv)
@@ -316,11 +434,19 @@ def main(argv=None):
                       finite_size_report())
         return
     done = load()
-    todo = [p for c in args.configs for p in runs(c, args.beads) if _key(p) not in done]
+    todo = [p for c in args.configs
+            for p in runs(c, args.beads, sweep=args.sweep, seeds=args.seeds,
+                          values=args.values)
+            if _key(p) not in done]
     todo = list({_key(p): p for p in todo}.values())
     print(f"{len(todo)} runs to do, {len(done)} cached", flush=True)
     if todo and not args.report_only:
         run_all(todo, args.workers)
+    if args.sweep:
+        text = "\n\n".join(series_report(load(), c, args.sweep) for c in args.configs)
+        _report.write(f"fidelity_{args.sweep}_series",
+                      f"The {args.sweep} sweep's exponent against the packing size", text)
+        return
     text, fits = report(load(), args.configs, args.beads)
     png = _report.RESULTS / f"fidelity_M{args.beads}_exponents.png"
     plot(fits, args.configs, path=png)
