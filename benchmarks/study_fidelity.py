@@ -323,19 +323,12 @@ def _slope(x, y):
     return b, float(math.sqrt((res * res).sum() / (len(x) - 2) / (xc * xc).sum()))
 
 
-def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_cells") -> str:
-    """One sweep's ensemble ``N`` at every packing size in the cache, and its local
-    exponent (slope of ln N on ln of the swept variable) over the points that lie in
-    the window at every size, and over each size's own window points.
-
-    The finite-size question of issue 11: does the exponent move with ``M``? Every
-    size with at least three of the sweep's points cached enters, each point with the
-    seeds it has (at least one). A third table gives the local exponent between
-    neighbouring points: the law is a power law only where it is constant."""
-    var = {"phi": "Phi", "delta_hat": "delta_hat", "friction": "H_eff"}[sweep]
-    sizes = sorted({r["beads"] for r in all_rows.values()})
+def _series_by_size(all_rows: dict, config: str, sweep: str, observable: str):
+    """Per packing size with at least three of the sweep's points cached: its ensemble
+    table (sorted by the swept variable) and its clusters per network cell by value."""
+    var = _SWEPT[sweep]
     tabs, separation = {}, {}
-    for beads in sizes:
+    for beads in sorted({r["beads"] for r in all_rows.values()}):
         want = runs(config, beads, sweep=sweep, seeds=(1, 2, 3, 4, 5, 6, 7, 8))
         rows = [all_rows[_key(p)] for p in want if _key(p) in all_rows]
         if len({(r["phi"], r["delta_hat"], r["friction"]) for r in rows}) < 3:
@@ -349,13 +342,36 @@ def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_
             v = r[sweep] if sweep != "friction" else 1.0 / r[sweep]
             sep.setdefault(round(v, 12), []).append(r["n_clusters"] * r["N_outline"] / r["M"])
         separation[beads] = {v: float(np.mean(x)) for v, x in sep.items()}
+    return tabs, separation
+
+
+def _fmt_slope(b, e, n):
+    if e == e:
+        return f"{b:.2f} ± {e:.2f} ({n} points)"
+    return f"{b:.2f} ({n} points)" if b == b else "-"
+
+
+#: The swept Params field -> the law's variable (H_eff = 1 / f_fr).
+_SWEPT = {"phi": "Phi", "delta_hat": "delta_hat", "friction": "H_eff"}
+
+
+def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_cells") -> str:
+    """One sweep's ensemble ``N`` at every packing size in the cache, and its exponent
+    (slope of ln N on ln of the swept variable) over the points that lie in the window
+    at every size, over each size's own window points, and over all points.
+
+    The finite-size question of issue 11: does the exponent move with ``M``? Every
+    size with at least three of the sweep's points cached enters, each point with the
+    seeds it has (at least one). Two more tables give the local exponent between
+    neighbouring points (the law is a power law only where it is constant) and the
+    clusters per cell of the crack network."""
+    var = _SWEPT[sweep]
+    tabs, separation = _series_by_size(all_rows, config, sweep, observable)
     if not tabs:
         return "(no size has three points of the sweep)"
+    sizes = [int(t["M"].iloc[0]) for t in tabs.values()]
     values = sorted(set().union(*(set(t[var]) for t in tabs.values())))
-    head = (var, *(f"M = {int(t['M'].iloc[0])} (seeds)" for t in tabs.values()),
-            "in the window at every M")
-    body = []
-    common = []
+    body, common = [], []
     for v in values:
         cells, inside = [f"{v:g}"], True
         for t in tabs.values():
@@ -372,44 +388,40 @@ def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_
         body.append((*cells, "yes" if inside else "no"))
         if inside:
             common.append(v)
-    head2 = ("M", "seeds per point", f"{var} exponent, common window points ({len(common)})",
-             f"{var} exponent, own window points", "all points")
-    body2 = []
-    for t in tabs.values():
-        lx = np.log(t[var].to_numpy(float))
+    fits, local = [], []
+    for m, t in zip(sizes, tabs.values()):
+        x, lx = t[var].to_numpy(float), np.log(t[var].to_numpy(float))
         ly = np.log(t["N"].to_numpy(float))
-        sel = np.isin(t[var].to_numpy(float), common)
         own = t["in_window"].to_numpy(bool)
-        cells = [int(t["M"].iloc[0]), int(t["n_seeds"].min())]
-        for mask in (sel, own, np.ones_like(own)):
-            b, e = _slope(lx[mask], ly[mask])
-            cells.append(f"{b:.2f} ± {e:.2f} ({int(mask.sum())} points)" if e == e
-                         else (f"{b:.2f} ({int(mask.sum())} points)" if b == b else "-"))
-        body2.append(tuple(cells))
-    head3 = ("M", *(f"{a:g} to {b:g}" for a, b in zip(values, values[1:])))
-    body3 = []
-    for t in tabs.values():
-        by = dict(zip(t[var].round(12), t["N"]))
-        cells = [int(t["M"].iloc[0])]
-        for a, b in zip(values, values[1:]):
-            na, nb = by.get(round(a, 12)), by.get(round(b, 12))
-            cells.append(f"{math.log(nb / na) / math.log(b / a):.2f}" if na and nb else "-")
-        body3.append(tuple(cells))
-    head4 = ("M", *(f"{v:g}" for v in values))
-    body4 = [(int(t["M"].iloc[0]), *(f"{separation[b].get(round(v, 12), math.nan):.2f}"
-                                     for v in values)) for b, t in tabs.items()]
-    return (f"Configuration `{config}` ({CONFIGS[config][0]}), observable `{observable}`, "
-            f"the `{sweep}` sweep around {CENTRE}; ensemble N is the geometric mean over "
-            "the seeds run; * marks a point outside the window (4 <= N <= M/10). "
-            "Exponent: least-squares slope of ln N on ln " + var + " with its standard "
-            "error (other variables at the centre, so this is the law's " + var +
-            " exponent alone).\n\n" + _report.table(head, body) + "\n\n"
-            + _report.table(head2, body2) + "\n\nLocal exponent between neighbouring "
-            f"points, d ln N / d ln {var}:\n\n" + _report.table(head3, body3)
-            + "\n\nClusters per cell of the crack network (`n_clusters N_cells / M`, "
-            "mean over seeds): 1 where the cracks close into the clusters' outlines, "
-            "near 0 where they end inside a packing that holds together:\n\n"
-            + _report.table(head4, body4))
+        fits.append((m, int(t["n_seeds"].min()),
+                     *(_fmt_slope(*_slope(lx[k], ly[k]), int(k.sum()))
+                       for k in (np.isin(x, common), own, np.ones_like(own)))))
+        by = dict(zip(np.round(x, 12), t["N"]))
+        pairs = [(by.get(round(a, 12)), by.get(round(b, 12)), a, b)
+                 for a, b in zip(values, values[1:])]
+        local.append((m, *(f"{math.log(nb / na) / math.log(b / a):.2f}" if na and nb else "-"
+                           for na, nb, a, b in pairs)))
+    closed = [(m, *(f"{separation[b].get(round(v, 12), math.nan):.2f}" for v in values))
+              for m, b in zip(sizes, tabs)]
+    return "\n\n".join([
+        f"Configuration `{config}` ({CONFIGS[config][0]}), observable `{observable}`, "
+        f"the `{sweep}` sweep around {CENTRE}; ensemble N is the geometric mean over "
+        "the seeds run; * marks a point outside the window (4 <= N <= M/10). "
+        f"Exponent: least-squares slope of ln N on ln {var} with its standard error "
+        f"(other variables at the centre, so this is the law's {var} exponent alone).",
+        _report.table((var, *(f"M = {m} (seeds)" for m in sizes),
+                       "in the window at every M"), body),
+        _report.table(("M", "seeds per point",
+                       f"{var} exponent, common window points ({len(common)})",
+                       f"{var} exponent, own window points", "all points"), fits),
+        f"Local exponent between neighbouring points, d ln N / d ln {var}:",
+        _report.table(("M", *(f"{a:g} to {b:g}" for a, b in zip(values, values[1:]))),
+                      local),
+        "Clusters per cell of the crack network (`n_clusters N_cells / M`, mean over "
+        "seeds): 1 where the cracks close into the clusters' outlines, near 0 where they "
+        "end inside a packing that holds together:",
+        _report.table(("M", *(f"{v:g}" for v in values)), closed),
+    ])
 
 
 def main(argv=None):
