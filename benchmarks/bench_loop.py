@@ -183,7 +183,8 @@ def main(argv=None) -> int:
              "| N_crack | N_cells | eta | L_c true [um] | L_c meas [um] | L_c err "
              "| vs resolvable | interior true/meas [um] | boundary true/meas [um] "
              "| solid area err | outline area err | N (image, cells) | N / N_cells - 1 "
-             "| unresolved L_eff | N / N_cells(resolvable) - 1 | N (image, solid) | N_solid / N_crack - 1 | N_solid / N_open - 1 "
+             "| unresolved L_eff | N / N_cells(resolvable) - 1 | N (image, solid) "
+             "| N_solid / N_crack - 1 | N_solid / N_open - 1 "
              "| N_solid / N_u - 1 | both bounds (cells) | both bounds (solid) "
              "| image | t_sim [s] | t_render [s] | t_analyze [s] |",
              "|" + "---|" * 34]
