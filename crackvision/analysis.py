@@ -433,7 +433,9 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     s = seg.scale_px
     # The network, clusters and outline need nothing beyond the packing but the
     # outline's blur: they are found in a box around it (see _packing_box).
-    # (Aligned to rethinning's window grid, skeleton.RETHIN_CELL.)
+    # (Aligned to rethinning's window grid, skeleton.RETHIN_CELL: once needed for the
+    # frame's result, since rethinning depended on the grid's origin; it no longer
+    # does, and the alignment is kept.)
     pbox = None if seg.fills_frame else _packing_box(seg.packing, _OUTLINE_BLUR_PX + 4,
                                                     align=RETHIN_CELL)
     sub = seg if pbox is None else _crop_segmentation(seg, pbox)
