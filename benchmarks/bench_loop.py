@@ -121,10 +121,15 @@ def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=
                 t_sim=t1 - t0, t_render=t2 - t1, t_analyze=t3 - t2, shape=r.image.shape)
 
 
+def _abs_errors(rows, key):
+    """``|row[key]|`` over the rows where it is finite."""
+    return np.abs([r[key] for r in rows if np.isfinite(r[key])])
+
+
 def _frame_summary(rows, what) -> str:
     """One line: median and worst |N error| and the count within the bound, both frames."""
     def stats(key):
-        e = np.abs([r[key] for r in rows if np.isfinite(r[key])])
+        e = _abs_errors(rows, key)
         return (f"median |error| {np.median(e):.1%}, worst {e.max():.1%}, "
                 f"{int((e <= N_TOL).sum())} of {len(e)} within {N_TOL:.0%}")
     return (f"N against the DEM over {what}: cell frame (N / N_cells) {stats('N_cells_err')}; "
@@ -136,7 +141,7 @@ def _resolution_split(panel) -> str:
     the resolvable truth, and split by the share of the truth's ``L_eff`` in gaps
     under ``RESOLVABLE_GAP_PX``."""
     def stats(rows, key):
-        e = np.abs([r[key] for r in rows if np.isfinite(r[key])])
+        e = _abs_errors(rows, key)
         if not len(e):
             return "none"
         return (f"median {np.median(e):.1%}, worst {e.max():.1%}, "
@@ -292,8 +297,7 @@ def main(argv=None) -> int:
 
     # The panel: every state above, against the issue's targets.
     panel = list(kept.values()) + robust + blurred + paper
-    n_err = np.abs([r["N_cells_err"] for r in panel if np.isfinite(r["N_cells_err"])])
-    l_err = np.abs([r["L_err"] for r in panel if np.isfinite(r["L_err"])])
+    n_err, l_err = _abs_errors(panel, "N_cells_err"), _abs_errors(panel, "L_err")
     lines += ["", "## Panel", "",
               f"{len(panel)} rendered states (the sets, the robustness and blur cases, the "
               "paper's classes and the Phi span): "

@@ -323,6 +323,10 @@ def _slope(x, y):
     return b, float(math.sqrt((res * res).sum() / (len(x) - 2) / (xc * xc).sum()))
 
 
+#: The swept Params field -> the law's variable (H_eff = 1 / f_fr).
+_SWEPT = {"phi": "Phi", "delta_hat": "delta_hat", "friction": "H_eff"}
+
+
 def _series_by_size(all_rows: dict, config: str, sweep: str, observable: str):
     """Per packing size with at least three of the sweep's points cached: its ensemble
     table (sorted by the swept variable) and its clusters per network cell by value."""
@@ -349,10 +353,6 @@ def _fmt_slope(b, e, n):
     if e == e:
         return f"{b:.2f} ± {e:.2f} ({n} points)"
     return f"{b:.2f} ({n} points)" if b == b else "-"
-
-
-#: The swept Params field -> the law's variable (H_eff = 1 / f_fr).
-_SWEPT = {"phi": "Phi", "delta_hat": "delta_hat", "friction": "H_eff"}
 
 
 def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_cells") -> str:
