@@ -28,8 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_loop as B  # noqa: E402
 import dem  # noqa: E402
-from dem.crack_size import CRACK_RULE  # noqa: E402
-from dem.rendering import render  # noqa: E402
+from dem.crack_size import CRACK_RULE, crack_network, crack_size  # noqa: E402
 from _report import table, write  # noqa: E402
 
 HOPS = (1, 2, 3, 4, 6)
@@ -42,12 +41,13 @@ def main(argv=None):
         image_n = B.loop_one(None, result=result)["N"]
         cells = []
         for hops in HOPS:
-            truth = render(result, px_per_radius=B.PX_PER_RADIUS,
-                           bead_radius_um=B.BEAD_RADIUS_UM, seed=0, photons=2000.0,
-                           blur_px=0.8, crack_hops=hops).truth
-            err = image_n / truth["N_cells"] - 1.0
+            # The renderer's truth with another hop rule, without drawing the image again.
+            geo = crack_network(result.positions, result.radii, result.labels, result.bonds,
+                                result.intact, crack_hops=hops)
+            n_cells = crack_size(geo, result.radii)["N_cells"]
+            err = image_n / n_cells - 1.0
             errors[hops].append(err)
-            cells.append(f"{truth['N_cells']:.3g} ({err:+.1%})")
+            cells.append(f"{n_cells:.3g} ({err:+.1%})")
         rows.append((label, f"{image_n:.3g}", *cells))
         print(rows[-1], flush=True)
     summary = []
