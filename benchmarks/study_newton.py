@@ -52,6 +52,7 @@ import dem  # noqa: E402
 import dem._kernels as K  # noqa: E402
 import dem.drying as D  # noqa: E402
 from dem.relax import Contacts, relax  # noqa: E402
+import _peers  # noqa: E402
 from _report import table, write  # noqa: E402
 
 CASE = dict(phi=2.0, delta_hat=0.1, friction=0.01)
@@ -82,30 +83,29 @@ def capture(beads: int, increments) -> list[dict]:
     return out
 
 
-def pair_terms(x, radii, contacts, delta_eq):
-    """Per listed pair: beads, unit normal, distance, force F (repulsive > 0), energy U,
-    stiffness ``k = dF/d delta``, and whether the beads touch (dem._kernels' pair law)."""
+def _pair_geometry(x, radii, contacts, delta_eq):
+    """Per listed pair: beads, unit normal, distance, force F (repulsive > 0, the
+    engine's pair law, ``dem._kernels``), stiffness ``k = dF/d delta``, and whether the
+    beads touch."""
     i, j = contacts.pairs[:, 0], contacts.pairs[:, 1]
-    bond = contacts.pair_kind.astype(float)
     dx = x[i] - x[j]
     d = np.hypot(dx[:, 0], dx[:, 1])
+    force = np.empty(len(i))
+    K.pair_forces(x, radii, contacts.pairs, contacts.pair_kind.astype(np.bool_), delta_eq,
+                  force, np.empty(len(i)))
     rsum = radii[i] + radii[j]
-    sr = np.sqrt(radii[i] * radii[j] / rsum)
     on = rsum - d > 0
-    delta = np.where(on, rsum - d, 0.0)
-    sq = np.sqrt(delta)
-    force = sr * sq * (delta / delta_eq - bond)
-    energy = sr * delta * sq * (0.4 * delta / delta_eq - (2.0 / 3.0) * bond)
+    sq = np.sqrt(np.where(on, rsum - d, 0.0))
     inv_sq = np.divide(1.0, sq, out=np.zeros_like(sq), where=sq > 0)
+    bond = contacts.pair_kind.astype(float)
+    sr = np.sqrt(radii[i] * radii[j] / rsum)
     stiffness = np.where(on, sr * (1.5 * sq / delta_eq - 0.5 * bond * inv_sq), 0.0)
-    return i, j, dx / d[:, None], d, np.where(on, force, 0.0), np.where(on, energy, 0.0), \
-        stiffness, on
+    return i, j, dx / d[:, None], d, force, stiffness, on
 
 
-def objective(x, x0, radii, contacts, delta_eq, f_fr) -> float:
-    """``U(x) + f_fr sum_i |x_i - x0_i|`` [energy]."""
-    return float(pair_terms(x, radii, contacts, delta_eq)[5].sum()
-                 + f_fr * np.hypot(*(x - x0).T).sum())
+#: The increment's objective ``U(x) + f_fr sum_i |x_i - x0_i|`` [energy], from the
+#: engine's pair law (the peers' benchmark's).
+objective = _peers.objective
 
 
 def forces_and_hessian(x, radii, contacts, delta_eq, *, clipped=False):
@@ -115,10 +115,9 @@ def forces_and_hessian(x, radii, contacts, delta_eq, *, clipped=False):
     off-diagonal blocks). ``clipped``: ``k`` and ``-F/d`` at least 0 (positive
     semi-definite)."""
     m = len(x)
-    i, j, n, d, f, _, k, on = pair_terms(x, radii, contacts, delta_eq)
+    i, j, n, d, f, k, on = _pair_geometry(x, radii, contacts, delta_eq)
     force = np.zeros_like(x)
-    np.add.at(force, i, f[:, None] * n)
-    np.add.at(force, j, -f[:, None] * n)
+    K.csr_forces(x, radii, contacts.indptr, contacts.nbr, contacts.kind, delta_eq, force)
     tangential = -f / d
     if clipped:
         k, tangential = np.maximum(k, 0.0), np.maximum(tangential, 0.0)
