@@ -80,16 +80,23 @@ def points():
     return out
 
 
-def runs(config: str, beads: int, *, sweep: str | None = None, seeds=None, values=None):
+def runs(config: str, beads: int, *, sweep: str | None = None, seeds=None, values=None,
+         centre=None):
     """The runs of one configuration: every point (or, with ``sweep``, the centre and
     that sweep's points only, or its ``values``) at every seed (``seeds`` overrides
-    :data:`SEEDS`)."""
+    :data:`SEEDS`). ``centre`` (with ``sweep`` only) replaces fields of
+    :data:`CENTRE`: the same sweep around another point."""
     over = CONFIGS[config][1]
     seeded = over.get("disordered") or over.get("lattice_polydispersity", 0) > 0 \
         or over.get("site_jitter", 0) > 0
     seeds = (tuple(seeds) if seeds else SEEDS) if seeded else (0,)
-    pts = points() if sweep is None else [dict(CENTRE)] + [
-        {**CENTRE, sweep: v} for v in (values or SWEEPS[sweep])]
+    if sweep is None:
+        if centre:
+            raise ValueError("a centre other than CENTRE needs a sweep")
+        pts = points()
+    else:
+        c = {**CENTRE, **(centre or {})}
+        pts = [c] + [{**c, sweep: v} for v in (values or SWEEPS[sweep]) if v != c[sweep]]
     return [{**p, **over, "beads": beads, "seed": s} for p in pts for s in seeds]
 
 
@@ -327,13 +334,14 @@ def _slope(x, y):
 _SWEPT = {"phi": "Phi", "delta_hat": "delta_hat", "friction": "H_eff"}
 
 
-def _series_by_size(all_rows: dict, config: str, sweep: str, observable: str):
+def _series_by_size(all_rows: dict, config: str, sweep: str, observable: str, centre=None):
     """Per packing size with at least three of the sweep's points cached: its ensemble
     table (sorted by the swept variable) and its clusters per network cell by value."""
     var = _SWEPT[sweep]
     tabs, separation = {}, {}
     for beads in sorted({r["beads"] for r in all_rows.values()}):
-        want = runs(config, beads, sweep=sweep, seeds=(1, 2, 3, 4, 5, 6, 7, 8))
+        want = runs(config, beads, sweep=sweep, seeds=(1, 2, 3, 4, 5, 6, 7, 8),
+                    values=_cached_values(all_rows, sweep, centre), centre=centre)
         rows = [all_rows[_key(p)] for p in want if _key(p) in all_rows]
         if len({(r["phi"], r["delta_hat"], r["friction"]) for r in rows}) < 3:
             continue  # fewer than three points give no exponent with an error
@@ -355,7 +363,18 @@ def _fmt_slope(b, e, n):
     return f"{b:.2f} ({n} points)" if b == b else "-"
 
 
-def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_cells") -> str:
+def _cached_values(all_rows: dict, sweep: str, centre) -> tuple:
+    """Every value of ``sweep`` in the cache with the other two variables at the centre
+    (any configuration: the caller keeps only the runs of its own). The series is then
+    whatever was run there, not only :data:`SWEEPS`."""
+    c = {**CENTRE, **(centre or {})}
+    others = [k for k in CENTRE if k != sweep]
+    vals = {r[sweep] for r in all_rows.values() if all(r.get(k) == c[k] for k in others)}
+    return tuple(sorted(vals)) or SWEEPS[sweep]
+
+
+def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_cells",
+                  centre=None) -> str:
     """One sweep's ensemble ``N`` at every packing size in the cache, and its exponent
     (slope of ln N on ln of the swept variable) over the points that lie in the window
     at every size, over each size's own window points, and over all points.
@@ -366,7 +385,7 @@ def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_
     neighbouring points (the law is a power law only where it is constant) and the
     clusters per cell of the crack network."""
     var = _SWEPT[sweep]
-    tabs, separation = _series_by_size(all_rows, config, sweep, observable)
+    tabs, separation = _series_by_size(all_rows, config, sweep, observable, centre)
     if not tabs:
         return "(no size has three points of the sweep)"
     sizes = [int(t["M"].iloc[0]) for t in tabs.values()]
@@ -405,7 +424,7 @@ def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_
               for m, b in zip(sizes, tabs)]
     return "\n\n".join([
         f"Configuration `{config}` ({CONFIGS[config][0]}), observable `{observable}`, "
-        f"the `{sweep}` sweep around {CENTRE}; ensemble N is the geometric mean over "
+        f"the `{sweep}` sweep around {({**CENTRE, **(centre or {})})}; ensemble N is the geometric mean over "
         "the seeds run; * marks a point outside the window (4 <= N <= M/10). "
         f"Exponent: least-squares slope of ln N on ln {var} with its standard error "
         f"(other variables at the centre, so this is the law's {var} exponent alone).",
@@ -424,6 +443,20 @@ def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_
     ])
 
 
+def _parse_centre(ap, items) -> dict:
+    """``["phi=3", ...]`` -> ``{"phi": 3.0}``, fields of :data:`CENTRE` only."""
+    out = {}
+    for item in items:
+        key, sep, val = item.partition("=")
+        if not sep or key not in CENTRE:
+            ap.error(f"--centre takes FIELD=VALUE with FIELD one of {tuple(CENTRE)}: {item!r}")
+        try:
+            out[key] = float(val)
+        except ValueError:
+            ap.error(f"--centre {key}: not a number: {val!r}")
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--beads", type=int, default=1500)
@@ -436,11 +469,18 @@ def main(argv=None):
                          "(fidelity_<sweep>_series.md)")
     ap.add_argument("--values", type=float, nargs="*",
                     help="with --sweep: only these values of the swept variable")
+    ap.add_argument("--centre", nargs="*", default=[], metavar="FIELD=VALUE",
+                    help="with --sweep: run the sweep around this point instead of "
+                         f"{CENTRE} (e.g. phi=3); the report is then "
+                         "fidelity_<sweep>_series_at_<field><value>.md")
     ap.add_argument("--seeds", type=int, nargs="*",
                     help=f"seeds of the seeded configurations (default {SEEDS})")
     ap.add_argument("--finite-size", action="store_true",
                     help="write fidelity_M3259_observables.md from study_observables.py's runs")
     args = ap.parse_args(argv)
+    centre = _parse_centre(ap, args.centre)
+    if centre and not args.sweep:
+        ap.error("--centre needs --sweep")
     if args.finite_size:
         _report.write("fidelity_M3259_observables", "Model-choice fits at M = 3259 (finite size)",
                       finite_size_report())
@@ -448,16 +488,20 @@ def main(argv=None):
     done = load()
     todo = [p for c in args.configs
             for p in runs(c, args.beads, sweep=args.sweep, seeds=args.seeds,
-                          values=args.values)
+                          values=args.values, centre=centre)
             if _key(p) not in done]
     todo = list({_key(p): p for p in todo}.values())
     print(f"{len(todo)} runs to do, {len(done)} cached", flush=True)
     if todo and not args.report_only:
         run_all(todo, args.workers)
     if args.sweep:
-        text = "\n\n".join(series_report(load(), c, args.sweep) for c in args.configs)
-        _report.write(f"fidelity_{args.sweep}_series",
-                      f"The {args.sweep} sweep's exponent against the packing size", text)
+        text = "\n\n".join(series_report(load(), c, args.sweep, centre=centre)
+                           for c in args.configs)
+        at = "".join(f"_at_{k}{v:g}" for k, v in centre.items())
+        where = f" around {centre}" if centre else ""
+        _report.write(f"fidelity_{args.sweep}_series{at}",
+                      f"The {args.sweep} sweep{where}: its exponent against the packing "
+                      "size", text)
         return
     text, fits = report(load(), args.configs, args.beads)
     png = _report.RESULTS / f"fidelity_M{args.beads}_exponents.png"
