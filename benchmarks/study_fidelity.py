@@ -443,6 +443,145 @@ def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_
     ])
 
 
+#: The closure test (fidelity.md section 6, stated before its runs): the centres whose
+#: sweeps it reads (a sweep of the variable a centre moves is the default centre's own),
+#: and its thresholds on the clusters per network cell at a step's two ends.
+CLOSURE_CENTRES = ({}, {"phi": 3.0}, {"phi": 4.0})
+CLOSED, OPEN = 0.5, 0.2
+#: The prediction: a closed step's local exponent within CLOSE_MARGIN of the theory's
+#: (within the issue's 0.15 is the stronger pass); an open one's departs by more than
+#: OPEN_DEPARTURE.
+CLOSE_MARGIN, STRONG_MARGIN, OPEN_DEPARTURE = 0.4, 0.15, 0.3
+THEORY = {"delta_hat": 2 / 3, "Phi": -(2 * 2.25 / 3 + 2 / 9), "H_eff": 4 / 3}
+
+
+def closure_steps(all_rows: dict, configs, beads: int) -> pd.DataFrame:
+    """Every step between neighbouring points of every cached sweep at ``beads``.
+
+    For each configuration, centre of :data:`CLOSURE_CENTRES` and sweep: the ensemble
+    ``N_cells`` at both ends (geometric mean over the seeds cached), the local exponent
+    ``d ln N / d ln x`` against the theory's, the clusters per network cell at both ends
+    (mean over seeds), the step's class (``closed``: both ends >= :data:`CLOSED`;
+    ``open``: either end < :data:`OPEN`; else ``between``) and the prediction's verdict.
+    """
+    out = []
+    for config in configs:
+        for centre in CLOSURE_CENTRES:
+            for sweep in SWEEPS:
+                if sweep in centre:
+                    continue
+                var = _SWEPT[sweep]
+                want = runs(config, beads, sweep=sweep, seeds=(1, 2, 3, 4, 5, 6, 7, 8),
+                            values=_cached_values(all_rows, sweep, centre), centre=centre)
+                rows = [all_rows[_key(p)] for p in want if _key(p) in all_rows]
+                if len({r[sweep] for r in rows}) < 2:
+                    continue
+                t = ensemble_table(rows, "N_cells").sort_values(var).reset_index(drop=True)
+                per_cell = {}
+                for r in rows:
+                    x = r[sweep] if sweep != "friction" else 1.0 / r[sweep]
+                    per_cell.setdefault(round(x, 12), []).append(
+                        r["n_clusters"] * r["N_outline"] / r["M"])
+                for a, b in zip(t.itertuples(), t.iloc[1:].itertuples()):
+                    xa, xb = getattr(a, var), getattr(b, var)
+                    ca = float(np.mean(per_cell[round(xa, 12)]))
+                    cb = float(np.mean(per_cell[round(xb, 12)]))
+                    local = math.log(b.N / a.N) / math.log(xb / xa)
+                    dev = local - THEORY[var]
+                    kind = ("closed" if min(ca, cb) >= CLOSED else
+                            "open" if min(ca, cb) < OPEN else "between")
+                    if kind == "closed":
+                        verdict = ("pass (within 0.15)" if abs(dev) <= STRONG_MARGIN else
+                                   "pass" if abs(dev) <= CLOSE_MARGIN else "fail")
+                    elif kind == "open":
+                        verdict = "pass" if abs(dev) > OPEN_DEPARTURE else "fail"
+                    else:
+                        verdict = "no prediction"
+                    out.append({"config": config, "centre Phi": centre.get("phi", CENTRE["phi"]),
+                                "variable": var, "from": xa, "to": xb, "N from": a.N,
+                                "N to": b.N, "both in window": bool(a.in_window and b.in_window),
+                                "clusters/cell from": ca, "clusters/cell to": cb,
+                                "local exponent": local, "theory": THEORY[var],
+                                "deviation": dev, "class": kind, "verdict": verdict})
+    return pd.DataFrame(out)
+
+
+def closure_report(steps: pd.DataFrame, beads: int, png=None) -> str:
+    """The closure test's table, its tally per class and (with ``png``) the figure of
+    each step's deviation from the theory against its clusters per cell."""
+    if steps.empty:
+        return "(no sweep with two cached points)"
+    body = [(r["config"], f"{r['centre Phi']:g}", r["variable"], f"{r['from']:g} to {r['to']:g}",
+             f"{r['N from']:.3g} to {r['N to']:.3g}" + ("" if r["both in window"] else " *"),
+             f"{r['clusters/cell from']:.2f} to {r['clusters/cell to']:.2f}",
+             f"{r['local exponent']:.2f}", f"{r['theory']:.2f}", f"{r['deviation']:+.2f}",
+             r["class"], r["verdict"]) for r in steps.to_dict("records")]
+    tally = []
+    # The centre's own sweeps were looked at before the test was stated; the runs
+    # around the other centres are the test's (fidelity.md section 6).
+    seen = np.isclose(steps["centre Phi"], CENTRE["phi"])
+    for label, part in (("the test (new centres)", steps[~seen]),
+                        (f"seen before (centre Phi {CENTRE['phi']:g})", steps[seen])):
+        for kind in ("closed", "between", "open"):
+            k = part[part["class"] == kind]
+            if k.empty:
+                continue
+            dev = k["deviation"].abs()
+            tally.append((label, kind, len(k), f"{dev.min():.2f}-{dev.max():.2f}",
+                          int(k["verdict"].str.startswith("pass").sum()),
+                          int((k["verdict"] == "pass (within 0.15)").sum()),
+                          int((k["verdict"] == "fail").sum()),
+                          int((~k["both in window"]).sum())))
+    if png is not None:
+        _closure_figure(steps, png)
+    return "\n\n".join([
+        f"M ~ {beads}; every step between neighbouring points of the cached sweeps around "
+        f"the centres {[{**CENTRE, **c} for c in CLOSURE_CENTRES]}. N is `N_cells`, the "
+        "geometric mean over seeds; * marks a step with an end outside the window "
+        f"(4 <= N <= M/10). Clusters per cell (`n_clusters N_cells / M`): 1 where the "
+        "cracks close into the clusters' outlines, near 0 where they end inside a packing "
+        f"that holds together. A step is closed when both ends are >= {CLOSED}, open when "
+        f"either is < {OPEN}. Prediction (stated before the runs): closed steps within "
+        f"{CLOSE_MARGIN} of the theory (within {STRONG_MARGIN}: the stronger pass), open "
+        f"ones off by more than {OPEN_DEPARTURE}.",
+        _report.table(("steps", "class", "steps", "|deviation| range", "pass", "within 0.15",
+                       "fail", "with an end outside the window"), tally),
+        _report.table(("config", "centre Phi", "variable", "step", "N", "clusters/cell",
+                       "local exponent", "theory", "deviation", "class", "verdict"), body),
+    ] + ([f"Figure: `{Path(png).name}` (each step's deviation from the theory against "
+          "the fewer clusters per cell of its two ends)."] if png is not None else []))
+
+
+def _closure_figure(steps, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for var, marker in (("Phi", "o"), ("delta_hat", "s"), ("H_eff", "^")):
+        for config, fill in (("reference", True), ("random jammed", False)):
+            k = steps[(steps["variable"] == var) & (steps["config"] == config)]
+            if k.empty:
+                continue
+            x = np.minimum(k["clusters/cell from"], k["clusters/cell to"])
+            ax.scatter(x, k["deviation"], marker=marker,
+                       facecolors=None if fill else "none",
+                       edgecolors="C0" if var == "Phi" else "C1" if var == "delta_hat" else "C2",
+                       color="C0" if var == "Phi" else "C1" if var == "delta_hat" else "C2",
+                       label=f"{var}, {config}")
+    ax.axhspan(-CLOSE_MARGIN, CLOSE_MARGIN, color="0.92", zorder=0)
+    ax.axhspan(-STRONG_MARGIN, STRONG_MARGIN, color="0.82", zorder=0)
+    ax.axvline(CLOSED, color="k", lw=0.8, ls="--")
+    ax.axvline(OPEN, color="k", lw=0.8, ls=":")
+    ax.set_xlabel("clusters per network cell (the fewer of the step's two ends)")
+    ax.set_ylabel("local exponent - theory")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def _parse_centre(ap, items) -> dict:
     """``["phi=3", ...]`` -> ``{"phi": 3.0}``, fields of :data:`CENTRE` only."""
     out = {}
@@ -475,12 +614,22 @@ def main(argv=None):
                          "fidelity_<sweep>_series_at_<field><value>.md")
     ap.add_argument("--seeds", type=int, nargs="*",
                     help=f"seeds of the seeded configurations (default {SEEDS})")
+    ap.add_argument("--closure", action="store_true",
+                    help="write fidelity_closure.md (and .png) from the cache: every "
+                         "sweep step's local exponent against its clusters per cell")
     ap.add_argument("--finite-size", action="store_true",
                     help="write fidelity_M3259_observables.md from study_observables.py's runs")
     args = ap.parse_args(argv)
     centre = _parse_centre(ap, args.centre)
     if centre and not args.sweep:
         ap.error("--centre needs --sweep")
+    if args.closure:
+        png = _report.RESULTS / "fidelity_closure.png"
+        _report.write("fidelity_closure", "Where the model's cracks close, is the law the "
+                      "theory's? (closure test)",
+                      closure_report(closure_steps(load(), args.configs, args.beads),
+                                     args.beads, png=png))
+        return
     if args.finite_size:
         _report.write("fidelity_M3259_observables", "Model-choice fits at M = 3259 (finite size)",
                       finite_size_report())

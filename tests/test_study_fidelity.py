@@ -56,3 +56,52 @@ def test_series_marks_points_outside_the_window_and_fits_the_common_ones():
     assert "common window points (3)" in text
     assert "-2.00 ± 0.00 (3 points)" in text
     assert text.split("Clusters per cell")[1].count("0.00") == 2 * 5
+
+
+def _sweep_rows(beads, sweep, centre, law, per_cell):
+    """Cache rows of the reference configuration's ``sweep`` around ``centre`` with
+    ``N_outline = law(x)`` and ``per_cell(x)`` clusters per network cell at every seed."""
+    out = {}
+    for p in SF.runs("reference", beads, sweep=sweep, centre=centre):
+        n = law(p[sweep]) * math.exp(0.01 * (p["seed"] - 2))
+        out[SF._key(p)] = {**p, "M": beads, "N_outline": n,
+                           "n_clusters": per_cell(p[sweep]) * beads / n}
+    return out
+
+
+def test_closure_steps_classify_and_judge_each_step_by_hand():
+    # delta_hat 0.05, 0.1, 0.2, 0.4 around Phi 3 with N = 5, 8, 20, 40 (local exponents
+    # ln(8/5)/ln 2 = 0.678, ln(20/8)/ln 2 = 1.32, 1.00) and clusters per cell 0.9, 0.6,
+    # 0.3, 0.1: closed (0.01 from 2/3: the stronger pass), between, open (0.33 > 0.3).
+    N = {0.05: 5.0, 0.1: 8.0, 0.2: 20.0, 0.4: 40.0}
+    cells = {0.05: 0.9, 0.1: 0.6, 0.2: 0.3, 0.4: 0.1}
+    rows = _sweep_rows(1000, "delta_hat", {"phi": 3.0}, N.get, cells.get)
+    steps = SF.closure_steps(rows, ["reference"], 1000)
+    assert list(steps["centre Phi"]) == [3.0] * 3
+    assert steps["local exponent"].tolist() == pytest.approx(
+        [math.log(1.6) / math.log(2), math.log(2.5) / math.log(2), 1.0])
+    assert list(steps["class"]) == ["closed", "between", "open"]
+    assert list(steps["verdict"]) == ["pass (within 0.15)", "no prediction", "pass"]
+    assert steps["clusters/cell from"].tolist() == pytest.approx([0.9, 0.6, 0.3])
+    assert bool(steps["both in window"].all())  # 4 <= N <= 100
+
+
+def test_closure_fails_where_the_prediction_does_not_hold():
+    # H_eff 20, 40, 80, 160 around Phi 4 (the study's f_fr sweep): the law H_eff^2 (2/3
+    # steeper than theory) on closed networks; around Phi 3 the theory's law on open
+    # ones. All six steps fail. The two centres' own points (N = 6 at Phi 3 and 4) make
+    # one step of the default centre's Phi sweep too: local exponent 0, open, a pass.
+    rows = _sweep_rows(2000, "friction", {"phi": 4.0},
+                       lambda f: 6.0 * (0.0125 / f) ** 2.0, lambda f: 0.8)
+    rows.update(_sweep_rows(2000, "friction", {"phi": 3.0},
+                            lambda f: 6.0 * (0.0125 / f) ** (4 / 3), lambda f: 0.05))
+    steps = SF.closure_steps(rows, ["reference"], 2000).sort_values(["centre Phi", "from"])
+    got = list(zip(steps["centre Phi"], steps["variable"], steps["class"], steps["verdict"]))
+    assert got == [(2.0, "Phi", "open", "pass")] + [(3.0, "H_eff", "open", "fail")] * 3 \
+        + [(4.0, "H_eff", "closed", "fail")] * 3
+    assert steps["deviation"].tolist() == pytest.approx(
+        [-SF.THEORY["Phi"]] + [0] * 3 + [2 / 3] * 3, abs=0.02)
+    text = SF.closure_report(steps, 2000)
+    # N < 4 at H_eff 20 and 40 (4 <= N <= 200 is the window): two steps on each centre
+    assert "| the test (new centres) | closed | 3 | 0.67-0.67 | 0 | 0 | 3 | 2 |" in text
+    assert "| seen before (centre Phi 2) | open | 1 |" in text
