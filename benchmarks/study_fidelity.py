@@ -552,24 +552,49 @@ def closure_report(steps: pd.DataFrame, beads: int, png=None) -> str:
           "the fewer clusters per cell of its two ends)."] if png is not None else []))
 
 
+#: Bin edges of ``N_cells`` [beads] for :func:`closure_against_n`.
+N_BINS = (0, 4, 6, 8, 10, 15, 20, 30, 50, 100, math.inf)
+
+
+def closure_against_n(all_rows: dict) -> str:
+    """Clusters per network cell against ``N_cells``, over every cached run (every
+    configuration, point, seed and size): does closure depend on the cluster size alone?"""
+    rows = list(all_rows.values())
+    n = np.array([r["N_outline"] for r in rows], float)
+    per_cell = np.array([r["n_clusters"] * r["N_outline"] / r["M"] for r in rows], float)
+    body = []
+    for a, b in zip(N_BINS, N_BINS[1:]):
+        k = (n >= a) & (n < b)
+        if k.any():
+            q = np.quantile(per_cell[k], [0.1, 0.5, 0.9])
+            body.append((f"{a:g}-{b:g}", int(k.sum()), f"{q[1]:.2f}",
+                         f"{q[0]:.2f}-{q[2]:.2f}", f"{(per_cell[k] >= CLOSED).mean():.2f}"))
+    return ("Clusters per network cell against `N_cells`, over all "
+            f"{len(rows)} cached runs (every configuration, sweep point, seed and size):\n\n"
+            + _report.table(("N_cells [beads]", "runs", "median clusters/cell",
+                             "10-90% range", f"share closed (>= {CLOSED})"), body))
+
+
 def _closure_figure(steps, path):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for var, marker in (("Phi", "o"), ("delta_hat", "s"), ("H_eff", "^")):
-        for config, fill in (("reference", True), ("random jammed", False)):
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    colours = {"Phi": "C0", "delta_hat": "C1", "H_eff": "C2"}
+    markers = {"Phi": "o", "delta_hat": "s", "H_eff": "^"}
+    for config in dict.fromkeys(steps["config"]):
+        for var in colours:
             k = steps[(steps["variable"] == var) & (steps["config"] == config)]
             if k.empty:
                 continue
             x = np.minimum(k["clusters/cell from"], k["clusters/cell to"])
-            ax.scatter(x, k["deviation"], marker=marker,
-                       facecolors=None if fill else "none",
-                       edgecolors="C0" if var == "Phi" else "C1" if var == "delta_hat" else "C2",
-                       color="C0" if var == "Phi" else "C1" if var == "delta_hat" else "C2",
-                       label=f"{var}, {config}")
+            # reference filled, random packings hollow, any other configuration grey-edged
+            face = (colours[var] if config == "reference" else
+                    "none" if config.startswith("random") else "0.85")
+            ax.scatter(x, k["deviation"], marker=markers[var], facecolors=face,
+                       edgecolors=colours[var], label=f"{var}, {config}")
     ax.axhspan(-CLOSE_MARGIN, CLOSE_MARGIN, color="0.92", zorder=0)
     ax.axhspan(-STRONG_MARGIN, STRONG_MARGIN, color="0.82", zorder=0)
     ax.axvline(CLOSED, color="k", lw=0.8, ls="--")
@@ -628,7 +653,8 @@ def main(argv=None):
         _report.write("fidelity_closure", "Where the model's cracks close, is the law the "
                       "theory's? (closure test)",
                       closure_report(closure_steps(load(), args.configs, args.beads),
-                                     args.beads, png=png))
+                                     args.beads, png=png)
+                      + "\n\n" + closure_against_n(load()))
         return
     if args.finite_size:
         _report.write("fidelity_M3259_observables", "Model-choice fits at M = 3259 (finite size)",
