@@ -581,7 +581,7 @@ def _closure_figure(steps, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    fig, ax = plt.subplots(figsize=(8.5, 4.2))
     colours = {"Phi": "C0", "delta_hat": "C1", "H_eff": "C2"}
     markers = {"Phi": "o", "delta_hat": "s", "H_eff": "^"}
     for config in dict.fromkeys(steps["config"]):
@@ -601,7 +601,7 @@ def _closure_figure(steps, path):
     ax.axvline(OPEN, color="k", lw=0.8, ls=":")
     ax.set_xlabel("clusters per network cell (the fewer of the step's two ends)")
     ax.set_ylabel("local exponent - theory")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
