@@ -101,6 +101,11 @@ class CollapseFit:
     dem_size : str
         The DEM observable fitted as the simulations' ``N`` (``"N_u"``, ``"N_open"``,
         ``"N_crack"`` or ``"N_cells"``; :func:`compare.tables.with_dem_size`).
+    noise_share : float
+        Share of the fixed-exponent fit's residual sum of squares that the points'
+        stated log errors account for, ``sum((N_err/N)**2) / sum(residual**2)``: near 1
+        the misfit is sampling (more seeds would tighten it), near 0 it is the law's.
+        NaN when the residuals are all zero. See :meth:`r2_without_noise`.
     """
 
     C: float
@@ -119,6 +124,14 @@ class CollapseFit:
     level: float = 0.95
     n_boot: int = 0
     dem_size: str = "N_u"
+    noise_share: float = math.nan
+
+    def r2_without_noise(self) -> float:
+        """``r2`` with the stated errors' share of the residual removed: the most that
+        more seeds (ensemble errors shrinking to zero) could raise it to, the law held
+        at theory. ``1 - (1 - r2) (1 - min(noise_share, 1))``."""
+        share = min(self.noise_share, 1.0) if self.noise_share == self.noise_share else 0.0
+        return 1.0 - (1.0 - self.r2) * (1.0 - share)
 
     def predict(self, table: pd.DataFrame) -> np.ndarray:
         """``C * x`` for the rows of ``table`` (theory exponents), shape (n,)."""
@@ -132,7 +145,7 @@ class CollapseFit:
             "theory": dict(self.theory),
             "C_ci": list(self.C_ci), "m": self.m, "level": self.level,
             "C_free": self.C_free, "m_free": self.m_free.to_dict(), "r2_free": self.r2_free,
-            "tau": self.tau, "n_boot": self.n_boot,
+            "tau": self.tau, "n_boot": self.n_boot, "noise_share": self.noise_share,
             "C_definition": c_definition(self.dem_size), "dem_size": self.dem_size,
             "paper": {"C": PAPER_C, "r2": PAPER_R2},
             "residuals": [{"label": str(lab), "residual": float(r)} for lab, r in
@@ -252,12 +265,15 @@ def collapse(table: pd.DataFrame, *, m: float = M_DEFAULT, level: float = 0.95,
 
     table["x"] = np.exp(L @ theta)
     table["residual"] = resid
+    ss_res = float(np.sum(resid ** 2))
+    noise_share = float(np.sum(s_meas ** 2)) / ss_res if ss_res > 0 else math.nan
     return CollapseFit(
         C=math.exp(lnC), C_ci=C_ci, r2=_r2(y, yhat), n_points=len(y), m=m, theory=th,
         exponents=exps, C_free=math.exp(float(free.beta[0])), m_free=m_free,
         r2_free=_r2(y_free, X @ free.beta), tau=fixed.tau,
         residuals=pd.Series(resid, index=table.index, name="residual"), table=table,
-        level=level, n_boot=n_boot if boot is not None else 0, dem_size=dem_size)
+        level=level, n_boot=n_boot if boot is not None else 0, dem_size=dem_size,
+        noise_share=noise_share)
 
 
 def _checked_table(table, *, m: float, level: float, dem_size: str) -> pd.DataFrame:

@@ -205,3 +205,24 @@ def test_the_default_stiffening_exponent_is_the_simulations_default():
 
     m = next(f for f in dataclasses.fields(dem.Params) if f.name == "m")
     assert m.default == M_DEFAULT == 9 / 4
+
+
+def test_noise_share_and_the_r2_more_seeds_could_reach_by_hand():
+    # Four rows on the law, then ln N moved by +0.1, -0.1, +0.1, -0.1 (their mean is 0,
+    # so ln C stays): the residual sum of squares is 4 * 0.01. With N_err = 0.05 N the
+    # stated errors account for 4 * 0.0025 of it: a quarter.
+    t = law_table(n=4, C=2.0, rel_err=0.05)
+    t["N"] = t["N"] * np.exp([0.1, -0.1, 0.1, -0.1])
+    t["N_err"] = 0.05 * t["N"]
+    fit = collapse(t, n_boot=0)
+    assert fit.C == pytest.approx(2.0, rel=1e-9)
+    assert fit.noise_share == pytest.approx(0.25, rel=1e-9)
+    assert fit.r2_without_noise() == pytest.approx(1 - 0.75 * (1 - fit.r2), rel=1e-12)
+    assert fit.to_dict()["noise_share"] == pytest.approx(0.25, rel=1e-9)
+    # no stated errors: none of the misfit is sampling
+    t.drop(columns="N_err", inplace=True)
+    assert collapse(t, n_boot=0).noise_share == 0.0
+    # an exact law with stated errors: the errors exceed the (round-off) residual
+    exact = collapse(law_table(n=5, rel_err=0.05), n_boot=0)
+    assert math.isnan(exact.noise_share) or exact.noise_share > 1e6
+    assert exact.r2_without_noise() == pytest.approx(1.0, abs=1e-12)

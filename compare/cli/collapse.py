@@ -106,6 +106,9 @@ def format_fit(fit) -> str:
     lines = [f"C = {fit.C:.4g}  [{lo:.4g}, {hi:.4g}]  ({fit.level:.0%} CI; paper {PAPER_C}, "
              f"other N definition)",
              f"r2 = {fit.r2:.4f} (R^2 of ln N about the collapse line), n = {fit.n_points}",
+             *([f"  {100 * fit.noise_share:.1f}% of the misfit is the stated errors; with "
+                f"every error at zero r2 would be at most {fit.r2_without_noise():.4f}"]
+               if fit.noise_share == fit.noise_share else []),
              f"DEM N = {dem_size} ({DEM_SIZES.get(dem_size, '?')})",
              "free exponents (bootstrap CI)       theory"]
     for name, e in fit.exponents.items():

@@ -73,6 +73,7 @@ def render_report(out: Path, res) -> str:
          f"- Collapse quality r2 = **{_f(fs['r2'])}** over {fs['n_points']} points "
          f"(R² of ln N about the collapse line, theory exponents; paper: {PAPER_R2}, own "
          "definition). Common log-scatter tau = " + _f(fs["tau"]) + ".",
+         *_noise_line(fs),
          f"- Fitted: the seed ensembles (`compare.ensemble`: N = geometric mean over "
          "seeds, error = standard error of mean ln N) in the fit window, "
          f"**{window_text()}** ({WINDOW_RULE}; numbers fixed before any result). "
@@ -214,6 +215,18 @@ def _excluded_text(counts: dict) -> str:
     names = {"all_bonds_broken": "every bond broken", "too_few_clusters":
              "fewer clusters than the window's least", "too_small": "N below the least"}
     return ", ".join(f"{names.get(k, k)}: {v}" for k, v in counts.items()) or "none"
+
+
+def _noise_line(fit: dict) -> list[str]:
+    """How much of the collapse's misfit is sampling (the seeds' standard errors) and
+    how much is the law's: the r2 that infinitely many seeds could reach."""
+    share = fit.get("noise_share")
+    if share is None or share != share:
+        return []
+    ceiling = 1.0 - (1.0 - fit["r2"]) * (1.0 - min(share, 1.0))
+    return [f"- Of the residual sum of squares, {100 * share:.1f}% is the points' stated "
+            "errors (ensemble sampling); the rest is the law's misfit. With every "
+            f"ensemble error at zero, r2 would be at most {_f(ceiling)}."]
 
 
 def _all_points_line(f) -> str:
