@@ -569,8 +569,12 @@ def closure_against_n(all_rows: dict) -> str:
             q = np.quantile(per_cell[k], [0.1, 0.5, 0.9])
             body.append((f"{a:g}-{b:g}", int(k.sum()), f"{q[1]:.2f}",
                          f"{q[0]:.2f}-{q[2]:.2f}", f"{(per_cell[k] >= CLOSED).mean():.2f}"))
+    few = np.array([r["n_clusters"] < K_MIN for r in rows])
     return ("Clusters per network cell against `N_cells`, over all "
-            f"{len(rows)} cached runs (every configuration, sweep point, seed and size):\n\n"
+            f"{len(rows)} cached runs (every configuration, sweep point, seed and size). "
+            f"{int(few.sum())} of them have fewer than {K_MIN:g} clusters, where the "
+            "packing's outline can make a network look closed; "
+            f"{int((few & (per_cell >= CLOSED)).sum())} of those read as closed.\n\n"
             + _report.table(("N_cells [beads]", "runs", "median clusters/cell",
                              "10-90% range", f"share closed (>= {CLOSED})"), body))
 

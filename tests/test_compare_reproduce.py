@@ -98,6 +98,15 @@ def test_report_numbers_match_the_tables(tiny):
     for var, s in fits["sweeps"].items():
         if s is not None:
             assert f"| {var} | {_f(s['value'])} | " in report
+    # one seed per point: no stated errors, so none of the misfit is sampling
+    assert fs["noise_share"] == 0.0
+    assert f"0.0% is the points' stated errors" in report
+    assert f"r2 would be at most {_f(fs['r2'])}" in report
+    # closed networks: runs with >= 10 clusters and n_clusters N_cells / M >= 0.5
+    raw = read_table(out / "simulations.csv")
+    judged = raw["n_clusters"] >= 10
+    closed = judged & (raw["n_clusters"] * raw["N_cells"] / raw["M"] >= 0.5)
+    assert f"{int(closed.sum())} of the {int(judged.sum())} sweep runs" in report
 
     matched = pd.read_csv(out / "matched.csv")
     exp = read_table(out / "experiments.csv")

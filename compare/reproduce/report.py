@@ -74,6 +74,7 @@ def render_report(out: Path, res) -> str:
          f"(R² of ln N about the collapse line, theory exponents; paper: {PAPER_R2}, own "
          "definition). Common log-scatter tau = " + _f(fs["tau"]) + ".",
          *_noise_line(fs),
+         *_closure_line(sims),
          f"- Fitted: the seed ensembles (`compare.ensemble`: N = geometric mean over "
          "seeds, error = standard error of mean ln N) in the fit window, "
          f"**{window_text()}** ({WINDOW_RULE}; numbers fixed before any result). "
@@ -215,6 +216,32 @@ def _excluded_text(counts: dict) -> str:
     names = {"all_bonds_broken": "every bond broken", "too_few_clusters":
              "fewer clusters than the window's least", "too_small": "N below the least"}
     return ", ".join(f"{names.get(k, k)}: {v}" for k, v in counts.items()) or "none"
+
+
+def _closure_line(sims) -> list[str]:
+    """How many sweep runs cracked into closed clusters, the premise of the paper's law
+    (benchmarks/results/fidelity.md section 6)."""
+    need = {"n_clusters", "N_cells", "M"}
+    if not need <= set(sims.columns) or sims.empty:
+        return []
+    from compare.window import K_MIN
+
+    per_cell = sims["n_clusters"] * sims["N_cells"] / sims["M"]
+    # Below K_MIN clusters the packing's own outline dominates the network (one
+    # uncracked cluster reads as closed); such runs are near onset and not counted.
+    judged = sims["n_clusters"] >= K_MIN
+    closed = judged & (per_cell >= 0.5)
+    top = sims.loc[closed, "N_cells"].max() if closed.any() else float("nan")
+    return [f"- Crack networks closed into clusters (clusters per network cell "
+            f"`n_clusters N_cells / M` >= 0.5; 1 where cracks outline every cluster, "
+            f"near 0 where they end inside a packing that holds together): "
+            f"{int(closed.sum())} of the {int(judged.sum())} sweep runs with at least "
+            f"{K_MIN:g} clusters"
+            + (f", all at N_cells <= {_f(top)}" if closed.any() else "")
+            + ". The law's Griffith balance assumes closed clusters; the model obeys "
+            "the theory's exponents where they close, and for packings with quenched "
+            "disorder they close only below about 10 beads "
+            "(benchmarks/results/fidelity.md, section 6)."]
 
 
 def _noise_line(fit: dict) -> list[str]:
