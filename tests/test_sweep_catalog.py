@@ -207,3 +207,28 @@ def test_runs_named_by_an_older_key_form_are_renamed_and_reused(tmp_path):
     again = run_sweep(config([0, 1]), out, workers=1, run_fn=fake_run, progress=False)
     assert (again.done, again.skipped) == (0, 2)
     assert run_dirs(out) == sorted(first.keys)
+
+
+def test_a_script_without_a_main_guard_is_named_in_the_error(tmp_path):
+    # The local pool's workers import the main script; one whose top level starts the
+    # sweep kills every worker. The failure names the missing guard, not only the OS.
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "import json, sys\n"
+        f"sys.path[:0] = [{str(here.parent)!r}, {str(here)!r}]\n"
+        "from _sweep_helpers import fake_run\n"
+        "from compare.sweep import run_sweep\n"
+        f"s = run_sweep({config([0])!r}, {str(tmp_path / 'out')!r}, workers=2,\n"
+        "              run_fn=fake_run, progress=False)\n"
+        "print(json.dumps(s.failures))\n")
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=300, cwd=tmp_path)
+    failures = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert len(failures) == 1
+    (message,) = failures.values()
+    assert "unguarded.py has no 'if __name__ == \"__main__\":' guard" in message

@@ -346,9 +346,28 @@ def _check_visible(out: Path, key: str, params: dict, outcome: dict) -> dict:
 
 def _fail(out, key, params, tally) -> None:
     message = ("the worker process running this run died (killed by the OS, out of "
-               "memory, or a crash in compiled code)")
+               "memory, or a crash in compiled code)" + _main_guard_hint())
     _catalog.write_error(out, key, params, message=message)
     tally.account({"key": key, "status": "failed", "error": f"WorkerError: {message}"})
+
+
+def _main_guard_hint() -> str:
+    """A hint for the commonest death in a user's script: the local pool's workers
+    (forkserver or spawn) import the main script, and without a ``__main__`` guard its
+    top level starts another sweep inside the worker, which kills it."""
+    import __main__
+
+    if getattr(__main__, "__file__", None) and not getattr(__main__, "__spec__", None):
+        src = Path(__main__.__file__)
+        try:
+            text = src.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            return ""
+        if "__name__" not in text:
+            return (f"; or {src.name} has no 'if __name__ == \"__main__\":' guard: the "
+                    "workers import the main script, and its top level must not start a "
+                    "sweep")
+    return ""
 
 
 class _Tally:
