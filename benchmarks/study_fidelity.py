@@ -385,6 +385,7 @@ def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_
     neighbouring points (the law is a power law only where it is constant) and the
     clusters per cell of the crack network."""
     var = _SWEPT[sweep]
+    around = {**CENTRE, **(centre or {})}
     tabs, separation = _series_by_size(all_rows, config, sweep, observable, centre)
     if not tabs:
         return "(no size has three points of the sweep)"
@@ -424,7 +425,7 @@ def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_
               for m, b in zip(sizes, tabs)]
     return "\n\n".join([
         f"Configuration `{config}` ({CONFIGS[config][0]}), observable `{observable}`, "
-        f"the `{sweep}` sweep around {({**CENTRE, **(centre or {})})}; ensemble N is the geometric mean over "
+        f"the `{sweep}` sweep around {around}; ensemble N is the geometric mean over "
         "the seeds run; * marks a point outside the window (4 <= N <= M/10). "
         f"Exponent: least-squares slope of ln N on ln {var} with its standard error "
         f"(other variables at the centre, so this is the law's {var} exponent alone).",

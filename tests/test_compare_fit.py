@@ -226,3 +226,15 @@ def test_noise_share_and_the_r2_more_seeds_could_reach_by_hand():
     exact = collapse(law_table(n=5, rel_err=0.05), n_boot=0)
     assert math.isnan(exact.noise_share) or exact.noise_share > 1e6
     assert exact.r2_without_noise() == pytest.approx(1.0, abs=1e-12)
+
+
+def test_collapse_text_says_when_the_law_fits_within_sampling():
+    from compare.cli.collapse import format_fit
+
+    exact = collapse(law_table(n=5, rel_err=0.05), n_boot=0)
+    assert "the law fits within sampling" in format_fit(exact)
+    t = law_table(n=4, C=2.0)
+    t["N"] = t["N"] * np.exp([0.1, -0.1, 0.1, -0.1])
+    t["N_err"] = 0.05 * t["N"]
+    text = format_fit(collapse(t, n_boot=0))
+    assert "25.0% of the misfit is the stated errors" in text

@@ -97,6 +97,18 @@ def format_windowed(wf) -> str:
     return "\n".join(lines)
 
 
+def _noise_lines(fit) -> list[str]:
+    """How much of the misfit the stated errors (sampling) explain."""
+    share = fit.noise_share
+    if share != share:
+        return []
+    if share >= 1.0:
+        return ["  the stated errors are as large as the whole misfit: the law fits "
+                "within sampling"]
+    return [f"  {100 * share:.1f}% of the misfit is the stated errors; with every error "
+            f"at zero r2 would be at most {fit.r2_without_noise():.4f}"]
+
+
 def format_fit(fit) -> str:
     """A few lines of text summarising a CollapseFit."""
     from compare.law import DEM_SIZES, PAPER_C
@@ -106,9 +118,7 @@ def format_fit(fit) -> str:
     lines = [f"C = {fit.C:.4g}  [{lo:.4g}, {hi:.4g}]  ({fit.level:.0%} CI; paper {PAPER_C}, "
              f"other N definition)",
              f"r2 = {fit.r2:.4f} (R^2 of ln N about the collapse line), n = {fit.n_points}",
-             *([f"  {100 * fit.noise_share:.1f}% of the misfit is the stated errors; with "
-                f"every error at zero r2 would be at most {fit.r2_without_noise():.4f}"]
-               if fit.noise_share == fit.noise_share else []),
+             *_noise_lines(fit),
              f"DEM N = {dem_size} ({DEM_SIZES.get(dem_size, '?')})",
              "free exponents (bootstrap CI)       theory"]
     for name, e in fit.exponents.items():

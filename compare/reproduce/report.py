@@ -250,7 +250,10 @@ def _noise_line(fit: dict) -> list[str]:
     share = fit.get("noise_share")
     if share is None or share != share:
         return []
-    ceiling = 1.0 - (1.0 - fit["r2"]) * (1.0 - min(share, 1.0))
+    if share >= 1.0:
+        return ["- The points' stated errors (ensemble sampling) are as large as the "
+                "whole residual: the law fits within sampling."]
+    ceiling = 1.0 - (1.0 - fit["r2"]) * (1.0 - share)
     return [f"- Of the residual sum of squares, {100 * share:.1f}% is the points' stated "
             "errors (ensemble sampling); the rest is the law's misfit. With every "
             f"ensemble error at zero, r2 would be at most {_f(ceiling)}."]
