@@ -47,6 +47,7 @@ SWEEPS = {"phi": (1.5, 3.0, 4.0, 6.0), "delta_hat": (0.05, 0.2, 0.4),
           "friction": (0.05, 0.025, 0.00625)}
 SEEDS = (1, 2, 3)
 from compare.window import K_MIN, N_MIN, in_window  # the one window rule
+from dem.crack_size import CLOSED_PER_CELL, clusters_per_cell
 #: Observables fitted: the bond count, the crack length in the solid and in the cell
 #: frame (``N_cells = 2 sqrt(3) M A_outline / L_eff**2``, dem.crack_size; cached as
 #: ``N_outline``), and the number-mean cluster size ``M/K``.
@@ -346,15 +347,20 @@ def _series_by_size(all_rows: dict, config: str, sweep: str, observable: str, ce
         if len({(r["phi"], r["delta_hat"], r["friction"]) for r in rows}) < 3:
             continue  # fewer than three points give no exponent with an error
         tabs[beads] = ensemble_table(rows, observable).sort_values(var)
-        # Clusters per cell of the crack network (cells K = M / N_cells): 1 when the
-        # cracks close into the clusters' outlines, near 0 when they end inside a
-        # packing that holds together (dead-end cracks).
-        sep = {}
-        for r in rows:
-            v = r[sweep] if sweep != "friction" else 1.0 / r[sweep]
-            sep.setdefault(round(v, 12), []).append(r["n_clusters"] * r["N_outline"] / r["M"])
-        separation[beads] = {v: float(np.mean(x)) for v, x in sep.items()}
+        separation[beads] = _per_cell_by_value(rows, sweep)
     return tabs, separation
+
+
+def _per_cell_by_value(rows, sweep: str) -> dict:
+    """Mean over seeds of the clusters per network cell (`dem.crack_size.clusters_per_cell`), by
+    the swept variable's value (``H_eff = 1/f_fr`` for the friction sweep), rounded to 12
+    digits as a key."""
+    by = {}
+    for r in rows:
+        v = r[sweep] if sweep != "friction" else 1.0 / r[sweep]
+        by.setdefault(round(v, 12), []).append(
+            float(clusters_per_cell(r["n_clusters"], r["N_outline"], r["M"])))
+    return {v: float(np.mean(x)) for v, x in by.items()}
 
 
 def _fmt_slope(b, e, n):
@@ -448,7 +454,7 @@ def series_report(all_rows: dict, config: str, sweep: str, observable: str = "N_
 #: sweeps it reads (a sweep of the variable a centre moves is the default centre's own),
 #: and its thresholds on the clusters per network cell at a step's two ends.
 CLOSURE_CENTRES = ({}, {"phi": 3.0}, {"phi": 4.0})
-CLOSED, OPEN = 0.5, 0.2
+CLOSED, OPEN = CLOSED_PER_CELL, 0.2
 #: The prediction: a closed step's local exponent within CLOSE_MARGIN of the theory's
 #: (within the issue's 0.15 is the stronger pass); an open one's departs by more than
 #: OPEN_DEPARTURE.
@@ -478,15 +484,10 @@ def closure_steps(all_rows: dict, configs, beads: int) -> pd.DataFrame:
                 if len({r[sweep] for r in rows}) < 2:
                     continue
                 t = ensemble_table(rows, "N_cells").sort_values(var).reset_index(drop=True)
-                per_cell = {}
-                for r in rows:
-                    x = r[sweep] if sweep != "friction" else 1.0 / r[sweep]
-                    per_cell.setdefault(round(x, 12), []).append(
-                        r["n_clusters"] * r["N_outline"] / r["M"])
+                per_cell = _per_cell_by_value(rows, sweep)
                 for a, b in zip(t.itertuples(), t.iloc[1:].itertuples()):
                     xa, xb = getattr(a, var), getattr(b, var)
-                    ca = float(np.mean(per_cell[round(xa, 12)]))
-                    cb = float(np.mean(per_cell[round(xb, 12)]))
+                    ca, cb = per_cell[round(xa, 12)], per_cell[round(xb, 12)]
                     local = math.log(b.N / a.N) / math.log(xb / xa)
                     dev = local - THEORY[var]
                     kind = ("closed" if min(ca, cb) >= CLOSED else
@@ -562,7 +563,7 @@ def closure_against_n(all_rows: dict) -> str:
     configuration, point, seed and size): does closure depend on the cluster size alone?"""
     rows = list(all_rows.values())
     n = np.array([r["N_outline"] for r in rows], float)
-    per_cell = np.array([r["n_clusters"] * r["N_outline"] / r["M"] for r in rows], float)
+    per_cell = clusters_per_cell([r["n_clusters"] for r in rows], n, [r["M"] for r in rows])
     body = []
     for a, b in zip(N_BINS, N_BINS[1:]):
         k = (n >= a) & (n < b)

@@ -127,11 +127,9 @@ class CollapseFit:
     noise_share: float = math.nan
 
     def r2_without_noise(self) -> float:
-        """``r2`` with the stated errors' share of the residual removed: the most that
-        more seeds (ensemble errors shrinking to zero) could raise it to, the law held
-        at theory. ``1 - (1 - r2) (1 - min(noise_share, 1))``."""
-        share = min(self.noise_share, 1.0) if self.noise_share == self.noise_share else 0.0
-        return 1.0 - (1.0 - self.r2) * (1.0 - share)
+        """``r2`` with the stated errors' share of the residual removed
+        (:func:`r2_without_noise`)."""
+        return r2_without_noise(self.r2, self.noise_share)
 
     def predict(self, table: pd.DataFrame) -> np.ndarray:
         """``C * x`` for the rows of ``table`` (theory exponents), shape (n,)."""
@@ -185,6 +183,14 @@ def _r2(y, yhat) -> float:
     if ss_tot <= tiny:
         return 1.0 if ss_res <= tiny else -math.inf
     return 1.0 - ss_res / ss_tot
+
+
+def r2_without_noise(r2: float, noise_share: float) -> float:
+    """The most that more seeds (ensemble errors shrinking to zero) could raise ``r2``
+    to, the law held at theory: ``1 - (1 - r2) (1 - min(noise_share, 1))``; a NaN share
+    (no residual to share) counts as none."""
+    share = min(noise_share, 1.0) if noise_share == noise_share else 0.0
+    return 1.0 - (1.0 - r2) * (1.0 - share)
 
 
 def collapse(table: pd.DataFrame, *, m: float = M_DEFAULT, level: float = 0.95,

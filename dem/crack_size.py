@@ -52,7 +52,8 @@ import math
 
 import numpy as np
 
-__all__ = ["CRACK_RULE", "crack_network", "crack_size"]
+__all__ = ["CLOSED_PER_CELL", "CRACK_RULE", "clusters_per_cell", "crack_network",
+           "crack_size"]
 
 #: The crack rule's defaults, in mean bead radii (see ``dem.render`` for their meaning):
 #: outline bridge, hop distance that makes a dead-end crack, narrowest gap that shows,
@@ -142,3 +143,34 @@ def crack_size(geo, radii):
         "N_cells": k * max(outline, solid),
         "area_fraction": bead_area / solid if solid > 0 else math.nan,
     }
+
+
+#: Clusters per network cell at or above which a crack network counts as closed: most
+#: of its cells are clusters cut off all round (benchmarks/results/fidelity.md section 6).
+CLOSED_PER_CELL = 0.5
+
+
+def clusters_per_cell(n_clusters, n_cells, m):
+    """Clusters per cell of the crack network, ``n_clusters N_cells / M``.
+
+    ``M / N_cells`` is the number of cells the crack length would cut the packing into if
+    the cracks closed into hexagonal clusters; the measured cluster count over it is 1
+    where the cracks outline every cluster, near 0 where they end inside a packing that
+    holds together (dead-end cracks). Below a few clusters the packing's own outline
+    dominates the network, so the measure is read only with enough clusters.
+
+    Parameters
+    ----------
+    n_clusters : float or array_like
+        Clusters in the state.
+    n_cells : float or array_like
+        ``N_cells`` [beads] (:func:`crack_size`).
+    m : float or array_like
+        Beads in the packing.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Same shape as the broadcast inputs.
+    """
+    return np.asarray(n_clusters, float) * np.asarray(n_cells, float) / np.asarray(m, float)

@@ -225,16 +225,17 @@ def _closure_line(sims) -> list[str]:
     if not need <= set(sims.columns) or sims.empty:
         return []
     from compare.window import K_MIN
+    from dem.crack_size import CLOSED_PER_CELL, clusters_per_cell
 
-    per_cell = sims["n_clusters"] * sims["N_cells"] / sims["M"]
+    per_cell = clusters_per_cell(sims["n_clusters"], sims["N_cells"], sims["M"])
     # Below K_MIN clusters the packing's own outline dominates the network (one
     # uncracked cluster reads as closed); such runs are near onset and not counted.
-    judged = sims["n_clusters"] >= K_MIN
-    closed = judged & (per_cell >= 0.5)
-    top = sims.loc[closed, "N_cells"].max() if closed.any() else float("nan")
+    judged = (sims["n_clusters"] >= K_MIN).to_numpy()
+    closed = judged & (per_cell >= CLOSED_PER_CELL)
+    top = sims["N_cells"].to_numpy(float)[closed].max() if closed.any() else float("nan")
     return [f"- Crack networks closed into clusters (clusters per network cell "
-            f"`n_clusters N_cells / M` >= 0.5; 1 where cracks outline every cluster, "
-            f"near 0 where they end inside a packing that holds together): "
+            f"`n_clusters N_cells / M` >= {CLOSED_PER_CELL:g}; 1 where cracks outline "
+            "every cluster, near 0 where they end inside a packing that holds together): "
             f"{int(closed.sum())} of the {int(judged.sum())} sweep runs with at least "
             f"{K_MIN:g} clusters"
             + (f", all at N_cells <= {_f(top)}" if closed.any() else "")
@@ -253,7 +254,9 @@ def _noise_line(fit: dict) -> list[str]:
     if share >= 1.0:
         return ["- The points' stated errors (ensemble sampling) are as large as the "
                 "whole residual: the law fits within sampling."]
-    ceiling = 1.0 - (1.0 - fit["r2"]) * (1.0 - share)
+    from compare.fit import r2_without_noise
+
+    ceiling = r2_without_noise(fit["r2"], share)
     return [f"- Of the residual sum of squares, {100 * share:.1f}% is the points' stated "
             "errors (ensemble sampling); the rest is the law's misfit. With every "
             f"ensemble error at zero, r2 would be at most {_f(ceiling)}."]

@@ -14,6 +14,7 @@ directory under ``OUT``. Layout: :mod:`compare.sweep.catalog`; configuration fil
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 import time
@@ -351,10 +352,12 @@ def _fail(out, key, params, tally) -> None:
     tally.account({"key": key, "status": "failed", "error": f"WorkerError: {message}"})
 
 
+@functools.lru_cache(maxsize=1)
 def _main_guard_hint() -> str:
     """A hint for the commonest death in a user's script: the local pool's workers
     (forkserver or spawn) import the main script, and without a ``__main__`` guard its
-    top level starts another sweep inside the worker, which kills it."""
+    top level starts another sweep inside the worker, which kills it. Read once per
+    process."""
     import __main__
 
     if getattr(__main__, "__file__", None) and not getattr(__main__, "__spec__", None):
