@@ -26,9 +26,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
 import crackvision  # noqa: E402
 import dem  # noqa: E402
 from dem.rendering import RESOLVABLE_GAP_PX, render  # noqa: E402
+from _agreement import TOL_PX, agreement  # noqa: E402
+from scipy import ndimage as ndi  # noqa: E402
 
 # (label, Params keywords). Spans N from a few to a few hundred, ordered and disordered;
 # tests/test_render_loop.py runs the same sets (test_bench_sets_match_the_tests).
@@ -72,6 +76,8 @@ SPAN_SETS = [(f"phi{phi:g}-{pk}", dict(phi=phi, delta_hat=0.1, friction=0.0125, 
              for phi in (1.5, 6.0) for pk, geom in PAPER_PACKINGS.items()]
 # Panel targets (issue 13): median and worst |N / N_cells - 1|, median |L_c error|.
 PANEL_N_MEDIAN, PANEL_N_WORST, PANEL_L_MEDIAN = 0.05, 0.10, 0.03
+#: Width of the rim band of the agreement table [bead radii].
+RIM_RADII = 3.0
 
 
 def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=0, result=None,
@@ -82,12 +88,16 @@ def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=
         result = dem.simulate(dem.Params(**params))
     t1 = time.perf_counter()
     r = render(result, px_per_radius=px_per_radius, bead_radius_um=BEAD_RADIUS_UM, seed=seed,
-               photons=photons, blur_px=blur_px)
+               photons=photons, blur_px=blur_px, labels=True, truth_cracks=True)
     t2 = time.perf_counter()
     a = crackvision.analyze(r.image, spacing=r.truth["pixel_size_um"],
                             bead_radius=r.truth["bead_radius_um"],
                             packing_fraction=r.truth["area_fraction"], packing_area="cells")
     t3 = time.perf_counter()
+    # The image's skeleton against the truth's network, pixel by pixel; the rim is the
+    # band of RIM_RADII bead radii inside the image's packing outline.
+    rim = ndi.distance_transform_edt(a.packing_mask) <= RIM_RADII * px_per_radius
+    agree = agreement(a.skeleton, r.truth_cracks, rim=rim, beads=r.labels > 0)
     s, t = a.summary(), r.truth
     # The solid frame's N from the same reading: Rp**4 = Rp_solid**4 instead of
     # Rp_solid**2 Rp_outline**2 (crackvision.measure, "Frames").
@@ -118,7 +128,8 @@ def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=
                 N_cells_res=n_cells_res, N_res_err=rel(s["N"], n_cells_res),
                 A_err=rel(s["solid_area_um2"], t["solid_area_um2"]),
                 A_out_err=rel(s["packing_area_um2"], t["packing_area_um2"]),
-                t_sim=t1 - t0, t_render=t2 - t1, t_analyze=t3 - t2, shape=r.image.shape)
+                agree=agree, t_sim=t1 - t0, t_render=t2 - t1, t_analyze=t3 - t2,
+                shape=r.image.shape)
 
 
 def _abs_errors(rows, key):
@@ -157,6 +168,42 @@ def _resolution_split(panel) -> str:
         lines.append(f"| {lo:.0%}-{top} | {len(rows)} | {stats(rows, 'N_cells_err')} "
                      f"| {stats(rows, 'N_res_err')} |")
     return "\n".join(lines)
+
+
+def _agreement_section(labelled) -> str:
+    """Where the image's network and the truth's agree (``_agreement``), state by state."""
+    head = ["## Where the image and the truth disagree", "",
+            f"Each state at its table's sampling: the image's pruned skeleton against the "
+            f"truth's interior network drawn one pixel wide (`dem.render(..., "
+            f"truth_cracks=True)`), a pixel matched when the other network passes within "
+            f"{TOL_PX:g} px (`benchmarks/_agreement.py`). Shares of the truth's pixels; rim: "
+            f"within {RIM_RADII:g} bead radii of the outline. `ratio`: the image's matched "
+            f"pixels over the truth's.", "",
+            "| state | interior L err | matched | ratio | image-only (rim / interior) "
+            "| truth-only (rim / interior) | image in beads | N / N_cells - 1 |",
+            "|" + "---|" * 8]
+    rows, keys = [], ("matched", "ratio", "image_only", "truth_only", "in_bead")
+    for label, r in labelled:
+        g, t, s = r["agree"], r["truth"], r["measured"]
+        if not g["truth_px"]:
+            continue
+        lint = s["interior_crack_length_um"] / t["interior_crack_length_um"] - 1.0
+        rows.append(dict(g, lint=lint))
+        head.append(f"| {label} | {lint:+.1%} | {g['matched']:.1%} | {g['ratio']:.3f} "
+                    f"| {g['image_only']:.1%} ({g['image_only_rim']:.1%} / "
+                    f"{g['image_only_interior']:.1%}) | {g['truth_only']:.1%} "
+                    f"({g['truth_only_rim']:.1%} / {g['truth_only_interior']:.1%}) "
+                    f"| {g['in_bead']:.1%} | {r['N_cells_err']:+.1%} |")
+    med = {k: float(np.median([row[k] for row in rows])) for k in keys}
+    head += ["", f"Over these {len(rows)} states (medians): the image passes near "
+             f"{med['matched']:.1%} of the truth's network, and where both trace a crack "
+             f"their lengths agree to {abs(med['ratio'] - 1):.1%} (ratio "
+             f"{med['ratio']:.3f}); {med['image_only']:.1%} of the truth's length is "
+             f"read where the truth has no crack and {med['truth_only']:.1%} is truth the "
+             f"image does not read, against a median net interior error of "
+             f"{np.median(np.abs([row['lint'] for row in rows])):.1%}; "
+             f"{med['in_bead']:.1%} runs over beads."]
+    return "\n".join(head)
 
 
 def _fmt(x, spec=".3g"):
@@ -307,6 +354,9 @@ def main(argv=None) -> int:
               f"|L_c error| {np.median(l_err):.1%} (target {PANEL_L_MEDIAN:.0%})."]
     lines += ["", _resolution_split(panel)]
     print("\n".join(lines[-3:]), flush=True)
+    lines += ["", _agreement_section(list(kept.items()) + [(lab, r) for (lab, _), r in
+                                                         zip(PAPER_SETS + SPAN_SETS, paper)])]
+    print(lines[-1], flush=True)
 
     # Render speed on a 2048 x 2048 frame (best of 5, after warm-up).
     p = dem.lattice_disk(dem.lattice_disk_radius_for_beads(2000), delta_hat=0.05)

@@ -101,11 +101,17 @@ class Rendering:
         module docstring and DEVELOPERS.md).
     labels : (H, W) ndarray of int32 or None
         True clusters: ``k + 1`` on the pixels of beads in cluster ``k``, 0 elsewhere.
+    truth_cracks : (H, W) ndarray of bool or None
+        The truth's interior crack network (the medial axis of the cracked pairs,
+        clipped to the packing outline) drawn one pixel wide, in the image's frame:
+        what a thinned crack mask of a perfect image would be, for overlays and for
+        comparing an analysis's skeleton with the truth branch by branch.
     """
 
     image: np.ndarray
     truth: dict
     labels: np.ndarray | None = field(default=None, repr=False)
+    truth_cracks: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def pixel_size_um(self) -> float:
@@ -197,7 +203,7 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
            crack_hops: int = CRACK_RULE["crack_hops"],
            min_crack_gap: float = CRACK_RULE["min_crack_gap"],
            wide_crack_gap: float = CRACK_RULE["wide_crack_gap"],
-           labels: bool = False) -> Rendering:
+           labels: bool = False, truth_cracks: bool = False) -> Rendering:
     """Draw a brightfield-like micrograph of a packing state and compute its truth.
 
     Parameters
@@ -249,11 +255,15 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
         mouth of a crack held shut further in). ``inf`` turns the rule off.
     labels : bool
         Also return the label image of the true clusters.
+    truth_cracks : bool
+        Also return the truth's interior crack network as a one-pixel-wide mask
+        (:attr:`Rendering.truth_cracks`).
 
     Returns
     -------
     Rendering
-        ``image`` (uint16), ``truth`` (dict), ``labels`` (int32 or None).
+        ``image`` (uint16), ``truth`` (dict), ``labels`` (int32 or None),
+        ``truth_cracks`` (bool or None).
 
     Examples
     --------
@@ -273,7 +283,9 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
                    bead_contrast_spread=bead_contrast_spread, gradient=gradient,
                    vignetting=vignetting, margin=margin, bridge_gap=bridge_gap)
     px_per_unit = px_per_radius / mean_r
-    shape, cx, cy, rad = _frame(st, px_per_unit, px_per_radius, margin, shape)
+    shape, to_px = _frame(st, px_per_unit, px_per_radius, margin, shape)
+    cx, cy = to_px(st.positions)
+    rad = np.ascontiguousarray(st.radii * px_per_unit)
     image, s, idx = _draw(shape, cx, cy, rad, px_per_radius, seed=seed, photons=photons,
                           read_noise=read_noise, blur_px=blur_px, texture=texture,
                           bead_contrast_spread=bead_contrast_spread, gradient=gradient,
@@ -295,7 +307,8 @@ def render(state, *, px_per_radius: float = 8.0, bead_radius_um: float | None = 
                                 crack_hops=int(crack_hops), min_crack_gap=min_crack_gap,
                                 wide_crack_gap=wide_crack_gap),
                    resolvable_interior=seen)
-    return Rendering(image=image, truth=truth, labels=label_image)
+    network = _draw_truth_cracks(geo, to_px, shape) if truth_cracks else None
+    return Rendering(image=image, truth=truth, labels=label_image, truth_cracks=network)
 
 
 def _unit_um(mean_r, bead_radius_um, wet_radius_um) -> float:
@@ -317,7 +330,8 @@ def _check_options(*, photons, **nonnegative) -> None:
 
 
 def _frame(st, px_per_unit, px_per_radius, margin, shape):
-    """Image shape and the beads in pixels: centres ``cx``, ``cy`` and radii, (M,) each.
+    """Image shape and ``to_px``, which maps state coordinates (..., 2) to pixel
+    coordinates ``(x, y)`` = (column, row), each of shape (...).
 
     The packing is centred; pixel (i, j) is centred at (row, col) = (i, j).
     """
@@ -333,11 +347,49 @@ def _frame(st, px_per_unit, px_per_radius, margin, shape):
         raise ValueError(f"image of {shape[0]}x{shape[1]} pixels is too large; lower px_per_radius")
     if extent[0] > shape[1] or extent[1] > shape[0]:
         raise ValueError(f"packing ({extent[1]:.0f}x{extent[0]:.0f} px) does not fit in {shape}")
-    # Rows grow downward, so y is flipped: the image shows the packing as seen from above.
-    cx = np.ascontiguousarray((st.positions[:, 0] - centre[0]) * px_per_unit + (shape[1] - 1) / 2)
-    cy = np.ascontiguousarray((centre[1] - st.positions[:, 1]) * px_per_unit + (shape[0] - 1) / 2)
-    rad = np.ascontiguousarray(st.radii * px_per_unit)
-    return shape, cx, cy, rad
+
+    def to_px(xy):
+        # Rows grow downward, so y is flipped: the image shows the packing as seen from
+        # above.
+        xy = np.asarray(xy, dtype=float)
+        return (np.ascontiguousarray((xy[..., 0] - centre[0]) * px_per_unit + (shape[1] - 1) / 2),
+                np.ascontiguousarray((centre[1] - xy[..., 1]) * px_per_unit + (shape[0] - 1) / 2))
+
+    return shape, to_px
+
+
+#: Sub-pixel bits of the truth network's line drawing (cv2's ``shift``).
+_LINE_SHIFT = 4
+
+
+def _draw_truth_cracks(geo, to_px, shape):
+    """(H, W) bool: the medial segments of ``geo`` drawn one pixel wide (8-connected,
+    at sub-pixel precision), kept inside the packing outlines."""
+    import cv2
+
+    scale = float(1 << _LINE_SHIFT)
+    lines = np.zeros(shape, np.uint8)
+    x, y = to_px(geo["medial_segments"])
+    ends = np.stack([x, y], axis=-1)  # (S, 2 ends, 2)
+    # Hull edges' rays run outward a few packing diameters; only their part inside the
+    # outline is kept. Each end is pulled in along its segment to a box around the frame
+    # (cv2 wants int32 coordinates; a ray from inside never needs it).
+    lim = 8.0 * max(shape)
+    for a, b in ((1, 0), (0, 1)):
+        d = ends[:, a] - ends[:, b]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(np.abs(ends[:, a]) > lim, (np.sign(ends[:, a]) * lim - ends[:, b]) / d, 1.0)
+        t = np.nan_to_num(t, nan=1.0).clip(0.0, 1.0).min(axis=1)
+        ends[:, a] = ends[:, b] + t[:, None] * d
+    ends = np.round(ends * scale).astype(np.int32)
+    for (x0, y0), (x1, y1) in ends:
+        cv2.line(lines, (int(x0), int(y0)), (int(x1), int(y1)), 1, 1, cv2.LINE_8, _LINE_SHIFT)
+    inside = np.zeros(shape, np.uint8)
+    for poly in geo["outlines"]:
+        px, py = to_px(poly)
+        cv2.fillPoly(inside, [np.round(np.stack([px, py], axis=1) * scale).astype(np.int32)], 1,
+                     cv2.LINE_8, _LINE_SHIFT)
+    return (lines & inside).astype(bool)
 
 
 def _draw(shape, cx, cy, rad, px_per_radius, *, seed, photons, read_noise, blur_px,

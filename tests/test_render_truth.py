@@ -298,3 +298,35 @@ def test_resolvable_gap_is_crackvisions_hairline():
 
     from dem.rendering import RESOLVABLE_GAP_PX
     assert RESOLVABLE_GAP_PX == HAIRLINE_PX
+
+
+def test_truth_cracks_draw_the_straight_crack_along_its_row():
+    state, y_crack = split_disk(gap=0.3)
+    r = render(state, px_per_radius=8, bead_radius_um=20, truth_cracks=True, labels=True)
+    tc = r.truth_cracks
+    assert tc.shape == r.image.shape and tc.dtype == bool
+    rows, cols = np.nonzero(tc)
+    # The medial axis zig-zags a**2/h ~ 0.35 R_wet (2.8 px at 8 px per radius) about the
+    # row line. The frame centres the beads' bounding box and flips y.
+    y, rad = state["positions"][:, 1], state["radii"]
+    centre_y = 0.5 * ((y - rad).min() + (y + rad).max())
+    crack_row = (centre_y - y_crack) * 8 / 0.6 + (r.image.shape[0] - 1) / 2
+    assert abs(rows.mean() - crack_row) <= 1.5
+    assert np.abs(rows - crack_row).max() <= 4.5
+    # One pixel per column from rim to rim: an 8-connected line of a slope under 1 has
+    # as many pixels as columns, so the count is the chord in pixels (the zig-zag's
+    # 9% excess is not counted), and it stays inside the outline.
+    chord_px = chord(_crack_outline(state), y_crack) * 8 / 0.6
+    assert len(np.unique(cols)) == pytest.approx(chord_px, rel=0.03)
+    assert len(cols) <= 1.1 * len(np.unique(cols))
+    # It lies in the bead-free gap, not on the beads.
+    assert (r.labels[tc] == 0).mean() > 0.9
+    # Drawing it changes neither the image nor the truth.
+    plain = render(state, px_per_radius=8, bead_radius_um=20)
+    assert np.array_equal(plain.image, r.image) and plain.truth == r.truth
+    assert plain.truth_cracks is None
+
+
+def test_truth_cracks_are_empty_without_a_crack():
+    r = render(intact_disk(), px_per_radius=6, bead_radius_um=20, truth_cracks=True)
+    assert not r.truth_cracks.any()
