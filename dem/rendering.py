@@ -69,7 +69,8 @@ import numpy as np
 from dem.crack_size import CRACK_RULE, crack_network, crack_size
 from dem.result import OPEN_GAP, hairline_breaks, hexagonal_cluster_size
 
-__all__ = ["Rendering", "render", "write_micrograph", "truth_path", "labels_path"]
+__all__ = ["Rendering", "render", "write_micrograph", "truth_path", "labels_path",
+           "truth_cracks_path"]
 
 # Transmission (fraction of the illumination that reaches the camera). Beads scatter
 # light out of the aperture at their edge (dark rim) and focus a little of it at their
@@ -543,6 +544,12 @@ def labels_path(image_path) -> Path:
     return _stem(Path(image_path)).with_name(_stem(Path(image_path)).name + ".labels.tif")
 
 
+def truth_cracks_path(image_path) -> Path:
+    """``IMAGE.truth_cracks.tif`` beside ``IMAGE.tif``: the truth's crack network (1 on it)."""
+    stem = _stem(Path(image_path))
+    return stem.with_name(stem.name + ".truth_cracks.tif")
+
+
 def write_micrograph(rendering: Rendering, path, *, labels: bool | None = None,
                      compress: bool = True) -> Path:
     """Write a rendering as a 16-bit TIFF with its pixel size, and its truth JSON beside it.
@@ -557,7 +564,8 @@ def write_micrograph(rendering: Rendering, path, *, labels: bool | None = None,
     rendering : Rendering
     path : str or Path
         ``IMAGE.tif``; the truth goes to ``IMAGE.truth.json``, the labels (if any) to
-        ``IMAGE.labels.tif``.
+        ``IMAGE.labels.tif``, the truth's crack network (if drawn) to
+        ``IMAGE.truth_cracks.tif`` (uint8, 1 on the network).
     labels : bool, optional
         Write the label image; by default when the rendering has one.
     compress : bool
@@ -592,6 +600,11 @@ def write_micrograph(rendering: Rendering, path, *, labels: bool | None = None,
         with atomic_output(labels_path(path)) as tmp:
             lab = rendering.labels.astype(np.uint32)
             tifffile.imwrite(tmp, lab, ome=True, metadata={**ome, "UUID": _content_uuid(lab, px)},
+                             **kw)
+    if rendering.truth_cracks is not None:
+        with atomic_output(truth_cracks_path(path)) as tmp:
+            net = rendering.truth_cracks.astype(np.uint8)
+            tifffile.imwrite(tmp, net, ome=True, metadata={**ome, "UUID": _content_uuid(net, px)},
                              **kw)
     write_json_atomic(truth_path(path), rendering.truth, indent=1)
     return path

@@ -178,3 +178,24 @@ def test_large_image_renders():
     assert r.image.shape == (2048, 2048)
     assert r.truth["boundary_length_um"] == pytest.approx(
         2 * math.pi * r.truth["packing_radius_um"], rel=0.04)
+
+
+def test_truth_cracks_are_written_beside_the_image_and_by_the_cli(tmp_path):
+    from dem.rendering import truth_cracks_path
+
+    r = render(split_state(), px_per_radius=5, bead_radius_um=12.5, truth_cracks=True)
+    assert r.truth_cracks.any()
+    path = r.save(tmp_path / "img.tif")
+    assert truth_cracks_path(path).name == "img.truth_cracks.tif"
+    np.testing.assert_array_equal(tifffile.imread(truth_cracks_path(path)), r.truth_cracks)
+    plain = render(split_state(), px_per_radius=5, bead_radius_um=12.5)
+    assert not truth_cracks_path(plain.save(tmp_path / "plain.tif")).exists()
+    out = tmp_path / "cli.tif"
+    assert main(["render", str(tmp_path / "x.npz"), "-o", str(out)]) == 2  # missing state
+    st = split_state()
+    npz = tmp_path / "state.npz"
+    np.savez(npz, positions=st["positions"], radii=st["radii"], bonds=st["bonds"],
+             intact=st["intact"])
+    assert main(["render", str(npz), "--px-per-radius", "5", "--bead-radius-um", "12.5",
+                 "--truth-cracks", "-o", str(out)]) == 0
+    np.testing.assert_array_equal(tifffile.imread(truth_cracks_path(out)), r.truth_cracks)

@@ -37,6 +37,10 @@ def add_arguments(p):
                    help="Gaussian blur sigma [px] (default 0.8)")
     p.add_argument("--labels", action="store_true",
                    help="also write IMAGE.labels.tif, the true clusters (0 = no bead)")
+    p.add_argument("--truth-cracks", action="store_true",
+                   help="also write IMAGE.truth_cracks.tif, the truth's interior crack network "
+                        "one pixel wide (1 on it), to overlay on the image or compare with an "
+                        "analysis's skeleton")
     p.add_argument("--json", action="store_true", help="print the truth as one JSON line")
 
 
@@ -49,7 +53,8 @@ def run(args) -> int:
         bead_radius = 25.0
     rendering = render(args.state, px_per_radius=args.px_per_radius, bead_radius_um=bead_radius,
                        wet_radius_um=args.wet_radius_um, seed=args.seed, photons=args.photons,
-                       blur_px=args.blur_px, labels=args.labels)
+                       blur_px=args.blur_px, labels=args.labels,
+                       truth_cracks=args.truth_cracks)
     path = rendering.save(args.output)
     t = rendering.truth
     if args.json:
