@@ -23,6 +23,19 @@ TOL_PX = 3.0
 BEAD_DEPTH_PX = 2.0
 
 
+def split(skeleton, truth_cracks, *, tol_px=TOL_PX):
+    """``(matched_image, image_only, truth_only)``: (H, W) bool masks of the skeleton's
+    pixels near the truth, the skeleton's far from it, and the truth's far from the
+    skeleton."""
+    sk = np.asarray(skeleton, bool)
+    tr = np.asarray(truth_cracks, bool)
+    if sk.shape != tr.shape:
+        raise ValueError(f"skeleton {sk.shape} and truth {tr.shape} differ in shape")
+    near_image = ndi.distance_transform_edt(~sk) <= tol_px if sk.any() else np.zeros_like(sk)
+    near_truth = ndi.distance_transform_edt(~tr) <= tol_px if tr.any() else np.zeros_like(tr)
+    return sk & near_truth, sk & ~near_truth, tr & ~near_image
+
+
 def agreement(skeleton, truth_cracks, *, tol_px=TOL_PX, rim=None, beads=None):
     """Matched, image-only and truth-only shares of two crack networks.
 
@@ -49,15 +62,10 @@ def agreement(skeleton, truth_cracks, *, tol_px=TOL_PX, rim=None, beads=None):
         image's matched pixels over the truth's (1 where both trace the same cracks
         alike). Shares are NaN without any truth pixel.
     """
-    sk = np.asarray(skeleton, bool)
-    tr = np.asarray(truth_cracks, bool)
-    if sk.shape != tr.shape:
-        raise ValueError(f"skeleton {sk.shape} and truth {tr.shape} differ in shape")
+    i_seen, i_only, t_only = split(skeleton, truth_cracks, tol_px=tol_px)
+    sk, tr = np.asarray(skeleton, bool), np.asarray(truth_cracks, bool)
     n_t, n_i = int(tr.sum()), int(sk.sum())
-    near_image = ndi.distance_transform_edt(~sk) <= tol_px if n_i else np.zeros_like(sk)
-    near_truth = ndi.distance_transform_edt(~tr) <= tol_px if n_t else np.zeros_like(tr)
-    t_seen, i_seen = tr & near_image, sk & near_truth
-    t_only, i_only = tr & ~near_image, sk & ~near_truth
+    t_seen = tr & ~t_only
 
     def share(mask):
         return float(mask.sum()) / n_t if n_t else float("nan")
