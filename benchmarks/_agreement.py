@@ -23,6 +23,44 @@ TOL_PX = 3.0
 BEAD_DEPTH_PX = 2.0
 
 
+def isolated_share(truth_cracks, packing, *, max_px, rim_px=4.0):
+    """Share of the truth's network in isolated short cracks.
+
+    A piece of the network (8-connected) that comes no nearer than ``rim_px`` to the
+    packing's outline and has fewer than ``max_px`` pixels is an isolated short crack:
+    an opening a few beads long inside an intact packing, which an image cannot tell
+    from an enlarged pore (crackvision drops such loose pieces below
+    ``crackvision.network.LOOSE`` bead radii).
+
+    Parameters
+    ----------
+    truth_cracks : (H, W) array_like of bool
+    packing : (H, W) array_like of bool
+        The packing region (its holes are filled).
+    max_px : float
+        Longest isolated piece counted [px].
+    rim_px : float
+        A piece this close to the outline [px] meets it.
+
+    Returns
+    -------
+    float
+        Pixels in such pieces over all the truth's pixels (NaN without any).
+    """
+    tr = np.asarray(truth_cracks, bool)
+    if not tr.any():
+        return float("nan")
+    outside = ~ndi.binary_fill_holes(np.asarray(packing, bool))
+    near_rim = ndi.distance_transform_edt(~outside) <= rim_px
+    lab, n = ndi.label(tr, structure=np.ones((3, 3), int))
+    sizes = np.bincount(lab.ravel(), minlength=n + 1)
+    meets = np.zeros(n + 1, bool)
+    meets[np.unique(lab[near_rim & tr])] = True
+    short = ~meets & (sizes < max_px)
+    short[0] = False
+    return float(sizes[short].sum()) / tr.sum()
+
+
 def split(skeleton, truth_cracks, *, tol_px=TOL_PX):
     """``(matched_image, image_only, truth_only)``: (H, W) bool masks of the skeleton's
     pixels near the truth, the skeleton's far from it, and the truth's far from the

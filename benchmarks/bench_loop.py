@@ -31,7 +31,8 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import crackvision  # noqa: E402
 import dem  # noqa: E402
 from dem.rendering import RESOLVABLE_GAP_PX, render  # noqa: E402
-from _agreement import TOL_PX, agreement  # noqa: E402
+from _agreement import TOL_PX, agreement, isolated_share  # noqa: E402
+from crackvision.network import LOOSE  # noqa: E402
 from scipy import ndimage as ndi  # noqa: E402
 
 # (label, Params keywords). Spans N from a few to a few hundred, ordered and disordered;
@@ -98,6 +99,8 @@ def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=
     # band of RIM_RADII bead radii inside the image's packing outline.
     rim = ndi.distance_transform_edt(a.packing_mask) <= RIM_RADII * px_per_radius
     agree = agreement(a.skeleton, r.truth_cracks, rim=rim, beads=r.labels > 0)
+    agree["isolated"] = isolated_share(r.truth_cracks, a.packing_mask,
+                                       max_px=LOOSE * px_per_radius)
     s, t = a.summary(), r.truth
     # The solid frame's N from the same reading: Rp**4 = Rp_solid**4 instead of
     # Rp_solid**2 Rp_outline**2 (crackvision.measure, "Frames").
@@ -180,20 +183,28 @@ def _agreement_section(labelled) -> str:
             f"within {RIM_RADII:g} bead radii of the outline. `ratio`: the image's matched "
             f"pixels over the truth's.", "",
             "| state | interior L err | matched | ratio | image-only (rim / interior) "
-            "| truth-only (rim / interior) | image in beads | N / N_cells - 1 |",
-            "|" + "---|" * 8]
+            "| truth-only (rim / interior) | image in beads | truth in isolated short cracks "
+            "| N / N_cells - 1 | N / N_cells(without them) - 1 |",
+            "|" + "---|" * 10]
     rows, keys = [], ("matched", "ratio", "image_only", "truth_only", "in_bead")
     for label, r in labelled:
         g, t, s = r["agree"], r["truth"], r["measured"]
         if not g["truth_px"]:
             continue
         lint = s["interior_crack_length_um"] / t["interior_crack_length_um"] - 1.0
-        rows.append(dict(g, lint=lint))
+        # N_cells scales as 1 / L_eff**2; the isolated pieces' share of the truth's pixels
+        # is taken as their share of its interior length.
+        l_eff = t["interior_crack_length_um"] + 0.5 * t["boundary_length_um"]
+        l_eff_without = l_eff - g["isolated"] * t["interior_crack_length_um"]
+        n_without = (r["N"] / (t["N_cells"] * (l_eff / l_eff_without) ** 2) - 1.0
+                     if r["N"] and t["N_cells"] and l_eff_without > 0 else float("nan"))
+        rows.append(dict(g, lint=lint, n_without=n_without, n_err=r["N_cells_err"]))
         head.append(f"| {label} | {lint:+.1%} | {g['matched']:.1%} | {g['ratio']:.3f} "
                     f"| {g['image_only']:.1%} ({g['image_only_rim']:.1%} / "
                     f"{g['image_only_interior']:.1%}) | {g['truth_only']:.1%} "
                     f"({g['truth_only_rim']:.1%} / {g['truth_only_interior']:.1%}) "
-                    f"| {g['in_bead']:.1%} | {r['N_cells_err']:+.1%} |")
+                    f"| {g['in_bead']:.1%} | {g['isolated']:.1%} | {r['N_cells_err']:+.1%} "
+                    f"| {n_without:+.1%} |")
     med = {k: float(np.median([row[k] for row in rows])) for k in keys}
     head += ["", f"Over these {len(rows)} states (medians): the image passes near "
              f"{med['matched']:.1%} of the truth's network, and where both trace a crack "
@@ -202,7 +213,22 @@ def _agreement_section(labelled) -> str:
              f"read where the truth has no crack and {med['truth_only']:.1%} is truth the "
              f"image does not read, against a median net interior error of "
              f"{np.median(np.abs([row['lint'] for row in rows])):.1%}; "
-             f"{med['in_bead']:.1%} runs over beads."]
+             f"{med['in_bead']:.1%} runs over beads.",
+             "",
+             f"Isolated short cracks (pieces of the truth's network under {LOOSE:g} bead "
+             f"radii that do not reach the outline, which an image cannot tell from enlarged "
+             f"pores): median {np.median([row['isolated'] for row in rows]):.1%} of the "
+             f"truth's network, over 30% on "
+             f"{sum(row['isolated'] > 0.3 for row in rows)} of {len(rows)} states. Against the truth "
+             f"without them the image's N is off by a median "
+             f"{np.median(np.abs([row['n_without'] for row in rows])):.1%} "
+             f"({sum(abs(row['n_without']) <= PANEL_N_WORST for row in rows)} within "
+             f"{PANEL_N_WORST:.0%}) instead of "
+             f"{np.median(np.abs([row['n_err'] for row in rows])):.1%} "
+             f"({sum(abs(row['n_err']) <= PANEL_N_WORST for row in rows)}): where the truth "
+             f"counts such pieces, the image reads about as much length elsewhere, along "
+             f"the main cracks (the image-only column), so the net N agrees better than "
+             f"the networks do."]
     return "\n".join(head)
 
 

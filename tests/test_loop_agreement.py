@@ -64,3 +64,18 @@ def test_no_truth_gives_nan_shares_and_shapes_must_match():
     assert g["truth_px"] == 0 and np.isnan(g["matched"]) and np.isnan(g["ratio"])
     with pytest.raises(ValueError, match="differ in shape"):
         agreement(np.zeros((5, 5), bool), np.zeros((5, 6), bool))
+
+
+def test_isolated_short_cracks_are_pieces_that_miss_the_outline():
+    from _agreement import isolated_share
+
+    packing = np.zeros((60, 100), bool)
+    packing[5:55, 5:95] = True
+    t = np.zeros((60, 100), bool)
+    t[30, 5:40] = True          # 35 px from the outline inwards: meets it
+    t[20, 50:60] = True         # 10 px, isolated: counted
+    t[40, 20:90] = True         # 70 px, isolated but long: not counted
+    assert isolated_share(t, packing, max_px=32) == pytest.approx(10 / 115)
+    # With a longer limit the 70 px piece counts too; the one meeting the outline never.
+    assert isolated_share(t, packing, max_px=100) == pytest.approx(80 / 115)
+    assert np.isnan(isolated_share(np.zeros_like(t), packing, max_px=32))
