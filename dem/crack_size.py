@@ -52,13 +52,18 @@ import math
 
 import numpy as np
 
-__all__ = ["CLOSED_PER_CELL", "CRACK_RULE", "clusters_per_cell", "crack_network",
-           "crack_size"]
+__all__ = ["CLOSED_PER_CELL", "CRACK_RULE", "CRACK_RULE_OPTIONS", "clusters_per_cell",
+           "crack_network", "crack_size"]
 
 #: The crack rule's defaults, in mean bead radii (see ``dem.render`` for their meaning):
 #: outline bridge, hop distance that makes a dead-end crack, narrowest gap that shows,
 #: gap above which a broken bond is open whatever its hop distance.
 CRACK_RULE = dict(bridge_gap=4.0, crack_hops=3, min_crack_gap=0.1, wide_crack_gap=1.0)
+#: Options of the crack rule, off by default (:func:`dem.geometry.crack_geometry`; tried
+#: against the images in ``benchmarks/results/crack_rule.md``): follow cracks past their
+#: tip while the gap exceeds ``tip_gap`` mean bead radii (default ``min_crack_gap``), and
+#: drop isolated pieces shorter than ``min_isolated`` mean bead radii.
+CRACK_RULE_OPTIONS = dict(tip_growth=False, tip_gap=None, min_isolated=0.0)
 
 
 def crack_network(positions, radii, labels, bonds, intact, **rule):
@@ -78,7 +83,8 @@ def crack_network(positions, radii, labels, bonds, intact, **rule):
         Bonds intact at the end.
     **rule
         Overrides of :data:`CRACK_RULE` (``bridge_gap``, ``crack_hops``,
-        ``min_crack_gap``, ``wide_crack_gap``; gaps in mean bead radii).
+        ``min_crack_gap``, ``wide_crack_gap``; gaps in mean bead radii) and of
+        :data:`CRACK_RULE_OPTIONS` (``tip_growth``, ``tip_gap``, ``min_isolated``).
 
     Returns
     -------
@@ -87,10 +93,10 @@ def crack_network(positions, radii, labels, bonds, intact, **rule):
     """
     from dem.geometry import crack_geometry
 
-    unknown = set(rule) - set(CRACK_RULE)
+    unknown = set(rule) - set(CRACK_RULE) - set(CRACK_RULE_OPTIONS)
     if unknown:
         raise TypeError(f"unknown crack rule option(s): {', '.join(sorted(unknown))}")
-    opts = {**CRACK_RULE, **rule}
+    opts = {**CRACK_RULE, **CRACK_RULE_OPTIONS, **rule}
     radii = np.asarray(radii, dtype=float)
     bonds = np.asarray(bonds, dtype=np.int64).reshape(-1, 2)
     intact = np.asarray(intact, dtype=bool)
@@ -99,7 +105,10 @@ def crack_network(positions, radii, labels, bonds, intact, **rule):
                           bridge_gap=opts["bridge_gap"] * mean_r,
                           crack_hops=int(opts["crack_hops"]),
                           min_gap=opts["min_crack_gap"] * mean_r,
-                          wide_gap=opts["wide_crack_gap"] * mean_r)
+                          wide_gap=opts["wide_crack_gap"] * mean_r,
+                          tip_growth=bool(opts["tip_growth"]),
+                          tip_gap=None if opts["tip_gap"] is None else opts["tip_gap"] * mean_r,
+                          min_isolated=float(opts["min_isolated"]) * mean_r)
 
 
 def crack_size(geo, radii):

@@ -554,7 +554,8 @@ def _crosses_broken_loop(centres, i, j, broken):
 
 
 def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bridge_gap,
-                   crack_hops=3, min_gap=0.0, wide_gap=np.inf):
+                   crack_hops=3, min_gap=0.0, wide_gap=np.inf, tip_growth=False,
+                   tip_gap=None, min_isolated=0.0):
     """Outline, crack network and lengths, in the units of ``centres``.
 
     Parameters
@@ -630,6 +631,11 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
 
     cracked = _crack_rule(centres, radii, labels, loops, intact_pairs, broken_pairs,
                           crack_hops=crack_hops, min_gap=min_gap, wide_gap=wide_gap)
+    if tip_growth or min_isolated > 0:
+        cracked = _observable_rule(centres, radii, simplices, neighbours, outlines, span,
+                                   cracked, broken_pairs,
+                                   tip_gap=min_gap if tip_gap is None else tip_gap,
+                                   tip_growth=tip_growth, min_isolated=min_isolated)
     out.update(_centre_line(centres, radii, simplices, outlines, loops, cracked, span))
     out.update(_medial_axis(centres, radii, simplices, neighbours, outlines, cracked, span))
     return out
@@ -715,6 +721,68 @@ def _crack_rule(centres, radii, labels, loops, intact_pairs, broken_pairs, *, cr
         return between.reshape(shape)
 
     return cracked
+
+
+def _observable_rule(centres, radii, simplices, neighbours, outlines, span, cracked,
+                     broken_pairs, *, tip_gap, tip_growth, min_isolated):
+    """``cracked`` refined by :func:`crack_geometry`'s ``tip_growth`` and
+    ``min_isolated``: the same call signature, the pairs looked up in the refined set
+    (separating cracks are never dropped)."""
+    n = len(centres)
+    ei, ej, et, eo, eopp = _edge_table(simplices, neighbours)
+    cut = cracked(ei, ej)
+    separating = cracked(ei, ej, True)
+    if tip_growth:
+        broken = np.asarray(broken_pairs, dtype=np.int64).reshape(-1, 2)
+        grow = (np.isin(_pair_keys(ei, ej, n), np.unique(_pair_keys(broken[:, 0], broken[:, 1], n)))
+                & (_gap(centres, radii, ei, ej) > tip_gap) & ~cut)
+        interior = eo >= 0
+        for _ in range(len(ei)):
+            # Triangles with a cracked edge; a growable edge of such a triangle joins in.
+            hot = np.zeros(len(simplices), dtype=bool)
+            hot[et[cut]] = True
+            hot[eo[cut & interior]] = True
+            new = grow & (hot[et] | (interior & hot[np.maximum(eo, 0)]))
+            if not new.any():
+                break
+            cut |= new
+            grow &= ~new
+    if min_isolated > 0 and cut.any():
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        # Pieces: triangles joined across cracked edges.
+        link = cut & (eo >= 0)
+        graph = coo_matrix((np.ones(link.sum()), (et[link], eo[link])),
+                           shape=(len(simplices), len(simplices)))
+        _, comp = connected_components(graph, directed=False)
+        pc = _power_centres(centres, radii, simplices)
+        a, b = pc[et[cut]].copy(), pc[np.maximum(eo[cut], 0)].copy()
+        hull = np.nonzero(eo[cut] < 0)[0]
+        if len(hull):
+            ci, cj = ei[cut][hull], ej[cut][hull]
+            a[hull], b[hull] = _outward_rays(centres, ci, cj, eopp[cut][hull], pc[et[cut][hull]],
+                                             span)
+        inside = inside_lengths(a, b, outlines)
+        full = np.linalg.norm(b - a, axis=1)
+        piece = comp[et[cut]]
+        length = np.bincount(piece, weights=inside, minlength=comp.max() + 1)
+        keep = np.zeros(comp.max() + 1, dtype=bool)
+        # A piece reaches the outline where a segment is cut by it (or runs out of the hull).
+        keep[piece[(inside < full * (1 - 1e-9)) | (eo[cut] < 0)]] = True
+        keep[piece[separating[cut]]] = True
+        keep |= length >= min_isolated
+        idx = np.nonzero(cut)[0]
+        cut[idx[~keep[piece]]] = False
+    keys = np.unique(_pair_keys(ei[cut], ej[cut], n))
+
+    def refined(i, j, separating_only=False):
+        if separating_only:
+            return cracked(i, j, True)
+        k = _pair_keys(np.asarray(i).reshape(-1), np.asarray(j).reshape(-1), n)
+        return np.isin(k, keys).reshape(np.shape(i))
+
+    return refined
 
 
 def _centre_line(centres, radii, simplices, outlines, loops, cracked, span) -> dict:

@@ -330,3 +330,79 @@ def test_truth_cracks_draw_the_straight_crack_along_its_row():
 def test_truth_cracks_are_empty_without_a_crack():
     r = render(intact_disk(), px_per_radius=6, bead_radius_um=20, truth_cracks=True)
     assert not r.truth_cracks.any()
+
+
+def _row_cut(x_lo, x_hi, *, lift=0.0, radius=8):
+    """Lattice disk with the bonds crossing the row gap y = h/2 broken for x_lo < x_mid <
+    x_hi, and the beads above that gap lifted by ``lift`` (opening every crossing pair)."""
+    p = dem.lattice_disk(radius, delta_hat=0.05)
+    i, j = p.bonds.T
+    pos = p.positions.copy()
+    h = SPACING * math.sqrt(3) / 2
+    x, y = pos.T
+    xm = 0.5 * (x[i] + x[j])
+    crossing = ((y[i] - h / 2) * (y[j] - h / 2) < 0) & (xm > x_lo) & (xm < x_hi)
+    pos[pos[:, 1] > h / 2, 1] += lift
+    return dict(positions=pos, radii=p.radii, bonds=p.bonds, intact=~crossing), h
+
+
+def _interior(state, **rule):
+    from dem.crack_size import crack_network
+
+    labels = _load_state(state).labels
+    return crack_network(state["positions"], state["radii"], labels, state["bonds"],
+                         state["intact"], **rule)["medial_interior_length"]
+
+
+def test_tip_growth_follows_an_open_crack_to_its_last_broken_bond():
+    # A cut from the left rim to x = 2 spacings, opened 0.3 radii: the hop rule stops
+    # short of its tip, where the faces are near in the bond network again.
+    state, h = _row_cut(-np.inf, 2 * SPACING, lift=0.3)
+    today = _interior(state)
+    grown = _interior(state, tip_growth=True)
+    # Grown, it runs from the outline to between the last broken bond's middle and the
+    # first intact one's (x within [2, 2.5] spacings of the centre, up to a quarter
+    # spacing either side), along a medial axis that zig-zags by at most 20%.
+    x_left = _outline_crossings(_crack_outline(state), h / 2 + 0.15).min()
+    assert 2 * SPACING - SPACING / 4 - x_left <= grown <= 1.2 * (2.5 * SPACING + SPACING / 4 - x_left)
+    assert grown >= today + SPACING
+    # A growth gap above the opening (0.215 radii between the lifted pairs) grows nothing.
+    assert _interior(state, tip_growth=True, tip_gap=0.3) == pytest.approx(today)
+
+
+def test_isolated_short_crack_is_dropped_but_one_that_reaches_the_rim_is_not():
+    # A closed cut of four spacings in the middle of the packing: its faces are more than
+    # three bonds apart, so today's rule (with no gap needed) counts it, less about
+    # crack_hops / 2 beads at each tip.
+    state, _ = _row_cut(-2 * SPACING, 2 * SPACING)
+    alone = _interior(state, min_crack_gap=0)
+    assert SPACING < alone < 1.2 * 4 * SPACING
+    assert _interior(state, min_crack_gap=0, min_isolated=alone / 2) == pytest.approx(alone)
+    assert _interior(state, min_crack_gap=0, min_isolated=1.01 * alone) == 0
+    # The same length cut from the rim inwards meets the outline: kept however short.
+    rim_cut, _ = _row_cut(-np.inf, -5 * SPACING)
+    from_rim = _interior(rim_cut, min_crack_gap=0)
+    assert from_rim > 0
+    assert _interior(rim_cut, min_crack_gap=0, min_isolated=100.0) == pytest.approx(from_rim)
+    # A crack between two clusters is never dropped: here a ring round a seven-bead
+    # cluster cut loose in the middle, which reaches no rim.
+    p = dem.lattice_disk(8, delta_hat=0.05)
+    inner = np.linalg.norm(p.positions, axis=1) < 1.1 * SPACING
+    i, j = p.bonds.T
+    ring = dict(positions=p.positions, radii=p.radii, bonds=p.bonds, intact=inner[i] == inner[j])
+    assert inner.sum() == 7
+    around = _interior(ring, min_crack_gap=0)
+    assert around > 2 * math.pi * SPACING
+    assert _interior(ring, min_crack_gap=0, min_isolated=1e3) == pytest.approx(around)
+    split, _ = split_disk(gap=0.3)
+    assert _interior(split) > 0
+    assert _interior(split, min_isolated=1e3) == pytest.approx(_interior(split))
+
+
+def test_crack_rule_options_off_by_default_change_nothing():
+    state, _ = _row_cut(-np.inf, 2 * SPACING, lift=0.3)
+    from dem.crack_size import CRACK_RULE_OPTIONS
+
+    assert _interior(state, **CRACK_RULE_OPTIONS) == _interior(state)
+    with pytest.raises(TypeError, match="unknown crack rule"):
+        _interior(state, tip_grwoth=True)
