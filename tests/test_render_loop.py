@@ -21,6 +21,7 @@ within the ``N`` bound against 11 of 14 in the cell frame (the solid area the im
 reads errs by -8% to +4%, the outline's by -3% to -1%).
 """
 
+import numpy as np
 import pytest
 
 import crackvision
@@ -241,3 +242,30 @@ def test_loop_robust_to_resolution_and_noise(label, px_per_radius, photons):
     l_err, n_err, msg = check(truth, measured)
     assert abs(l_err) <= L_TOL, msg
     assert abs(n_err) <= N_TOL, msg
+
+
+@pytest.mark.parametrize("label", QUICK_LENGTH)
+def test_loop_networks_agree_where_both_see_a_crack(label):
+    # Piece by piece, not in total (benchmarks/_agreement.py): the image's skeleton runs
+    # within 3 px of most of the truth's network, and where both trace a crack their
+    # lengths agree to a few percent. Today: ord-a 79% matched, ratio 1.017; ord-d 89%,
+    # 1.011 (loop.md). A skeleton in the wrong frame (shifted by part of a bead) or
+    # tracing the wrong side of the beads fails this while its total L_c may pass.
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from _agreement import agreement
+
+    state = simulate(SETS[label])
+    r = render(state, px_per_radius=8, bead_radius_um=BEAD_UM, truth_cracks=True)
+    a = crackvision.analyze(r.image, spacing=r.truth["pixel_size_um"],
+                            bead_radius=r.truth["bead_radius_um"],
+                            packing_fraction=r.truth["area_fraction"], packing_area="cells")
+    g = agreement(a.skeleton, r.truth_cracks)
+    assert g["matched"] >= 0.75, g
+    assert abs(g["ratio"] - 1) <= 0.05, g
+    # The same skeleton moved by 6 px (three quarters of a bead radius) each way, as a
+    # frame offset would move it, matches far less of the truth.
+    moved = np.roll(a.skeleton, (6, 6), axis=(0, 1))
+    assert agreement(moved, r.truth_cracks)["matched"] < 0.5 * g["matched"]
