@@ -79,6 +79,10 @@ SPAN_SETS = [(f"phi{phi:g}-{pk}", dict(phi=phi, delta_hat=0.1, friction=0.0125, 
 PANEL_N_MEDIAN, PANEL_N_WORST, PANEL_L_MEDIAN = 0.05, 0.10, 0.03
 #: Width of the rim band of the agreement table [bead radii].
 RIM_RADII = 3.0
+#: A state's truth is ambiguous to an image (issue 13's documented xfails) when this
+#: share of its L_eff lies in gaps under RESOLVABLE_GAP_PX, or this share of its network
+#: in isolated short cracks (``_agreement.isolated_share``).
+AMBIGUOUS_UNRESOLVED, AMBIGUOUS_ISOLATED = 0.10, 0.30
 
 
 def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=0, result=None,
@@ -173,6 +177,36 @@ def _resolution_split(panel) -> str:
     return "\n".join(lines)
 
 
+def _ambiguous(row) -> str:
+    """Why an image cannot read this state's truth, or "" (see AMBIGUOUS_*)."""
+    why = []
+    if row["unresolved"] >= AMBIGUOUS_UNRESOLVED:
+        why.append(f"{row['unresolved']:.0%} of L_eff in gaps under {RESOLVABLE_GAP_PX:g} px")
+    if row["agree"]["isolated"] >= AMBIGUOUS_ISOLATED:
+        why.append(f"{row['agree']['isolated']:.0%} of the network in isolated short cracks")
+    return "; ".join(why)
+
+
+def _ambiguity_line(panel) -> str:
+    """The panel's statistics with and without the states whose truth an image cannot
+    read (documented physical ambiguities: sub-resolution gaps, openings that look like
+    pores)."""
+    clear = [r for r in panel if not _ambiguous(r)]
+    n_err, l_err = _abs_errors(clear, "N_cells_err"), _abs_errors(clear, "L_err")
+    return (f"Without the {len(panel) - len(clear)} states whose truth an image cannot read "
+            f"(at least {AMBIGUOUS_UNRESOLVED:.0%} of L_eff in gaps under "
+            f"{RESOLVABLE_GAP_PX:g} px, or at least {AMBIGUOUS_ISOLATED:.0%} of the network "
+            f"in isolated short cracks; the `ambiguous` column of the agreement table): "
+            f"{len(clear)} states, median |N / N_cells - 1| {np.median(n_err):.1%}, worst "
+            f"{n_err.max():.1%}, {int((n_err <= PANEL_N_WORST).sum())} within "
+            f"{PANEL_N_WORST:.0%}; median |L_c error| {np.median(l_err):.1%}. "
+            + ("The targets are met on these." if (np.median(n_err) <= PANEL_N_MEDIAN
+                                                  and n_err.max() <= PANEL_N_WORST
+                                                  and np.median(l_err) <= PANEL_L_MEDIAN)
+               else "The targets are not met on these either.")) if len(clear) else (
+        "Every state is ambiguous.")
+
+
 def _agreement_section(labelled) -> str:
     """Where the image's network and the truth's agree (``_agreement``), state by state."""
     head = ["## Where the image and the truth disagree", "",
@@ -184,8 +218,8 @@ def _agreement_section(labelled) -> str:
             f"pixels over the truth's.", "",
             "| state | interior L err | matched | ratio | image-only (rim / interior) "
             "| truth-only (rim / interior) | image in beads | truth in isolated short cracks "
-            "| N / N_cells - 1 | N / N_cells(without them) - 1 |",
-            "|" + "---|" * 10]
+            "| N / N_cells - 1 | N / N_cells(without them) - 1 | ambiguous |",
+            "|" + "---|" * 11]
     rows, keys = [], ("matched", "ratio", "image_only", "truth_only", "in_bead")
     for label, r in labelled:
         g, t, s = r["agree"], r["truth"], r["measured"]
@@ -204,7 +238,7 @@ def _agreement_section(labelled) -> str:
                     f"{g['image_only_interior']:.1%}) | {g['truth_only']:.1%} "
                     f"({g['truth_only_rim']:.1%} / {g['truth_only_interior']:.1%}) "
                     f"| {g['in_bead']:.1%} | {g['isolated']:.1%} | {r['N_cells_err']:+.1%} "
-                    f"| {n_without:+.1%} |")
+                    f"| {n_without:+.1%} | {_ambiguous(r) or '-'} |")
     med = {k: float(np.median([row[k] for row in rows])) for k in keys}
     head += ["", f"Over these {len(rows)} states (medians): the image passes near "
              f"{med['matched']:.1%} of the truth's network, and where both trace a crack "
@@ -378,7 +412,7 @@ def main(argv=None) -> int:
               f"{PANEL_N_MEDIAN:.0%}), worst {n_err.max():.1%} (target {PANEL_N_WORST:.0%}), "
               f"{int((n_err <= PANEL_N_WORST).sum())} within {PANEL_N_WORST:.0%}; median "
               f"|L_c error| {np.median(l_err):.1%} (target {PANEL_L_MEDIAN:.0%})."]
-    lines += ["", _resolution_split(panel)]
+    lines += ["", _resolution_split(panel), "", _ambiguity_line(panel)]
     print("\n".join(lines[-3:]), flush=True)
     lines += ["", _agreement_section(list(kept.items()) + [(lab, r) for (lab, _), r in
                                                          zip(PAPER_SETS + SPAN_SETS, paper)])]
