@@ -220,8 +220,7 @@ def test_noise_share_and_the_r2_more_seeds_could_reach_by_hand():
     assert fit.r2_without_noise() == pytest.approx(1 - 0.75 * (1 - fit.r2), rel=1e-12)
     assert fit.to_dict()["noise_share"] == pytest.approx(0.25, rel=1e-9)
     # no stated errors: none of the misfit is sampling
-    t.drop(columns="N_err", inplace=True)
-    assert collapse(t, n_boot=0).noise_share == 0.0
+    assert collapse(t.drop(columns="N_err"), n_boot=0).noise_share == 0.0
     # an exact law with stated errors: the errors exceed the (round-off) residual
     exact = collapse(law_table(n=5, rel_err=0.05), n_boot=0)
     assert math.isnan(exact.noise_share) or exact.noise_share > 1e6
