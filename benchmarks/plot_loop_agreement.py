@@ -5,7 +5,8 @@ interior cracks long, and fig1d-H16-ord5, whose image reads them short), analyse
 image, and draws the image with the skeleton's pixels near the truth (green), the
 skeleton's far from it (magenta) and the truth's far from the skeleton (cyan), as
 ``benchmarks/_agreement.py`` splits them. Writes
-``benchmarks/results/loop_agreement.png``.
+``benchmarks/results/loop_agreement.jpg`` (a JPEG: the noisy micrographs make a PNG of
+it ten times larger).
 
     python benchmarks/plot_loop_agreement.py [STATE ...] [--out PATH]
 """
@@ -33,7 +34,7 @@ DEFAULT = ("ord-c", "fig1d-H16-ord5")
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("states", nargs="*", default=list(DEFAULT))
-    ap.add_argument("--out", default=str(B.ROOT / "benchmarks" / "results" / "loop_agreement.png"))
+    ap.add_argument("--out", default=str(B.ROOT / "benchmarks" / "results" / "loop_agreement.jpg"))
     args = ap.parse_args(argv)
     import matplotlib
 
@@ -72,8 +73,9 @@ def main(argv=None) -> int:
     fig.tight_layout()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp.png")
-    fig.savefig(tmp, dpi=90)
+    tmp = out.with_name(out.stem + ".tmp" + out.suffix)
+    fig.savefig(tmp, dpi=80, **({"pil_kwargs": {"quality": 85}}
+                                if out.suffix.lower() in (".jpg", ".jpeg") else {}))
     tmp.replace(out)
     print(f"wrote {out}")
     return 0
