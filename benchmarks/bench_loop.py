@@ -25,7 +25,6 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import crackvision  # noqa: E402
@@ -192,7 +191,11 @@ def _ambiguity_line(panel) -> str:
     read (documented physical ambiguities: sub-resolution gaps, openings that look like
     pores)."""
     clear = [r for r in panel if not _ambiguous(r)]
+    if not clear:
+        return "Every state is ambiguous."
     n_err, l_err = _abs_errors(clear, "N_cells_err"), _abs_errors(clear, "L_err")
+    met = (np.median(n_err) <= PANEL_N_MEDIAN and n_err.max() <= PANEL_N_WORST
+           and np.median(l_err) <= PANEL_L_MEDIAN)
     return (f"Without the {len(panel) - len(clear)} states whose truth an image cannot read "
             f"(at least {AMBIGUOUS_UNRESOLVED:.0%} of L_eff in gaps under "
             f"{RESOLVABLE_GAP_PX:g} px, or at least {AMBIGUOUS_ISOLATED:.0%} of the network "
@@ -200,11 +203,8 @@ def _ambiguity_line(panel) -> str:
             f"{len(clear)} states, median |N / N_cells - 1| {np.median(n_err):.1%}, worst "
             f"{n_err.max():.1%}, {int((n_err <= PANEL_N_WORST).sum())} within "
             f"{PANEL_N_WORST:.0%}; median |L_c error| {np.median(l_err):.1%}. "
-            + ("The targets are met on these." if (np.median(n_err) <= PANEL_N_MEDIAN
-                                                  and n_err.max() <= PANEL_N_WORST
-                                                  and np.median(l_err) <= PANEL_L_MEDIAN)
-               else "The targets are not met on these either.")) if len(clear) else (
-        "Every state is ambiguous.")
+            + ("The targets are met on these." if met
+               else "The targets are not met on these either."))
 
 
 def _agreement_section(labelled) -> str:
@@ -252,8 +252,9 @@ def _agreement_section(labelled) -> str:
              f"Isolated short cracks (pieces of the truth's network under {LOOSE:g} bead "
              f"radii that do not reach the outline, which an image cannot tell from enlarged "
              f"pores): median {np.median([row['isolated'] for row in rows]):.1%} of the "
-             f"truth's network, over 30% on "
-             f"{sum(row['isolated'] > 0.3 for row in rows)} of {len(rows)} states. Against the truth "
+             f"truth's network, {AMBIGUOUS_ISOLATED:.0%} or more on "
+             f"{sum(row['isolated'] >= AMBIGUOUS_ISOLATED for row in rows)} of {len(rows)} "
+             f"states. Against the truth "
              f"without them the image's N is off by a median "
              f"{np.median(np.abs([row['n_without'] for row in rows])):.1%} "
              f"({sum(abs(row['n_without']) <= PANEL_N_WORST for row in rows)} within "

@@ -55,6 +55,12 @@ VARIANTS = {
 STATED_MEDIAN = 0.08
 
 
+def _stats(errors):
+    """Median and worst |error|, and the count within 10%, as table cells."""
+    e = np.abs(errors)
+    return f"{np.median(e):.1%}", f"{e.max():.1%}", f"{int((e <= 0.10).sum())} of {len(e)}"
+
+
 def main(argv=None):
     rows, errors = [], {k: [] for k in HOPS}
     var_rows, var_errors = [], {k: [] for k in VARIANTS}
@@ -80,18 +86,13 @@ def main(argv=None):
             cells.append(f"{n_cells:.3g} ({err:+.1%})")
         rows.append((label, f"{image_n:.3g}", *cells))
         print(rows[-1], flush=True)
-    summary = []
-    for hops in HOPS:
-        e = np.abs(errors[hops])
-        summary.append((hops, f"{np.median(e):.1%}", f"{e.max():.1%}",
-                        f"{int((e <= 0.10).sum())} of {len(e)}"))
+    summary = [(hops, *_stats(errors[hops])) for hops in HOPS]
     var_summary = []
     for name in VARIANTS:
-        e = np.abs(var_errors[name])
-        verdict = (("pass" if np.median(e) <= STATED_MEDIAN else "fail")
-                   if "(stated)" in name else "")
-        var_summary.append((name, f"{np.median(e):.1%}", f"{e.max():.1%}",
-                            f"{int((e <= 0.10).sum())} of {len(e)}", verdict))
+        verdict = ""
+        if "(stated)" in name:
+            verdict = "pass" if np.median(np.abs(var_errors[name])) <= STATED_MEDIAN else "fail"
+        var_summary.append((name, *_stats(var_errors[name]), verdict))
     body = "\n".join([
         f"{len(rows)} states of the loop panel at {B.PX_PER_RADIUS:g} px per bead radius "
         "(the 14 sets, the paper's classes and the Phi span of `bench_loop.py`); the "

@@ -729,9 +729,9 @@ def _observable_rule(centres, radii, simplices, neighbours, outlines, span, crac
     ``min_isolated``: the same call signature, the pairs looked up in the refined set
     (separating cracks are never dropped)."""
     n = len(centres)
-    ei, ej, et, eo, eopp = _edge_table(simplices, neighbours)
+    edges = _edge_table(simplices, neighbours)
+    ei, ej, et, eo, _ = edges
     cut = cracked(ei, ej)
-    separating = cracked(ei, ej, True)
     if tip_growth:
         broken = np.asarray(broken_pairs, dtype=np.int64).reshape(-1, 2)
         grow = (np.isin(_pair_keys(ei, ej, n), np.unique(_pair_keys(broken[:, 0], broken[:, 1], n)))
@@ -756,13 +756,7 @@ def _observable_rule(centres, radii, simplices, neighbours, outlines, span, crac
         graph = coo_matrix((np.ones(link.sum()), (et[link], eo[link])),
                            shape=(len(simplices), len(simplices)))
         _, comp = connected_components(graph, directed=False)
-        pc = _power_centres(centres, radii, simplices)
-        a, b = pc[et[cut]].copy(), pc[np.maximum(eo[cut], 0)].copy()
-        hull = np.nonzero(eo[cut] < 0)[0]
-        if len(hull):
-            ci, cj = ei[cut][hull], ej[cut][hull]
-            a[hull], b[hull] = _outward_rays(centres, ci, cj, eopp[cut][hull], pc[et[cut][hull]],
-                                             span)
+        a, b = _dual_segments(centres, radii, simplices, tuple(e[cut] for e in edges), span)
         inside = inside_lengths(a, b, outlines)
         full = np.linalg.norm(b - a, axis=1)
         piece = comp[et[cut]]
@@ -770,7 +764,7 @@ def _observable_rule(centres, radii, simplices, neighbours, outlines, span, crac
         keep = np.zeros(comp.max() + 1, dtype=bool)
         # A piece reaches the outline where a segment is cut by it (or runs out of the hull).
         keep[piece[(inside < full * (1 - 1e-9)) | (eo[cut] < 0)]] = True
-        keep[piece[separating[cut]]] = True
+        keep[piece[cracked(ei[cut], ej[cut], True)]] = True
         keep |= length >= min_isolated
         idx = np.nonzero(cut)[0]
         cut[idx[~keep[piece]]] = False
@@ -806,16 +800,25 @@ def _centre_line(centres, radii, simplices, outlines, loops, cracked, span) -> d
     return out
 
 
+def _dual_segments(centres, radii, simplices, edges, span):
+    """``(a, b)``, (E, 2) each: the power-diagram edge dual to each triangulation edge of
+    ``edges`` (:func:`_edge_table`'s tuple), between the power centres of its two
+    triangles, or from its one triangle's outward along a ray for a hull edge."""
+    ei, ej, et, eo, eopp = edges
+    pc = _power_centres(centres, radii, simplices)
+    a, b = pc[et].copy(), pc[np.maximum(eo, 0)].copy()
+    hull = np.nonzero(eo < 0)[0]
+    if len(hull):
+        a[hull], b[hull] = _outward_rays(centres, ei[hull], ej[hull], eopp[hull], pc[et[hull]],
+                                         span)
+    return a, b
+
+
 def _medial_axis(centres, radii, simplices, neighbours, outlines, cracked, span) -> dict:
     """The truth: the exact medial axis of the gaps (power-diagram edges of cracked
     pairs), clipped to the outline; empty dict when nothing is cracked."""
     ei, ej, et, eo, eopp = _edge_table(simplices, neighbours)
-    pc = _power_centres(centres, radii, simplices)
-    da, db = pc[et].copy(), pc[np.maximum(eo, 0)].copy()
-    hull = np.nonzero(eo < 0)[0]
-    if len(hull):
-        da[hull], db[hull] = _outward_rays(centres, ei[hull], ej[hull], eopp[hull], pc[et[hull]],
-                                           span)
+    da, db = _dual_segments(centres, radii, simplices, (ei, ej, et, eo, eopp), span)
     sel = cracked(ei, ej)
     if not sel.any():
         return {}
