@@ -21,6 +21,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from dem import _kernels as K
+from dem import _neighbours
 
 __all__ = ["Contacts", "RelaxReport", "Workspace", "relax"]
 
@@ -58,7 +59,24 @@ class Contacts:
         self.build(positions, radii)
 
     def build(self, positions, radii):
-        """Rebuild the list around ``positions``."""
+        """Rebuild the list around ``positions`` (cell list and counting sorts in numba,
+        ``dem._neighbours``; the same arrays as :meth:`build_reference`)."""
+        n = self.n
+        live = np.flatnonzero(self.intact)
+        bonded = np.ascontiguousarray(self.bonds[live], dtype=np.int64)
+        pos = np.ascontiguousarray(positions, dtype=np.float64)
+        if n > 1:
+            near = _neighbours.near_pairs(pos, 2.0 * float(radii.max()) + self.skin, bonded)
+        else:
+            near = np.empty((0, 2), dtype=np.int64)
+        pairs = np.concatenate([bonded, near])
+        kind = np.concatenate([np.ones(len(bonded), np.int8), np.zeros(len(near), np.int8)])
+        indptr, nbr, order = _neighbours.csr(n, pairs)
+        self._store(live, pairs, kind, indptr, nbr, order, pos, radii)
+
+    def build_reference(self, positions, radii):
+        """The list by scipy's k-d tree and numpy sorts: the slow reference of
+        :meth:`build`."""
         n = self.n
         live = np.flatnonzero(self.intact)
         bonded = self.bonds[live]
@@ -74,20 +92,25 @@ class Contacts:
             near = np.empty((0, 2), dtype=np.int64)
         pairs = np.concatenate([bonded, near]).astype(np.int64)
         kind = np.concatenate([np.ones(len(bonded), np.int8), np.zeros(len(near), np.int8)])
-        n_pairs = len(pairs)
         src = np.concatenate([pairs[:, 0], pairs[:, 1]])
         dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
         order = np.argsort(src, kind="stable")
-        self.nbr = np.ascontiguousarray(dst[order])
+        indptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
+        self._store(live, pairs, kind, indptr, dst[order], order, positions, radii)
+
+    def _store(self, live, pairs, kind, indptr, nbr, order, positions, radii):
+        """Keep a built list and derive the slot maps the solver and the breaks use."""
+        n_pairs = len(pairs)
+        self.nbr = np.ascontiguousarray(nbr, dtype=np.int64)
         self.kind = np.ascontiguousarray(np.concatenate([kind, kind])[order])
-        self.indptr = np.zeros(n + 1, dtype=np.int64)
-        np.cumsum(np.bincount(src, minlength=n), out=self.indptr[1:])
+        self.indptr = indptr
         slot_of = np.empty(2 * n_pairs, dtype=np.int64)
         slot_of[order] = np.arange(2 * n_pairs)
         self.bond_slots = np.full((len(self.bonds), 2), -1, dtype=np.int64)
         self.bond_slots[live, 0] = slot_of[: len(live)]
         self.bond_slots[live, 1] = slot_of[n_pairs: n_pairs + len(live)]
-        self.pairs = np.ascontiguousarray(pairs)
+        self.pairs = np.ascontiguousarray(pairs, dtype=np.int64)
         self.pair_kind = kind
         # slot s of the CSR holds pair order[s] (from its first bead) or order[s] - P
         # (from its second): dense solver iterations evaluate each pair once and gather.
@@ -96,7 +119,7 @@ class Contacts:
         self.bond_pair = np.full(len(self.bonds), -1, dtype=np.int64)
         self.bond_pair[live] = np.arange(len(live))
         self.ref_pos = np.ascontiguousarray(positions, dtype=np.float64).copy()
-        self.built_rmax = float(radii.max()) if n else 0.0
+        self.built_rmax = float(radii.max()) if self.n else 0.0
 
     def break_bond(self, b):
         """Mark bond ``b`` broken; its pair stays listed as a non-bonded (Hertz) contact."""
