@@ -273,12 +273,7 @@ def _dense_forces(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_fo
 def _dense_forces_body(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force,
                        out):
     n_pairs = pairs.shape[0]
-    if n_pairs >= PAR_MIN:
-        for p in prange(n_pairs):
-            _pair_term(p, y, radii, pairs, pair_kind, inv_deq, pair_force)
-    else:
-        for p in range(n_pairs):
-            _pair_term(p, y, radii, pairs, pair_kind, inv_deq, pair_force)
+    _pair_pass(y, radii, pairs, pair_kind, inv_deq, pair_force)
     m = y.shape[0]
     if m >= PAR_MIN:
         for i in prange(m):
@@ -300,7 +295,8 @@ def _pair_term(p, y, radii, pairs, pair_kind, inv_deq, pair_force):
 
 
 @njit(cache=True, inline="always")
-def _gather(i, indptr, slot_ref, n_pairs, pair_force, out):
+def _gathered(i, indptr, slot_ref, n_pairs, pair_force):
+    """Net force on bead i from the pair terms, summed in its CSR order."""
     fx = 0.0
     fy = 0.0
     for s in range(indptr[i], indptr[i + 1]):
@@ -311,21 +307,38 @@ def _gather(i, indptr, slot_ref, n_pairs, pair_force, out):
         else:
             fx += -pair_force[r - n_pairs, 0]
             fy += -pair_force[r - n_pairs, 1]
+    return fx, fy
+
+
+@njit(cache=True, inline="always")
+def _gather(i, indptr, slot_ref, n_pairs, pair_force, out):
+    fx, fy = _gathered(i, indptr, slot_ref, n_pairs, pair_force)
     out[i, 0] = fx
     out[i, 1] = fy
 
 
 @njit(cache=True, inline="always")
-def _bead_update(k, active, y, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr,
-                 max_move, xn, gbuf, rbuf, dense, force):
-    """Prox-gradient update of bead ``active[k]`` from ``y``: ``xn``, ``|G|``, restart term.
+def _pair_pass(y, radii, pairs, pair_kind, inv_deq, pair_force):
+    n_pairs = pairs.shape[0]
+    if n_pairs >= PAR_MIN:
+        for p in prange(n_pairs):
+            _pair_term(p, y, radii, pairs, pair_kind, inv_deq, pair_force)
+    else:
+        for p in range(n_pairs):
+            _pair_term(p, y, radii, pairs, pair_kind, inv_deq, pair_force)
 
-    ``dense``: take the force from ``force`` (``_dense_forces``) instead of gathering it.
+
+@njit(cache=True, inline="always")
+def _bead_update(k, i, y, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr,
+                 max_move, xn, gbuf, rbuf, dense, slot_ref, pair_force):
+    """Prox-gradient update of bead ``i``, the ``k``-th active one, from ``y``: ``xn``,
+    ``|G|``, restart term.
+
+    ``dense``: its force gathered from the pair terms of this iteration
+    (``_pair_pass``) instead of summed over its neighbours.
     """
-    i = active[k]
     if dense:
-        fx = force[i, 0]
-        fy = force[i, 1]
+        fx, fy = _gathered(i, indptr, slot_ref, pair_force.shape[0], pair_force)
     else:
         fx, fy = _bead_force(i, y, radii, indptr, nbr, kind, inv_deq)
     t = step[i]
@@ -397,8 +410,10 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     pairs : (P, 2) int64, pair_kind : (P,) int8, slot_ref : (S,) int64
         The same list as unique pairs, and the pair of each CSR slot (``p`` from the
         pair's first bead, ``P + p`` from its second), for dense iterations.
-    pair_force : (P, 2), force : (M, 2) float64
-        Scratch of dense iterations.
+    pair_force : (P, 2) float64
+        Scratch of dense iterations (each pair's term, gathered by the bead update).
+    force : (M, 2) float64
+        Unused since the gather moved into the bead update (kept for the callers).
     f_fr : float
         Friction threshold [force].
     step : (M,) float64
@@ -479,19 +494,23 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     status = MAX_ITER
     gm = 0.0
     work = 0
+    identity = False  # active[:m] lists every bead in order (kept between dense iterations)
     while it < max_iter:
-        # Dense iteration (most beads changed): every bead. Sparse iteration: the
-        # changed beads and their neighbours only.
+        # Dense iteration (most beads changed): every bead, each pair evaluated once and
+        # gathered in the update. Sparse iteration: the changed beads and their
+        # neighbours only.
         ep += 1
         n_active = 0
         dense = 2 * n_changed > m
         if dense:
-            _dense_forces_body(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force,
-                          force)
+            _pair_pass(y, radii, pairs, pair_kind, inv_deq, pair_force)
             n_active = m
-            for i in range(m):
-                active[i] = i
+            if not identity and n_touched < m:  # the touched list below reads it
+                for i in range(m):
+                    active[i] = i
+                identity = True
         else:
+            identity = False
             for k in range(n_changed):
                 c = changed[k]
                 if stamp[c] != ep:
@@ -515,16 +534,26 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         # y is not written until the next loop, so forces and prox can share one.
         if n_active >= PAR_MIN:
             for k in prange(n_active):
-                _bead_update(k, active, y, x, x0, radii, indptr, nbr, kind, inv_deq, step,
-                             f_fr, max_move, xn, gbuf, rbuf, dense, force)
+                _bead_update(k, np.int64(k) if dense else active[k], y, x, x0, radii, indptr, nbr,
+                             kind, inv_deq, step, f_fr, max_move, xn, gbuf, rbuf, dense,
+                             slot_ref, pair_force)
         else:
             for k in range(n_active):
-                _bead_update(k, active, y, x, x0, radii, indptr, nbr, kind, inv_deq, step,
-                             f_fr, max_move, xn, gbuf, rbuf, dense, force)
-        gm = _max_nan(gbuf, n_active)
+                _bead_update(k, np.int64(k) if dense else active[k], y, x, x0, radii, indptr, nbr,
+                             kind, inv_deq, step, f_fr, max_move, xn, gbuf, rbuf, dense,
+                             slot_ref, pair_force)
+        # One pass for both reductions, in a fixed order (the sum's order sets its bits).
+        gm = 0.0
         restart = 0.0
         for k in range(n_active):
+            gk = gbuf[k]
+            if gk > gm or gk != gk:
+                gm = gk
+                if gk != gk:
+                    break
             restart += rbuf[k]
+        if gm != gm:  # NaN: the restart sum is not needed (DIVERGED below)
+            restart = 0.0
         if accelerate:
             theta_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * theta * theta))
             beta = (theta - 1.0) / theta_new
@@ -534,23 +563,28 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         else:
             theta_new = 1.0
             beta = 0.0
+        hs2 = half_skin * half_skin
         if n_active >= PAR_MIN:
             for k in prange(n_active):
-                flag[k] = _momentum(active[k], x, y, xn, beta)
+                flag[k] = _momentum(np.int64(k) if dense else active[k], x, y, xn, beta, ref_pos, hs2)
         else:
             for k in range(n_active):
-                flag[k] = _momentum(active[k], x, y, xn, beta)
+                flag[k] = _momentum(np.int64(k) if dense else active[k], x, y, xn, beta, ref_pos, hs2)
+        # flag: 1 changed, 3 changed and beyond half the skin. The changed list is
+        # written only when the next iteration is sparse (a dense one takes every bead).
         n_changed = 0
         rebuild = False
         for k in range(n_active):
-            if flag[k]:
-                i = active[k]
-                changed[n_changed] = i
-                n_changed += 1
-                ddx = x[i, 0] - ref_pos[i, 0]
-                ddy = x[i, 1] - ref_pos[i, 1]
-                if ddx * ddx + ddy * ddy > half_skin * half_skin:
-                    rebuild = True
+            fk = flag[k]
+            n_changed += fk & 1
+            if fk > 1:
+                rebuild = True
+        if 2 * n_changed <= m:
+            n_changed = 0
+            for k in range(n_active):
+                if flag[k]:
+                    changed[n_changed] = k if dense else active[k]
+                    n_changed += 1
         theta = theta_new
         it += 1
         if not (gm < 1e12):  # NaN, runaway or a too-long step
@@ -608,8 +642,9 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
 
 
 @njit(cache=True, inline="always")
-def _momentum(i, x, y, xn, beta):
-    """Accept ``xn`` for bead i and extrapolate ``y``; True if ``y`` changed."""
+def _momentum(i, x, y, xn, beta, ref_pos, hs2):
+    """Accept ``xn`` for bead i and extrapolate ``y``: 0 if ``y`` is unchanged, 1 if it
+    changed, 3 if it changed and bead i is farther than ``sqrt(hs2)`` from ``ref_pos``."""
     yx = xn[i, 0] + beta * (xn[i, 0] - x[i, 0])
     yy = xn[i, 1] + beta * (xn[i, 1] - x[i, 1])
     x[i, 0] = xn[i, 0]
@@ -617,5 +652,7 @@ def _momentum(i, x, y, xn, beta):
     if yx != y[i, 0] or yy != y[i, 1]:
         y[i, 0] = yx
         y[i, 1] = yy
-        return 1
+        ddx = x[i, 0] - ref_pos[i, 0]
+        ddy = x[i, 1] - ref_pos[i, 1]
+        return 3 if ddx * ddx + ddy * ddy > hs2 else 1
     return 0
