@@ -58,9 +58,17 @@ class Contacts:
         self.skin = float(skin)
         self.build(positions, radii)
 
+    #: The arrays of a built list (all replaced by a rebuild).
+    _LIST_ARRAYS = ("pairs", "pair_kind", "indptr", "nbr", "kind", "slot_ref", "pair_force",
+                    "bond_slots", "bond_pair")
+
     def build(self, positions, radii):
         """Rebuild the list around ``positions`` (cell list and counting sorts in numba,
         ``dem._neighbours``; the same arrays as :meth:`build_reference`)."""
+        # Let the old list go first: at 10^6 beads it is ~0.3 kB per bead, which would
+        # otherwise add to the rebuild's peak (nothing else holds on to these arrays).
+        for name in self._LIST_ARRAYS:
+            setattr(self, name, None)
         n = self.n
         live = np.flatnonzero(self.intact)
         bonded = np.ascontiguousarray(self.bonds[live], dtype=np.int64)
