@@ -1,14 +1,15 @@
-"""Benchmark 4b: peak memory of a million-bead run of issue 12's case, over its first minutes.
+"""Benchmark 4b: peak memory and time of a million-bead run of issue 12's case.
 
-A full 10^6-bead run takes hours on two cores, so this runs the issue's case (ordered
-disks, ``Phi`` 2, ``delta_hat`` 0.1, ``f_fr`` 0.01) for a set wall time and reports the
-process's peak resident set (``VmHWM``, sampled with the increments' progress): absolute,
-and over the interpreter warmed up by a tiny run (imports, numba's cached code), per bead.
-The issue's target is 1.5 kB per bead at 10^6. Each increment's wall time is listed: the
-first increments, before the packing slides as a whole, cost seconds; the later ones
-minutes. Writes ``benchmarks/results/dem_memory_big.md``.
+Runs the issue's case (ordered disks, ``Phi`` 2, ``delta_hat`` 0.1, ``f_fr`` 0.01) to the
+end or for a set wall time, and reports the process's peak resident set (``VmHWM``,
+sampled with the increments' progress): absolute, and over the interpreter warmed up by a
+tiny run (imports, numba's cached code), per bead. The issue's targets are 1.5 kB per bead
+and 45 min at 10^6. Each increment's wall time is listed: the first 16 increments cost
+about a second each; the one where the packing first slides as a whole (17) a quarter of
+an hour; the rest 10-60 s (2026-12-24: 43 min in all on 2 threads). Writes
+``benchmarks/results/dem_memory_big.md``.
 
-    python benchmarks/bench_dem_memory_big.py [--beads 1000000] [--seconds 600] [--threads 2]
+    python benchmarks/bench_dem_memory_big.py [--beads 1000000] [--seconds 3600] [--threads 2]
 """
 
 from __future__ import annotations
@@ -62,35 +63,55 @@ print(json.dumps(dict(t=time.time() - t0, finished=True, hwm=hwm(), base=base)),
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--beads", type=int, default=1_000_000)
-    ap.add_argument("--seconds", type=float, default=600.0)
+    ap.add_argument("--seconds", type=float, default=3600.0)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--log", help="also write each increment's line here as it comes "
+                    "(to follow a long run)")
     args = ap.parse_args(argv)
     root = str(Path(__file__).resolve().parents[1])
     child = _CHILD.format(root=root, beads=args.beads, seconds=args.seconds,
                           threads=args.threads)
-    proc = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True)
-    lines = [json.loads(x) for x in proc.stdout.splitlines() if x.startswith("{")]
+    proc = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    out = []
+    log = open(args.log, "w", encoding="utf-8") if args.log else None
+    for line in proc.stdout:
+        out.append(line)
+        if log:
+            log.write(line)
+            log.flush()
+    stderr = proc.stderr.read()
+    proc.wait()
+    if log:
+        log.close()
+    lines = [json.loads(x) for x in out if x.startswith("{")]
     steps = [d for d in lines if "step" in d]
     end = lines[-1]
     if not steps:
-        print(f"error: the run gave no increment ({proc.stderr.strip()[-300:]})", file=sys.stderr)
+        print(f"error: the run gave no increment ({stderr.strip()[-300:]})", file=sys.stderr)
         return 2
     m = steps[0]["M"]
     rows = [(d["step"], f"{d['t']:.1f}", f"{d['dt']:.1f}", f"{d['hwm'] / 2 ** 20:.0f}")
             for d in steps]
     growth = (end["hwm"] - end["base"]) / m
     body = "\n".join([
-        f"Issue 12's case at M = {m} beads, {args.threads} threads, stopped after "
-        f"{end['t']:.0f} s ({'finished' if end.get('finished') else 'stopped'}; "
-        f"{len(steps) - 1} increments done).", "",
+        (f"Issue 12's case at M = {m} beads, {args.threads} threads: the whole run "
+         f"(packing, {len(steps) - 1} increments and their events, the result) in "
+         f"{end['t']:.0f} s ({end['t'] / 60:.1f} min); the crack summary is not "
+         f"computed here." if end.get("finished") else
+         f"Issue 12's case at M = {m} beads, {args.threads} threads, stopped after "
+         f"{end['t']:.0f} s ({len(steps) - 1} increments done)."), "",
         f"- Peak resident set: {end['hwm'] / 2 ** 30:.2f} GiB, {end['hwm'] / m:.0f} bytes per "
         f"bead in all; {growth:.0f} bytes per bead over the warmed interpreter "
         f"({end['base'] / 2 ** 20:.0f} MiB). Target: 1500 bytes per bead.", "",
         table(("increment (0: the wet packing)", "t [s]", "increment wall [s]",
                "peak RSS [MiB]"), rows),
-        "", "The increment still running when the time ran out is not listed.",
+        "", "" if end.get("finished") else
+        "The increment still running when the time ran out is not listed.",
     ])
-    write("dem_memory_big", "DEM benchmark 4b: a million beads' memory, first minutes", body)
+    write("dem_memory_big", "DEM benchmark 4b: a million beads' memory and time" if
+          end.get("finished") else "DEM benchmark 4b: a million beads' memory, first minutes",
+          body)
     return 0
 
 

@@ -64,14 +64,19 @@ print(json.dumps({"M": s["M"], "beads": kw["beads"], "threads": th, "wall_s": wa
 """
 
 
-def run_case(beads, threads, baseline=None):
-    """One run in a subprocess; returns its JSON record (also appended to RUNS)."""
+def run_case(beads, threads, baseline=None, kind=None):
+    """One run in a subprocess; returns its JSON record (also appended to RUNS).
+
+    ``kind`` labels the engine of ``baseline`` when it is not the tree before issue 12
+    (``"today"``, the default there): e.g. an earlier session's engine, which has
+    threads, for a same-machine comparison (section "Engine versions on one machine").
+    """
     env = dict(os.environ)
-    engine = "new"
+    engine = kind or ("today" if baseline else "new")
     if baseline:
         env["PYTHONPATH"] = str(baseline) + os.pathsep + env.get("PYTHONPATH", "")
-        engine = "today"
-        threads = None  # today's engine has no threads keyword (single-threaded)
+        if engine == "today":
+            threads = None  # today's engine has no threads keyword (single-threaded)
     arg = json.dumps({"beads": beads, "threads": threads, "physics": PHYSICS})
     out = subprocess.run([sys.executable, "-c", _CHILD, arg], env=env, check=True,
                          capture_output=True, text=True,
@@ -261,6 +266,28 @@ def report(issue_note=""):
         body += table(("M", "wall 1 thr [s]", "wall 2 thr [s]", "CPU 1 thr [s]",
                        "CPU 2 thr [s]", "wall speed-up", "same events/iterations/u",
                        "load avg"), rows) + "\n"
+    others = sorted({r["engine_kind"] for r in runs} - {"new", "today"})
+    if others:
+        body += ("\n## Engine versions on one machine\n\nEach earlier engine (an exported "
+                 "tree, labelled by the commit it was taken from) against the latest run "
+                 "of the new one at the same M and thread count; `same path`: the same "
+                 "events, iterations and u.\n\n")
+        rows = []
+        for kind in others:
+            for th in (1, 2):
+                new_th = _latest(runs, "new", th)
+                for m, r in sorted(_latest(runs, kind, th).items()):
+                    n = new_th.get(m)
+                    if n is None:
+                        continue
+                    rows.append((kind, th, m, r["wall_s"], n["wall_s"],
+                                 r["wall_s"] / n["wall_s"], r["bead_updates"],
+                                 n["bead_updates"], r["date"], n["date"],
+                                 "yes" if (r["events"], r["iterations"], r["u"]) ==
+                                 (n["events"], n["iterations"], n["u"]) else "no"))
+        body += table(("engine", "threads", "M", "wall then [s]", "wall new [s]",
+                       "speed-up", "bead updates then", "bead updates new", "run then",
+                       "run new", "same path"), rows) + "\n"
     body += issue_note
     return body
 
@@ -270,12 +297,14 @@ def main():
     ap.add_argument("--beads", type=int, nargs="*", default=[])
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--baseline", help="exported tree of today's engine (runs it instead)")
+    ap.add_argument("--kind", help="label of the --baseline engine when it is not the "
+                    "tree before issue 12 (e.g. the commit it was exported from)")
     ap.add_argument("--kernels", action="store_true", help="time the kernels too")
     ap.add_argument("--report", action="store_true", help="write dem_scale.md from the runs")
     ap.add_argument("--note", default="", help="markdown file appended to the report")
     args = ap.parse_args()
     for m in args.beads:
-        run_case(m, args.threads, args.baseline)
+        run_case(m, args.threads, args.baseline, args.kind)
     if args.report:
         body = report(Path(args.note).read_text() if args.note else "")
         if args.kernels:

@@ -531,17 +531,19 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
                     touched[n_touched] = i
                     n_touched += 1
         work += n_active
-        # y is not written until the next loop, so forces and prox can share one.
+        # y is not written until the next loop, so forces and prox can share one. (Dense
+        # iterations index bead k itself; np.int64(k), because numba types a prange
+        # index unsigned and would unify it with the int64 of active[k] as a float.)
         if n_active >= PAR_MIN:
             for k in prange(n_active):
-                _bead_update(k, np.int64(k) if dense else active[k], y, x, x0, radii, indptr, nbr,
-                             kind, inv_deq, step, f_fr, max_move, xn, gbuf, rbuf, dense,
-                             slot_ref, pair_force)
+                _bead_update(k, np.int64(k) if dense else active[k], y, x, x0, radii,
+                             indptr, nbr, kind, inv_deq, step, f_fr, max_move, xn, gbuf,
+                             rbuf, dense, slot_ref, pair_force)
         else:
             for k in range(n_active):
-                _bead_update(k, np.int64(k) if dense else active[k], y, x, x0, radii, indptr, nbr,
-                             kind, inv_deq, step, f_fr, max_move, xn, gbuf, rbuf, dense,
-                             slot_ref, pair_force)
+                _bead_update(k, np.int64(k) if dense else active[k], y, x, x0, radii,
+                             indptr, nbr, kind, inv_deq, step, f_fr, max_move, xn, gbuf,
+                             rbuf, dense, slot_ref, pair_force)
         # One pass for both reductions, in a fixed order (the sum's order sets its bits).
         gm = 0.0
         restart = 0.0
@@ -566,10 +568,12 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         hs2 = half_skin * half_skin
         if n_active >= PAR_MIN:
             for k in prange(n_active):
-                flag[k] = _momentum(np.int64(k) if dense else active[k], x, y, xn, beta, ref_pos, hs2)
+                flag[k] = _momentum(np.int64(k) if dense else active[k], x, y, xn, beta,
+                                    ref_pos, hs2)
         else:
             for k in range(n_active):
-                flag[k] = _momentum(np.int64(k) if dense else active[k], x, y, xn, beta, ref_pos, hs2)
+                flag[k] = _momentum(np.int64(k) if dense else active[k], x, y, xn, beta,
+                                    ref_pos, hs2)
         # flag: 1 changed, 3 changed and beyond half the skin. The changed list is
         # written only when the next iteration is sparse (a dense one takes every bead).
         n_changed = 0
