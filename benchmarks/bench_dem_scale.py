@@ -50,7 +50,13 @@ t0, c0 = time.perf_counter(), time.process_time()
 r = dem.simulate(p, **extra)
 wall, cpu = time.perf_counter() - t0, time.process_time() - c0
 run_peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # before the summary
+# The run's own figures first (a long run's summary can take minutes), then the record.
+print(json.dumps({"stage": "run", "wall_s": wall, "cpu_s": cpu, "peak_rss_run_mb": run_peak,
+                  "max_residual": r.stats["max_residual"],
+                  "unconverged": r.stats["unconverged"]}), flush=True)
+t_sum = time.perf_counter()
 s = r.summary()
+t_sum = time.perf_counter() - t_sum
 print(json.dumps({"M": s["M"], "beads": kw["beads"], "threads": th, "wall_s": wall,
                   "cpu_s": cpu, "events": s["events"], "relaxations": s["relaxations"],
                   "iterations": s["iterations"], "increments": s["increments"],
@@ -58,7 +64,7 @@ print(json.dumps({"M": s["M"], "beads": kw["beads"], "threads": th, "wall_s": wa
                   "max_residual": r.stats["max_residual"],
                   "unconverged": r.stats["unconverged"],
                   "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-                  "peak_rss_run_mb": run_peak,
+                  "peak_rss_run_mb": run_peak, "summary_s": t_sum,
                   "load_start": load, "load_end": os.getloadavg()[0],
                   "engine": os.path.dirname(dem.__file__)}))
 """

@@ -69,8 +69,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--threads", type=int, default=1, metavar="N",
                    help="numba threads for the solver loops of packings of 16384 beads or "
                         "more (default 1); results do not depend on it, bit for bit. On an "
-                        "otherwise idle 2-core machine 2 threads ran 36,295 beads 1.66x "
-                        "faster; beside other jobs they wait on each other")
+                        "otherwise idle 2-core machine 2 threads ran 99,943 beads 1.74x "
+                        "faster (151 s against 263 s; 10^6 beads took 43-50 min); beside "
+                        "other jobs they wait on each other")
     g.add_argument("--json", action="store_true", help="print the summary as one JSON line")
     g.add_argument("--trajectory", metavar="FILE.gsd",
                    help="write the drying frames to a HOOMD-schema GSD file (needs gsd; "
