@@ -6,7 +6,7 @@ sampled with the increments' progress): absolute, and over the interpreter warme
 tiny run (imports, numba's cached code), per bead. The issue's targets are 1.5 kB per bead
 and 45 min at 10^6. Each increment's wall time is listed: the first 16 increments cost
 about a second each; the one where the packing first slides as a whole (17) a quarter of
-an hour; the rest 10-60 s (2026-12-24: 43 min in all on 2 threads). Writes
+an hour; the rest 10-60 s (2026-12-24: 43 and 50 min in all on 2 threads). Writes
 ``benchmarks/results/dem_memory_big.md``.
 
     python benchmarks/bench_dem_memory_big.py [--beads 1000000] [--seconds 3600] [--threads 2]
