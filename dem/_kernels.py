@@ -494,7 +494,6 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     status = MAX_ITER
     gm = 0.0
     work = 0
-    identity = False  # active[:m] lists every bead in order (kept between dense iterations)
     while it < max_iter:
         # Dense iteration (most beads changed): every bead, each pair evaluated once and
         # gathered in the update. Sparse iteration: the changed beads and their
@@ -504,13 +503,8 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         dense = 2 * n_changed > m
         if dense:
             _pair_pass(y, radii, pairs, pair_kind, inv_deq, pair_force)
-            n_active = m
-            if not identity and n_touched < m:  # the touched list below reads it
-                for i in range(m):
-                    active[i] = i
-                identity = True
+            n_active = m  # bead k itself is the k-th active one
         else:
-            identity = False
             for k in range(n_changed):
                 c = changed[k]
                 if stamp[c] != ep:
@@ -525,7 +519,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
                         n_active += 1
         if n_touched < m:
             for k in range(n_active):
-                i = active[k]
+                i = k if dense else active[k]
                 if tstamp[i] != rel:
                     tstamp[i] = rel
                     touched[n_touched] = i
