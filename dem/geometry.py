@@ -100,17 +100,22 @@ def regular_triangulation(centres, radii):
     except QhullError as exc:
         raise ValueError("cannot triangulate the bead centres (fewer than 3 beads not all "
                          "on one line are needed)") from exc
+    del lifted
     # Lower facets only; facets over collinear hull points are vertical (normal z = 0)
     # up to round-off, and flat triangles have no power centre, so both are dropped.
-    lower = hull.equations[:, 2] < -1e-9
-    tri_pts = centres[hull.simplices]
+    lower = np.flatnonzero(hull.equations[:, 2] < -1e-9)
+    all_simplices, all_neighbours, n_facets = hull.simplices, hull.neighbors, len(hull.simplices)
+    del hull  # qhull's own structures (~0.6 kB per bead) go before the arrays below are made
+    tri_pts = centres[all_simplices[lower]]
     area2 = np.abs((tri_pts[:, 1, 0] - tri_pts[:, 0, 0]) * (tri_pts[:, 2, 1] - tri_pts[:, 0, 1])
                    - (tri_pts[:, 1, 1] - tri_pts[:, 0, 1]) * (tri_pts[:, 2, 0] - tri_pts[:, 0, 0]))
-    lower &= area2 > 1e-12 * np.ptp(centres) ** 2
-    index = -np.ones(len(hull.simplices), dtype=np.int64)
-    index[lower] = np.arange(lower.sum())
-    simplices = hull.simplices[lower].astype(np.int64)
-    neighbours = index[hull.neighbors[lower]]
+    lower = lower[area2 > 1e-12 * np.ptp(centres) ** 2]
+    del tri_pts, area2
+    index = -np.ones(n_facets, dtype=np.int64)
+    index[lower] = np.arange(len(lower))
+    simplices = all_simplices[lower].astype(np.int64)
+    neighbours = index[all_neighbours[lower]]
+    del all_simplices, all_neighbours, index
     a, b, c = (centres[simplices[:, k]] for k in range(3))
     cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
     flip = cross < 0
@@ -132,15 +137,27 @@ def _gap_middle(centres, radii, i, j):
 
 # --------------------------------------------------------------------------- outline
 
-def _boundary_loops(simplices, keep, n):
-    """Directed boundary loops (vertex lists) of the union of the kept CCW triangles."""
+def _boundary_loops(simplices, keep, n, neighbours=None):
+    """Directed boundary loops (vertex lists) of the union of the kept CCW triangles.
+
+    A kept triangle's edge ``v_k -> v_k+1`` is on the boundary when the triangle across it
+    (``neighbours[t, k+2]``) is missing or not kept. Without ``neighbours`` the reverse
+    edges are looked up by sorting all edge keys instead (the reference: the same edges
+    in the same order, at ~0.6 kB per bead of sort scratch against ~0.1).
+    """
     tri = simplices[keep]
-    starts = tri.reshape(-1)
-    ends = tri[:, [1, 2, 0]].reshape(-1)
-    key = starts * n + ends
-    boundary = ~np.isin(key, ends * n + starts)
+    if neighbours is None:
+        starts = tri.reshape(-1)
+        ends = tri[:, [1, 2, 0]].reshape(-1)
+        key = starts * n + ends
+        boundary = ~np.isin(key, ends * n + starts)
+        starts, ends = starts[boundary], ends[boundary]
+    else:
+        across = neighbours[keep][:, [2, 0, 1]]  # the triangle across edge v_k -> v_k+1
+        boundary = (across < 0) | ~keep[np.maximum(across, 0)]
+        starts, ends = tri[boundary], tri[:, [1, 2, 0]][boundary]  # row-major, as above
     nxt = {}
-    for s, e in zip(starts[boundary].tolist(), ends[boundary].tolist()):
+    for s, e in zip(starts.tolist(), ends.tolist()):
         nxt.setdefault(s, []).append(e)
     loops = []
     while nxt:
@@ -215,8 +232,11 @@ def _kept(centres, radii, simplices, bridge_gap):
             & (_gap(centres, radii, k, i) <= bridge_gap))
 
 
-def packing_outlines(centres, radii, simplices, *, bridge_gap):
+def packing_outlines(centres, radii, simplices, *, bridge_gap, neighbours=None):
     """Outer outline polygons of the packing (holes filled); see the module docstring.
+
+    ``neighbours`` (:func:`regular_triangulation`'s) makes finding the outline's edges
+    cheaper in memory; the outlines are the same without it.
 
     Returns
     -------
@@ -231,7 +251,7 @@ def packing_outlines(centres, radii, simplices, *, bridge_gap):
     keep = _kept(centres, radii, simplices, bridge_gap)
     if not keep.any():
         return [_disk_hull_outline(centres, radii)], []
-    loops = [loop for loop in _boundary_loops(simplices, keep, len(centres))
+    loops = [loop for loop in _boundary_loops(simplices, keep, len(centres), neighbours)
              if len(loop) >= 3 and _signed_area(centres[loop]) > 0]  # outer (holes are CW)
     # Holes are filled, so an island inside another loop's hole (a cluster cut off by a
     # crack wider than bridge_gap) is interior, not a second outline.
@@ -349,14 +369,56 @@ def _inside_lengths_all_pairs(a, b, polygons, *, chunk=2_000_000):
 # --------------------------------------------------------------------------- cracks
 
 def _edge_table(simplices, neighbours):
-    """Unique triangulation edges with their one or two triangles and opposite vertices."""
-    tri = np.repeat(np.arange(len(simplices)), 3)
-    opp_k = np.tile(np.arange(3), len(simplices))
-    i = simplices[tri, (opp_k + 1) % 3]
-    j = simplices[tri, (opp_k + 2) % 3]
-    other = neighbours[tri, opp_k]
-    first = (other < 0) | (tri < other)  # count each interior edge once
-    return (i[first], j[first], tri[first], other[first], simplices[tri[first], opp_k[first]])
+    """Unique triangulation edges with their one or two triangles and opposite vertices.
+
+    Returns
+    -------
+    edges : tuple of five (E,) int64 arrays
+        ``(i, j, t, o, opposite)``: edge ``i -> j`` is the edge opposite vertex
+        ``opposite`` of triangle ``t`` (counter-clockwise there), ``o`` the triangle
+        across it (-1 on the hull); each interior edge once, from its lower triangle, in
+        the order of ``(t, k)``.
+    half : (T, 3) int64
+        The index into ``edges`` of the edge opposite vertex ``k`` of each triangle (-1
+        in a degenerate triangulation whose neighbour does not list the triangle back).
+    """
+    *edges, half = _edge_arrays(np.ascontiguousarray(simplices, dtype=np.int64),
+                                np.ascontiguousarray(neighbours, dtype=np.int64))
+    return tuple(edges), half
+
+
+@njit(cache=True)
+def _edge_arrays(simplices, neighbours):  # pragma: no cover - compiled
+    n_tri = simplices.shape[0]
+    n_edges = 0
+    for t in range(n_tri):
+        for k in range(3):
+            if neighbours[t, k] < 0 or t < neighbours[t, k]:
+                n_edges += 1
+    ei = np.empty(n_edges, dtype=np.int64)
+    ej = np.empty(n_edges, dtype=np.int64)
+    et = np.empty(n_edges, dtype=np.int64)
+    eo = np.empty(n_edges, dtype=np.int64)
+    eopp = np.empty(n_edges, dtype=np.int64)
+    half = -np.ones((n_tri, 3), dtype=np.int64)
+    e = 0
+    for t in range(n_tri):
+        for k in range(3):
+            o = neighbours[t, k]
+            if o < 0 or t < o:
+                ei[e] = simplices[t, (k + 1) % 3]
+                ej[e] = simplices[t, (k + 2) % 3]
+                et[e] = t
+                eo[e] = o
+                eopp[e] = simplices[t, k]
+                half[t, k] = e
+                e += 1
+            else:  # the lower triangle o listed this edge already
+                for kk in range(3):
+                    if neighbours[o, kk] == t:
+                        half[t, k] = half[o, kk]
+                        break
+    return ei, ej, et, eo, eopp, half
 
 
 def _outward_rays(centres, i, j, opposite, origin, length):
@@ -384,25 +446,27 @@ def _contour(centres, radii, simplices, cut):
     Two cut edges: join their gap middles. Three: a junction at the centroid. One: a
     crack tip inside the triangle (it ends at that edge).
     """
-    edge_i = simplices[:, [1, 2, 0]]
-    edge_j = simplices[:, [2, 0, 1]]
-    mids = np.stack([_gap_middle(centres, radii, edge_i[:, k], edge_j[:, k]) for k in range(3)], 1)
-    gaps = np.stack([_gap(centres, radii, edge_i[:, k], edge_j[:, k]) for k in range(3)], 1)
+    def edge_at(rows, k):  # gap middle and gap of the edge opposite vertex k
+        i, j = simplices[rows, (k + 1) % 3], simplices[rows, (k + 2) % 3]
+        return _gap_middle(centres, radii, i, j), _gap(centres, radii, i, j)
+
     n_cut = cut.sum(axis=1)
     seg_a, seg_b, seg_gap = [np.empty((0, 2))], [np.empty((0, 2))], [np.empty(0)]
     rows = np.nonzero(n_cut == 2)[0]
     if len(rows):
         kk = np.argsort(~cut[rows], axis=1, kind="stable")[:, :2]
-        seg_a.append(mids[rows, kk[:, 0]])
-        seg_b.append(mids[rows, kk[:, 1]])
-        seg_gap.append(0.5 * (gaps[rows, kk[:, 0]] + gaps[rows, kk[:, 1]]))
+        (m0, g0), (m1, g1) = edge_at(rows, kk[:, 0]), edge_at(rows, kk[:, 1])
+        seg_a.append(m0)
+        seg_b.append(m1)
+        seg_gap.append(0.5 * (g0 + g1))
     rows = np.nonzero(n_cut == 3)[0]
     if len(rows):
         centroid = centres[simplices[rows]].mean(axis=1)
         for k in range(3):
-            seg_a.append(mids[rows, k])
+            m, g = edge_at(rows, k)
+            seg_a.append(m)
             seg_b.append(centroid)
-            seg_gap.append(gaps[rows, k])
+            seg_gap.append(g)
     return np.concatenate(seg_a), np.concatenate(seg_b), np.concatenate(seg_gap)
 
 
@@ -466,20 +530,74 @@ def _loop_rays(centres, radii, loops, is_cut, span):
     return np.concatenate(a), np.concatenate(b), np.concatenate(g)
 
 
-def _within_hops(n, pairs, hops):
-    """Sparse boolean matrix: beads at most ``hops`` intact bonds apart (self included)."""
-    from scipy.sparse import coo_matrix, identity
-
+def _bond_graph(n, pairs):
+    """CSR adjacency ``(ptr (n+1,), nbr)`` of the bead graph with edges ``pairs``."""
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    a = coo_matrix((np.ones(2 * len(pairs), dtype=np.int8),
-                    (np.r_[pairs[:, 0], pairs[:, 1]], np.r_[pairs[:, 1], pairs[:, 0]])),
-                   shape=(n, n)).tocsr() + identity(n, dtype=np.int8, format="csr")
-    a.data[:] = 1
-    out = a.copy()
-    for _ in range(hops - 1):
-        out = out @ a
-        out.data[:] = 1  # keep it boolean (and the int8 counts from overflowing)
-    return out.tocsr()
+    ends = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    order = np.argsort(ends, kind="stable")
+    nbr = np.concatenate([pairs[:, 1], pairs[:, 0]])[order]
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(ends, minlength=n), out=ptr[1:])
+    return ptr, nbr
+
+
+@njit(cache=True)
+def _within_hops(ptr, nbr, i, j, hops):  # pragma: no cover - compiled
+    """Whether beads ``i[q]`` and ``j[q]`` are at most ``max(hops, 1)`` edges apart in the
+    CSR graph (a bead is within reach of itself): breadth-first from ``i[q]``, stopped at
+    depth ``hops`` or at ``j[q]``. Costs the few beads within reach per query, where the
+    sparse matrix power of all beads cost ~0.4 kB per bead."""
+    n = ptr.shape[0] - 1
+    seen = np.full(n, -1, dtype=np.int64)  # the query that last reached each bead
+    queue = np.empty(n, dtype=np.int64)
+    out = np.zeros(i.shape[0], dtype=np.bool_)
+    for q in range(i.shape[0]):
+        a, b = i[q], j[q]
+        if a == b:
+            out[q] = True
+            continue
+        seen[a] = q
+        queue[0] = a
+        head, tail = 0, 1
+        for _ in range(max(hops, 1)):
+            level_end = tail
+            while head < level_end and not out[q]:
+                v = queue[head]
+                head += 1
+                for s in range(ptr[v], ptr[v + 1]):
+                    w = nbr[s]
+                    if w == b:
+                        out[q] = True
+                        break
+                    if seen[w] != q:
+                        seen[w] = q
+                        queue[tail] = w
+                        tail += 1
+            if out[q]:
+                break
+    return out
+
+
+def _sorted_unique(keys):
+    """``np.unique`` of an int array by one sort (no hash table)."""
+    keys = np.sort(np.asarray(keys, dtype=np.int64).reshape(-1))
+    if len(keys) == 0:
+        return keys
+    first = np.empty(len(keys), dtype=bool)
+    first[0] = True
+    np.not_equal(keys[1:], keys[:-1], out=first[1:])
+    return keys[first]
+
+
+def _is_member(keys, sorted_keys):
+    """``np.isin(keys, sorted_keys)`` for ascending unique ``sorted_keys``, by binary
+    search: no sort or hash table of the queries."""
+    keys = np.asarray(keys, dtype=np.int64)
+    if len(sorted_keys) == 0:
+        return np.zeros(keys.shape, dtype=bool)
+    at = np.searchsorted(sorted_keys, keys)
+    np.minimum(at, len(sorted_keys) - 1, out=at)
+    return sorted_keys[at] == keys
 
 
 def _pair_keys(i, j, n):
@@ -605,7 +723,7 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     labels = np.asarray(labels)
     n = len(centres)
     simplices, neighbours = _triangulate(centres, radii)
-    outlines, loops, bridge_gap = _outline(centres, radii, simplices, bridge_gap)
+    outlines, loops, bridge_gap = _outline(centres, radii, simplices, bridge_gap, neighbours)
     out = {
         "outlines": outlines, "bridge_gap": bridge_gap,
         "boundary_length": sum(polygon_perimeter(p) for p in outlines),
@@ -629,15 +747,20 @@ def crack_geometry(centres, radii, labels, intact_pairs, broken_pairs=(), *, bri
     if simplices is None or not loops:
         return out
 
+    edges, half = _edge_table(simplices, neighbours)
     cracked = _crack_rule(centres, radii, labels, loops, intact_pairs, broken_pairs,
                           crack_hops=crack_hops, min_gap=min_gap, wide_gap=wide_gap)
+    # The rule is evaluated once per triangulation edge; the triangles look their
+    # edges up (each interior edge is shared by two).
+    cut = cracked(edges[0], edges[1])
     if tip_growth or min_isolated > 0:
-        cracked = _observable_rule(centres, radii, simplices, neighbours, outlines, span,
-                                   cracked, broken_pairs,
-                                   tip_gap=min_gap if tip_gap is None else tip_gap,
-                                   tip_growth=tip_growth, min_isolated=min_isolated)
-    out.update(_centre_line(centres, radii, simplices, outlines, loops, cracked, span))
-    out.update(_medial_axis(centres, radii, simplices, neighbours, outlines, cracked, span))
+        cracked, cut = _observable_rule(centres, radii, simplices, edges, outlines, span,
+                                        cracked, cut, broken_pairs,
+                                        tip_gap=min_gap if tip_gap is None else tip_gap,
+                                        tip_growth=tip_growth, min_isolated=min_isolated)
+    out.update(_centre_line(centres, radii, simplices, outlines, loops, cracked, span,
+                            edges, half, cut))
+    out.update(_medial_axis(centres, radii, simplices, outlines, span, edges, cut))
     return out
 
 
@@ -657,7 +780,7 @@ def _triangulate(centres, radii):
     return None, None
 
 
-def _outline(centres, radii, simplices, bridge_gap):
+def _outline(centres, radii, simplices, bridge_gap, neighbours=None):
     """``(outlines, loops, bridge_gap used)``: :func:`packing_outlines` with the bridge
     widened as :func:`crack_geometry` describes.
 
@@ -668,7 +791,8 @@ def _outline(centres, radii, simplices, bridge_gap):
     """
     bridge_gap_start = bridge_gap
     while True:
-        outlines, loops = packing_outlines(centres, radii, simplices, bridge_gap=bridge_gap)
+        outlines, loops = packing_outlines(centres, radii, simplices, bridge_gap=bridge_gap,
+                                           neighbours=neighbours)
         if not loops or bridge_gap >= 8 * bridge_gap_start:
             break
         big = int(np.argmax([_signed_area(p) for p in outlines]))
@@ -686,11 +810,12 @@ def _crack_rule(centres, radii, labels, loops, intact_pairs, broken_pairs, *, cr
     """``cracked(i, j, separating_only=False) -> bool array``: which neighbour pairs
     (index arrays of any shape) have a crack between them (rule: :func:`crack_geometry`)."""
     n = len(centres)
-    reach = _within_hops(n, intact_pairs, crack_hops)
+    ptr, nbr = _bond_graph(n, intact_pairs)
     broken = np.asarray(broken_pairs, dtype=np.int64).reshape(-1, 2)
     all_bonds = np.concatenate([np.asarray(intact_pairs, np.int64).reshape(-1, 2), broken])
-    bonded_keys = np.unique(_pair_keys(all_bonds[:, 0], all_bonds[:, 1], n))
-    broken_keys = np.unique(_pair_keys(broken[:, 0], broken[:, 1], n))
+    bonded_keys = _sorted_unique(_pair_keys(all_bonds[:, 0], all_bonds[:, 1], n))
+    broken_keys = _sorted_unique(_pair_keys(broken[:, 0], broken[:, 1], n))
+    del all_bonds
     on_rim = np.zeros(n, dtype=bool)
     for loop in loops:
         on_rim[loop] = True
@@ -698,24 +823,23 @@ def _crack_rule(centres, radii, labels, loops, intact_pairs, broken_pairs, *, cr
     def cracked(i, j, separating_only=False):
         shape = i.shape
         i, j = i.reshape(-1), j.reshape(-1)
-        between = labels[i] != labels[j]
-        if min_gap > 0:  # a closed crack is no crack in an image
-            between &= _gap(centres, radii, i, j) > min_gap
+        same = labels[i] == labels[j]
+        opened = _gap(centres, radii, i, j) > min_gap if min_gap > 0 else np.ones(len(i), bool)
+        between = ~same & opened  # a closed crack is no crack in an image
         if not separating_only:
-            far = ~np.asarray(reach[i, j]).reshape(-1).astype(bool) & (labels[i] == labels[j])
-            if min_gap > 0:
-                far &= _gap(centres, radii, i, j) > min_gap
+            far = same & opened
+            far[far] = ~_within_hops(ptr, nbr, i[far], j[far], int(crack_hops))
             # Far apart in the network, and either a broken bond lies between them, or
             # they never had a bond (a disordered packing's neighbours that were not in
             # contact, which dry apart as a crack would) and are not both on the
             # outline, where such pairs only span a notch of the rim.
-            never = ~np.isin(_pair_keys(i, j, n), bonded_keys)
-            never &= ~(on_rim[i] & on_rim[j])
-            far[far] = never[far] | _crosses_broken(centres, i[far], j[far], broken)
+            fi, fj = i[far], j[far]
+            never = ~_is_member(_pair_keys(fi, fj, n), bonded_keys) & ~(on_rim[fi] & on_rim[fj])
+            far[far] = never | _crosses_broken(centres, fi, fj, broken)
             between |= far
             if np.isfinite(wide_gap):
-                wide = (labels[i] == labels[j]) & ~between
-                wide &= np.isin(_pair_keys(i, j, n), broken_keys)
+                wide = same & ~between
+                wide[wide] = _is_member(_pair_keys(i[wide], j[wide], n), broken_keys)
                 wide[wide] = _gap(centres, radii, i[wide], j[wide]) > wide_gap
                 between |= wide
         return between.reshape(shape)
@@ -723,18 +847,19 @@ def _crack_rule(centres, radii, labels, loops, intact_pairs, broken_pairs, *, cr
     return cracked
 
 
-def _observable_rule(centres, radii, simplices, neighbours, outlines, span, cracked,
+def _observable_rule(centres, radii, simplices, edges, outlines, span, cracked, cut,
                      broken_pairs, *, tip_gap, tip_growth, min_isolated):
-    """``cracked`` refined by :func:`crack_geometry`'s ``tip_growth`` and
-    ``min_isolated``: the same call signature, the pairs looked up in the refined set
+    """``(cracked, cut)`` refined by :func:`crack_geometry`'s ``tip_growth`` and
+    ``min_isolated``: ``cut`` the edges' (:func:`_edge_table`) cracked flags, and a
+    callable with ``cracked``'s signature that looks pairs up in the refined set
     (separating cracks are never dropped)."""
     n = len(centres)
-    edges = _edge_table(simplices, neighbours)
     ei, ej, et, eo, _ = edges
-    cut = cracked(ei, ej)
+    cut = cut.copy()
     if tip_growth:
         broken = np.asarray(broken_pairs, dtype=np.int64).reshape(-1, 2)
-        grow = (np.isin(_pair_keys(ei, ej, n), np.unique(_pair_keys(broken[:, 0], broken[:, 1], n)))
+        grow = (_is_member(_pair_keys(ei, ej, n), _sorted_unique(_pair_keys(broken[:, 0],
+                                                                           broken[:, 1], n)))
                 & (_gap(centres, radii, ei, ej) > tip_gap) & ~cut)
         interior = eo >= 0
         for _ in range(len(ei)):
@@ -768,25 +893,40 @@ def _observable_rule(centres, radii, simplices, neighbours, outlines, span, crac
         keep |= length >= min_isolated
         idx = np.nonzero(cut)[0]
         cut[idx[~keep[piece]]] = False
-    keys = np.unique(_pair_keys(ei[cut], ej[cut], n))
+    keys = _sorted_unique(_pair_keys(ei[cut], ej[cut], n))
 
     def refined(i, j, separating_only=False):
         if separating_only:
             return cracked(i, j, True)
         k = _pair_keys(np.asarray(i).reshape(-1), np.asarray(j).reshape(-1), n)
-        return np.isin(k, keys).reshape(np.shape(i))
+        return _is_member(k, keys).reshape(np.shape(i))
 
-    return refined
+    return refined, cut
 
 
-def _centre_line(centres, radii, simplices, outlines, loops, cracked, span) -> dict:
+def _on_triangles(edge_values, half, simplices, cracked, separating_only):
+    """``(T, 3)`` flags of the triangles' edges (opposite vertex k) from the edges' own;
+    an edge whose triangle has no index in the table (degenerate triangulations only)
+    is asked of the rule directly."""
+    cut = edge_values[np.maximum(half, 0)]
+    missing = half < 0
+    if missing.any():
+        t, k = np.nonzero(missing)
+        cut[t, k] = cracked(simplices[t, (k + 1) % 3], simplices[t, (k + 2) % 3],
+                            separating_only)
+    return cut
+
+
+def _centre_line(centres, radii, simplices, outlines, loops, cracked, span, edges, half,
+                 cut_edges) -> dict:
     """Centre-line lengths (all cracks, and separating ones only), segments, gaps and
-    the crack area."""
+    the crack area; ``cut_edges`` flags the cracked edges of ``edges``."""
     out = {}
     centre_loops = [centres[loop] for loop in loops]
-    edge_i, edge_j = simplices[:, [1, 2, 0]], simplices[:, [2, 0, 1]]
-    for key, only in (("separating_length", True), ("interior_length", False)):
-        cut = cracked(edge_i, edge_j, only)
+    sep_edges = cracked(edges[0], edges[1], True)
+    for key, only, on_edges in (("separating_length", True, sep_edges),
+                                ("interior_length", False, cut_edges)):
+        cut = _on_triangles(on_edges, half, simplices, cracked, only)
         ca, cb, cg = _contour(centres, radii, simplices, cut)
         ra, rb, rg = _loop_rays(centres, radii, loops, lambda i, j: cracked(i, j, only), span)
         inner = inside_lengths(ca, cb, centre_loops)
@@ -814,13 +954,12 @@ def _dual_segments(centres, radii, simplices, edges, span):
     return a, b
 
 
-def _medial_axis(centres, radii, simplices, neighbours, outlines, cracked, span) -> dict:
-    """The truth: the exact medial axis of the gaps (power-diagram edges of cracked
-    pairs), clipped to the outline; empty dict when nothing is cracked."""
-    ei, ej, et, eo, eopp = _edge_table(simplices, neighbours)
-    da, db = _dual_segments(centres, radii, simplices, (ei, ej, et, eo, eopp), span)
-    sel = cracked(ei, ej)
-    if not sel.any():
+def _medial_axis(centres, radii, simplices, outlines, span, edges, cut_edges) -> dict:
+    """The truth: the exact medial axis of the gaps (power-diagram edges of the cracked
+    edges ``cut_edges`` of ``edges``), clipped to the outline; empty dict when nothing
+    is cracked."""
+    if not cut_edges.any():
         return {}
-    return {"medial_interior_length": float(inside_lengths(da[sel], db[sel], outlines).sum()),
-            "medial_segments": np.stack([da[sel], db[sel]], axis=1)}
+    da, db = _dual_segments(centres, radii, simplices, tuple(e[cut_edges] for e in edges), span)
+    return {"medial_interior_length": float(inside_lengths(da, db, outlines).sum()),
+            "medial_segments": np.stack([da, db], axis=1)}
