@@ -66,16 +66,66 @@ def _crossing_parity(points, poly, inside):  # pragma: no cover - compiled
         inside[i] = flag
 
 
-def points_in_polygon(points, polygon) -> np.ndarray:
+@njit(cache=True)
+def _crossing_parity_binned(points, poly, inside):  # pragma: no cover - compiled
+    # _crossing_parity with the edges sorted into horizontal slabs. An edge can flip a
+    # point's parity only if exactly one end is at or above the point's y, i.e. if the
+    # point's y lies in (y_low, y_high] of the edge; an edge is listed in every slab
+    # its y-range touches (the slab of a y is monotone in y), so each point meets every
+    # edge that can flip it, in the same floating-point test: the same parity.
+    k = poly.shape[0]
+    y_lo, y_hi = poly[:, 1].min(), poly[:, 1].max()
+    n_slabs = max(1, k // 2)
+    scale = n_slabs / (y_hi - y_lo) if y_hi > y_lo else 0.0
+    first = np.empty(k, dtype=np.int64)
+    last = np.empty(k, dtype=np.int64)
+    count = np.zeros(n_slabs + 1, dtype=np.int64)
+    for e in range(k):
+        ya, yb = poly[e, 1], poly[(e + 1) % k, 1]
+        first[e] = min(int((min(ya, yb) - y_lo) * scale), n_slabs - 1)
+        last[e] = min(int((max(ya, yb) - y_lo) * scale), n_slabs - 1)
+        for b in range(first[e], last[e] + 1):
+            count[b + 1] += 1
+    for b in range(n_slabs):
+        count[b + 1] += count[b]
+    fill = count[:-1].copy()
+    slab_edges = np.empty(count[-1], dtype=np.int64)
+    for e in range(k):
+        for b in range(first[e], last[e] + 1):
+            slab_edges[fill[b]] = e
+            fill[b] += 1
+    for i in range(points.shape[0]):
+        tx, ty = points[i, 0], points[i, 1]
+        flag = False
+        if y_lo <= ty <= y_hi:  # outside the polygon's y-range no edge can flip it
+            b = min(int((ty - y_lo) * scale), n_slabs - 1)
+            for s in range(count[b], count[b + 1]):
+                e = slab_edges[s]
+                x0, y0 = poly[e, 0], poly[e, 1]
+                x1, y1 = poly[(e + 1) % k, 0], poly[(e + 1) % k, 1]
+                above0, above1 = y0 >= ty, y1 >= ty
+                if above0 != above1 and (((y1 - ty) * (x0 - x1) >= (x1 - tx) * (y0 - y1))
+                                         == above1):
+                    flag = not flag
+        inside[i] = flag
+
+
+def points_in_polygon(points, polygon, *, binned=None) -> np.ndarray:
     """Which ``points`` (N, 2) lie inside the closed ``polygon`` (K, 2); (N,) bool.
 
-    Even-odd rule; the last vertex joins the first.
+    Even-odd rule; the last vertex joins the first. ``binned`` (default: when
+    ``N * K`` exceeds 10^5) tests each point only against the edges of its horizontal
+    slab, ~N + K work instead of N x K (a packing's outline has ~sqrt(M) vertices, and
+    every bead or crack segment of a 10^6-bead state is tested against it); the answer
+    is the same bit for bit.
     """
     points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
     polygon = np.ascontiguousarray(polygon, dtype=np.float64).reshape(-1, 2)
     inside = np.zeros(len(points), dtype=np.bool_)
+    if binned is None:
+        binned = len(points) * len(polygon) > 100_000
     if len(polygon) and len(points):
-        _crossing_parity(points, polygon, inside)
+        (_crossing_parity_binned if binned else _crossing_parity)(points, polygon, inside)
     return inside
 
 

@@ -13,7 +13,7 @@ from scipy.sparse import coo_matrix, identity
 
 import dem
 from dem.geometry import (_bond_graph, _boundary_loops, _edge_table, _is_member, _kept,
-                          _sorted_unique, _within_hops, crack_geometry,
+                          _sorted_unique, _within_hops, crack_geometry, points_in_polygon,
                           regular_triangulation)
 
 
@@ -131,3 +131,27 @@ def test_the_rule_per_edge_is_the_rule_per_triangle_side(cracked_state):
     geo = crack_geometry(c, rad, r.labels, bonds[r.intact], bonds[~r.intact],
                          bridge_gap=4.0 * rad.mean(), min_gap=0.1 * rad.mean())
     assert geo["medial_interior_length"] > 0
+
+
+@pytest.mark.parametrize("shape", ["star", "lattice", "flat"])
+def test_slab_binned_point_in_polygon_matches_every_edge(shape):
+    rng = np.random.default_rng(7)
+    if shape == "star":  # jagged, with spikes spanning many slabs
+        phi = np.sort(rng.uniform(0, 2 * np.pi, 300))
+        rad = 1.0 + rng.uniform(0, 1, 300) ** 4 * 5
+        poly = np.column_stack([rad * np.cos(phi), rad * np.sin(phi)])
+        pts = rng.uniform(-6, 6, (20000, 2))
+    elif shape == "lattice":  # vertices and points on one integer grid: exact ties
+        t = np.arange(40)
+        poly = np.concatenate([np.column_stack([t, 0 * t]), np.column_stack([40 + 0 * t, t]),
+                               np.column_stack([40 - t, 40 + (t % 3)]),
+                               np.column_stack([0 * t, 40 - t])]).astype(float)
+        g = np.arange(-2, 44, 0.5)
+        pts = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    else:  # a horizontal sliver: one slab
+        poly = np.array([[0.0, 1.0], [5.0, 1.0], [5.0, 1.0 + 1e-300], [0.0, 1.0 + 1e-300]])
+        pts = np.column_stack([rng.uniform(-1, 6, 5000), np.full(5000, 1.0)])
+    slow = points_in_polygon(pts, poly, binned=False)
+    fast = points_in_polygon(pts, poly, binned=True)
+    assert (slow == fast).all()
+    assert shape == "flat" or 0 < slow.sum() < len(pts)
