@@ -396,7 +396,7 @@ def _mapping_over(beads, n, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr
 def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair_force,
                force, delta_eq, f_fr, step, tol, max_iter,
                accelerate, seeds, ref_pos, half_skin, max_move, info, y, xn, gbuf, rbuf,
-               flag, stamp, tstamp, active, changed, touched, epoch, local):
+               flag, stamp, tstamp, active, changed, touched, epoch, local, carry=0):
     """Minimise ``U(x) + f_fr * sum_i |x_i - x0_i|`` by (accelerated) proximal gradient.
 
     Parameters
@@ -436,9 +436,10 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         A gradient step ``t_i |F_i|`` longer than this [R_wet] means the step is too
         long for the current stiffness (a legitimate one is a fraction of an overlap):
         the loop stops with ``DIVERGED`` so the caller can retry with shorter steps.
-    info : (5,) float64
+    info : (6,) float64
         Written: iterations, status code, final gradient-mapping norm [force] (over the
-        certified beads), bead updates (active-set sizes summed), touched-bead count.
+        certified beads), bead updates (active-set sizes summed), touched-bead count,
+        the momentum parameter ``theta`` at exit (read back with ``carry & 1``).
     y, xn : (M, 2) float64
         Scratch kept by the caller. With ``local``, ``y`` must equal ``x`` on entry, and
         does again on exit (only touched rows are written).
@@ -455,6 +456,12 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         only. Valid when every other bead was certified (``|G| < tol``) at the same
         radii, ``delta_eq`` and ``f_fr`` with the same contact kinds, and ``x0`` equals
         the start ``x`` (the relaxation after a bond breaks), see Notes.
+    carry : int
+        Momentum across a neighbour-list rebuild (``Params.rebuild_momentum``). Bit 2:
+        on a ``REBUILD`` exit, leave ``y`` extrapolated and ``theta`` in ``info[5]``.
+        Bit 1: start from that ``y`` and ``theta`` instead of from rest (the call after
+        such an exit, non-local). 0 (default): every call starts from rest and leaves
+        ``y == x``.
 
     Notes
     -----
@@ -477,7 +484,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     a residual, and the bound holds by induction over the events at one radius.
     """
     m = x.shape[0]
-    if not local:
+    if not local and not (carry & 1):
         for i in range(m):
             y[i, 0] = x[i, 0]
             y[i, 1] = x[i, 1]
@@ -489,7 +496,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     for k in range(n_changed):
         changed[k] = seeds[k]
     inv_deq = 1.0 / delta_eq
-    theta = 1.0
+    theta = info[5] if carry & 1 else 1.0
     it = 0
     status = MAX_ITER
     gm = 0.0
@@ -626,11 +633,13 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
                 y[i, 0] = x[i, 0]
                 y[i, 1] = x[i, 1]
             n_changed = n_cert
-    # Leave y == x (the caller's invariant for the next local call).
-    for k in range(n_touched):
-        i = touched[k]
-        y[i, 0] = x[i, 0]
-        y[i, 1] = x[i, 1]
+    info[5] = theta
+    if not (status == REBUILD and carry & 2):
+        # Leave y == x (the caller's invariant for the next local call).
+        for k in range(n_touched):
+            i = touched[k]
+            y[i, 0] = x[i, 0]
+            y[i, 1] = x[i, 1]
     epoch[0] = ep
     info[0] = it
     info[1] = status

@@ -180,8 +180,9 @@ class EventRelaxer:
         """Bond ``b`` was broken (``Contacts.break_bond``): drop it from the due list."""
         _drop(int(b), self.hit_pos, self.hit_list, self.n_hit)
 
-    def relax(self, x, seeds, *, tol, max_iter, accelerate):
-        """Relax ``x`` in place after the breaks at the ends ``seeds``; ``RelaxReport``."""
+    def relax(self, x, seeds, *, tol, max_iter, accelerate, keep_momentum=False):
+        """Relax ``x`` in place after the breaks at the ends ``seeds``; ``RelaxReport``
+        (``keep_momentum`` as in :func:`dem.relax.relax`)."""
         c = self.contacts
         seeds = np.ascontiguousarray(seeds, dtype=np.int64)
         local = self.certified
@@ -192,20 +193,26 @@ class EventRelaxer:
         total = work = retries = 0
         cut = 1.0
         touched = []
+        keep = 2 if keep_momentum else 0  # prox_solve's carry bits
+        carry = keep
         while True:
             info = self.ws.solve(x, self.anchor, self.radii, c, self.delta_eq, self.f_fr,
                                  step, tol, max(max_iter - total, 1), accelerate, seeds,
-                                 self.max_move, local)
+                                 self.max_move, local, carry)
             total += int(info[0])
             work += int(info[3])
             status = int(info[1])
+            carry = keep
             touched.append(self.ws.touched_beads().copy())
             if status == K.REBUILD and total < max_iter:
                 c.build(x, self.radii)
                 self._refresh(x, self.all_beads)  # CSR order changed: every row anew
                 step = self.step if cut == 1.0 else 1.0 / (self.rows * cut)
                 seeds, local = self.all_beads, False
+                carry = keep | (1 if keep else 0)  # resume from the momentum just left
                 continue
+            if status == K.REBUILD and keep:
+                self.ws.y[:] = x  # capped mid-rebuild: restore the invariant y == x
             if status == K.DIVERGED and retries < _MAX_RETRIES:
                 retries += 1
                 cut *= _STEP_CUT

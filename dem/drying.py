@@ -112,6 +112,7 @@ class _Run:
         self.max_residual = 0.0
         self.step_index = 0
         self.accelerate = params.solver == "fista"
+        self.keep_momentum = params.rebuild_momentum == "keep"
         self._delta = np.empty(len(self.bonds))
         self._last_disp = None
         self._last_drho = 1.0
@@ -130,7 +131,8 @@ class _Run:
         p = self.p
         rep = relax(x, x.copy(), self.radii, self.contacts, p.delta_eq(self.rho),
                     p.friction_at(self.rho), tol=p.tol, max_iter=p.max_iter,
-                    accelerate=self.accelerate, seeds=seeds, workspace=self.ws)
+                    accelerate=self.accelerate, seeds=seeds, workspace=self.ws,
+                    keep_momentum=self.keep_momentum)
         self._count(rep)
         return rep
 
@@ -202,7 +204,8 @@ class _Run:
                     loc.broke(b)
                 p = self.p
                 self._count(loc.relax(self.x, seeds, tol=p.tol, max_iter=p.max_iter,
-                                      accelerate=self.accelerate))
+                                      accelerate=self.accelerate,
+                                      keep_momentum=self.keep_momentum))
 
     def advance(self, rho_new):
         """One drying increment to ``rho_new``, with its events."""
@@ -227,7 +230,8 @@ class _Run:
         p = self.p
         rep = relax(self.x, x0, self.radii, self.contacts, p.delta_eq(self.rho),
                     p.friction_at(self.rho), tol=p.tol, max_iter=p.max_iter,
-                    accelerate=self.accelerate, seeds=None, workspace=self.ws)
+                    accelerate=self.accelerate, seeds=None, workspace=self.ws,
+                    keep_momentum=self.keep_momentum)
         self._count(rep)
         self._last_disp = self.x - x0
         self._last_drho = drho

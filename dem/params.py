@@ -24,12 +24,14 @@ _SOLVERS = ("fista", "proximal")
 _PREDICTORS = ("none", "secant")
 _FRICTION_SCALINGS = ("constant", "radius")
 _PREPARATIONS = ("jammed", "pendular")
+_REBUILD_MOMENTA = ("restart", "keep")
 
 #: The allowed values of each choice field of :class:`Params` (the command line offers
 #: them as its choices).
 CHOICES = {"schedule": _SCHEDULES, "events": _EVENT_MODES, "criterion": _CRITERIA,
            "solver": _SOLVERS, "predictor": _PREDICTORS,
-           "friction_scaling": _FRICTION_SCALINGS, "preparation": _PREPARATIONS}
+           "friction_scaling": _FRICTION_SCALINGS, "preparation": _PREPARATIONS,
+           "rebuild_momentum": _REBUILD_MOMENTA}
 
 
 def _finite(name, value, *, low=None, high=None, low_open=False, high_open=False):
@@ -159,6 +161,12 @@ class Params:
         Whether broken bonds re-form on renewed contact (default False, model.md 3).
     friction_scaling : {"constant", "radius"}
         ``F_fr`` constant while drying (default, as the paper) or proportional to ``rho``.
+    rebuild_momentum : {"restart", "keep"}
+        What a neighbour-list rebuild does to the solver's momentum: restart from rest
+        (default, every run before session 17) or keep it. Keeping it needs 2.4x fewer
+        iterations where a 10^5-bead packing first slides as a whole, and 2x fewer on
+        the frictionless peers benchmark; it changes the iterates, so events differ
+        (``benchmarks/results/dem_scale_notes.md``, session 17).
     """
 
     phi: float
@@ -188,6 +196,7 @@ class Params:
     lattice_polydispersity: float = 0.0
     site_jitter: float = 0.0
     preparation: str = "jammed"
+    rebuild_momentum: str = "restart"
 
     def __post_init__(self):
         s = object.__setattr__
@@ -224,6 +233,7 @@ class Params:
                                                low_open=True))
         _choice("solver", self.solver, _SOLVERS)
         _choice("predictor", self.predictor, _PREDICTORS)
+        _choice("rebuild_momentum", self.rebuild_momentum, _REBUILD_MOMENTA)
         s(self, "tol", _finite("tol", self.tol, low=0.0, low_open=True))
         s(self, "max_iter", _integer("max_iter", self.max_iter, low=1))
         if not isinstance(self.rebond, bool):

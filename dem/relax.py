@@ -172,19 +172,20 @@ class Workspace:
         self.changed = np.zeros(n, dtype=np.int64)
         self.touched = np.zeros(n, dtype=np.int64)
         self.epoch = np.zeros(2, dtype=np.int64)
-        self.info = np.zeros(5)
+        self.info = np.zeros(6)
 
     def solve(self, x, x0, radii, contacts, delta_eq, f_fr, step, tol, max_iter,
-              accelerate, seeds, max_move, local):
+              accelerate, seeds, max_move, local, carry=0):
         """One ``prox_solve`` call; returns ``info`` (iterations, status, residual, work,
-        touched count). ``local`` needs ``self.y == x`` on entry (see ``prox_solve``)."""
+        touched count, theta). ``local`` needs ``self.y == x`` on entry; ``carry`` as in
+        ``prox_solve``."""
         K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind,
                      contacts.pairs, contacts.pair_kind, contacts.slot_ref,
                      contacts.pair_force, self.force, delta_eq,
                      f_fr, step, tol, max_iter, accelerate, seeds, contacts.ref_pos,
                      0.5 * contacts.skin, max_move, self.info, self.y, self.xn, self.gbuf,
                      self.rbuf, self.flag, self.stamp, self.tstamp, self.active,
-                     self.changed, self.touched, self.epoch, local)
+                     self.changed, self.touched, self.epoch, local, carry)
         return self.info
 
     def touched_beads(self):
@@ -203,7 +204,8 @@ def free_rows(radii, delta_eq):
 
 
 def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
-          accelerate=True, seeds=None, per_bead_steps=True, workspace=None) -> RelaxReport:
+          accelerate=True, seeds=None, per_bead_steps=True, workspace=None,
+          keep_momentum=False) -> RelaxReport:
     """Relax ``x`` in place to the friction-limited equilibrium anchored at ``x0``.
 
     Parameters
@@ -232,6 +234,11 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
         Step ``1/D_i`` per bead (diagonal majoriser, default) or ``1/max D_i`` for all.
     workspace : Workspace, optional
         Scratch arrays to reuse (allocated here if not given).
+    keep_momentum : bool
+        Carry the solver's momentum across a neighbour-list rebuild instead of starting
+        again from rest (``Params.rebuild_momentum="keep"``). The equilibrium meets the
+        same tolerance; the iterates, and so the path through this non-convex problem,
+        differ.
 
     Returns
     -------
@@ -251,6 +258,8 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
     total = 0
     cut = 1.0
     retries = 0
+    keep = 2 if keep_momentum else 0  # prox_solve's carry bits
+    carry = keep
     while True:
         rows = np.empty(n)
         lip = K.stiffness_bound(x, radii, contacts.indptr, contacts.nbr, contacts.kind,
@@ -262,14 +271,18 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
             rows[free] = free_rows(radii[free], delta_eq)
         step = 1.0 / (rows * cut)
         info = ws.solve(x, x0, radii, contacts, delta_eq, f_fr, step, tol,
-                        max(max_iter - total, 1), accelerate, seeds, max_move, False)
+                        max(max_iter - total, 1), accelerate, seeds, max_move, False, carry)
         total += int(info[0])
         work += int(info[3])
         status = int(info[1])
+        carry = keep
         if status == K.REBUILD and total < max_iter:
             contacts.build(x, radii)
             seeds = all_beads
+            carry = keep | (1 if keep else 0)  # resume from the momentum just left
             continue
+        if status == K.REBUILD and keep:
+            ws.y[:] = x  # capped mid-rebuild: restore the invariant y == x
         if status == K.DIVERGED and retries < _MAX_RETRIES:
             retries += 1
             cut *= _STEP_CUT
