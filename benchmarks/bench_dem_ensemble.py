@@ -12,6 +12,9 @@ engines run the same packings). Used by ``benchmarks/results/dem_scale.md``.
     PYTHONPATH=/tmp/base python benchmarks/bench_dem_ensemble.py --out base.jsonl
     python benchmarks/bench_dem_ensemble.py --out new.jsonl
     python benchmarks/bench_dem_ensemble.py --compare base.jsonl new.jsonl
+
+An option of one engine is compared the same way, ``--param rebuild_momentum=keep``
+setting a ``dem.Params`` field in every run.
 """
 
 from __future__ import annotations
@@ -101,6 +104,9 @@ def main():
     ap.add_argument("--compare", nargs=2, metavar=("A", "B"))
     ap.add_argument("--max-beads", type=int, default=10_000)
     ap.add_argument("--relaxation", default=None, help="simulate(relaxation=...)")
+    ap.add_argument("--param", action="append", default=[], metavar="FIELD=VALUE",
+                    help="set a dem.Params field (a string, number or true/false) in "
+                         "every run; repeatable")
     ap.add_argument("--ordered", action="store_true",
                     help="the ordered ensemble (lattice, 5%% radius scatter) instead")
     args = ap.parse_args()
@@ -108,8 +114,25 @@ def main():
         print(compare(*args.compare))
         return
     kw = {} if args.relaxation is None else {"relaxation": args.relaxation}
-    run_all(args.out, [c for c in CASES if c[0] <= args.max_beads],
-            ORDERED if args.ordered else PHYSICS, **kw)
+    physics = dict(ORDERED if args.ordered else PHYSICS)
+    for item in args.param:
+        name, _, value = item.partition("=")
+        physics[name] = _value(value)
+    run_all(args.out, [c for c in CASES if c[0] <= args.max_beads], physics, **kw)
+
+
+def _value(text):
+    """``--param``'s value: true/false, a number, or the string itself."""
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 if __name__ == "__main__":

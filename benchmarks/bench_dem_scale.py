@@ -11,7 +11,13 @@ old engine put first on ``PYTHONPATH``).
 
     python benchmarks/bench_dem_scale.py --beads 613 3259 10969 --threads 1
     python benchmarks/bench_dem_scale.py --beads 613 3259 --baseline /tmp/base
+    python benchmarks/bench_dem_scale.py --beads 10969 99943 --threads 2 \
+        --param rebuild_momentum=keep
     python benchmarks/bench_dem_scale.py --report
+
+``--param FIELD=VALUE`` runs the current engine with a ``dem.Params`` option changed;
+such runs are labelled by the option (e.g. ``rebuild_momentum=keep``) and reported
+against the default's in "Engine versions on one machine".
 
 Wall time on a shared machine depends on the load (recorded with every run); CPU time
 is the fairer figure and is given beside it.
@@ -70,20 +76,24 @@ print(json.dumps({"M": s["M"], "beads": kw["beads"], "threads": th, "wall_s": wa
 """
 
 
-def run_case(beads, threads, baseline=None, kind=None):
+def run_case(beads, threads, baseline=None, kind=None, options=None):
     """One run in a subprocess; returns its JSON record (also appended to RUNS).
 
     ``kind`` labels the engine of ``baseline`` when it is not the tree before issue 12
     (``"today"``, the default there): e.g. an earlier session's engine, which has
     threads, for a same-machine comparison (section "Engine versions on one machine").
+    ``options`` (a dict of ``dem.Params`` fields) changes the case; the run is then
+    labelled ``FIELD=VALUE,...`` unless ``kind`` says otherwise.
     """
+    options = dict(options or {})
     env = dict(os.environ)
-    engine = kind or ("today" if baseline else "new")
+    engine = kind or (",".join(f"{k}={v}" for k, v in sorted(options.items())) if options
+                      else "today" if baseline else "new")
     if baseline:
         env["PYTHONPATH"] = str(baseline) + os.pathsep + env.get("PYTHONPATH", "")
         if engine == "today":
             threads = None  # today's engine has no threads keyword (single-threaded)
-    arg = json.dumps({"beads": beads, "threads": threads, "physics": PHYSICS})
+    arg = json.dumps({"beads": beads, "threads": threads, "physics": {**PHYSICS, **options}})
     out = subprocess.run([sys.executable, "-c", _CHILD, arg], env=env, check=True,
                          capture_output=True, text=True,
                          cwd=baseline or str(HERE.parent)).stdout
@@ -305,12 +315,16 @@ def main():
     ap.add_argument("--baseline", help="exported tree of today's engine (runs it instead)")
     ap.add_argument("--kind", help="label of the --baseline engine when it is not the "
                     "tree before issue 12 (e.g. the commit it was exported from)")
+    ap.add_argument("--param", action="append", default=[], metavar="FIELD=VALUE",
+                    help="run with a dem.Params option changed (e.g. "
+                         "rebuild_momentum=keep); repeatable")
     ap.add_argument("--kernels", action="store_true", help="time the kernels too")
     ap.add_argument("--report", action="store_true", help="write dem_scale.md from the runs")
     ap.add_argument("--note", default="", help="markdown file appended to the report")
     args = ap.parse_args()
     for m in args.beads:
-        run_case(m, args.threads, args.baseline, args.kind)
+        run_case(m, args.threads, args.baseline, args.kind,
+                 dict(item.split("=", 1) for item in args.param))
     if args.report:
         body = report(Path(args.note).read_text() if args.note else "")
         if args.kernels:

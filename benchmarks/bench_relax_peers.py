@@ -1,5 +1,8 @@
 """Our solver against FIRE 2.0 and scipy L-BFGS on one frictionless bonded packing.
 
+``ours-keep`` is our solver with the momentum carried across neighbour-list rebuilds
+(``Params.rebuild_momentum="keep"``); FIRE here never rebuilds its list.
+
 The packing: an ordered lattice disk (~10^5 beads by default), every bond intact,
 shrunk by one radius step (rho 1 -> 0.99) and perturbed by seeded noise, then relaxed
 at zero friction (the case every minimiser handles) to the same residual, the
@@ -50,8 +53,9 @@ def run_all(disk_radius, tol, solvers=("ours", "fire2", "lbfgs"), threads=1,
             x = xs.copy()
             c = Contacts(bs, np.ones(len(bs), bool), x, rs)
             t0 = time.perf_counter()
-            if name == "ours":
-                rep = relax(x, xs.copy(), rs, c, ds, 0.0, tol=tol, max_iter=10_000_000)
+            if name in ("ours", "ours-keep"):
+                rep = relax(x, xs.copy(), rs, c, ds, 0.0, tol=tol, max_iter=10_000_000,
+                            keep_momentum=name == "ours-keep")
                 its, evals, note = rep.iterations, rep.work / len(x), (
                     "converged" if rep.converged else "NOT converged")
             elif name == "fire2":
@@ -64,8 +68,8 @@ def run_all(disk_radius, tol, solvers=("ours", "fire2", "lbfgs"), threads=1,
         res = _peers.max_force(x, radii, c, deq)
         finals[name] = x
         rows.append([name, len(x), its, evals, wall, res, res < tol, note])
-    best = min(r[4] for r in rows if r[6] and r[0] != "ours") if any(
-        r[6] for r in rows if r[0] != "ours") else float("nan")
+    peer = [r for r in rows if r[6] and not r[0].startswith("ours")]
+    best = min(r[4] for r in peer) if peer else float("nan")
     ours = next(r for r in rows if r[0] == "ours")
     for r in rows:
         r.insert(5, r[4] / ours[4])
@@ -89,8 +93,10 @@ def main():
     ap.add_argument("--disk-radius", type=float, default=166)
     ap.add_argument("--tol", type=float, default=1e-8)
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--solvers", nargs="+", default=["ours", "fire2", "lbfgs"],
-                    choices=["ours", "fire2", "lbfgs"])
+    ap.add_argument("--solvers", nargs="+", default=["ours", "ours-keep", "fire2", "lbfgs"],
+                    choices=["ours", "ours-keep", "fire2", "lbfgs"],
+                    help="ours-keep: ours with Params.rebuild_momentum='keep' (the "
+                         "momentum carried across neighbour-list rebuilds)")
     ap.add_argument("--lbfgs-max-iter", type=int, default=1_000_000,
                     help="cap on L-BFGS iterations (its per-iteration cost is large)")
     args = ap.parse_args()
