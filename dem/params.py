@@ -162,10 +162,11 @@ class Params:
     friction_scaling : {"constant", "radius"}
         ``F_fr`` constant while drying (default, as the paper) or proportional to ``rho``.
     rebuild_momentum : {"restart", "keep"}
-        What a neighbour-list rebuild does to the solver's momentum: restart from rest
-        (default, every run before session 17) or keep it. Keeping it needs 2.4x fewer
-        iterations where a 10^5-bead packing first slides as a whole, and 2x fewer on
-        the frictionless peers benchmark; it changes the iterates, so events differ
+        What a neighbour-list rebuild does to the solver's momentum: restart it from
+        rest (default; what every earlier version did) or keep it. Keeping it needs 2.4x
+        fewer iterations where a 10^5-bead packing first slides as a whole, and 2x fewer
+        on the frictionless peers benchmark; it changes the iterates, so single events
+        differ, and the ensembles' means agree within their errors
         (``benchmarks/results/dem_scale_notes.md``, session 17).
     """
 
