@@ -77,6 +77,8 @@ def _crossing_parity_binned(points, poly, inside):  # pragma: no cover - compile
     y_lo, y_hi = poly[:, 1].min(), poly[:, 1].max()
     n_slabs = max(1, k // 2)
     scale = n_slabs / (y_hi - y_lo) if y_hi > y_lo else 0.0
+    if not np.isfinite(scale):  # a subnormal height: one slab
+        scale = 0.0
     first = np.empty(k, dtype=np.int64)
     last = np.empty(k, dtype=np.int64)
     count = np.zeros(n_slabs + 1, dtype=np.int64)

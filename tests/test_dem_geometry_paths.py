@@ -133,7 +133,7 @@ def test_the_rule_per_edge_is_the_rule_per_triangle_side(cracked_state):
     assert geo["medial_interior_length"] > 0
 
 
-@pytest.mark.parametrize("shape", ["star", "lattice", "flat"])
+@pytest.mark.parametrize("shape", ["star", "lattice", "flat", "subnormal"])
 def test_slab_binned_point_in_polygon_matches_every_edge(shape):
     rng = np.random.default_rng(7)
     if shape == "star":  # jagged, with spikes spanning many slabs
@@ -148,9 +148,12 @@ def test_slab_binned_point_in_polygon_matches_every_edge(shape):
                                np.column_stack([0 * t, 40 - t])]).astype(float)
         g = np.arange(-2, 44, 0.5)
         pts = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
-    else:  # a horizontal sliver: one slab
+    elif shape == "flat":  # a horizontal sliver: one slab
         poly = np.array([[0.0, 1.0], [5.0, 1.0], [5.0, 1.0 + 1e-300], [0.0, 1.0 + 1e-300]])
         pts = np.column_stack([rng.uniform(-1, 6, 5000), np.full(5000, 1.0)])
+    else:  # a height so small that slabs per unit height overflow
+        poly = np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 1e-310], [0.0, 1e-310]])
+        pts = np.column_stack([rng.uniform(-1, 6, 5000), rng.choice([0.0, 5e-311], 5000)])
     slow = points_in_polygon(pts, poly, binned=False)
     fast = points_in_polygon(pts, poly, binned=True)
     assert (slow == fast).all()
