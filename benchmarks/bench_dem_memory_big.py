@@ -10,6 +10,11 @@ an hour; the rest 10-60 s (2026-12-24: 43 and 50 min in all on 2 threads). Write
 ``benchmarks/results/dem_memory_big.md``.
 
     python benchmarks/bench_dem_memory_big.py [--beads 1000000] [--seconds 3600] [--threads 2]
+    python benchmarks/bench_dem_memory_big.py --param rebuild_momentum=keep --summary
+
+``--summary`` also computes the result's summary (its crack network) and reports its
+time and the peak with it. ``--param FIELD=VALUE`` changes a ``dem.Params`` string
+option; the report is then ``dem_memory_big_FIELD-VALUE.md``.
 """
 
 from __future__ import annotations
@@ -38,7 +43,6 @@ def hwm():
 
 dem.simulate(dem.Params(phi=1.2, delta_hat=0.1, friction=0.05, disk_radius=2))
 base = hwm()
-radius = int(round(dem.lattice_disk_radius_for_beads({beads})))
 t0 = time.time()
 last = [t0]
 
@@ -54,9 +58,17 @@ def stop():
     os._exit(0)
 
 threading.Thread(target=stop, daemon=True).start()
-dem.simulate(dem.Params(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=radius),
-             observer=observer, threads={threads})
-print(json.dumps(dict(t=time.time() - t0, finished=True, hwm=hwm(), base=base)), flush=True)
+# beads=: the packing bench_dem_scale.py runs at the same M
+r = dem.simulate(dem.Params(phi=2.0, delta_hat=0.1, friction=0.01, beads={beads},
+                            **{options!r}), observer=observer, threads={threads})
+end = dict(t=time.time() - t0, finished=True, hwm=hwm(), base=base,
+           max_residual=r.stats["max_residual"], unconverged=r.stats["unconverged"],
+           events=len(r.events), iterations=r.iterations)
+if {summary!r}:
+    t1 = time.time()
+    s = r.summary()
+    end.update(summary_s=time.time() - t1, hwm_summary=hwm(), N_crack=s["N_crack"])
+print(json.dumps(end), flush=True)
 """
 
 
@@ -67,10 +79,15 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--log", help="also write each increment's line here as it comes "
                     "(to follow a long run)")
+    ap.add_argument("--summary", action="store_true",
+                    help="compute the result's summary (crack network) after the run")
+    ap.add_argument("--param", action="append", default=[], metavar="FIELD=VALUE",
+                    help="set a dem.Params string option (e.g. rebuild_momentum=keep)")
     args = ap.parse_args(argv)
+    options = dict(item.split("=", 1) for item in args.param)
     root = str(Path(__file__).resolve().parents[1])
     child = _CHILD.format(root=root, beads=args.beads, seconds=args.seconds,
-                          threads=args.threads)
+                          threads=args.threads, options=options, summary=args.summary)
     proc = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     out = []
@@ -94,22 +111,36 @@ def main(argv=None) -> int:
     rows = [(d["step"], f"{d['t']:.1f}", f"{d['dt']:.1f}", f"{d['hwm'] / 2 ** 20:.0f}")
             for d in steps]
     growth = (end["hwm"] - end["base"]) / m
+    opts = ", ".join(f"`{k}={v}`" for k, v in sorted(options.items())) or "default options"
+    summary = ""
+    if "summary_s" in end:
+        summary = (f"- The result's summary (its crack network, `Result.summary()`) took "
+                   f"{end['summary_s']:.0f} s; the peak with it: "
+                   f"{end['hwm_summary'] / 2 ** 30:.2f} GiB, {end['hwm_summary'] / m:.0f} "
+                   f"bytes per bead in all.")
+    if end.get("finished"):
+        summary += (f"\n- Every relaxation's max residual {end['max_residual']:.3g}, "
+                    f"{end['unconverged']} unconverged; {end['events']} events, "
+                    f"{end['iterations']} iterations.")
     body = "\n".join([
+        f"Options: {opts}.", "",
         (f"Issue 12's case at M = {m} beads, {args.threads} threads: the whole run "
          f"(packing, {len(steps) - 1} increments and their events, the result) in "
-         f"{end['t']:.0f} s ({end['t'] / 60:.1f} min); the crack summary is not "
-         f"computed here." if end.get("finished") else
+         f"{end['t']:.0f} s ({end['t'] / 60:.1f} min)"
+         + ("." if "summary_s" in end else "; the crack summary is not computed here.")
+         if end.get("finished") else
          f"Issue 12's case at M = {m} beads, {args.threads} threads, stopped after "
          f"{end['t']:.0f} s ({len(steps) - 1} increments done)."), "",
         f"- Peak resident set: {end['hwm'] / 2 ** 30:.2f} GiB, {end['hwm'] / m:.0f} bytes per "
         f"bead in all; {growth:.0f} bytes per bead over the warmed interpreter "
-        f"({end['base'] / 2 ** 20:.0f} MiB). Target: 1500 bytes per bead.", "",
+        f"({end['base'] / 2 ** 20:.0f} MiB). Target: 1500 bytes per bead.", summary, "",
         table(("increment (0: the wet packing)", "t [s]", "increment wall [s]",
                "peak RSS [MiB]"), rows),
         "", "" if end.get("finished") else
         "The increment still running when the time ran out is not listed.",
     ])
-    write("dem_memory_big", "DEM benchmark 4b: a million beads' memory and time" if
+    name = "dem_memory_big" + "".join(f"_{k}-{v}" for k, v in sorted(options.items()))
+    write(name, "DEM benchmark 4b: a million beads' memory and time" if
           end.get("finished") else "DEM benchmark 4b: a million beads' memory, first minutes",
           body)
     return 0
