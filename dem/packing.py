@@ -120,6 +120,22 @@ def lattice_disk_radius_for_beads(beads: int) -> float:
     return float(distances[best])
 
 
+def _hull_depth(x, equations, chunk=2_000_000):
+    """Distance of each point ``x (M, 2)`` inside the convex hull with facet
+    ``equations (H, 3)`` (outward normals n, offsets c: ``n.x + c <= 0`` inside).
+
+    Row blocks of at most ``chunk`` point-facet pairs: a hull has ~M^(1/3) to ~M^(1/2)
+    facets, and the whole (M, H) table was 2-3 GB at 10^6 beads (the peak of a
+    10^6-bead result's summary).
+    """
+    depth = np.empty(len(x))
+    step = max(1, chunk // max(len(equations), 1))
+    normals, offsets = equations[:, :2].T, equations[:, 2]
+    for s0 in range(0, len(x), step):
+        depth[s0:s0 + step] = -(x[s0:s0 + step] @ normals + offsets).max(axis=1)
+    return depth
+
+
 def packing_stats(packing: Packing, delta_hat: float) -> dict:
     """Structure of a wet packing: size, coordination, packing fraction, bond overlaps.
 
@@ -160,8 +176,7 @@ def packing_stats(packing: Packing, delta_hat: float) -> dict:
     r_mean = float(r.mean()) if m else 1.0
     try:
         hull = ConvexHull(x)
-        # hull.equations: outward normals n and offsets c with n.x + c <= 0 inside
-        depth = -(x @ hull.equations[:, :2].T + hull.equations[:, 2]).max(axis=1)
+        depth = _hull_depth(x, hull.equations)
         # 2D: hull.volume is the area, hull.area the perimeter (Steiner dilation)
         area = hull.volume + hull.area * r_mean + np.pi * r_mean ** 2
     except (QhullError, ValueError, IndexError):  # fewer than 3 beads, or collinear

@@ -112,6 +112,24 @@ def test_perfect_lattice_stats_by_hand():
     json.dumps(s)
 
 
+def test_hull_depth_in_row_blocks_is_the_whole_table():
+    # A unit square: depth = distance to the nearest side; blocks of 1 to all rows.
+    from scipy.spatial import ConvexHull
+
+    from dem.packing import _hull_depth
+
+    corners = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    pts = np.array([[0.5, 0.5], [0.1, 0.5], [0.5, 0.9], [0.0, 0.3], [0.25, 0.2]])
+    eq = ConvexHull(corners).equations
+    for chunk in (1, 7, 10**6):
+        assert _hull_depth(pts, eq, chunk=chunk) == pytest.approx([0.5, 0.1, 0.1, 0.0, 0.2],
+                                                                  abs=1e-12)
+    x = lattice_disk(12, delta_hat=0.1).positions
+    eq = ConvexHull(x).equations
+    whole = -(x @ eq[:, :2].T + eq[:, 2]).max(axis=1)
+    assert _hull_depth(x, eq, chunk=1000) == pytest.approx(whole, abs=1e-12)
+
+
 def test_stats_of_two_lone_beads():
     pk = dem.Packing(np.array([[0.0, 0.0], [5.0, 0.0]]), np.ones(2), np.empty((0, 2), int))
     s = dem.packing_stats(pk, 0.1)
