@@ -163,11 +163,13 @@ class Params:
         ``F_fr`` constant while drying (default, as the paper) or proportional to ``rho``.
     rebuild_momentum : {"restart", "keep"}
         What a neighbour-list rebuild does to the solver's momentum: restart it from
-        rest (default; what every earlier version did) or keep it. Keeping it needs 2.4x
-        fewer iterations where a 10^5-bead packing first slides as a whole, and 2x fewer
-        on the frictionless peers benchmark; it changes the iterates, so single events
-        differ, and the ensembles' means agree within their errors
-        (``benchmarks/results/dem_scale_notes.md``, session 17).
+        rest (default; what every earlier version did) or keep it. Keeping it is 1.4-2x
+        faster where beads slide far (10^5 beads: 92 s against 151 s on 2 threads; 10^6:
+        34 against 48-50 min) and meets the same tolerance, but it takes another path
+        through this non-convex problem, and on large lattices a different one: +9 %
+        broken bonds at 10^5 beads, +12 % at 10^6 (N_crack 27 against 33). Ensembles up
+        to 10^4 beads agree within their errors. An option for exploring, not a
+        replacement (``benchmarks/results/dem_scale_notes.md``, session 17).
     """
 
     phi: float
