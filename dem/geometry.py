@@ -47,6 +47,16 @@ MAX_ROUNDNESS = 1.2
 
 # --------------------------------------------------------------------------- polygons
 
+@njit(cache=True, inline="always")
+def _flips(poly, e, tx, ty):  # pragma: no cover - compiled
+    # Whether edge e of the closed polygon crosses the ray from (tx, ty) towards +x.
+    k = poly.shape[0]
+    x0, y0 = poly[e, 0], poly[e, 1]
+    x1, y1 = poly[(e + 1) % k, 0], poly[(e + 1) % k, 1]
+    above0, above1 = y0 >= ty, y1 >= ty
+    return above0 != above1 and (((y1 - ty) * (x0 - x1) >= (x1 - tx) * (y0 - y1)) == above1)
+
+
 @njit(cache=True)
 def _crossing_parity(points, poly, inside):  # pragma: no cover - compiled
     # Even-odd rule with a ray towards +x. The same comparisons, in the same floating-
@@ -57,11 +67,7 @@ def _crossing_parity(points, poly, inside):  # pragma: no cover - compiled
         tx, ty = points[i, 0], points[i, 1]
         flag = False
         for e in range(k):
-            x0, y0 = poly[e, 0], poly[e, 1]
-            x1, y1 = poly[(e + 1) % k, 0], poly[(e + 1) % k, 1]
-            above0, above1 = y0 >= ty, y1 >= ty
-            if above0 != above1 and (((y1 - ty) * (x0 - x1) >= (x1 - tx) * (y0 - y1))
-                                     == above1):
+            if _flips(poly, e, tx, ty):
                 flag = not flag
         inside[i] = flag
 
@@ -102,12 +108,7 @@ def _crossing_parity_binned(points, poly, inside):  # pragma: no cover - compile
         if y_lo <= ty <= y_hi:  # outside the polygon's y-range no edge can flip it
             b = min(int((ty - y_lo) * scale), n_slabs - 1)
             for s in range(count[b], count[b + 1]):
-                e = slab_edges[s]
-                x0, y0 = poly[e, 0], poly[e, 1]
-                x1, y1 = poly[(e + 1) % k, 0], poly[(e + 1) % k, 1]
-                above0, above1 = y0 >= ty, y1 >= ty
-                if above0 != above1 and (((y1 - ty) * (x0 - x1) >= (x1 - tx) * (y0 - y1))
-                                         == above1):
+                if _flips(poly, slab_edges[s], tx, ty):
                     flag = not flag
         inside[i] = flag
 
