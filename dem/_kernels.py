@@ -28,6 +28,10 @@ CONVERGED = 0
 MAX_ITER = 1
 REBUILD = 2  # a bead moved more than half the neighbour-list skin
 DIVERGED = 3
+# prox_solve's carry bits (Params.rebuild_momentum="keep"): resume from the momentum a
+# REBUILD exit left; on a REBUILD exit leave the momentum for such a resume.
+CARRY_RESUME = 1
+CARRY_KEEP = 2
 
 
 @njit(cache=True, inline="always")
@@ -439,7 +443,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     info : (6,) float64
         Written: iterations, status code, final gradient-mapping norm [force] (over the
         certified beads), bead updates (active-set sizes summed), touched-bead count,
-        the momentum parameter ``theta`` at exit (read back with ``carry & 1``).
+        the momentum parameter ``theta`` at exit (read back with ``CARRY_RESUME``).
     y, xn : (M, 2) float64
         Scratch kept by the caller. With ``local``, ``y`` must equal ``x`` on entry, and
         does again on exit (only touched rows are written).
@@ -457,11 +461,11 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         radii, ``delta_eq`` and ``f_fr`` with the same contact kinds, and ``x0`` equals
         the start ``x`` (the relaxation after a bond breaks), see Notes.
     carry : int
-        Momentum across a neighbour-list rebuild (``Params.rebuild_momentum``). Bit 2:
-        on a ``REBUILD`` exit, leave ``y`` extrapolated and ``theta`` in ``info[5]``.
-        Bit 1: start from that ``y`` and ``theta`` instead of from rest (the call after
-        such an exit, non-local). 0 (default): every call starts from rest and leaves
-        ``y == x``.
+        Momentum across a neighbour-list rebuild (``Params.rebuild_momentum``).
+        ``CARRY_KEEP``: on a ``REBUILD`` exit, leave ``y`` extrapolated and ``theta`` in
+        ``info[5]``. ``CARRY_RESUME``: start from that ``y`` and ``theta`` instead of
+        from rest (the call after such an exit, non-local). 0 (default): every call
+        starts from rest and leaves ``y == x``.
 
     Notes
     -----
@@ -484,7 +488,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     a residual, and the bound holds by induction over the events at one radius.
     """
     m = x.shape[0]
-    if not local and not (carry & 1):
+    if not local and not (carry & CARRY_RESUME):
         for i in range(m):
             y[i, 0] = x[i, 0]
             y[i, 1] = x[i, 1]
@@ -496,7 +500,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     for k in range(n_changed):
         changed[k] = seeds[k]
     inv_deq = 1.0 / delta_eq
-    theta = info[5] if carry & 1 else 1.0
+    theta = info[5] if carry & CARRY_RESUME else 1.0
     it = 0
     status = MAX_ITER
     gm = 0.0
@@ -634,7 +638,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
                 y[i, 1] = x[i, 1]
             n_changed = n_cert
     info[5] = theta
-    if not (status == REBUILD and carry & 2):
+    if not (status == REBUILD and carry & CARRY_KEEP):
         # Leave y == x (the caller's invariant for the next local call).
         for k in range(n_touched):
             i = touched[k]

@@ -193,7 +193,7 @@ class EventRelaxer:
         total = work = retries = 0
         cut = 1.0
         touched = []
-        keep = 2 if keep_momentum else 0  # prox_solve's carry bits
+        keep = K.CARRY_KEEP if keep_momentum else 0  # prox_solve's carry bits
         carry = keep
         while True:
             info = self.ws.solve(x, self.anchor, self.radii, c, self.delta_eq, self.f_fr,
@@ -209,7 +209,7 @@ class EventRelaxer:
                 self._refresh(x, self.all_beads)  # CSR order changed: every row anew
                 step = self.step if cut == 1.0 else 1.0 / (self.rows * cut)
                 seeds, local = self.all_beads, False
-                carry = keep | (1 if keep else 0)  # resume from the momentum just left
+                carry = keep | (K.CARRY_RESUME if keep else 0)  # resume from it
                 continue
             if status == K.REBUILD and keep:
                 self.ws.y[:] = x  # capped mid-rebuild: restore the invariant y == x

@@ -258,7 +258,7 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
     total = 0
     cut = 1.0
     retries = 0
-    keep = 2 if keep_momentum else 0  # prox_solve's carry bits
+    keep = K.CARRY_KEEP if keep_momentum else 0  # prox_solve's carry bits
     carry = keep
     while True:
         rows = np.empty(n)
@@ -279,7 +279,7 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
         if status == K.REBUILD and total < max_iter:
             contacts.build(x, radii)
             seeds = all_beads
-            carry = keep | (1 if keep else 0)  # resume from the momentum just left
+            carry = keep | (K.CARRY_RESUME if keep else 0)  # resume from it
             continue
         if status == K.REBUILD and keep:
             ws.y[:] = x  # capped mid-rebuild: restore the invariant y == x
