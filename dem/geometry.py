@@ -598,8 +598,9 @@ def _bond_graph(n, pairs):
 def _within_hops(ptr, nbr, i, j, hops):  # pragma: no cover - compiled
     """Whether beads ``i[q]`` and ``j[q]`` are at most ``max(hops, 1)`` edges apart in the
     CSR graph (a bead is within reach of itself): breadth-first from ``i[q]``, stopped at
-    depth ``hops`` or at ``j[q]``. Costs the few beads within reach per query, where the
-    sparse matrix power of all beads cost ~0.4 kB per bead."""
+    depth ``hops`` or at ``j[q]``. Costs the few beads within reach per query; the
+    sparse matrix power of the whole bond graph it replaced held ~37 entries per bead
+    of a lattice for ``hops`` 3, and its products' scratch besides."""
     n = ptr.shape[0] - 1
     seen = np.full(n, -1, dtype=np.int64)  # the query that last reached each bead
     queue = np.empty(n, dtype=np.int64)
