@@ -103,6 +103,9 @@ def main():
     ap.add_argument("--out", help="append one JSON line per run here")
     ap.add_argument("--compare", nargs=2, metavar=("A", "B"))
     ap.add_argument("--max-beads", type=int, default=10_000)
+    ap.add_argument("--cases", nargs="+", metavar="M:SEEDS",
+                    help="bead counts and seed counts instead of the default "
+                         "600:12 2000:8 10000:3 (e.g. 36295:3 100000:2)")
     ap.add_argument("--relaxation", default=None, help="simulate(relaxation=...)")
     ap.add_argument("--param", action="append", default=[], metavar="FIELD=VALUE",
                     help="set a dem.Params field (a string, number or true/false) in "
@@ -118,7 +121,9 @@ def main():
     for item in args.param:
         name, _, value = item.partition("=")
         physics[name] = _value(value)
-    run_all(args.out, [c for c in CASES if c[0] <= args.max_beads], physics, **kw)
+    cases = ([tuple(int(v) for v in c.split(":")) for c in args.cases] if args.cases
+             else [c for c in CASES if c[0] <= args.max_beads])
+    run_all(args.out, cases, physics, **kw)
 
 
 def _value(text):
