@@ -166,10 +166,12 @@ class Params:
         rest (default; what every earlier version did) or keep it. Keeping it is 1.4-2x
         faster where beads slide far (10^5 beads: 92 s against 151 s on 2 threads; 10^6:
         34 against 48-50 min) and meets the same tolerance, but it takes another path
-        through this non-convex problem, and on large lattices a different one: +9 %
-        broken bonds at 10^5 beads, +12 % at 10^6 (N_crack 27 against 33). Ensembles up
-        to 10^4 beads agree within their errors. An option for exploring, not a
-        replacement (``benchmarks/results/dem_scale_notes.md``, session 17).
+        through this non-convex problem. Ensembles up to 10^4 beads agree within their
+        errors, and lattices with 5 % radius scatter within 0.15 % of broken bonds up to
+        10^5 beads; a perfect lattice, a knife edge between symmetric crack paths, breaks
+        9 % more bonds at 10^5 beads and 12 % more at 10^6 (N_crack 27 against 33). An
+        option for exploring, not a replacement
+        (``benchmarks/results/dem_scale_notes.md``, session 17).
     """
 
     phi: float
