@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -20,6 +21,30 @@ def table(header, rows):
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
     return "\n".join(lines)
+
+
+def param_overrides(items):
+    """``--param FIELD=VALUE`` arguments as a dict of ``dem.Params`` fields; a value is
+    read as true/false, an int, a float, or else kept as the string."""
+    out = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            print(f"error: --param wants FIELD=VALUE, got {item!r}", file=sys.stderr)
+            raise SystemExit(2)
+        out[name] = _value(text)
+    return out
+
+
+def _value(text):
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 def machine():

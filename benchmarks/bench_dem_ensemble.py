@@ -26,6 +26,8 @@ import time
 
 import numpy as np
 
+from _report import param_overrides
+
 # (M, seeds): Phi=2, delta_hat=0.1, f_fr=0.01, disordered polydispersity 0.1.
 CASES = ((600, 12), (2000, 8), (10_000, 3))
 PHYSICS = dict(phi=2.0, delta_hat=0.1, friction=0.01, disordered=True)
@@ -117,27 +119,11 @@ def main():
         print(compare(*args.compare))
         return
     kw = {} if args.relaxation is None else {"relaxation": args.relaxation}
-    physics = dict(ORDERED if args.ordered else PHYSICS)
-    for item in args.param:
-        name, _, value = item.partition("=")
-        physics[name] = _value(value)
+    physics = {**(ORDERED if args.ordered else PHYSICS), **param_overrides(args.param)}
     cases = ([tuple(int(v) for v in c.split(":")) for c in args.cases] if args.cases
              else [c for c in CASES if c[0] <= args.max_beads])
     run_all(args.out, cases, physics, **kw)
 
-
-def _value(text):
-    """``--param``'s value: true/false, a number, or the string itself."""
-    if text.lower() in ("true", "false"):
-        return text.lower() == "true"
-    try:
-        return int(text)
-    except ValueError:
-        pass
-    try:
-        return float(text)
-    except ValueError:
-        return text
 
 
 if __name__ == "__main__":

@@ -13,8 +13,8 @@ an hour; the rest 10-60 s (2026-12-24: 43 and 50 min in all on 2 threads). Write
     python benchmarks/bench_dem_memory_big.py --param rebuild_momentum=keep --summary
 
 ``--summary`` also computes the result's summary (its crack network) and reports its
-time and the peak with it. ``--param FIELD=VALUE`` changes a ``dem.Params`` string
-option; the report is then ``dem_memory_big_FIELD-VALUE.md``.
+time and the peak with it. ``--param FIELD=VALUE`` changes a ``dem.Params`` field;
+the report is then ``dem_memory_big_FIELD-VALUE.md``.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _report import table, write  # noqa: E402
+from _report import param_overrides, table, write  # noqa: E402
 
 # The child prints one JSON line per increment and exits after the time limit.
 _CHILD = r"""
@@ -82,9 +82,9 @@ def main(argv=None) -> int:
     ap.add_argument("--summary", action="store_true",
                     help="compute the result's summary (crack network) after the run")
     ap.add_argument("--param", action="append", default=[], metavar="FIELD=VALUE",
-                    help="set a dem.Params string option (e.g. rebuild_momentum=keep)")
+                    help="set a dem.Params field (e.g. rebuild_momentum=keep); repeatable")
     args = ap.parse_args(argv)
-    options = dict(item.split("=", 1) for item in args.param)
+    options = param_overrides(args.param)
     root = str(Path(__file__).resolve().parents[1])
     child = _CHILD.format(root=root, beads=args.beads, seconds=args.seconds,
                           threads=args.threads, options=options, summary=args.summary)

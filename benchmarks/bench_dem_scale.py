@@ -38,7 +38,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from _report import table, write  # noqa: E402
+from _report import param_overrides, table, write  # noqa: E402
 
 RUNS = HERE / "results" / "dem_scale_runs.jsonl"
 PHYSICS = dict(phi=2.0, delta_hat=0.1, friction=0.01)
@@ -324,7 +324,7 @@ def main():
     args = ap.parse_args()
     for m in args.beads:
         run_case(m, args.threads, args.baseline, args.kind,
-                 dict(item.split("=", 1) for item in args.param))
+                 param_overrides(args.param))
     if args.report:
         body = report(Path(args.note).read_text() if args.note else "")
         if args.kernels:
