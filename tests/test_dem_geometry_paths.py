@@ -158,3 +158,20 @@ def test_slab_binned_point_in_polygon_matches_every_edge(shape):
     fast = points_in_polygon(pts, poly, binned=True)
     assert (slow == fast).all()
     assert shape == "flat" or 0 < slow.sum() < len(pts)
+
+
+def test_a_side_missing_from_the_edge_table_is_asked_of_the_rule():
+    # Two triangles sharing edge 1-2 in a degenerate triangulation: triangle 1 says 0 is
+    # across its side 2-1, triangle 0 does not say so back. The side gets no edge index,
+    # and the rule is asked for it directly.
+    from dem.geometry import _on_triangles
+
+    simplices = np.array([[1, 2, 0], [3, 2, 1]])  # side 1-2: k = 2 of triangle 0, k = 0 of 1
+    edges, half = _edge_table(simplices, np.array([[-1, -1, -1], [0, -1, -1]]))
+    assert half[1, 0] == -1 and (half[0] >= 0).all()
+
+    def rule(i, j, separating_only=False):  # only the pair 1-2 is cracked
+        return (np.minimum(i, j) == 1) & (np.maximum(i, j) == 2)
+
+    cut = _on_triangles(rule(edges[0], edges[1]), half, simplices, rule, False)
+    assert cut[0, 2] and cut[1, 0] and not cut[0, :2].any() and not cut[1, 1:].any()
