@@ -136,3 +136,59 @@ def test_a_worker_forked_from_the_fork_servers_state_can_use_threaded_loops():
     assert proc.returncode == 0, proc.stderr
     assert "Terminating" not in proc.stderr
     assert proc.stdout.split() == ["0", "3"], proc.stdout + proc.stderr
+
+
+def _reductions(gbuf, rbuf):
+    n = len(gbuf)
+    chunks = (n + K.REDUCE_CHUNK - 1) // K.REDUCE_CHUNK
+    chunked = K._chunked_reductions(gbuf, rbuf, n, np.empty(chunks), np.empty(chunks),
+                                    np.empty(chunks))
+    return chunked, K._serial_reductions(gbuf, rbuf, n)
+
+
+def test_threaded_reductions_decide_the_restart_as_the_serial_loop():
+    rng = np.random.default_rng(3)
+    n = 3 * K.REDUCE_CHUNK + 17
+    g = rng.random(n)
+    for r in (rng.normal(size=n), rng.normal(size=n) - 0.05, -np.abs(rng.normal(size=n))):
+        (gm, s), (gm_ref, s_ref) = _reductions(g, r)
+        assert gm == gm_ref == g.max()
+        assert (s > 0) == (s_ref > 0)
+    # A sum that rounds to 0 in index order but to +4e-14 by chunks (chunk 1: 1 and
+    # 4095 terms of 1e-17, each lost against 1; chunk 2: 4095 such terms, then -1):
+    # the sign is not certain, so the serial loop decides (no restart).
+    c = K.REDUCE_CHUNK
+    r = np.full(2 * c, 1e-17)
+    r[0], r[-1] = 1.0, -1.0
+    (gm, s), (_, s_ref) = _reductions(np.ones(2 * c), r)
+    assert s_ref == 0.0 and s == 0.0
+    chunk_sums = [np.float64(0.0), np.float64(0.0)]
+    for k in range(2 * c):
+        chunk_sums[k // c] += r[k]
+    assert chunk_sums[0] + chunk_sums[1] > 0  # the case the certificate must catch
+
+
+def test_threaded_reductions_pass_nan_and_infinity_on_as_the_serial_loop():
+    n = 2 * K.REDUCE_CHUNK
+    g, r = np.ones(n), np.ones(n)
+    g[n - 3] = np.nan
+    (gm, s), (gm_ref, s_ref) = _reductions(g, r)
+    assert np.isnan(gm) and np.isnan(gm_ref) and s == s_ref == 0.0
+    g[n - 3] = np.inf  # a too-long step: the solve stops as diverged
+    r[5], r[n - 1] = np.inf, -np.inf
+    (gm, s), (gm_ref, s_ref) = _reductions(g, r)
+    assert gm == gm_ref == np.inf
+    assert np.isnan(s) and np.isnan(s_ref)  # left to the serial loop
+
+
+def test_threaded_flag_counts_equal_the_serial_loop():
+    rng = np.random.default_rng(4)
+    n = 2 * K.REDUCE_CHUNK + 5
+    chunks = (n + K.REDUCE_CHUNK - 1) // K.REDUCE_CHUNK
+    for far in (False, True):
+        flag = rng.integers(0, 2, n).astype(np.int8)
+        if far:
+            flag[n - 1] = 3
+        count, rebuild = K._chunked_flags(flag, n, np.empty(chunks, np.int64),
+                                          np.empty(chunks, np.bool_))
+        assert count == int((flag & 1).sum()) and rebuild == far
