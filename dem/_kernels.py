@@ -253,11 +253,9 @@ def gradient_mapping(pos, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, ou
 
 
 # Active sets at least this large run their per-bead loops on numba's threads. Each
-# bead's update reads only ``y`` and writes only its own entries. The reductions run
-# over fixed chunks (the max and the counts are exact in any order; the restart sum's
-# sign is certified against the serial loop's, see _chunked_reductions), and the
-# changed list is compacted in one thread in a fixed order, so the result does not
-# depend on the thread count, bit for bit.
+# bead's update reads only ``y`` and writes only its own entries, and every reduction
+# (max, restart sum, compaction of the changed list) is done afterwards in one thread
+# in a fixed order, so the result does not depend on the thread count, bit for bit.
 PAR_MIN = 16384
 
 
@@ -370,107 +368,6 @@ def _bead_mapping(k, beads, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr
     gx = (x[i, 0] - px) / t
     gy = (x[i, 1] - py) / t
     gbuf[k] = np.sqrt(gx * gx + gy * gy)
-
-
-# Chunk length of the threaded reductions: fixed, so that the chunks (and with them
-# every partial result) do not depend on the thread count.
-REDUCE_CHUNK = 4096
-_UNIT_ROUNDOFF = 2.0 ** -53
-
-
-@njit(cache=True, inline="always")
-def _serial_reductions(gbuf, rbuf, n):
-    """``(max |G|, restart sum)`` over ``gbuf[:n]``, ``rbuf[:n]`` in one pass in index
-    order, the reference of :func:`_chunked_reductions`. The max is NaN if any norm is
-    NaN, and the sum is then 0 (it is not needed: the solve stops as diverged)."""
-    gm = 0.0
-    restart = 0.0
-    for k in range(n):
-        gk = gbuf[k]
-        if gk > gm or gk != gk:
-            gm = gk
-            if gk != gk:
-                break
-        restart += rbuf[k]
-    if gm != gm:
-        restart = 0.0
-    return gm, restart
-
-
-@njit(cache=True, inline="always")
-def _chunked_reductions(gbuf, rbuf, n, chunk_max, chunk_sum, chunk_abs):
-    """:func:`_serial_reductions` on threads, with the same outcome.
-
-    The max is exact in any order. Of the restart sum only the sign is used (``> 0``
-    restarts). Summed by chunks, it differs from the serial sum by at most ``2 gamma
-    sum |r_k|`` (``gamma = n u / (1 - n u)``, ``u`` the unit roundoff; each order's
-    error bound, with room for the rounding of the bound itself and for underflow).
-    Where the chunked sum is farther from zero than that, its sign is the serial
-    sum's; otherwise (and for non-finite terms) the serial loop decides. The value
-    returned for the sum is then only its sign's stand-in (+1, -1 or 0), or the
-    serial sum.
-    """
-    n_chunks = (n + REDUCE_CHUNK - 1) // REDUCE_CHUNK
-    for c in prange(n_chunks):
-        lo = c * REDUCE_CHUNK
-        hi = min(lo + REDUCE_CHUNK, n)
-        gm = 0.0
-        s = 0.0
-        a = 0.0
-        for k in range(lo, hi):
-            gk = gbuf[k]
-            if gk > gm or gk != gk:
-                gm = gk
-            r = rbuf[k]
-            s += r
-            a += abs(r)
-        chunk_max[c] = gm
-        chunk_sum[c] = s
-        chunk_abs[c] = a
-    gm = 0.0
-    s = 0.0
-    a = 0.0
-    for c in range(n_chunks):
-        g = chunk_max[c]
-        if g > gm or g != g:
-            gm = g
-        s += chunk_sum[c]
-        a += chunk_abs[c]
-    if gm != gm:
-        return gm, 0.0
-    nu = n * _UNIT_ROUNDOFF
-    bound = 4.0 * nu / (1.0 - 2.0 * nu) * a + 1e-300
-    if a < np.inf and s > bound:
-        return gm, 1.0
-    if a < np.inf and s < -bound:
-        return gm, -1.0
-    return _serial_reductions(gbuf, rbuf, n)
-
-
-@njit(cache=True, inline="always")
-def _chunked_flags(flag, n, chunk_count, chunk_far):
-    """``(changed beads, any beyond half the skin)`` of ``flag[:n]`` on threads: counts
-    and an or, exact in any order."""
-    n_chunks = (n + REDUCE_CHUNK - 1) // REDUCE_CHUNK
-    for c in prange(n_chunks):
-        lo = c * REDUCE_CHUNK
-        hi = min(lo + REDUCE_CHUNK, n)
-        count = 0
-        far = False
-        for k in range(lo, hi):
-            fk = flag[k]
-            count += fk & 1
-            if fk > 1:
-                far = True
-        chunk_count[c] = count
-        chunk_far[c] = far
-    n_changed = 0
-    rebuild = False
-    for c in range(n_chunks):
-        n_changed += chunk_count[c]
-        if chunk_far[c]:
-            rebuild = True
-    return n_changed, rebuild
 
 
 @njit(cache=True, inline="always")
@@ -603,12 +500,6 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     for k in range(n_changed):
         changed[k] = seeds[k]
     inv_deq = 1.0 / delta_eq
-    n_chunks = (m + REDUCE_CHUNK - 1) // REDUCE_CHUNK
-    chunk_max = np.empty(n_chunks)
-    chunk_sum = np.empty(n_chunks)
-    chunk_abs = np.empty(n_chunks)
-    chunk_count = np.empty(n_chunks, np.int64)
-    chunk_far = np.empty(n_chunks, np.bool_)
     theta = info[5] if carry & CARRY_RESUME else 1.0
     it = 0
     status = MAX_ITER
@@ -658,15 +549,18 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
                 _bead_update(k, np.int64(k) if dense else active[k], y, x, x0, radii,
                              indptr, nbr, kind, inv_deq, step, f_fr, max_move, xn, gbuf,
                              rbuf, dense, slot_ref, pair_force)
-        # The largest mapping norm and the restart test, as the serial loop
-        # (_serial_reductions) gives them: on threads over fixed chunks when the set is
-        # large (_chunked_reductions decides the restart sum's sign only where it is
-        # certain, and hands back to the serial loop otherwise).
-        if n_active >= PAR_MIN:
-            gm, restart = _chunked_reductions(gbuf, rbuf, n_active, chunk_max, chunk_sum,
-                                              chunk_abs)
-        else:
-            gm, restart = _serial_reductions(gbuf, rbuf, n_active)
+        # One pass for both reductions, in a fixed order (the sum's order sets its bits).
+        gm = 0.0
+        restart = 0.0
+        for k in range(n_active):
+            gk = gbuf[k]
+            if gk > gm or gk != gk:
+                gm = gk
+                if gk != gk:
+                    break
+            restart += rbuf[k]
+        if gm != gm:  # NaN: the restart sum is not needed (DIVERGED below)
+            restart = 0.0
         if accelerate:
             theta_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * theta * theta))
             beta = (theta - 1.0) / theta_new
@@ -687,16 +581,13 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
                                     ref_pos, hs2)
         # flag: 1 changed, 3 changed and beyond half the skin. The changed list is
         # written only when the next iteration is sparse (a dense one takes every bead).
-        if n_active >= PAR_MIN:
-            n_changed, rebuild = _chunked_flags(flag, n_active, chunk_count, chunk_far)
-        else:
-            n_changed = 0
-            rebuild = False
-            for k in range(n_active):
-                fk = flag[k]
-                n_changed += fk & 1
-                if fk > 1:
-                    rebuild = True
+        n_changed = 0
+        rebuild = False
+        for k in range(n_active):
+            fk = flag[k]
+            n_changed += fk & 1
+            if fk > 1:
+                rebuild = True
         if 2 * n_changed <= m:
             n_changed = 0
             for k in range(n_active):
