@@ -144,7 +144,10 @@ class Params:
         ``delta_eq`` (default 1e-3).
     solver : {"fista", "proximal"}
         Accelerated proximal gradient with adaptive restart (default) or plain proximal
-        gradient (the reference).
+        gradient (the reference: no momentum, the overdamped path of beads sliding
+        against friction; 5-10x slower). On random packings of 10^4 beads both break
+        the same bonds within 0.5 %; on a perfect lattice of 36,295 beads the
+        proximal gradient breaks 11 % fewer (``benchmarks/results/solver_path.md``).
     tol : float
         Convergence: max over beads of the proximal gradient-mapping norm [force]
         (default 1e-8).
@@ -163,15 +166,18 @@ class Params:
         ``F_fr`` constant while drying (default, as the paper) or proportional to ``rho``.
     rebuild_momentum : {"restart", "keep"}
         What a neighbour-list rebuild does to the solver's momentum: restart it from
-        rest (default; what every earlier version did) or keep it. Keeping it is 1.4-2x
-        faster where beads slide far (10^5 beads: 92 s against 151 s on 2 threads; 10^6:
-        34 against 48-50 min) and meets the same tolerance, but it takes another path
-        through this non-convex problem. Ensembles up to 10^4 beads agree within their
-        errors, and lattices with 5 % radius scatter within 0.15 % of broken bonds up to
-        10^5 beads; a perfect lattice, a knife edge between symmetric crack paths, breaks
-        9 % more bonds at 10^5 beads and 12 % more at 10^6 (N_crack 27 against 33). An
-        option for exploring, not a replacement
-        (``benchmarks/results/dem_scale_notes.md``, session 17).
+        rest (default; what every earlier version did) or keep it. Both meet the same
+        tolerance, but they take different paths through this non-convex problem.
+        Random packings and lattices with 5 % radius scatter break the same bonds
+        either way (ensembles up to 10^4 beads within their errors; within 0.15 % up
+        to 10^5 beads). A perfect lattice does not: there the solver's momentum sets
+        the crack count. Keeping it breaks 4.5 % more bonds at 36,295 beads and 10 %
+        more at 10^5, as does the default with a wider neighbour-list skin (fewer
+        restarts), and the plain proximal gradient (no momentum) 11 % fewer than the
+        default (``benchmarks/results/solver_path.md``). Keeping it was faster on the
+        unperturbed lattice (10^5 beads: 92 s against 151 s on 2 threads; 10^6: 34
+        against 43-50 min), not with its sites moved by 1e-9 spacings (100 s against
+        102 s at 10^5). An option for exploring, not a replacement.
     """
 
     phi: float
