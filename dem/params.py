@@ -174,10 +174,9 @@ class Params:
         the crack count. Keeping it breaks 4.5 % more bonds at 36,295 beads and 10 %
         more at 10^5, as does the default with a wider neighbour-list skin (fewer
         restarts), and the plain proximal gradient (no momentum) 11 % fewer than the
-        default (``benchmarks/results/solver_path.md``). Keeping it was faster on the
-        unperturbed lattice (10^5 beads: 92 s against 151 s on 2 threads; 10^6: 34
-        against 43-50 min), not with its sites moved by 1e-9 spacings (100 s against
-        102 s at 10^5). An option for exploring, not a replacement.
+        default (``benchmarks/results/solver_path.md``). Keeping it saves little at
+        10^5 beads (92 s against 95 s on 2 threads, quiet machine) and a third at 10^6
+        (34 against 51 min). An option for exploring, not a replacement.
     """
 
     phi: float
