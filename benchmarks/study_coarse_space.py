@@ -158,7 +158,9 @@ def coarse_step(x, x0, radii, contacts, deq, ffr, p0):
 
 def fista(x0, radii, contacts, deq, ffr, coarse=None, max_iter=MAX_FINE):
     """FISTA as the engine's kernel runs it, in numpy, with ``coarse(x)`` (in place)
-    applied at each adaptive restart; returns (answer, iterations, coarse steps)."""
+    applied at each adaptive restart; returns (answer, iterations, coarse steps). It
+    stops where the mapping norm of the update is below ``TOL`` (the engine then
+    certifies it once more at the answer itself)."""
     m = len(x0)
     rows = np.empty(m)
     K.stiffness_bound(x0, radii, contacts.indptr, contacts.nbr, contacts.kind, deq, rows)

@@ -93,27 +93,23 @@ def load():
     return [json.loads(line) for line in RUNS.read_text().splitlines() if line.strip()]
 
 
-PACKINGS = {  # name -> dem.Params fields of the packing (each seed draws its own)
-    "jitter": {"site_jitter": JITTER},            # the perfect lattice, sites moved 1e-9
-    "scatter": {"lattice_polydispersity": SCATTER},  # the lattice with 5 % radius scatter
-    "random": {"disordered": True},               # the random jammed packing
+PACKINGS = {  # name -> (label in the records, dem.Params fields; each seed draws its own)
+    "jitter": (f"jitter {JITTER:g}", {"site_jitter": JITTER}),  # perfect lattice, sites moved
+    "scatter": (f"scatter {SCATTER:g}", {"lattice_polydispersity": SCATTER}),  # 5 % radii
+    "random": ("random", {"disordered": True}),  # the random jammed packing
 }
-
-
-def label(packing):
-    return {"jitter": f"jitter {JITTER:g}", "scatter": f"scatter {SCATTER:g}",
-            "random": "random"}[packing]
 
 
 def run(variant, beads, seed, packing="jitter"):
     """One run in a subprocess; its record is appended to RUNS and returned."""
     options, skin = VARIANTS[variant]
-    arg = json.dumps({"beads": beads, "seed": seed, "packing": PACKINGS[packing], "skin": skin,
+    name, fields = PACKINGS[packing]
+    arg = json.dumps({"beads": beads, "seed": seed, "packing": fields, "skin": skin,
                       "physics": PHYSICS, "options": options})
     out = subprocess.run([sys.executable, "-c", _CHILD, arg], check=True,
                          capture_output=True, text=True, cwd=str(HERE.parent)).stdout
     rec = json.loads(out.strip().splitlines()[-1])
-    rec.update(variant=variant, beads=beads, seed=seed, packing=label(packing),
+    rec.update(variant=variant, beads=beads, seed=seed, packing=name,
                date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                load_end=os.getloadavg()[0])
     RUNS.parent.mkdir(exist_ok=True)
@@ -186,7 +182,7 @@ def main():
         for beads in args.beads:
             for variant in args.variants:
                 for seed in args.seeds:
-                    if (label(args.packing), variant, beads, seed) not in done:
+                    if (PACKINGS[args.packing][0], variant, beads, seed) not in done:
                         run(variant, beads, seed, args.packing)
     records = load()
     if not records:
