@@ -258,6 +258,14 @@ def gradient_mapping(pos, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, ou
 # in a fixed order, so the result does not depend on the thread count, bit for bit.
 PAR_MIN = 16384
 
+# An iteration is dense (every bead updated, each pair evaluated once) when more than
+# 1/DENSE_DIV of the beads changed, sparse (the changed beads and their neighbours,
+# listed one by one) otherwise. Either gives the same result bit for bit (a bead
+# outside the sparse set would be updated to itself, and the restart decision does not
+# depend on the order of the beads); DENSE_DIV only sets the cost, measured in
+# ``benchmarks/bench_dense_threshold.py``.
+DENSE_DIV = 2
+
 
 @njit(cache=True, parallel=True, nogil=True)
 def _dense_forces(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pair_force, out):
@@ -370,6 +378,73 @@ def _bead_mapping(k, beads, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr
     gbuf[k] = np.sqrt(gx * gx + gy * gy)
 
 
+# Roundoff of float64 (half an ulp of 1).
+_UNIT_ROUNDOFF = 2.0 ** -53
+# A non-overlapping expansion of float64 values has at most ~41 components (the
+# exponent range over the mantissa length); room for more.
+_EXPANSION_MAX = 64
+
+
+@njit(cache=True, inline="always")
+def _exact_sum_sign(terms, n):
+    """Sign (-1, 0 or 1) of the exact sum of ``terms[:n]``, whatever their order.
+
+    Shewchuk's expansion: each term is added into a list of non-overlapping partial
+    sums by error-free transformations (two-sum), so the list represents the exact sum;
+    its sign is that of the largest-magnitude partial, the last one. Terms whose
+    absolute sum is finite (no partial sum may overflow).
+    """
+    partials = np.empty(_EXPANSION_MAX)
+    n_part = 0
+    for k in range(n):
+        x = terms[k]
+        i = 0
+        for j in range(n_part):
+            y = partials[j]
+            if abs(x) < abs(y):
+                x, y = y, x
+            hi = x + y
+            lo = y - (hi - x)
+            if lo != 0.0:
+                partials[i] = lo
+                i += 1
+            x = hi
+        if i >= _EXPANSION_MAX:  # cannot happen for finite float64 terms
+            raise ValueError("exact sum: expansion overflow")
+        partials[i] = x
+        n_part = i + 1
+    for j in range(n_part - 1, -1, -1):
+        if partials[j] > 0.0:
+            return 1
+        if partials[j] < 0.0:
+            return -1
+    return 0
+
+
+@njit(cache=True, inline="always")
+def _sum_is_positive(terms, n, total, total_abs):
+    """Whether the exact sum of ``terms[:n]`` is positive, independently of their order.
+
+    ``total`` and ``total_abs`` are ``sum terms`` and ``sum |terms|`` as summed in any
+    order. Recursive summation errs by at most ``gamma_{n-1} sum |t|`` (``gamma_k = k u /
+    (1 - k u)``), and ``total_abs`` by a relative ``gamma``; outside twice that bound
+    ``total`` has the exact sum's sign. Inside it (sums that nearly cancel), the exact
+    sign is computed. Where ``sum |terms|`` is not below 2**1000 (a partial sum of the
+    exact one could overflow; never in a solve that has not diverged): ``total > 0``.
+    """
+    if not (total_abs < 2.0 ** 1000):
+        return total > 0.0
+    if total_abs == 0.0:
+        return False
+    nu = n * _UNIT_ROUNDOFF
+    bound = 4.0 * nu / (1.0 - 2.0 * nu) * total_abs
+    if total > bound:
+        return True
+    if total < -bound:
+        return False
+    return _exact_sum_sign(terms, n) > 0
+
+
 @njit(cache=True, inline="always")
 def _max_nan(gbuf, n):
     """Largest of ``gbuf[:n]``, NaN if any is NaN (fixed order, one thread)."""
@@ -396,11 +471,26 @@ def _mapping_over(beads, n, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr
     return _max_nan(gbuf, n)
 
 
+@njit(cache=True, inline="always")
+def _goes_dense(n_changed, n_touched, m, dense_div):
+    """Whether the next iteration updates every bead instead of the active set only.
+
+    Only where that gives the same result: when more than ``1/dense_div`` of the beads
+    changed, and every bead is either in the active set (all changed) or was updated
+    earlier in this call. A bead updated in this call and outside the active set since
+    is a fixed point of its update (the same inputs as its last one, ``y == x``,
+    :func:`_momentum`); a bead not yet updated is only certified, ``|G| < tol``, and a
+    dense update would move it.
+    """
+    return dense_div * n_changed > m and (n_touched == m or n_changed == m)
+
+
 @njit(cache=True, parallel=True, nogil=True)
 def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair_force,
                force, delta_eq, f_fr, step, tol, max_iter,
                accelerate, seeds, ref_pos, half_skin, max_move, info, y, xn, gbuf, rbuf,
-               flag, stamp, tstamp, active, changed, touched, epoch, local, carry=0):
+               flag, stamp, tstamp, active, changed, touched, epoch, local, carry=0,
+               dense_div=DENSE_DIV):
     """Minimise ``U(x) + f_fr * sum_i |x_i - x0_i|`` by (accelerated) proximal gradient.
 
     Parameters
@@ -466,6 +556,9 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         ``info[5]``. ``CARRY_RESUME``: start from that ``y`` and ``theta`` instead of
         from rest (the call after such an exit, non-local). 0 (default): every call
         starts from rest and leaves ``y == x``.
+    dense_div : int
+        Iterate densely when more than ``1/dense_div`` of the beads changed
+        (:data:`DENSE_DIV`); it sets the cost, not the result.
 
     Notes
     -----
@@ -511,7 +604,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         # neighbours only.
         ep += 1
         n_active = 0
-        dense = 2 * n_changed > m
+        dense = _goes_dense(n_changed, n_touched, m, dense_div)
         if dense:
             _pair_pass(y, radii, pairs, pair_kind, inv_deq, pair_force)
             n_active = m  # bead k itself is the k-th active one
@@ -549,22 +642,28 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
                 _bead_update(k, np.int64(k) if dense else active[k], y, x, x0, radii,
                              indptr, nbr, kind, inv_deq, step, f_fr, max_move, xn, gbuf,
                              rbuf, dense, slot_ref, pair_force)
-        # One pass for both reductions, in a fixed order (the sum's order sets its bits).
+        # One pass for both reductions. The max is exact in any order; of the restart
+        # sum only the exact sum's sign is used, so that the decision does not depend on
+        # the order of the active list (nor on whether the iteration is dense).
         gm = 0.0
         restart = 0.0
+        restart_abs = 0.0
         for k in range(n_active):
             gk = gbuf[k]
             if gk > gm or gk != gk:
                 gm = gk
                 if gk != gk:
                     break
-            restart += rbuf[k]
-        if gm != gm:  # NaN: the restart sum is not needed (DIVERGED below)
-            restart = 0.0
+            rk = rbuf[k]
+            restart += rk
+            restart_abs += abs(rk)
+        uphill = False
+        if gm == gm:  # NaN: the restart sum is not needed (DIVERGED below)
+            uphill = _sum_is_positive(rbuf, n_active, restart, restart_abs)
         if accelerate:
             theta_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * theta * theta))
             beta = (theta - 1.0) / theta_new
-            if restart > 0.0:  # momentum points uphill: drop it
+            if uphill:  # momentum points uphill: drop it
                 theta_new = 1.0
                 beta = 0.0
         else:
@@ -588,7 +687,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
             n_changed += fk & 1
             if fk > 1:
                 rebuild = True
-        if 2 * n_changed <= m:
+        if not _goes_dense(n_changed, n_touched, m, dense_div):
             n_changed = 0
             for k in range(n_active):
                 if flag[k]:
@@ -654,16 +753,28 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
 
 @njit(cache=True, inline="always")
 def _momentum(i, x, y, xn, beta, ref_pos, hs2):
-    """Accept ``xn`` for bead i and extrapolate ``y``: 0 if ``y`` is unchanged, 1 if it
-    changed, 3 if it changed and bead i is farther than ``sqrt(hs2)`` from ``ref_pos``."""
-    yx = xn[i, 0] + beta * (xn[i, 0] - x[i, 0])
-    yy = xn[i, 1] + beta * (xn[i, 1] - x[i, 1])
-    x[i, 0] = xn[i, 0]
-    x[i, 1] = xn[i, 1]
+    """Accept ``xn`` for bead i and extrapolate ``y``: 0 if the bead is at rest, 1 if its
+    next update can differ from this one, 3 if ``y`` changed and bead i is farther than
+    ``sqrt(hs2)`` from ``ref_pos``.
+
+    At rest means ``y`` unchanged *and* equal to ``x``: only then is the bead's next
+    update (same ``y``, same neighbours) the identity. A ``y`` that rounds to its old
+    value while ``x`` moved by an ulp still carries momentum: the next update would set
+    ``y = x``, so the bead stays in the active set (flag 1, which ``y`` itself did not
+    move: no rebuild). This makes the sparse iterations the dense ones, bit for bit.
+    """
+    xnx = xn[i, 0]
+    xny = xn[i, 1]
+    yx = xnx + beta * (xnx - x[i, 0])
+    yy = xny + beta * (xny - x[i, 1])
+    x[i, 0] = xnx
+    x[i, 1] = xny
     if yx != y[i, 0] or yy != y[i, 1]:
         y[i, 0] = yx
         y[i, 1] = yy
-        ddx = x[i, 0] - ref_pos[i, 0]
-        ddy = x[i, 1] - ref_pos[i, 1]
+        ddx = xnx - ref_pos[i, 0]
+        ddy = xny - ref_pos[i, 1]
         return 3 if ddx * ddx + ddy * ddy > hs2 else 1
+    if yx != xnx or yy != xny:
+        return 1
     return 0

@@ -175,7 +175,7 @@ class Workspace:
         self.info = np.zeros(6)
 
     def solve(self, x, x0, radii, contacts, delta_eq, f_fr, step, tol, max_iter,
-              accelerate, seeds, max_move, local, carry=0):
+              accelerate, seeds, max_move, local, carry=0, dense_div=K.DENSE_DIV):
         """One ``prox_solve`` call; returns ``info`` (iterations, status, residual, work,
         touched count, theta). ``local`` needs ``self.y == x`` on entry; ``carry`` as in
         ``prox_solve``."""
@@ -185,7 +185,7 @@ class Workspace:
                      f_fr, step, tol, max_iter, accelerate, seeds, contacts.ref_pos,
                      0.5 * contacts.skin, max_move, self.info, self.y, self.xn, self.gbuf,
                      self.rbuf, self.flag, self.stamp, self.tstamp, self.active,
-                     self.changed, self.touched, self.epoch, local, carry)
+                     self.changed, self.touched, self.epoch, local, carry, dense_div)
         return self.info
 
     def touched_beads(self):
