@@ -41,13 +41,20 @@ def _pair(dx, dy, ri, rj, bond_term, inv_deq):
     ``bond_term`` is 1.0 for a bonded pair (capillary term on), 0.0 otherwise;
     ``inv_deq = 1/delta_eq``. Pairs apart are rejected on ``d**2`` before any sqrt.
     """
-    d2 = dx * dx + dy * dy
     rsum = ri + rj
+    return _pair_r(dx, dy, rsum, ri * rj / rsum, bond_term, inv_deq)
+
+
+@njit(cache=True, inline="always")
+def _pair_r(dx, dy, rsum, reff, bond_term, inv_deq):
+    """:func:`_pair` given ``R_i + R_j`` and ``R_eff = R_i R_j / (R_i + R_j)``, so that a
+    caller can compute ``R_eff`` once per pair and solve (the same bits)."""
+    d2 = dx * dx + dy * dy
     if d2 >= rsum * rsum or d2 <= 0.0:
         return 0.0, 0.0, 0.0
     d = np.sqrt(d2)
     delta = rsum - d
-    a = np.sqrt(ri * rj / rsum * delta)  # contact radius; bounded although its slope is not
+    a = np.sqrt(reff * delta)  # contact radius; bounded although its slope is not
     f = a * (delta * inv_deq - bond_term)
     u = a * delta * (0.4 * delta * inv_deq - (2.0 / 3.0) * bond_term)
     return f, u, f / d
@@ -341,6 +348,48 @@ def _pair_pass(y, radii, pairs, pair_kind, inv_deq, pair_force):
 
 
 @njit(cache=True, inline="always")
+def _pair_term_r(p, y, radii, pairs, pair_kind, inv_deq, pair_reff, pair_force):
+    """:func:`_pair_term` with the pair's ``R_eff`` from ``pair_reff`` (same bits)."""
+    i = pairs[p, 0]
+    j = pairs[p, 1]
+    dx = y[i, 0] - y[j, 0]
+    dy = y[i, 1] - y[j, 1]
+    _, _, g = _pair_r(dx, dy, radii[i] + radii[j], pair_reff[p], float(pair_kind[p]),
+                      inv_deq)
+    pair_force[p, 0] = g * dx
+    pair_force[p, 1] = g * dy
+
+
+@njit(cache=True, inline="always")
+def _fill_reff(radii, pairs, pair_reff):
+    """``pair_reff[p] = R_i R_j / (R_i + R_j)``, evaluated as :func:`_pair` does."""
+    n_pairs = pairs.shape[0]
+    if n_pairs >= PAR_MIN:
+        for p in prange(n_pairs):
+            ri = radii[pairs[p, 0]]
+            rj = radii[pairs[p, 1]]
+            pair_reff[p] = ri * rj / (ri + rj)
+    else:
+        for p in range(n_pairs):
+            ri = radii[pairs[p, 0]]
+            rj = radii[pairs[p, 1]]
+            pair_reff[p] = ri * rj / (ri + rj)
+
+
+@njit(cache=True, inline="always")
+def _pair_pass_r(y, radii, pairs, pair_kind, inv_deq, pair_reff, pair_force):
+    """:func:`_pair_pass` with each pair's ``R_eff`` read, not divided out (~12 % of a
+    dense iteration)."""
+    n_pairs = pairs.shape[0]
+    if n_pairs >= PAR_MIN:
+        for p in prange(n_pairs):
+            _pair_term_r(p, y, radii, pairs, pair_kind, inv_deq, pair_reff, pair_force)
+    else:
+        for p in range(n_pairs):
+            _pair_term_r(p, y, radii, pairs, pair_kind, inv_deq, pair_reff, pair_force)
+
+
+@njit(cache=True, inline="always")
 def _bead_update(k, i, y, x, x0, radii, indptr, nbr, kind, inv_deq, step, f_fr,
                  max_move, xn, gbuf, rbuf, dense, slot_ref, pair_force):
     """Prox-gradient update of bead ``i``, the ``k``-th active one, from ``y``: ``xn``,
@@ -487,7 +536,7 @@ def _goes_dense(n_changed, n_touched, m, dense_div):
 
 @njit(cache=True, parallel=True, nogil=True)
 def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair_force,
-               force, delta_eq, f_fr, step, tol, max_iter,
+               pair_reff, delta_eq, f_fr, step, tol, max_iter,
                accelerate, seeds, ref_pos, half_skin, max_move, info, y, xn, gbuf, rbuf,
                flag, stamp, tstamp, active, changed, touched, epoch, local, carry=0,
                dense_div=DENSE_DIV):
@@ -506,8 +555,9 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         pair's first bead, ``P + p`` from its second), for dense iterations.
     pair_force : (P, 2) float64
         Scratch of dense iterations (each pair's term, gathered by the bead update).
-    force : (M, 2) float64
-        Unused since the gather moved into the bead update (kept for the callers).
+    pair_reff : (P,) float64
+        Scratch: each pair's ``R_eff`` at ``radii``, written at the call's first dense
+        iteration (so never stale, whatever happened to ``radii`` before the call).
     f_fr : float
         Friction threshold [force].
     step : (M,) float64
@@ -598,6 +648,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     status = MAX_ITER
     gm = 0.0
     work = 0
+    reff_ready = False
     while it < max_iter:
         # Dense iteration (most beads changed): every bead, each pair evaluated once and
         # gathered in the update. Sparse iteration: the changed beads and their
@@ -606,7 +657,10 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
         n_active = 0
         dense = _goes_dense(n_changed, n_touched, m, dense_div)
         if dense:
-            _pair_pass(y, radii, pairs, pair_kind, inv_deq, pair_force)
+            if not reff_ready:
+                _fill_reff(radii, pairs, pair_reff)
+                reff_ready = True
+            _pair_pass_r(y, radii, pairs, pair_kind, inv_deq, pair_reff, pair_force)
             n_active = m  # bead k itself is the k-th active one
         else:
             for k in range(n_changed):

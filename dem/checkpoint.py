@@ -107,6 +107,7 @@ def load(path, run):
             setattr(c, k, np.ascontiguousarray(z[f"contacts_{k}"]).copy())
         c.built_rmax = float(z["contacts_built_rmax"])
         c.pair_force = np.zeros((len(c.pairs), 2))
+        c.pair_reff = np.zeros(len(c.pairs))
         for k in _COUNTERS:
             setattr(run, k, int(z[k]))
         run.max_residual = float(z["max_residual"])

@@ -60,7 +60,7 @@ class Contacts:
 
     #: The arrays of a built list (all replaced by a rebuild).
     _LIST_ARRAYS = ("pairs", "pair_kind", "indptr", "nbr", "kind", "slot_ref", "pair_force",
-                    "bond_slots", "bond_pair")
+                    "pair_reff", "bond_slots", "bond_pair")
 
     def build(self, positions, radii):
         """Rebuild the list around ``positions`` (cell list and counting sorts in numba,
@@ -124,6 +124,7 @@ class Contacts:
         # (from its second): dense solver iterations evaluate each pair once and gather.
         self.slot_ref = np.ascontiguousarray(order, dtype=np.int64)
         self.pair_force = np.zeros((n_pairs, 2))
+        self.pair_reff = np.zeros(n_pairs)  # solver scratch, filled per solve
         self.bond_pair = np.full(len(self.bonds), -1, dtype=np.int64)
         self.bond_pair[live] = np.arange(len(live))
         self.ref_pos = np.ascontiguousarray(positions, dtype=np.float64).copy()
@@ -162,7 +163,6 @@ class Workspace:
         self.n = n
         self.y = np.zeros((n, 2))
         self.xn = np.zeros((n, 2))
-        self.force = np.zeros((n, 2))
         self.gbuf = np.zeros(n)
         self.rbuf = np.zeros(n)
         self.flag = np.zeros(n, dtype=np.int8)
@@ -181,7 +181,7 @@ class Workspace:
         ``prox_solve``."""
         K.prox_solve(x, x0, radii, contacts.indptr, contacts.nbr, contacts.kind,
                      contacts.pairs, contacts.pair_kind, contacts.slot_ref,
-                     contacts.pair_force, self.force, delta_eq,
+                     contacts.pair_force, contacts.pair_reff, delta_eq,
                      f_fr, step, tol, max_iter, accelerate, seeds, contacts.ref_pos,
                      0.5 * contacts.skin, max_move, self.info, self.y, self.xn, self.gbuf,
                      self.rbuf, self.flag, self.stamp, self.tstamp, self.active,

@@ -109,3 +109,22 @@ def test_dense_threshold_sets_the_cost_not_the_result(monkeypatch, params):
         assert res.iterations == ref.iterations
         works.add(work)
     assert len(works) == 3  # the three paths really did different work
+
+
+def test_pair_radii_are_never_stale():
+    # The dense pair pass reads each pair's R_eff from a scratch array that the solver
+    # fills from the radii it is given: after a radius change, the same list must give
+    # what a list that has never been solved with gives.
+    pk = dem.lattice_disk(6, delta_hat=0.1)
+    rng = np.random.default_rng(1)
+    x = pk.positions + rng.normal(0.0, 0.01, pk.positions.shape)
+    radii = pk.radii * 0.99
+    used = R.Contacts(pk.bonds, np.ones(len(pk.bonds), bool), x, radii)
+    fresh = R.Contacts(pk.bonds, np.ones(len(pk.bonds), bool), x, radii)
+    R.relax(x.copy(), x.copy(), radii, used, 0.09, 0.001)  # fills used's scratch
+    radii *= 0.97  # in place, as a drying increment does
+    a, b = x.copy(), x.copy()
+    rep_a = R.relax(a, x.copy(), radii, used, 0.08, 0.001)
+    rep_b = R.relax(b, x.copy(), radii, fresh, 0.08, 0.001)
+    assert rep_a.converged and rep_b.converged and rep_a.iterations > 1
+    np.testing.assert_array_equal(a, b)
