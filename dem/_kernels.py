@@ -198,7 +198,7 @@ def _stiffness_row(i, pos, radii, indptr, nbr, kind, delta_eq):
     return 2.0 * row
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True, nogil=True)
 def stiffness_bound(pos, radii, indptr, nbr, kind, delta_eq, out_rows):
     """Per-bead curvature bounds ``out_rows (M,)`` [force/R_wet]; returns their maximum.
 
@@ -212,12 +212,17 @@ def stiffness_bound(pos, radii, indptr, nbr, kind, delta_eq, out_rows):
     ``delta -> 0`` (its slope is infinite there) is left out: descent moves away from a
     concave region and needs no smaller step for it.
     """
+    m = pos.shape[0]
+    if m >= PAR_MIN:  # rows are independent; the max below is exact in any order
+        for i in prange(m):
+            out_rows[i] = _stiffness_row(i, pos, radii, indptr, nbr, kind, delta_eq)
+    else:
+        for i in range(m):
+            out_rows[i] = _stiffness_row(i, pos, radii, indptr, nbr, kind, delta_eq)
     best = 0.0
-    for i in range(pos.shape[0]):
-        row = _stiffness_row(i, pos, radii, indptr, nbr, kind, delta_eq)
-        out_rows[i] = row
-        if row > best:
-            best = row
+    for i in range(m):
+        if out_rows[i] > best:
+            best = out_rows[i]
     return best
 
 

@@ -68,3 +68,20 @@ def test_a_bond_listed_either_way_round_is_left_out_of_the_near_pairs():
     x = np.array([[0.0, 0.0], [2.0, 0.0]])
     assert NB.near_pairs(x, 2.3, np.array([[1, 0]], dtype=np.int64)).shape == (0, 2)
     assert NB.near_pairs(x, 2.3, np.array([[0, 1]], dtype=np.int64)).shape == (0, 2)
+
+
+@pytest.mark.parametrize("cutoff", [2.3, 6.0])
+def test_threaded_search_is_the_serial_one(cutoff):
+    # More than two chunks of beads, bonds listed either way round, and 500 beads of the
+    # first chunk in one cluster: ~125,000 pairs, past the chunk's room for 4 per bead,
+    # so that chunk spills and is listed again (at 6.0 every chunk does).
+    rng = np.random.default_rng(7)
+    n = 2 * NB.NEAR_CHUNK + 1234
+    x = rng.uniform(0.0, 2.0 * np.sqrt(n), (n, 2))
+    x[:500] = rng.uniform(0.0, 3.0, (500, 2))
+    bonds = rng.integers(0, n, (3000, 2))
+    bonds = bonds[bonds[:, 0] != bonds[:, 1]]
+    fast = NB.near_pairs(x, cutoff, bonds)
+    ref = NB.near_pairs_serial(x, cutoff, bonds)
+    assert np.count_nonzero(ref[:, 0] < NB.NEAR_CHUNK) > 4 * NB.NEAR_CHUNK + 16
+    np.testing.assert_array_equal(fast, ref)
