@@ -267,7 +267,8 @@ def gradient_mapping(pos, x0, radii, indptr, nbr, kind, delta_eq, f_fr, step, ou
 # Active sets at least this large run their per-bead loops on numba's threads. Each
 # bead's update reads only ``y`` and writes only its own entries, and every reduction
 # (max, restart sum, compaction of the changed list) is done afterwards in one thread
-# in a fixed order, so the result does not depend on the thread count, bit for bit.
+# in a fixed order, so the result does not depend on the thread count, bit for bit
+# (and the restart decision, the exact sign of its sum, not even on that order).
 PAR_MIN = 16384
 
 # An iteration is dense (every bead updated, each pair evaluated once) when more than
@@ -617,11 +618,15 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
 
     Notes
     -----
-    Active set: only beads whose extrapolated position changed in the last iteration,
-    and their neighbours, get their force recomputed and their position updated. A
-    bead outside that set has an unchanged force and position, so its update would be
-    the identity; stuck beads with ``|F| <= f_fr`` whose neighbourhood is at rest thus
-    cost nothing.
+    Active set: only beads that are not at rest (``y`` changed in the last iteration,
+    or differs from ``x``), and their neighbours, get their force recomputed and their
+    position updated. A bead outside that set was updated earlier in the call from the
+    same ``y`` and neighbours, and has ``y == x``, so its update would be the identity:
+    a sparse iteration is the dense one, bit for bit (tested at every ``dense_div``).
+    The restart sum's order differs between the two, so only its exact sign is used.
+    Stuck beads with ``|F| <= f_fr`` whose neighbourhood is at rest thus cost nothing.
+    Beads not yet updated in a call are only certified (``|G| < tol``), not fixed points,
+    so a call iterates densely only once every bead is active or has been updated.
 
     Why the local certificate is a proof. Let bead i be outside the certified set: it
     was never touched, so ``x_i = x0_i`` (the start), and neither were its neighbours,

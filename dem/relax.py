@@ -159,6 +159,11 @@ class Workspace:
     one bond break proportional to the beads it touches (``dem._local``).
     """
 
+    #: Dense iterations when more than 1/dense_div of the beads changed: a cost knob
+    #: only, the results are the same bit for bit (``benchmarks/bench_dense_threshold.py``
+    #: sets it on the class).
+    dense_div = K.DENSE_DIV
+
     def __init__(self, n):
         self.n = n
         self.y = np.zeros((n, 2))
@@ -175,7 +180,7 @@ class Workspace:
         self.info = np.zeros(6)
 
     def solve(self, x, x0, radii, contacts, delta_eq, f_fr, step, tol, max_iter,
-              accelerate, seeds, max_move, local, carry=0, dense_div=K.DENSE_DIV):
+              accelerate, seeds, max_move, local, carry=0, dense_div=None):
         """One ``prox_solve`` call; returns ``info`` (iterations, status, residual, work,
         touched count, theta). ``local`` needs ``self.y == x`` on entry; ``carry`` as in
         ``prox_solve``."""
@@ -185,7 +190,8 @@ class Workspace:
                      f_fr, step, tol, max_iter, accelerate, seeds, contacts.ref_pos,
                      0.5 * contacts.skin, max_move, self.info, self.y, self.xn, self.gbuf,
                      self.rbuf, self.flag, self.stamp, self.tstamp, self.active,
-                     self.changed, self.touched, self.epoch, local, carry, dense_div)
+                     self.changed, self.touched, self.epoch, local, carry,
+                     self.dense_div if dense_div is None else dense_div)
         return self.info
 
     def touched_beads(self):

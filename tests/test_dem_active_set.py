@@ -80,14 +80,14 @@ def _run_with_dense_div(monkeypatch, div, **params):
     calls = {"work": 0}
 
     def solve(self, *args, **kwargs):
-        kwargs["dense_div"] = div
         info = orig(self, *args, **kwargs)
         calls["work"] += int(info[3])
         return info
 
     monkeypatch.setattr(R.Workspace, "solve", solve)
+    monkeypatch.setattr(R.Workspace, "dense_div", div)
     result = dem.simulate(dem.Params(**params))
-    monkeypatch.setattr(R.Workspace, "solve", orig)
+    monkeypatch.undo()
     return result, calls["work"]
 
 
