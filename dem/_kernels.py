@@ -622,7 +622,7 @@ def prox_solve(x, x0, radii, indptr, nbr, kind, pairs, pair_kind, slot_ref, pair
     or differs from ``x``), and their neighbours, get their force recomputed and their
     position updated. A bead outside that set was updated earlier in the call from the
     same ``y`` and neighbours, and has ``y == x``, so its update would be the identity:
-    a sparse iteration is the dense one, bit for bit (tested at every ``dense_div``).
+    a sparse iteration is the dense one, bit for bit (tested at ``dense_div`` 1, 2, 2**40).
     The restart sum's order differs between the two, so only its exact sign is used.
     Stuck beads with ``|F| <= f_fr`` whose neighbourhood is at rest thus cost nothing.
     Beads not yet updated in a call are only certified (``|G| < tol``), not fixed points,
