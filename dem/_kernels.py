@@ -41,8 +41,13 @@ def _pair(dx, dy, ri, rj, bond_term, inv_deq):
     ``bond_term`` is 1.0 for a bonded pair (capillary term on), 0.0 otherwise;
     ``inv_deq = 1/delta_eq``. Pairs apart are rejected on ``d**2`` before any sqrt.
     """
-    rsum = ri + rj
-    return _pair_r(dx, dy, rsum, ri * rj / rsum, bond_term, inv_deq)
+    return _pair_r(dx, dy, ri + rj, _reff(ri, rj), bond_term, inv_deq)
+
+
+@njit(cache=True, inline="always")
+def _reff(ri, rj):
+    """``R_eff = R_i R_j / (R_i + R_j)``, one expression for every caller (same bits)."""
+    return ri * rj / (ri + rj)
 
 
 @njit(cache=True, inline="always")
@@ -175,7 +180,7 @@ def _stiffness_row(i, pos, radii, indptr, nbr, kind, delta_eq):
     for s in range(indptr[i], indptr[i + 1]):
         j = nbr[s]
         rj = radii[j]
-        reff = ri * rj / (ri + rj)
+        reff = _reff(ri, rj)
         dx = pos[i, 0] - pos[j, 0]
         dy = pos[i, 1] - pos[j, 1]
         d = np.sqrt(dx * dx + dy * dy)
@@ -310,11 +315,18 @@ def _dense_forces_body(y, radii, indptr, pairs, pair_kind, slot_ref, inv_deq, pa
 
 @njit(cache=True, inline="always")
 def _pair_term(p, y, radii, pairs, pair_kind, inv_deq, pair_force):
+    _pair_term_r(p, y, radii, pairs, pair_kind, inv_deq,
+                 _reff(radii[pairs[p, 0]], radii[pairs[p, 1]]), pair_force)
+
+
+@njit(cache=True, inline="always")
+def _pair_term_r(p, y, radii, pairs, pair_kind, inv_deq, reff, pair_force):
+    """Pair p's term ``(F/d) (x_i - x_j)`` into ``pair_force[p]``, given its ``R_eff``."""
     i = pairs[p, 0]
     j = pairs[p, 1]
     dx = y[i, 0] - y[j, 0]
     dy = y[i, 1] - y[j, 1]
-    _, _, g = _pair(dx, dy, radii[i], radii[j], float(pair_kind[p]), inv_deq)
+    _, _, g = _pair_r(dx, dy, radii[i] + radii[j], reff, float(pair_kind[p]), inv_deq)
     pair_force[p, 0] = g * dx
     pair_force[p, 1] = g * dy
 
@@ -354,32 +366,15 @@ def _pair_pass(y, radii, pairs, pair_kind, inv_deq, pair_force):
 
 
 @njit(cache=True, inline="always")
-def _pair_term_r(p, y, radii, pairs, pair_kind, inv_deq, pair_reff, pair_force):
-    """:func:`_pair_term` with the pair's ``R_eff`` from ``pair_reff`` (same bits)."""
-    i = pairs[p, 0]
-    j = pairs[p, 1]
-    dx = y[i, 0] - y[j, 0]
-    dy = y[i, 1] - y[j, 1]
-    _, _, g = _pair_r(dx, dy, radii[i] + radii[j], pair_reff[p], float(pair_kind[p]),
-                      inv_deq)
-    pair_force[p, 0] = g * dx
-    pair_force[p, 1] = g * dy
-
-
-@njit(cache=True, inline="always")
 def _fill_reff(radii, pairs, pair_reff):
-    """``pair_reff[p] = R_i R_j / (R_i + R_j)``, evaluated as :func:`_pair` does."""
+    """``pair_reff[p]``: pair p's ``R_eff`` (:func:`_reff`)."""
     n_pairs = pairs.shape[0]
     if n_pairs >= PAR_MIN:
         for p in prange(n_pairs):
-            ri = radii[pairs[p, 0]]
-            rj = radii[pairs[p, 1]]
-            pair_reff[p] = ri * rj / (ri + rj)
+            pair_reff[p] = _reff(radii[pairs[p, 0]], radii[pairs[p, 1]])
     else:
         for p in range(n_pairs):
-            ri = radii[pairs[p, 0]]
-            rj = radii[pairs[p, 1]]
-            pair_reff[p] = ri * rj / (ri + rj)
+            pair_reff[p] = _reff(radii[pairs[p, 0]], radii[pairs[p, 1]])
 
 
 @njit(cache=True, inline="always")
@@ -389,10 +384,10 @@ def _pair_pass_r(y, radii, pairs, pair_kind, inv_deq, pair_reff, pair_force):
     n_pairs = pairs.shape[0]
     if n_pairs >= PAR_MIN:
         for p in prange(n_pairs):
-            _pair_term_r(p, y, radii, pairs, pair_kind, inv_deq, pair_reff, pair_force)
+            _pair_term_r(p, y, radii, pairs, pair_kind, inv_deq, pair_reff[p], pair_force)
     else:
         for p in range(n_pairs):
-            _pair_term_r(p, y, radii, pairs, pair_kind, inv_deq, pair_reff, pair_force)
+            _pair_term_r(p, y, radii, pairs, pair_kind, inv_deq, pair_reff[p], pair_force)
 
 
 @njit(cache=True, inline="always")
