@@ -175,7 +175,10 @@ def csr_forces(pos, radii, indptr, nbr, kind, delta_eq, out):
 @njit(cache=True, inline="always")
 def _stiffness_row(i, pos, radii, indptr, nbr, kind, delta_eq):
     """Curvature bound ``D_i`` of one bead (see :func:`stiffness_bound`)."""
-    row = 0.0
+    # The 2x2 block A_i = sum_j K_ij, K_ij = k_n n n^T + k_t (I - n n^T) (upper, symmetric).
+    axx = 0.0
+    axy = 0.0
+    ayy = 0.0
     ri = radii[i]
     for s in range(indptr[i], indptr[i + 1]):
         j = nbr[s]
@@ -185,37 +188,54 @@ def _stiffness_row(i, pos, radii, indptr, nbr, kind, delta_eq):
         dy = pos[i, 1] - pos[j, 1]
         d = np.sqrt(dx * dx + dy * dy)
         delta = ri + rj - d
-        k_eq = np.sqrt(reff / delta_eq)
-        k = 0.0
+        k_n = 0.0
+        k_t = 0.0
         if delta > 0.0:
             sq = np.sqrt(delta)
             if kind[s] == 1:
-                k = np.sqrt(reff) * (1.5 * sq / delta_eq - 0.5 / sq)
+                k_n = np.sqrt(reff) * (1.5 * sq / delta_eq - 0.5 / sq)
                 f = np.sqrt(reff) * sq * (delta / delta_eq - 1.0)
             else:
-                k = np.sqrt(reff) * 1.5 * sq / delta_eq
+                k_n = np.sqrt(reff) * 1.5 * sq / delta_eq
                 f = np.sqrt(reff) * sq * delta / delta_eq
             if d > 0.0:
-                k += abs(f) / d
+                k_t = abs(f) / d
         elif kind[s] == 0:
             continue  # a non-bonded pair apart contributes nothing until it touches
-        row += max(k, k_eq)
-    return 2.0 * row
+        k_n = max(k_n, np.sqrt(reff / delta_eq))
+        if d > 0.0:
+            nx = dx / d
+            ny = dy / d
+            axx += k_t + (k_n - k_t) * nx * nx
+            ayy += k_t + (k_n - k_t) * ny * ny
+            axy += (k_n - k_t) * nx * ny
+        else:  # no direction: bound k_n n n^T + k_t (I - n n^T) by its norm, isotropically
+            k = max(k_n, k_t)
+            axx += k
+            ayy += k
+    half_gap = 0.5 * (axx - ayy)
+    return 2.0 * (0.5 * (axx + ayy) + np.sqrt(half_gap * half_gap + axy * axy))
 
 
 @njit(cache=True, parallel=True, nogil=True)
 def stiffness_bound(pos, radii, indptr, nbr, kind, delta_eq, out_rows):
     """Per-bead curvature bounds ``out_rows (M,)`` [force/R_wet]; returns their maximum.
 
-    ``D_i = 2 * sum_j (k_ij + |F_ij|/d_ij)``, with the normal stiffness
-    ``k_ij = dF/d delta`` taken at the current overlap but never below its value at
-    ``delta_eq``, ``sqrt(R_eff/delta_eq)`` (so the step follows the bond stiffness as it
-    grows during drying). Since ``(e_i - e_j)(e_i - e_j)^T <= 2 (e_i e_i^T + e_j e_j^T)``,
-    ``diag(D)`` majorises the pair Hessian, so per-bead steps ``1/D_i`` are safe
-    (a diagonally scaled proximal gradient); ``max D_i`` is the Gershgorin bound on its
-    largest eigenvalue. The negative stiffness of the capillary term near
-    ``delta -> 0`` (its slope is infinite there) is left out: descent moves away from a
-    concave region and needs no smaller step for it.
+    ``D_i = 2 lambda_max(A_i)``, ``A_i = sum_j K_ij`` the sum of bead i's 2x2 pair
+    stiffness blocks ``K_ij = k_ij n n^T + (|F_ij|/d_ij) (I - n n^T)`` (``n`` the unit
+    vector between the centres), with the normal stiffness ``k_ij = dF/d delta`` taken at
+    the current overlap but never below its value at ``delta_eq``, ``sqrt(R_eff/delta_eq)``
+    (so the step follows the bond stiffness as it grows during drying). Each pair's
+    Hessian block is ``k n n^T - (F/d) (I - n n^T) <= K_ij``, and ``(a - b)^T K (a - b) <=
+    2 (a^T K a + b^T K b)`` for ``K >= 0``, so ``sum_i 2 x_i^T A_i x_i`` majorises the
+    Hessian's quadratic form and ``diag(D)`` with it: per-bead steps ``1/D_i`` are safe
+    (a diagonally scaled proximal gradient), and ``max D_i`` bounds the largest
+    eigenvalue. Keeping each contact's direction, rather than bounding ``K_ij`` by
+    ``k + |F|/d`` in every direction, halves ``D_i`` inside a packing (six contacts of
+    one stiffness give ``A_i = 3k I``, where the isotropic sum is ``6k``), which doubles
+    the steps. The negative stiffness of the capillary term near ``delta -> 0`` (its
+    slope is infinite there) is left out: descent moves away from a concave region and
+    needs no smaller step for it.
     """
     m = pos.shape[0]
     if m >= PAR_MIN:  # rows are independent; the max below is exact in any order

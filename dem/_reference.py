@@ -50,20 +50,28 @@ def overlaps(pos, radii, pairs):
 
 
 def stiffness_bound(pos, radii, pairs, bonded, delta_eq):
-    """Per-bead bounds ``D_i`` of ``dem._kernels.stiffness_bound`` (see there), ``(M,)``."""
-    i, j, _, d, delta, reff = _geometry(pos, radii, pairs)
+    """Per-bead bounds ``D_i`` of ``dem._kernels.stiffness_bound`` (see there), ``(M,)``.
+
+    Twice the largest eigenvalue of each bead's summed 2x2 blocks ``k n n^T + (|F|/d)
+    (I - n n^T)``, taken with ``numpy.linalg.eigvalsh``.
+    """
+    i, j, rvec, d, delta, reff = _geometry(pos, radii, pairs)
     dp = np.clip(delta, 1e-300, None)
     k_b = np.sqrt(reff) * (1.5 * np.sqrt(dp) / delta_eq - 0.5 / np.sqrt(dp))
     k_h = np.sqrt(reff) * 1.5 * np.sqrt(dp) / delta_eq
     f, _ = pair_forces(pos, radii, pairs, bonded, delta_eq)
-    k = np.where(bonded, k_b, k_h) + np.abs(f) / d
-    k = np.where(delta > 0, k, 0.0)
-    k = np.maximum(k, np.sqrt(reff / delta_eq))
-    k = np.where(~bonded & (delta <= 0), 0.0, k)
-    rows = np.zeros(len(pos))
-    np.add.at(rows, i, k)
-    np.add.at(rows, j, k)
-    return 2.0 * rows
+    k_n = np.where(delta > 0, np.where(bonded, k_b, k_h), 0.0)
+    k_n = np.maximum(k_n, np.sqrt(reff / delta_eq))
+    k_t = np.where(delta > 0, np.abs(f) / d, 0.0)
+    on = bonded | (delta > 0)  # a non-bonded pair apart adds nothing
+    n = rvec / d[:, None]
+    blocks = (k_t[:, None, None] * np.eye(2)
+              + (k_n - k_t)[:, None, None] * n[:, :, None] * n[:, None, :])
+    blocks[~on] = 0.0
+    a = np.zeros((len(pos), 2, 2))
+    np.add.at(a, i, blocks)
+    np.add.at(a, j, blocks)
+    return 2.0 * np.linalg.eigvalsh(a)[:, 1]
 
 
 def prox_step(y, x0, force, step, f_fr):

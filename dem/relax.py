@@ -8,9 +8,10 @@ solves the rate-independent problem
 by proximal gradient: a gradient step, then a vector soft-threshold of each bead's
 displacement from ``x0``. ``solver="fista"`` adds Nesterov momentum with gradient-based
 adaptive restart; ``solver="proximal"`` is the plain method kept as the reference. The
-step of bead i is ``1/D_i``, with ``D_i`` twice the summed stiffness of its contacts
-(``~ sqrt(R_eff/delta_eq)`` each, which grows steeply as beads dry), a diagonal
-majoriser of the pair Hessian.
+step of bead i is ``1/D_i``, with ``D_i`` twice the largest eigenvalue of the sum of its
+contacts' 2x2 stiffness blocks (normal stiffness ``~ sqrt(R_eff/delta_eq)`` each, which
+grows steeply as beads dry), a diagonal majoriser of the pair Hessian
+(``_kernels.stiffness_bound``).
 """
 
 from __future__ import annotations

@@ -136,3 +136,61 @@ def test_equal_and_opposite_and_zero_net_force(seed, deq):
         one = np.zeros_like(pos)
         K.net_forces(pos, radii, np.array([[i, j]]), np.array([True]), deq, one)
         np.testing.assert_array_equal(one[i], -one[j])
+
+
+def _hexagon(delta, deq):
+    """A bead and its six lattice neighbours, every pair at overlap ``delta``, bonded."""
+    ang = np.arange(6) * np.pi / 3
+    pos = np.vstack([[0.0, 0.0], (2.0 - delta) * np.c_[np.cos(ang), np.sin(ang)]])
+    pairs = np.array([[0, k] for k in range(1, 7)], dtype=np.int64)
+    return pos, np.ones(7), pairs, np.ones(6, bool)
+
+
+@pytest.mark.parametrize("delta", [0.01, 0.05, 0.12])
+def test_curvature_bound_of_a_hexagon_centre_by_hand(delta):
+    # Six equal contacts: sum n n^T = 3 I and sum (I - n n^T) = 3 I, so the block sum is
+    # 3 (k + |F|/d) I and D = 6 (k + |F|/d): half the isotropic 2 * 6 (k + |F|/d).
+    deq = 0.05
+    pos, radii, pairs, bonded = _hexagon(delta, deq)
+    c = Contacts(pairs, bonded.copy(), pos, radii)
+    c.build(pos, radii)
+    rows = np.zeros(7)
+    K.stiffness_bound(pos, radii, c.indptr, c.nbr, c.kind, deq, rows)
+    reff = 0.5
+    k = np.sqrt(reff) * (1.5 * np.sqrt(delta) / deq - 0.5 / np.sqrt(delta))
+    k = max(k, np.sqrt(reff / deq))
+    f = np.sqrt(reff * delta) * (delta / deq - 1.0)
+    assert rows[0] == pytest.approx(6.0 * (k + abs(f) / (2.0 - delta)), rel=1e-12)
+
+
+def _hessian_fd(pos, radii, pairs, bonded, deq, h=1e-6):
+    """``-dF/dx`` by central differences of the net force, ``(2M, 2M)``."""
+    n = pos.size
+    hess = np.zeros((n, n))
+    for col in range(n):
+        up, dn = pos.copy(), pos.copy()
+        up.flat[col] += h
+        dn.flat[col] -= h
+        f_up, f_dn = np.zeros_like(pos), np.zeros_like(pos)
+        K.net_forces(up, radii, pairs, bonded, deq, f_up)
+        K.net_forces(dn, radii, pairs, bonded, deq, f_dn)
+        hess[:, col] = -(f_up - f_dn).ravel() / (2 * h)
+    return 0.5 * (hess + hess.T)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+@pytest.mark.parametrize("deq", [0.07, 0.01])
+def test_curvature_bound_majorises_the_hessian(seed, deq):
+    # diag(D) - H >= 0: the per-bead steps 1/D_i are safe for the pair energy.
+    pos, radii, pairs, bonded = _random_packing(seed, n_side=3)
+    c = Contacts(pairs, bonded.copy(), pos, radii)
+    c.build(pos, radii)
+    rows = np.zeros(len(pos))
+    K.stiffness_bound(pos, radii, c.indptr, c.nbr, c.kind, deq, rows)
+    hess = _hessian_fd(pos, radii, pairs, bonded, deq)
+    slack = np.linalg.eigvalsh(np.diag(np.repeat(rows, 2)) - hess)
+    assert slack.min() > -1e-5 * rows.max()
+    # ... and tight: the scaled Hessian's top eigenvalue is near 1 (0.87-0.96 on these;
+    # the isotropic bound 2 sum_j (k + |F|/d) of session 19 left it near one half).
+    scale = 1.0 / np.sqrt(np.repeat(rows, 2))
+    assert np.linalg.eigvalsh(scale[:, None] * hess * scale[None, :]).max() > 0.8
