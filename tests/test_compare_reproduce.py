@@ -86,11 +86,20 @@ def test_report_numbers_match_the_tables(tiny):
     assert fs["C"] == pytest.approx(np.exp(ln_c), rel=1e-9)
     assert fs["r2"] == pytest.approx(1 - (res ** 2).sum() / ((y - y.mean()) ** 2).sum(),
                                      rel=1e-9, abs=1e-12)
-    beta = np.linalg.lstsq(np.column_stack([np.ones(len(y)), x]), y, rcond=None)[0]
+    # An exponent whose variable does not vary over the fitted points is held at theory
+    # (compare.fit, ``free`` False); the others are fitted with the intercept.
+    names = ("delta_hat", "Phi", "H_eff")
+    free = np.array([np.ptp(x[:, k]) > 0 for k in range(3)])
+    assert [fs["exponents"][n]["free"] for n in names] == list(free)
+    coef = np.linalg.lstsq(np.column_stack([np.ones(len(y)), x[:, free]]),
+                           y - x[:, ~free] @ theory[~free], rcond=None)[0]
+    beta = theory.copy()
+    beta[free] = coef[1:]
+    beta = np.r_[coef[0], beta]
     assert fs["C_free"] == pytest.approx(np.exp(beta[0]), rel=1e-9)
     assert f"C = **{_f(fs['C'])}**" in report
     assert f"r2 = **{_f(fs['r2'])}**" in report
-    for k, name in enumerate(("delta_hat", "Phi", "H_eff")):
+    for k, name in enumerate(names):
         e = fs["exponents"][name]
         assert e["value"] == pytest.approx(beta[k + 1], rel=1e-9, abs=1e-12)
         assert e["theory"] == pytest.approx(theory[k], rel=1e-12)

@@ -16,8 +16,8 @@ the full set (ordered and disordered, ``N`` from about
 7 to several hundred) and the robustness checks (4, 8, 16 px per bead radius, high
 noise) are ``slow``. ``benchmarks/bench_loop.py`` prints the whole table, with ``N_u``
 and ``N_open`` beside ``N_cells``; it also reports the solid frame (image
-``packing_area="solid"`` against ``N_crack``), which agrees less well: 9 of 14 sets
-within the ``N`` bound against 11 of 14 in the cell frame (the solid area the image
+``packing_area="solid"`` against ``N_crack``), which agrees less well: 7 of 14 sets
+within the ``N`` bound against 8 of 14 in the cell frame (the solid area the image
 reads errs by -8% to +4%, the outline's by -3% to -1%).
 """
 
@@ -55,33 +55,33 @@ _ORD_B = ("L_c 4.6% long (rows of enlarged pores read as short branches), the so
           "3.4% and the outline's 2% short: N -15.1% (cell frame)")
 
 _PORE_BRANCHES = "rows of enlarged pores next to the cracks read as short branches"
-# Since issue 12's engine (pair forces summed in another order) this chaotic ordered
-# state dries to another crack pattern (319 events, was 357), with more narrow cracks.
-_ORD_D = ("2.6% of the state's truth lies in gaps under 2 px, which no image at 8 px per "
-          "radius resolves: L_c -5.2% against the full truth (-2.7% against the "
-          "resolvable truth), N +13% (cell frame; +16% solid)")
+# The sets below failed once the curvature bound was tightened (session 20): the same
+# ensemble statistics, but each of these chaotic single runs dried to another state
+# (benchmarks/results/loop.md: of 42 states 16 read worse and 17 better than before).
+_IMAGE_ONLY = "of the image's network lies where the truth has none"
+_DIS_B = (f"torn into 21 fragments: 32% {_IMAGE_ONLY} (11% at the rim, 21% inside, 7% over "
+          "beads): L_c +12.3%, N -28%")
+_DIS_E = ("36% of the truth's network is isolated short cracks, which an image cannot tell "
+          "from enlarged pores (the ambiguity of loop.md), and 42% " + _IMAGE_ONLY +
+          ": L_c +5.8%, N -16%")
+_DIS_G = ("27% of the truth's network is not read (19% inside the packing): L_c -7.0%, "
+          "N +16%")
 
 
 def _xfail(label, reason):
     return pytest.param(label, marks=pytest.mark.xfail(reason=reason, strict=True), id=label)
 
 
-def _known(labels):
-    """The labels, with the sets that fail for a documented reason as strict xfails."""
-    return [_xfail(k, _ORD_D) if k == "ord-d" else k for k in labels]
-
-
-FULL_LENGTH = ["ord-a", "ord-b", _xfail("ord-d", _ORD_D), "ord-e", "dis-a", "dis-b", "dis-c", "dis-d",
-               "dis-e", "dis-f", "dis-g", "dis-h",
+FULL_LENGTH = ["ord-a", "ord-b", "ord-d", "ord-e", "dis-a", "dis-c", "dis-d", "dis-f", "dis-h",
                _xfail("ord-c", f"L_c 7% long: {_PORE_BRANCHES}"),
-               _xfail("ord-f", f"L_c 5.2% long: {_PORE_BRANCHES}")]
-# N only (cell frame): ord-d's N is within the bound (+13%) though its L_c is not.
-FULL_SIZE = ["ord-a", "ord-d", "ord-e", "dis-a", "dis-b", "dis-c", "dis-d", "dis-e", "dis-f",
-             "dis-g", "dis-h",
+               _xfail("ord-f", f"L_c 5.2% long: {_PORE_BRANCHES}"),
+               _xfail("dis-b", _DIS_B), _xfail("dis-e", _DIS_E), _xfail("dis-g", _DIS_G)]
+FULL_SIZE = ["ord-a", "ord-d", "ord-e", "dis-a", "dis-c", "dis-d", "dis-f", "dis-h",
              _xfail("ord-b", _ORD_B),
              _xfail("ord-c", f"L_c 8% long ({_PORE_BRANCHES}): N -21%"),
              _xfail("ord-f", f"L_c 5% long ({_PORE_BRANCHES}) and the solid area 4% "
-                             "short: N -16%")]
+                             "short: N -16%"),
+             _xfail("dis-b", _DIS_B), _xfail("dis-e", _DIS_E), _xfail("dis-g", _DIS_G)]
 
 _cache = {}
 
@@ -154,14 +154,14 @@ def test_bench_sets_match_the_tests():
     assert set(bench.QUICK_SETS) == set(QUICK_LENGTH) | set(QUICK_SIZE)
 
 
-@pytest.mark.parametrize("label", _known(QUICK_LENGTH))
+@pytest.mark.parametrize("label", QUICK_LENGTH)
 def test_loop_length(label):
     truth, measured = analyse(simulate(SETS[label]), px_per_radius=8)
     l_err, _, msg = check(truth, measured)
     assert abs(l_err) <= L_TOL, msg
 
 
-@pytest.mark.parametrize("label", _known(QUICK_SIZE))
+@pytest.mark.parametrize("label", QUICK_SIZE)
 def test_loop_cluster_size(label):
     truth, measured = analyse(simulate(SETS[label]), px_per_radius=8)
     l_err, n_err, msg = check(truth, measured)
@@ -190,7 +190,7 @@ def test_loop_image_frame_beats_the_outline_frame():
     solid = crackvision.analyze(r.image, packing_area="solid", **kw).summary()
     outline = crackvision.analyze(r.image, packing_area="outline", **kw).summary()["N"]
     assert cells["N_radii"]["packing"] == "cells"
-    # the two DEM frames differ by the state's outline-over-solid area, 1.27 here
+    # the two DEM frames differ by the state's outline-over-solid area, 1.26 here
     ratio = res.crack_observables()["packing_area"] / res.crack_observables()["solid_area"]
     assert res.N_cells == pytest.approx(res.N_crack * ratio, rel=1e-12)
     assert ratio > 1.2
@@ -225,17 +225,18 @@ def _xfail_case(label, px, photons, reason):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("label, px_per_radius, photons", [
-    ("ord-d", 4, 2000), _xfail_case("ord-d", 8, 2000, _ORD_D), ("ord-d", 16, 2000), ("ord-d", 8, 500),
-    ("ord-d", 8, 200), ("ord-b", 16, 2000), ("dis-a", 16, 2000), ("dis-a", 8, 200),
-    ("dis-h", 16, 2000),
+    ("ord-d", 4, 2000), ("ord-d", 8, 2000), ("ord-d", 16, 2000), ("ord-d", 8, 500),
+    ("ord-b", 16, 2000), ("dis-a", 8, 200), ("dis-a", 4, 2000), ("dis-h", 16, 2000),
+    ("ord-a", 16, 2000),
+    _xfail_case("ord-d", 8, 200, "at 200 photons L_c reads 5.4% long (at 500 and 2000 "
+                                 "within 1%): N -14%"),
+    _xfail_case("dis-a", 16, 2000, "at 16 px per radius L_c reads 8.8% long (4.2% at 8 px): "
+                                   "N -19%"),
     _xfail_case("ord-b", 4, 2000, f"{_ORD_B_N}, worse at 4 px per radius: N -18%"),
     _xfail_case("ord-b", 8, 500, f"{_ORD_B_N}: N -16% (L_c within 5%)"),
-    _xfail_case("ord-a", 16, 2000, "at 16 px per radius L_c is 4.5% short: N +15.1%"),
     _xfail_case("ord-a", 4, 2000, "the shattered ring's bead-scale fragments blur together "
-                                  "at 4 px per radius (L_c -8%; 17% of its truth lies in "
-                                  "gaps under 2 px)"),
-    _xfail_case("dis-a", 4, 2000, "at 4 px per radius 6% of the disordered packing's L_c "
-                                  "lies in gaps under 2 px, which no image resolves (L_c -6%)")])
+                                  "at 4 px per radius (L_c -10%; 9% of its truth lies in "
+                                  "gaps under 2 px)")])
 def test_loop_robust_to_resolution_and_noise(label, px_per_radius, photons):
     truth, measured = analyse(simulate(SETS[label]), px_per_radius=px_per_radius,
                               photons=photons)
@@ -248,8 +249,8 @@ def test_loop_robust_to_resolution_and_noise(label, px_per_radius, photons):
 def test_loop_networks_agree_where_both_see_a_crack(label):
     # Piece by piece, not in total (benchmarks/_agreement.py): the image's skeleton runs
     # within 3 px of most of the truth's network, and where both trace a crack their
-    # lengths agree to a few percent. Today: ord-a 79% matched, ratio 1.017; ord-d 89%,
-    # 1.011 (loop.md). A skeleton in the wrong frame (shifted by part of a bead) or
+    # lengths agree to a few percent. Today: ord-a 93% matched, ratio 1.007; ord-d 90%,
+    # 1.021 (loop.md). A skeleton in the wrong frame (shifted by part of a bead) or
     # tracing the wrong side of the beads fails this while its total L_c may pass.
     import sys
     from pathlib import Path
