@@ -478,6 +478,7 @@ def main(argv=None) -> int:
               "area misreads and worse only where a solid-area error had cancelled part "
               "of an L_c error.",
               "- Stage times are wall times on this shared 2-core machine, after JIT warm-up.",
+              "- The four remarks below were written on the states of session 19's engine; session 20's tighter step bound dried every set to another state with the same ensemble statistics (`findings.md`), so their figures describe those earlier states. They are kept for the mechanisms they name.",
               "- Known remainders: ord-c and ord-f read rows of enlarged pores beside the "
               "cracks as short branches (L_c 5-8% long); ord-b's 4.6% long L_c and 3% short "
               "solid area compound to N -15% (cell frame; -16% solid); dis-f's solid area "

@@ -176,7 +176,9 @@ class Params:
         restarts), and the plain proximal gradient (no momentum) 11 % fewer than the
         default (``benchmarks/results/solver_path.md``). Keeping it saves little at
         10^5 beads (92 s against 95 s on 2 threads, quiet machine) and a third at 10^6
-        (34 against 51 min). An option for exploring, not a replacement.
+        (34 against 51 min). An option for exploring, not a replacement. (Figures of
+        session 18's engine; session 20's tighter step bound moved the perfect
+        lattice's counts again.)
     """
 
     phi: float
