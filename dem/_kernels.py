@@ -175,7 +175,7 @@ def csr_forces(pos, radii, indptr, nbr, kind, delta_eq, out):
 @njit(cache=True, inline="always")
 def _stiffness_row(i, pos, radii, indptr, nbr, kind, delta_eq):
     """Curvature bound ``D_i`` of one bead (see :func:`stiffness_bound`)."""
-    # The 2x2 block A_i = sum_j K_ij, K_ij = k_n n n^T + k_t (I - n n^T) (upper, symmetric).
+    # A_i = sum_j K_ij, K_ij = k_n n n^T + k_t (I - n n^T); symmetric, so three entries.
     axx = 0.0
     axy = 0.0
     ayy = 0.0

@@ -62,11 +62,13 @@ def stiffness_bound(pos, radii, pairs, bonded, delta_eq):
     f, _ = pair_forces(pos, radii, pairs, bonded, delta_eq)
     k_n = np.where(delta > 0, np.where(bonded, k_b, k_h), 0.0)
     k_n = np.maximum(k_n, np.sqrt(reff / delta_eq))
-    k_t = np.where(delta > 0, np.abs(f) / d, 0.0)
+    k_t = np.where((delta > 0) & (d > 0), np.abs(f) / np.where(d > 0, d, 1.0), 0.0)
     on = bonded | (delta > 0)  # a non-bonded pair apart adds nothing
-    n = rvec / d[:, None]
+    n = rvec / np.where(d > 0, d, 1.0)[:, None]
     blocks = (k_t[:, None, None] * np.eye(2)
               + (k_n - k_t)[:, None, None] * n[:, :, None] * n[:, None, :])
+    # coincident centres: no direction, so the block's norm in every direction
+    blocks[d == 0] = np.maximum(k_n, k_t)[d == 0, None, None] * np.eye(2)
     blocks[~on] = 0.0
     a = np.zeros((len(pos), 2, 2))
     np.add.at(a, i, blocks)

@@ -194,3 +194,18 @@ def test_curvature_bound_majorises_the_hessian(seed, deq):
     # the isotropic bound 2 sum_j (k + |F|/d) of session 19 left it near one half).
     scale = 1.0 / np.sqrt(np.repeat(rows, 2))
     assert np.linalg.eigvalsh(scale[:, None] * hess * scale[None, :]).max() > 0.8
+
+
+def test_curvature_bound_of_coincident_beads_is_finite_and_isotropic():
+    # No line of centres: the contact's block is bounded by its norm in every direction.
+    pos = np.zeros((2, 2))
+    radii = np.array([1.0, 0.8])
+    pairs = np.array([[0, 1]], dtype=np.int64)
+    for bonded in (True, False):
+        c = Contacts(pairs, np.array([bonded]), pos, radii)
+        c.build(pos, radii)
+        rows = np.zeros(2)
+        K.stiffness_bound(pos, radii, c.indptr, c.nbr, c.kind, 0.05, rows)
+        ref = R.stiffness_bound(pos, radii, pairs, np.array([bonded]), 0.05)
+        assert np.all(np.isfinite(rows)) and np.all(rows > 0)
+        np.testing.assert_allclose(rows, ref, rtol=1e-12)
