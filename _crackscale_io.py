@@ -1,8 +1,16 @@
-"""File output shared by ``dem``, ``crackvision`` and ``compare``: one write path.
+"""Files shared by ``dem``, ``crackvision`` and ``compare``: one write path, one cache guard.
 
 Atomic output (a temporary sibling renamed over the target, so a reader or a resumed
 sweep sees the old file or the complete new one, never a partial write), the usual
 permissions for what is written, and JSON of numpy values.
+
+numba's on-disk cache, kept honest across edits of the source (:func:`drop_stale_cache`).
+numba keys a cached function on the modification time of *its own* file only. A cached
+kernel that calls or inlines a kernel from another file keeps the old code of that
+callee after the callee's file changes (numba issue #1833; the "Cache invalidation" note
+of numba's ``jit`` documentation). That happens in a checkout installed with ``pip
+install -e .``: ``dem._local`` inlines ``dem._kernels._stiffness_row``, and after an edit
+of ``_kernels.py`` alone, runs used the old step bound in their event relaxations.
 
 A private module below all three packages: the leaves ``dem`` and ``crackvision`` must
 not import each other, and one shared copy is simpler than two kept equal.
@@ -11,6 +19,7 @@ not import each other, and one shared copy is simpler than two kept equal.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import math
 import os
@@ -20,7 +29,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["atomic_output", "make_readable", "current_umask", "to_jsonable",
-           "write_text_atomic", "write_json_atomic"]
+           "write_text_atomic", "write_json_atomic", "drop_stale_cache", "kernel_sources",
+           "NUMBA_STAMP"]
 
 
 def current_umask() -> int:
@@ -95,3 +105,89 @@ def write_json_atomic(path, obj, **dumps) -> Path:
     """Write ``obj`` as JSON (:func:`to_jsonable` first; ``dumps``: ``json.dumps``
     options) and a newline, atomically."""
     return write_text_atomic(path, json.dumps(to_jsonable(obj), **dumps) + "\n")
+
+
+#: Name of the digest file written in a package's ``__pycache__``.
+NUMBA_STAMP = "numba-sources.sha256"
+
+
+def kernel_sources(package_dir):
+    """The ``*.py`` files of ``package_dir`` that mention numba, sorted by name."""
+    out = []
+    for path in sorted(Path(package_dir).glob("*.py")):
+        try:
+            text = path.read_bytes()
+        except OSError:
+            continue
+        if b"numba" in text:
+            out.append(path)
+    return out
+
+
+def _digest(paths):
+    h = hashlib.sha256()
+    for path in paths:
+        h.update(path.name.encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def drop_stale_cache(package_dir, extra_sources=()):
+    """Delete the numba cache in ``package_dir/__pycache__`` if a kernel source changed.
+
+    It hashes every module of the package that mentions numba (and any extra source
+    files named); when the digest differs from the one stamped beside the package's
+    cache, it deletes that cache before numba reads it, so an edit of any kernel file
+    recompiles the package's kernels once. A package installed read-only keeps its
+    cache elsewhere (numba's user-wide cache), and a fresh install rewrites every file,
+    which numba detects itself.
+
+    Parameters
+    ----------
+    package_dir : path-like
+        Directory of the package (or folder of modules) whose cache to guard.
+    extra_sources : iterable of path-like
+        More source files its kernels depend on (e.g. another package's kernels that
+        they call).
+
+    Returns
+    -------
+    bool
+        True if a stale cache was deleted (or a first stamp written), False if the
+        stamp matched or the cache directory cannot be written (then numba caches
+        elsewhere, or not at all, and nothing here can go stale).
+
+    Notes
+    -----
+    Safe with several processes importing at once: each deletes the cache files it
+    finds and writes the stamp atomically. A process that loses a file it was about
+    to load compiles that kernel instead.
+    """
+    package_dir = Path(package_dir)
+    sources = kernel_sources(package_dir) + [Path(p) for p in extra_sources]
+    try:
+        digest = _digest(sources)
+    except OSError:
+        return False
+    cache = package_dir / "__pycache__"
+    stamp = cache / NUMBA_STAMP
+    try:
+        if stamp.read_text(encoding="ascii").strip() == digest:
+            return False
+    except OSError:
+        pass
+    try:
+        cache.mkdir(exist_ok=True)
+        for path in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+            try:
+                path.unlink()
+            except FileNotFoundError:
+                pass
+        tmp = cache / f"{NUMBA_STAMP}.{os.getpid()}.tmp"
+        tmp.write_text(digest + "\n", encoding="ascii")
+        os.replace(tmp, stamp)
+    except OSError:
+        return False
+    return True

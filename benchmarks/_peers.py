@@ -18,10 +18,19 @@ used by the engine.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from numba import njit
 
+import _crackscale_io
 from dem import _kernels as K
+
+# These kernels inline the engine's: drop their cache when either side's source changed
+# (numba alone would keep the engine's old code here, see _crackscale_io).
+_crackscale_io.drop_stale_cache(
+    Path(__file__).resolve().parent,
+    _crackscale_io.kernel_sources(Path(K.__file__).resolve().parent))
 
 __all__ = ["fire2", "lbfgs", "max_force", "energy", "objective", "prox_fire"]
 

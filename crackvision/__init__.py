@@ -13,11 +13,19 @@ command and the batch workers call it). This package never imports ``dem`` or
 ``compare``.
 """
 
-from ._memory import reuse_freed_memory
-from .analysis import CrackAnalysis, analyze
-from .batch import analyze_many
-from .io import read_image
-from .timelapse import StackAnalysis, analyze_stack
+from pathlib import Path as _Path
+
+from _crackscale_io import drop_stale_cache as _drop_stale_cache
+
+# Before any kernel is loaded (see _crackscale_io: numba does not notice an edit of a
+# kernel that another file's kernel calls).
+_drop_stale_cache(_Path(__file__).resolve().parent)
+
+from ._memory import reuse_freed_memory  # noqa: E402
+from .analysis import CrackAnalysis, analyze  # noqa: E402
+from .batch import analyze_many  # noqa: E402
+from .io import read_image  # noqa: E402
+from .timelapse import StackAnalysis, analyze_stack  # noqa: E402
 
 __all__ = ["analyze", "CrackAnalysis", "read_image", "analyze_many", "analyze_stack",
            "StackAnalysis", "reuse_freed_memory"]

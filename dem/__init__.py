@@ -14,6 +14,13 @@ line's ``--help`` do not load numba)::
 """
 
 import importlib
+from pathlib import Path
+
+from _crackscale_io import drop_stale_cache
+
+# Before any kernel is loaded: numba does not notice that a kernel inlined from another
+# file changed (``_crackscale_io``), so an edit of any kernel file drops the cache.
+drop_stale_cache(Path(__file__).resolve().parent)
 
 _EXPORTS = {
     "simulate": "dem.drying",
