@@ -57,7 +57,7 @@ _ORD_B = ("L_c 4.6% long (rows of enlarged pores read as short branches), the so
 _PORE_BRANCHES = "rows of enlarged pores next to the cracks read as short branches"
 # The sets below failed once the curvature bound was tightened (session 20): the same
 # ensemble statistics, but each of these chaotic single runs dried to another state
-# (benchmarks/results/loop.md: of 42 states 16 read worse and 17 better than before).
+# (findings.md: of the 63 panel states 21 read worse and 32 better than before).
 _IMAGE_ONLY = "of the image's network lies where the truth has none"
 _DIS_B = (f"torn into 21 fragments: 32% {_IMAGE_ONLY} (11% at the rim, 21% inside, 7% over "
           "beads): L_c +12.3%, N -28%")
