@@ -111,8 +111,8 @@ def write_json_atomic(path, obj, **dumps) -> Path:
 NUMBA_STAMP = "numba-sources.sha256"
 
 
-def kernel_sources(package_dir):
-    """The ``*.py`` files of ``package_dir`` that mention numba, sorted by name."""
+def _kernel_texts(package_dir):
+    """``(path, bytes)`` of the ``*.py`` files of ``package_dir`` that mention numba."""
     out = []
     for path in sorted(Path(package_dir).glob("*.py")):
         try:
@@ -120,16 +120,22 @@ def kernel_sources(package_dir):
         except OSError:
             continue
         if b"numba" in text:
-            out.append(path)
+            out.append((path, text))
     return out
 
 
-def _digest(paths):
+def kernel_sources(package_dir):
+    """The ``*.py`` files of ``package_dir`` that mention numba, sorted by name."""
+    return [path for path, _ in _kernel_texts(package_dir)]
+
+
+def _digest(texts):
+    """sha256 over ``(path, bytes)`` pairs: each file's name and contents."""
     h = hashlib.sha256()
-    for path in paths:
+    for path, text in texts:
         h.update(path.name.encode())
         h.update(b"\0")
-        h.update(path.read_bytes())
+        h.update(text)
         h.update(b"\0")
     return h.hexdigest()
 
@@ -166,11 +172,12 @@ def drop_stale_cache(package_dir, extra_sources=()):
     to load compiles that kernel instead.
     """
     package_dir = Path(package_dir)
-    sources = kernel_sources(package_dir) + [Path(p) for p in extra_sources]
-    try:
-        digest = _digest(sources)
+    try:  # each file read once
+        texts = _kernel_texts(package_dir) + [(Path(p), Path(p).read_bytes())
+                                              for p in extra_sources]
     except OSError:
         return False
+    digest = _digest(texts)
     cache = package_dir / "__pycache__"
     stamp = cache / NUMBA_STAMP
     try:

@@ -138,7 +138,7 @@ def test_equal_and_opposite_and_zero_net_force(seed, deq):
         np.testing.assert_array_equal(one[i], -one[j])
 
 
-def _hexagon(delta, deq):
+def _hexagon(delta):
     """A bead and its six lattice neighbours, every pair at overlap ``delta``, bonded."""
     ang = np.arange(6) * np.pi / 3
     pos = np.vstack([[0.0, 0.0], (2.0 - delta) * np.c_[np.cos(ang), np.sin(ang)]])
@@ -151,7 +151,7 @@ def test_curvature_bound_of_a_hexagon_centre_by_hand(delta):
     # Six equal contacts: sum n n^T = 3 I and sum (I - n n^T) = 3 I, so the block sum is
     # 3 (k + |F|/d) I and D = 6 (k + |F|/d): half the isotropic 2 * 6 (k + |F|/d).
     deq = 0.05
-    pos, radii, pairs, bonded = _hexagon(delta, deq)
+    pos, radii, pairs, bonded = _hexagon(delta)
     c = Contacts(pairs, bonded.copy(), pos, radii)
     c.build(pos, radii)
     rows = np.zeros(7)

@@ -118,4 +118,4 @@ def test_dem_and_crackvision_are_guarded():
         stamp = Path(mod.__file__).resolve().parent / "__pycache__" / io.NUMBA_STAMP
         if os.access(stamp.parent, os.W_OK):
             assert stamp.read_text().strip() == io._digest(
-                io.kernel_sources(stamp.parent.parent))
+                io._kernel_texts(stamp.parent.parent))
