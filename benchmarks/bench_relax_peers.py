@@ -1,7 +1,10 @@
 """Our solver against FIRE 2.0 and scipy L-BFGS on one frictionless bonded packing.
 
 ``ours-keep`` is our solver with the momentum carried across neighbour-list rebuilds
-(``Params.rebuild_momentum="keep"``); FIRE here never rebuilds its list.
+(``Params.rebuild_momentum="keep"``); ``ours-fire`` is the engine's inertial solver of
+the drying increments (``Params.solver="fire"``: FIRE 2.0's adaptation, each bead's
+mass its curvature bound ``D_i``, with the engine's friction prox, rebuilds and
+certificate). FIRE 2.0 here never rebuilds its list.
 
 The packing: an ordered lattice disk (~10^5 beads by default), every bond intact,
 shrunk by one radius step (rho 1 -> 0.99) and perturbed by seeded noise, then relaxed
@@ -53,9 +56,9 @@ def run_all(disk_radius, tol, solvers=("ours", "fire2", "lbfgs"), threads=1,
             x = xs.copy()
             c = Contacts(bs, np.ones(len(bs), bool), x, rs)
             t0 = time.perf_counter()
-            if name in ("ours", "ours-keep"):
+            if name.startswith("ours"):
                 rep = relax(x, xs.copy(), rs, c, ds, 0.0, tol=tol, max_iter=10_000_000,
-                            keep_momentum=name == "ours-keep")
+                            keep_momentum=name == "ours-keep", inertial=name == "ours-fire")
                 its, evals, note = rep.iterations, rep.work / len(x), (
                     "converged" if rep.converged else "NOT converged")
             elif name == "fire2":
@@ -85,6 +88,10 @@ def run_all(disk_radius, tol, solvers=("ours", "fire2", "lbfgs"), threads=1,
     if np.isfinite(best):
         out += f"\n\nFastest peer that reached the tolerance: {best:.3g} s, " \
                f"{best / ours[4]:.3g} x ours."
+        for r in rows:
+            if r[0].startswith("ours-") and r[7]:
+                out += f" {r[0]}: {r[4]:.3g} s, the fastest peer takes {best / r[4]:.3g} x " \
+                       f"its time."
     return out
 
 
@@ -93,10 +100,11 @@ def main():
     ap.add_argument("--disk-radius", type=float, default=166)
     ap.add_argument("--tol", type=float, default=1e-8)
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--solvers", nargs="+", default=["ours", "ours-keep", "fire2", "lbfgs"],
-                    choices=["ours", "ours-keep", "fire2", "lbfgs"],
+    names = ["ours", "ours-keep", "ours-fire", "fire2", "lbfgs"]
+    ap.add_argument("--solvers", nargs="+", default=names, choices=names,
                     help="ours-keep: ours with Params.rebuild_momentum='keep' (the "
-                         "momentum carried across neighbour-list rebuilds)")
+                         "momentum carried across neighbour-list rebuilds); ours-fire: "
+                         "ours with Params.solver='fire' (the inertial increment solver)")
     ap.add_argument("--lbfgs-max-iter", type=int, default=1_000_000,
                     help="cap on L-BFGS iterations (its per-iteration cost is large)")
     args = ap.parse_args()

@@ -111,7 +111,9 @@ class _Run:
         self.unconverged = 0
         self.max_residual = 0.0
         self.step_index = 0
-        self.accelerate = params.solver == "fista"
+        # "fire" relaxes the drying increments inertially and the events with FISTA.
+        self.accelerate = params.solver in ("fista", "fire")
+        self.inertial = params.solver == "fire"
         self.keep_momentum = params.rebuild_momentum == "keep"
         self._delta = np.empty(len(self.bonds))
         self._last_disp = None
@@ -132,7 +134,8 @@ class _Run:
         rep = relax(x, x.copy(), self.radii, self.contacts, p.delta_eq(self.rho),
                     p.friction_at(self.rho), tol=p.tol, max_iter=p.max_iter,
                     accelerate=self.accelerate, seeds=seeds, workspace=self.ws,
-                    keep_momentum=self.keep_momentum)
+                    keep_momentum=self.keep_momentum,
+                    inertial=self.inertial and seeds is None)
         self._count(rep)
         return rep
 
@@ -231,7 +234,7 @@ class _Run:
         rep = relax(self.x, x0, self.radii, self.contacts, p.delta_eq(self.rho),
                     p.friction_at(self.rho), tol=p.tol, max_iter=p.max_iter,
                     accelerate=self.accelerate, seeds=None, workspace=self.ws,
-                    keep_momentum=self.keep_momentum)
+                    keep_momentum=self.keep_momentum, inertial=self.inertial)
         self._count(rep)
         self._last_disp = self.x - x0
         self._last_drho = drho

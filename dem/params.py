@@ -20,7 +20,7 @@ STIFFENING_EXPONENT = 9.0 / 4.0
 _SCHEDULES = ("volume", "radius")
 _EVENT_MODES = ("one", "batch", "bisection")
 _CRITERIA = ("contact_loss", "max_tension")
-_SOLVERS = ("fista", "proximal")
+_SOLVERS = ("fista", "proximal", "fire")
 _PREDICTORS = ("none", "secant")
 _FRICTION_SCALINGS = ("constant", "radius")
 _PREPARATIONS = ("jammed", "pendular")
@@ -142,12 +142,17 @@ class Params:
     bisection_tolerance : float
         ``bisection`` mode stops when the bracket in ``rho`` is below this fraction of
         ``delta_eq`` (default 1e-3).
-    solver : {"fista", "proximal"}
-        Accelerated proximal gradient with adaptive restart (default) or plain proximal
+    solver : {"fista", "proximal", "fire"}
+        Accelerated proximal gradient with adaptive restart (default), plain proximal
         gradient (the reference: no momentum, the overdamped path of beads sliding
-        against friction; 5-10x slower). On random packings of 10^4 beads both break
-        the same bonds within 0.5 %; on a perfect lattice of 36,295 beads the
-        proximal gradient breaks 11 % fewer (``benchmarks/results/solver_path.md``).
+        against friction; 5-10x slower), or ``"fire"``: the drying increments relaxed
+        with FIRE 2.0's inertial adaptation over the same proximal displacement
+        (``dem._fire``), the events with FISTA as the default. All three meet the same
+        certificate. On random packings of 10^4 beads fista and proximal break the
+        same bonds within 0.5 %; on a perfect lattice of 36,295 beads the proximal
+        gradient breaks 11 % fewer (``benchmarks/results/solver_path.md``). For
+        ``"fire"`` against the default see ``benchmarks/results/dem_scale_notes.md``
+        (session 21).
     tol : float
         Convergence: max over beads of the proximal gradient-mapping norm [force]
         (default 1e-8).

@@ -7,7 +7,9 @@ solves the rate-independent problem
 
 by proximal gradient: a gradient step, then a vector soft-threshold of each bead's
 displacement from ``x0``. ``solver="fista"`` adds Nesterov momentum with gradient-based
-adaptive restart; ``solver="proximal"`` is the plain method kept as the reference. The
+adaptive restart; ``solver="proximal"`` is the plain method kept as the reference;
+``solver="fire"`` relaxes the drying increments with FIRE 2.0's inertial adaptation
+over the same proximal displacement (``dem._fire``) and the events with FISTA. The
 step of bead i is ``1/D_i``, with ``D_i`` twice the largest eigenvalue of the sum of its
 contacts' 2x2 stiffness blocks (normal stiffness ``~ sqrt(R_eff/delta_eq)`` each, which
 grows steeply as beads dry), a diagonal majoriser of the pair Hessian
@@ -21,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from dem import _fire
 from dem import _kernels as K
 from dem import _neighbours
 
@@ -179,6 +182,7 @@ class Workspace:
         self.touched = np.zeros(n, dtype=np.int64)
         self.epoch = np.zeros(2, dtype=np.int64)
         self.info = np.zeros(6)
+        self.fire_state = np.zeros(3)  # dt, alpha, downhill count of a FIRE solve
 
     def solve(self, x, x0, radii, contacts, delta_eq, f_fr, step, tol, max_iter,
               accelerate, seeds, max_move, local, carry=0, dense_div=None):
@@ -193,6 +197,20 @@ class Workspace:
                      self.rbuf, self.flag, self.stamp, self.tstamp, self.active,
                      self.changed, self.touched, self.epoch, local, carry,
                      self.dense_div if dense_div is None else dense_div)
+        return self.info
+
+    def fire(self, x, x0, radii, contacts, delta_eq, f_fr, step, tol, max_iter, max_move,
+             resume):
+        """One ``_fire.fire_solve`` call (velocity in ``y``, scratch in ``xn``); returns
+        ``info`` as :meth:`solve`. Leaves ``y == x`` unless it stops for a rebuild (the
+        velocity is kept for ``resume``)."""
+        _fire.fire_solve(x, x0, radii, contacts.indptr, contacts.pairs, contacts.pair_kind,
+                         contacts.slot_ref, contacts.pair_force, contacts.pair_reff,
+                         delta_eq, f_fr, step, tol, max_iter, contacts.ref_pos,
+                         0.5 * contacts.skin, max_move, self.y, self.xn, self.gbuf,
+                         self.rbuf, self.fire_state, self.info, resume)
+        if int(self.info[1]) != K.REBUILD:
+            self.y[:] = x
         return self.info
 
     def touched_beads(self):
@@ -212,7 +230,7 @@ def free_rows(radii, delta_eq):
 
 def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
           accelerate=True, seeds=None, per_bead_steps=True, workspace=None,
-          keep_momentum=False) -> RelaxReport:
+          keep_momentum=False, inertial=False) -> RelaxReport:
     """Relax ``x`` in place to the friction-limited equilibrium anchored at ``x0``.
 
     Parameters
@@ -246,6 +264,12 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
         again from rest (``Params.rebuild_momentum="keep"``). The equilibrium meets the
         same tolerance; the iterates, and so the path through this non-convex problem,
         differ.
+    inertial : bool
+        Relax with FIRE 2.0's inertial adaptation (``dem._fire``, ``Params.solver=
+        "fire"``) instead of (accelerated) proximal gradient; every bead is updated in
+        every iteration (``seeds`` and ``accelerate`` are not used), and its velocity
+        is kept across a neighbour-list rebuild. The same certificate, ``tol`` on the
+        gradient mapping over all beads.
 
     Returns
     -------
@@ -277,8 +301,14 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
         if free.any():
             rows[free] = free_rows(radii[free], delta_eq)
         step = 1.0 / (rows * cut)
-        info = ws.solve(x, x0, radii, contacts, delta_eq, f_fr, step, tol,
-                        max(max_iter - total, 1), accelerate, seeds, max_move, False, carry)
+        if inertial:
+            info = ws.fire(x, x0, radii, contacts, delta_eq, f_fr, step, tol,
+                           max(max_iter - total, 1), max_move,
+                           bool(carry & K.CARRY_RESUME))
+        else:
+            info = ws.solve(x, x0, radii, contacts, delta_eq, f_fr, step, tol,
+                            max(max_iter - total, 1), accelerate, seeds, max_move, False,
+                            carry)
         total += int(info[0])
         work += int(info[3])
         status = int(info[1])
@@ -286,9 +316,9 @@ def relax(x, x0, radii, contacts, delta_eq, f_fr, *, tol=1e-8, max_iter=200_000,
         if status == K.REBUILD and total < max_iter:
             contacts.build(x, radii)
             seeds = all_beads
-            carry = keep | (K.CARRY_RESUME if keep else 0)  # resume from it
+            carry = keep | (K.CARRY_RESUME if keep or inertial else 0)  # resume from it
             continue
-        if status == K.REBUILD and keep:
+        if status == K.REBUILD and (keep or inertial):
             ws.y[:] = x  # capped mid-rebuild: restore the invariant y == x
         if status == K.DIVERGED and retries < _MAX_RETRIES:
             retries += 1

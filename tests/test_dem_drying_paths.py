@@ -98,7 +98,7 @@ class Calls:
         def local_rec(obj, *a, **k):
             rep = local(obj, *a, **k)
             self.reports.append(rep)
-            self.options.append(k)
+            self.options.append(dict(k, event=True))
             return rep
 
         monkeypatch.setattr(dem.drying, "relax", solve_rec)
@@ -158,7 +158,7 @@ def test_zero_tie_tolerance_still_breaks_exact_ties_lowest_index_first(with_pack
 
 
 @pytest.mark.parametrize("relaxation", ["global", "local"])
-@pytest.mark.parametrize("solver", ["fista", "proximal"])
+@pytest.mark.parametrize("solver", ["fista", "proximal", "fire"])
 def test_every_solver_call_gets_the_runs_options(monkeypatch, relaxation, solver):
     # tolerance, iteration cap and acceleration are the run's, for the increments and
     # for every event relaxation on either path (the global path passes the seed beads
@@ -173,7 +173,10 @@ def test_every_solver_call_gets_the_runs_options(monkeypatch, relaxation, solver
     assert len(calls.options) == r.stats["relaxations"]
     for k in calls.options:
         assert k["tol"] == 3e-5 and k["max_iter"] == 9000
-        assert k["accelerate"] == (solver == "fista")
+        assert k["accelerate"] == (solver in ("fista", "fire"))
+        # "fire": the increments inertial, every event relaxation by FISTA
+        increment = k.get("seeds") is None and not k.get("event")
+        assert k.get("inertial", False) == (solver == "fire" and increment)
 
 
 def test_secant_start_is_the_last_displacement_scaled_by_the_radius_step(monkeypatch):

@@ -111,7 +111,7 @@ MESSAGES = [
     (dict(tie_tolerance=-1e-3), "tie_tolerance must be >= 0.0, got -0.001"),
     (dict(tie_tolerance=float("nan")), "tie_tolerance must be finite, got nan"),
     (dict(bisection_tolerance=0.0), "bisection_tolerance must be > 0.0, got 0.0"),
-    (dict(solver="newton"), "solver must be one of fista, proximal; got 'newton'"),
+    (dict(solver="newton"), "solver must be one of fista, proximal, fire; got 'newton'"),
     (dict(predictor="linear"), "predictor must be one of none, secant; got 'linear'"),
     (dict(tol=0.0), "tol must be > 0.0, got 0.0"),
     (dict(max_iter=0), "max_iter must be >= 1, got 0"),

@@ -1,4 +1,5 @@
-"""Friction-limited equilibrium: two-bead fixed points, stuck beads, FISTA vs plain."""
+"""Friction-limited equilibrium: two-bead fixed points, stuck beads, FISTA, plain
+proximal gradient and the inertial (FIRE) solver against each other."""
 
 import numpy as np
 import pytest
@@ -6,6 +7,10 @@ import pytest
 from dem import _reference as R
 from dem import lattice_disk
 from dem.relax import Contacts, relax
+
+#: relax() keywords of the three solvers (Params.solver "fista", "proximal", "fire").
+SOLVERS = {"fista": dict(accelerate=True), "proximal": dict(accelerate=False),
+           "fire": dict(inertial=True)}
 
 
 def _two_beads(rho, gap_overlap):
@@ -15,40 +20,42 @@ def _two_beads(rho, gap_overlap):
     return x, radii, bonds
 
 
-@pytest.mark.parametrize("accelerate", [True, False])
+@pytest.mark.parametrize("solver", list(SOLVERS))
 @pytest.mark.parametrize("rho", [1.0, 0.8, 0.5])
 @pytest.mark.parametrize("start", [0.05, 0.5, 1.0, 1.7, 3.0])
-def test_two_free_beads_converge_to_delta_eq(rho, start, accelerate):
+def test_two_free_beads_converge_to_delta_eq(rho, start, solver):
     dh, m = 0.1, 2.25
     deq = dh * rho ** (3 * m)                       # model.md section 2
     x, radii, bonds = _two_beads(rho, start * deq)  # start overlap: multiples of delta_eq
     c = Contacts(bonds, np.ones(1, bool), x, radii)
     rep = relax(x, x.copy(), radii, c, deq, 0.0, tol=1e-13, max_iter=100_000,
-                accelerate=accelerate)
+                **SOLVERS[solver])
     assert rep.converged
     delta = 2 * rho - np.linalg.norm(x[1] - x[0])
     assert delta == pytest.approx(deq, rel=1e-10)
     assert np.allclose(x.mean(axis=0), [rho - start * deq / 2, 0.0], atol=1e-12)
 
 
-def test_bead_below_threshold_does_not_move_at_all():
+@pytest.mark.parametrize("solver", list(SOLVERS))
+def test_bead_below_threshold_does_not_move_at_all(solver):
     # Bead 1 is pulled with |F| = sqrt(R_eff d)(1 - d/deq) < f_fr at d = deq/2.
     deq, f_fr = 0.1, 0.2
     x, radii, bonds = _two_beads(1.0, deq / 2)
     assert np.sqrt(0.5 * deq / 2) * 0.5 < f_fr
     start = x.copy()
     c = Contacts(bonds, np.ones(1, bool), x, radii)
-    rep = relax(x, x.copy(), radii, c, deq, f_fr)
+    rep = relax(x, x.copy(), radii, c, deq, f_fr, **SOLVERS[solver])
     assert rep.converged
     np.testing.assert_array_equal(x, start)  # bit for bit
 
 
-def test_bead_above_threshold_moves_until_force_equals_friction():
+@pytest.mark.parametrize("solver", list(SOLVERS))
+def test_bead_above_threshold_moves_until_force_equals_friction(solver):
     deq, f_fr = 0.1, 0.02
     x, radii, bonds = _two_beads(1.0, deq / 2)
     x0 = x.copy()
     c = Contacts(bonds, np.ones(1, bool), x, radii)
-    relax(x, x0, radii, c, deq, f_fr, tol=1e-12)
+    assert relax(x, x0, radii, c, deq, f_fr, tol=1e-12, **SOLVERS[solver]).converged
     delta = 2 - np.linalg.norm(x[1] - x[0])
     # Symmetric: each bead slides until the bond force equals f_fr exactly.
     f = np.sqrt(0.5 * delta) * (delta / deq - 1)
@@ -67,18 +74,19 @@ def _sheared_packing():
     return x, radii, p.bonds, 0.1 * rho ** 6.75
 
 
+@pytest.mark.parametrize("fast", ["fista", "fire"])
 @pytest.mark.parametrize("f_fr", [0.0, 0.003, 0.02])
-def test_fista_reaches_the_same_state_as_plain_proximal(f_fr):
+def test_fista_and_fire_reach_the_same_state_as_plain_proximal(f_fr, fast):
     x, radii, bonds, deq = _sheared_packing()
     out = {}
-    for acc in (True, False):
+    for name in (fast, "proximal"):
         xx = x.copy()
         c = Contacts(bonds, np.ones(len(bonds), bool), xx, radii)
         rep = relax(xx, x.copy(), radii, c, deq, f_fr, tol=1e-11, max_iter=2_000_000,
-                    accelerate=acc)
+                    **SOLVERS[name])
         assert rep.converged
-        out[acc] = (xx, rep.iterations)
-    a, b = out[True][0], out[False][0]
+        out[name] = (xx, rep.iterations)
+    a, b = out[fast][0], out["proximal"][0]
     if f_fr == 0.0:  # free packing: rigid motions are free, so compare all distances
         dist = lambda z: np.linalg.norm(z[:, None] - z[None], axis=2)  # noqa: E731
         np.testing.assert_allclose(dist(a), dist(b), atol=1e-8)
@@ -88,7 +96,7 @@ def test_fista_reaches_the_same_state_as_plain_proximal(f_fr):
     da = radii[i] + radii[j] - np.linalg.norm(a[i] - a[j], axis=1)
     db = radii[i] + radii[j] - np.linalg.norm(b[i] - b[j], axis=1)
     assert np.array_equal(da > 0, db > 0)
-    assert out[True][1] < out[False][1]  # acceleration pays
+    assert out[fast][1] < out["proximal"][1]  # acceleration pays
 
 
 def test_solver_matches_numpy_reference_descent():
@@ -111,10 +119,11 @@ def test_solver_matches_numpy_reference_descent():
     assert stuck.any() and (~stuck).any()
 
 
-def test_relaxation_never_loops_forever_and_reports():
+@pytest.mark.parametrize("solver", list(SOLVERS))
+def test_relaxation_never_loops_forever_and_reports(solver):
     x, radii, bonds, deq = _sheared_packing()
     c = Contacts(bonds, np.ones(len(bonds), bool), x, radii)
-    rep = relax(x, x.copy(), radii, c, deq, 1e-4, tol=1e-14, max_iter=50)
+    rep = relax(x, x.copy(), radii, c, deq, 1e-4, tol=1e-14, max_iter=50, **SOLVERS[solver])
     assert rep.iterations == 50 and not rep.converged
     assert np.all(np.isfinite(x))
 
@@ -142,7 +151,10 @@ def test_stuck_beads_cost_nothing():
     np.testing.assert_array_equal(x, start)
 
 
-def test_a_too_long_step_is_detected_and_cut(monkeypatch):
+# Not "proximal": without momentum, a step between 2/L and the runaway check oscillates
+# boundedly (a contact opens and its force vanishes) until max_iter, undetected.
+@pytest.mark.parametrize("solver", ["fista", "fire"])
+def test_a_too_long_step_is_detected_and_cut(monkeypatch, solver):
     # Pretend the contacts are 1e4 times softer than they are: the first attempts blow
     # up, are detected (never a NaN state handed back), and retried with shorter steps.
     import dem.relax as relax_module
@@ -157,7 +169,7 @@ def test_a_too_long_step_is_detected_and_cut(monkeypatch):
     monkeypatch.setattr(relax_module.K, "stiffness_bound", too_soft)
     x, radii, bonds, deq = _sheared_packing()
     c = Contacts(bonds, np.ones(len(bonds), bool), x, radii)
-    rep = relax(x, x.copy(), radii, c, deq, 0.01, tol=1e-8)
+    rep = relax(x, x.copy(), radii, c, deq, 0.01, tol=1e-8, **SOLVERS[solver])
     assert rep.converged and np.all(np.isfinite(x))
     i, j = bonds.T
     assert np.all(radii[i] + radii[j] - np.linalg.norm(x[i] - x[j], axis=1) < 0.2)

@@ -136,3 +136,23 @@ def test_a_worker_forked_from_the_fork_servers_state_can_use_threaded_loops():
     assert proc.returncode == 0, proc.stderr
     assert "Terminating" not in proc.stderr
     assert proc.stdout.split() == ["0", "3"], proc.stdout + proc.stderr
+
+
+def test_the_inertial_solver_is_bit_identical_for_one_and_two_threads():
+    # Params.solver="fire": its three sums are taken in bead order on one thread
+    x, radii, bonds, deq = _shrunk_lattice()
+    assert len(x) >= K.PAR_MIN
+    out = []
+    before = numba.get_num_threads()
+    try:
+        for n in (1, min(2, N_THREADS)):
+            numba.set_num_threads(n)
+            xx = x.copy()
+            c = Contacts(bonds, np.ones(len(bonds), bool), xx, radii)
+            rep = relax(xx, x.copy(), radii, c, deq, 0.01, max_iter=60, inertial=True)
+            out.append((xx, rep.iterations, rep.residual))
+    finally:
+        numba.set_num_threads(before)
+    assert out[0][1] == 60  # capped: every iteration ran on the threads
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    assert out[0][1:] == out[1][1:]
