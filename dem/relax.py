@@ -206,9 +206,9 @@ class Workspace:
         velocity is kept for ``resume``)."""
         _fire.fire_solve(x, x0, radii, contacts.indptr, contacts.pairs, contacts.pair_kind,
                          contacts.slot_ref, contacts.pair_force, contacts.pair_reff,
-                         delta_eq, f_fr, step, tol, max_iter, contacts.ref_pos,
-                         0.5 * contacts.skin, max_move, self.y, self.xn, self.gbuf,
-                         self.rbuf, self.fire_state, self.info, resume)
+                         delta_eq, f_fr, step, 1.0 / step, tol, max_iter,
+                         contacts.ref_pos, 0.5 * contacts.skin, max_move, self.y, self.rbuf,
+                         self.xn, self.fire_state, self.info, resume)
         if int(self.info[1]) != K.REBUILD:
             self.y[:] = x
         return self.info
