@@ -42,42 +42,61 @@ def problem(disk_radius, seed=0, rho=0.99, noise=2e-3):
     return x, pk.radii * rho, pk.bonds, 0.1 * rho ** 6.75
 
 
+def solve_once(name, problem_, tol, lbfgs_max_iter):
+    """One solve by ``name`` from the problem's start: (x, iterations, force evaluations,
+    note, wall [s], contacts)."""
+    xs, rs, bs, ds = problem_
+    x = xs.copy()
+    c = Contacts(bs, np.ones(len(bs), bool), x, rs)
+    t0 = time.perf_counter()
+    if name.startswith("ours"):
+        rep = relax(x, xs.copy(), rs, c, ds, 0.0, tol=tol, max_iter=10_000_000,
+                    keep_momentum=name == "ours-keep", inertial=name == "ours-fire")
+        its, evals, note = rep.iterations, rep.work / len(x), (
+            "converged" if rep.converged else "NOT converged")
+    elif name == "fire2":
+        its, evals, _ = _peers.fire2(x, rs, c, ds, tol=tol)
+        note = ""
+    else:
+        its, evals, _, note = _peers.lbfgs(x, rs, c, ds, tol=tol, max_iter=lbfgs_max_iter)
+    return x, its, evals, note, time.perf_counter() - t0, c
+
+
 def run_all(disk_radius, tol, solvers=("ours", "fire2", "lbfgs"), threads=1,
-            lbfgs_max_iter=1_000_000):
+            lbfgs_max_iter=1_000_000, repeat=1):
+    """The table. Each solver runs ``repeat`` times, the solvers taking turns (so that
+    a slow spell of the machine falls on all of them); the wall time is the fastest
+    repeat, and the table gives the slowest too. Iterations and force evaluations do
+    not depend on the machine."""
     import numba
 
     numba.set_num_threads(threads)
-    x0, radii, bonds, deq = problem(disk_radius)
+    big = problem(disk_radius)
+    x0, radii, bonds, deq = big
     small = problem(3)
+    for name in solvers:  # compile on a tiny case first
+        solve_once(name, small, tol, lbfgs_max_iter)
+    walls = {name: [] for name in solvers}
+    out_of = {}
+    for _ in range(repeat):
+        for name in solvers:
+            x, its, evals, note, wall, c = solve_once(name, big, tol, lbfgs_max_iter)
+            walls[name].append(wall)
+            out_of[name] = (x, its, evals, note, c)
     rows, finals = [], {}
     for name in solvers:
-        for warm in (small, None):  # compile on a tiny case first, then time
-            xs, rs, bs, ds = warm if warm is not None else (x0, radii, bonds, deq)
-            x = xs.copy()
-            c = Contacts(bs, np.ones(len(bs), bool), x, rs)
-            t0 = time.perf_counter()
-            if name.startswith("ours"):
-                rep = relax(x, xs.copy(), rs, c, ds, 0.0, tol=tol, max_iter=10_000_000,
-                            keep_momentum=name == "ours-keep", inertial=name == "ours-fire")
-                its, evals, note = rep.iterations, rep.work / len(x), (
-                    "converged" if rep.converged else "NOT converged")
-            elif name == "fire2":
-                its, evals, _ = _peers.fire2(x, rs, c, ds, tol=tol)
-                note = ""
-            else:
-                its, evals, _, note = _peers.lbfgs(x, rs, c, ds, tol=tol,
-                                                   max_iter=lbfgs_max_iter)
-            wall = time.perf_counter() - t0
+        x, its, evals, note, c = out_of[name]
         res = _peers.max_force(x, radii, c, deq)
         finals[name] = x
-        rows.append([name, len(x), its, evals, wall, res, res < tol, note])
+        rows.append([name, len(x), its, evals, min(walls[name]), res, res < tol, note,
+                     max(walls[name])])
     peer = [r for r in rows if r[6] and not r[0].startswith("ours")]
     best = min(r[4] for r in peer) if peer else float("nan")
     ours = next(r for r in rows if r[0] == "ours")
     for r in rows:
         r.insert(5, r[4] / ours[4])
     hdr = ("solver", "M", "iterations", "force evaluations", "wall [s]", "wall / ours",
-           "final max |F_i|", "reached tol", "note")
+           "final max |F_i|", "reached tol", "note", "slowest repeat [s]")
     out = table(hdr, [tuple(r) for r in rows])
     # The same minimum? Compare bond overlaps (rigid motions are free at zero friction).
     i, j = bonds.T
@@ -105,17 +124,20 @@ def main():
                     help="ours-keep: ours with Params.rebuild_momentum='keep' (the "
                          "momentum carried across neighbour-list rebuilds); ours-fire: "
                          "ours with Params.solver='fire' (the inertial increment solver)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="timed solves per solver, taking turns; the fastest is reported")
     ap.add_argument("--lbfgs-max-iter", type=int, default=1_000_000,
                     help="cap on L-BFGS iterations (its per-iteration cost is large)")
     args = ap.parse_args()
     body = (f"Lattice disk of radius {args.disk_radius:g} spacings, delta_hat 0.1, radius "
             f"step rho 1 -> 0.99, position noise 2e-3 (seed 0), zero friction, tolerance "
             f"{args.tol:g} on max_i |F_i|, {args.threads} thread(s). Force evaluations of "
-            f"ours: bead updates / M (its active set skips beads at rest).\n\n")
+            f"ours: bead updates / M (its active set skips beads at rest). Wall time: the "
+            f"fastest of {args.repeat} solves, the solvers taking turns.\n\n")
     if args.lbfgs_max_iter < 1_000_000:
         body += f"L-BFGS capped at {args.lbfgs_max_iter} iterations.\n\n"
     body += run_all(args.disk_radius, args.tol, solvers=args.solvers, threads=args.threads,
-                    lbfgs_max_iter=args.lbfgs_max_iter)
+                    lbfgs_max_iter=args.lbfgs_max_iter, repeat=args.repeat)
     name = "relax_peers" if args.disk_radius == 166 else f"relax_peers_r{args.disk_radius:g}"
     write(name, "Relaxation: our solver against FIRE 2.0 and L-BFGS", body)
 
