@@ -30,8 +30,10 @@ class _Stop(Exception):
     pass
 
 
-def test_resume_in_process_is_bit_identical(tmp_path):
-    ref = dem.simulate(PARAMS)
+@pytest.mark.parametrize("solver", ["fista", "fire"])
+def test_resume_in_process_is_bit_identical(tmp_path, solver):
+    params = PARAMS.replace(solver=solver)
+    ref = dem.simulate(params)
     ck = tmp_path / "ck.npz"
 
     def stop_at(frame):
@@ -39,12 +41,12 @@ def test_resume_in_process_is_bit_identical(tmp_path):
             raise _Stop
 
     with pytest.raises(_Stop):
-        dem.simulate(PARAMS, checkpoint=ck, checkpoint_every=7, observer=stop_at)
+        dem.simulate(params, checkpoint=ck, checkpoint_every=7, observer=stop_at)
     with np.load(ck) as z:
         assert int(z["increments_done"]) == 49
-    _same(dem.simulate(PARAMS, checkpoint=ck, checkpoint_every=7), ref)
+    _same(dem.simulate(params, checkpoint=ck, checkpoint_every=7), ref)
     # A finished checkpoint resumes to the end at once, to the same state again.
-    _same(dem.simulate(PARAMS, checkpoint=ck), ref)
+    _same(dem.simulate(params, checkpoint=ck), ref)
 
 
 def test_checkpoint_of_other_parameters_is_refused(tmp_path):

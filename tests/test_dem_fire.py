@@ -11,49 +11,14 @@ import numpy as np
 import pytest
 
 import dem
-from dem import _kernels as K
+from _shrunk_lattice import max_mapping, relax_counting_builds, shrunk_lattice
 from dem.relax import Contacts, relax
-
-
-def shrunk_lattice(disk_radius, rho=0.97, seed=0):
-    """A bonded lattice disk shrunk at once by 3% and jostled: its rim contracts by
-    about a bead radius, several rebuilds' worth of sliding (skin/2 = 0.15)."""
-    pk = dem.lattice_disk(disk_radius, delta_hat=0.1)
-    x = pk.positions + np.random.default_rng(seed).normal(0.0, 2e-3, pk.positions.shape)
-    return x, pk.radii * rho, pk.bonds, 0.1 * rho ** 6.75
-
-
-def max_mapping(x, x0, radii, c, deq, friction):
-    """Largest gradient-mapping norm at x over every bead, recomputed by the per-bead
-    CSR kernel (not the one the inertial solver used)."""
-    rows = np.empty(len(x))
-    K.stiffness_bound(x, radii, c.indptr, c.nbr, c.kind, deq, rows)
-    out = np.zeros(len(x))
-    every = np.arange(len(x), dtype=np.int64)
-    return K._mapping_over(every, len(x), x, x0, radii, c.indptr, c.nbr, c.kind, 1.0 / deq,
-                           1.0 / rows, friction, out)
-
-
-def solve(inertial, friction, disk_radius=25):
-    x0, radii, bonds, deq = shrunk_lattice(disk_radius)
-    x = x0.copy()
-    c = Contacts(bonds, np.ones(len(bonds), bool), x, radii)
-    builds = [0]
-    build = c.build
-
-    def counted(*a):
-        builds[0] += 1
-        return build(*a)
-
-    c.build = counted
-    rep = relax(x, x0.copy(), radii, c, deq, friction, tol=1e-8, inertial=inertial)
-    return x, rep, builds[0], (x0, radii, c, deq, friction)
 
 
 @pytest.mark.parametrize("friction", [0.0, 1e-4])
 def test_across_rebuilds_it_meets_the_tolerance_everywhere_in_fewer_iterations(friction):
-    _, fista, _, _ = solve(False, friction)
-    x, fire, builds, problem = solve(True, friction)
+    _, fista, _, _ = relax_counting_builds(friction)
+    x, fire, builds, problem = relax_counting_builds(friction, inertial=True)
     assert builds >= 3  # the velocity is carried across several rebuilds
     assert fista.converged and fire.converged
     assert max_mapping(x, *problem) < 1e-8
@@ -65,8 +30,8 @@ def test_across_rebuilds_it_meets_the_tolerance_everywhere_in_fewer_iterations(f
 def test_it_lands_on_the_same_equilibrium_as_fista_on_a_convex_case():
     # Frictionless and fully bonded, the shrunk disk has one equilibrium up to rigid
     # motions: compare the bond overlaps.
-    a, _, _, (x0, radii, c, deq, _) = solve(False, 0.0, disk_radius=10)
-    b, _, _, _ = solve(True, 0.0, disk_radius=10)
+    a, _, _, (x0, radii, c, deq, _) = relax_counting_builds(0.0, disk_radius=10)
+    b, _, _, _ = relax_counting_builds(0.0, disk_radius=10, inertial=True)
     i, j = c.bonds.T
     ov = lambda z: radii[i] + radii[j] - np.linalg.norm(z[i] - z[j], axis=1)  # noqa: E731
     # residual 1e-8 over a bond stiffness of ~1.6: overlaps agree to ~1e-8

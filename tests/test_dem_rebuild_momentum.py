@@ -6,50 +6,13 @@ import numpy as np
 import pytest
 
 import dem
-from dem.relax import Contacts, relax
-
-
-def shrunk_lattice(disk_radius, rho=0.97, seed=0):
-    """A bonded lattice disk shrunk at once by 3% and jostled: it contracts by about a
-    bead radius at the rim, several rebuilds' worth of sliding (skin/2 = 0.15)."""
-    pk = dem.lattice_disk(disk_radius, delta_hat=0.1)
-    x = pk.positions + np.random.default_rng(seed).normal(0.0, 2e-3, pk.positions.shape)
-    return x, pk.radii * rho, pk.bonds, 0.1 * rho ** 6.75
-
-
-def relax_counting_builds(keep, friction, disk_radius=25):
-    x0, radii, bonds, deq = shrunk_lattice(disk_radius)
-    x = x0.copy()
-    c = Contacts(bonds, np.ones(len(bonds), bool), x, radii)
-    builds = [0]
-    build = c.build
-
-    def counted(*a):
-        builds[0] += 1
-        return build(*a)
-
-    c.build = counted
-    rep = relax(x, x0.copy(), radii, c, deq, friction, tol=1e-8, keep_momentum=keep)
-    return x, rep, builds[0], (x0, radii, c, deq, friction)
-
-
-def max_mapping(x, x0, radii, c, deq, friction):
-    """Largest gradient-mapping norm at x (the solver's own certificate, recomputed)."""
-    from dem import _kernels as K
-
-    rows = np.empty(len(x))
-    K.stiffness_bound(x, radii, c.indptr, c.nbr, c.kind, deq, rows)
-    step = 1.0 / rows
-    out = np.zeros(len(x))
-    every = np.arange(len(x), dtype=np.int64)
-    return K._mapping_over(every, len(x), x, x0, radii, c.indptr, c.nbr, c.kind, 1.0 / deq,
-                           step, friction, out)
+from _shrunk_lattice import max_mapping, relax_counting_builds
 
 
 @pytest.mark.parametrize("friction", [0.0, 1e-4])
 def test_keeping_momentum_meets_the_same_tolerance_in_fewer_iterations(friction):
-    _, slow, builds_slow, _ = relax_counting_builds(False, friction)
-    x, fast, builds_fast, problem = relax_counting_builds(True, friction)
+    _, slow, builds_slow, _ = relax_counting_builds(friction, keep_momentum=False)
+    x, fast, builds_fast, problem = relax_counting_builds(friction, keep_momentum=True)
     assert builds_slow >= 3 and builds_fast >= 3  # the case does exercise rebuilds
     assert slow.converged and fast.converged
     assert fast.residual < 1e-8

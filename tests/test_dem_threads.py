@@ -40,7 +40,10 @@ def _shrunk_lattice(radius=75, seed=0):
     return x, radii, pk.bonds, 0.1 * 0.995 ** 6.75
 
 
-def test_solver_is_bit_identical_for_one_and_two_threads():
+# FISTA (the default) and the inertial solver (Params.solver="fire", whose sums are
+# taken in fixed chunks of beads)
+@pytest.mark.parametrize("inertial", [False, True])
+def test_solver_is_bit_identical_for_one_and_two_threads(inertial):
     x, radii, bonds, deq = _shrunk_lattice()
     assert len(x) >= K.PAR_MIN  # large enough for the threaded loops
     out = []
@@ -50,10 +53,11 @@ def test_solver_is_bit_identical_for_one_and_two_threads():
             numba.set_num_threads(n)
             xx = x.copy()
             c = Contacts(bonds, np.ones(len(bonds), bool), xx, radii)
-            rep = relax(xx, x.copy(), radii, c, deq, 0.01, max_iter=40)
+            rep = relax(xx, x.copy(), radii, c, deq, 0.01, max_iter=40, inertial=inertial)
             out.append((xx, rep.iterations, rep.residual))
     finally:
         numba.set_num_threads(before)
+    assert out[0][1] == 40  # capped: every iteration ran on the threads
     np.testing.assert_array_equal(out[0][0], out[1][0])
     assert out[0][1:] == out[1][1:]
 
@@ -137,22 +141,3 @@ def test_a_worker_forked_from_the_fork_servers_state_can_use_threaded_loops():
     assert "Terminating" not in proc.stderr
     assert proc.stdout.split() == ["0", "3"], proc.stdout + proc.stderr
 
-
-def test_the_inertial_solver_is_bit_identical_for_one_and_two_threads():
-    # Params.solver="fire": its three sums are taken in bead order on one thread
-    x, radii, bonds, deq = _shrunk_lattice()
-    assert len(x) >= K.PAR_MIN
-    out = []
-    before = numba.get_num_threads()
-    try:
-        for n in (1, min(2, N_THREADS)):
-            numba.set_num_threads(n)
-            xx = x.copy()
-            c = Contacts(bonds, np.ones(len(bonds), bool), xx, radii)
-            rep = relax(xx, x.copy(), radii, c, deq, 0.01, max_iter=60, inertial=True)
-            out.append((xx, rep.iterations, rep.residual))
-    finally:
-        numba.set_num_threads(before)
-    assert out[0][1] == 60  # capped: every iteration ran on the threads
-    np.testing.assert_array_equal(out[0][0], out[1][0])
-    assert out[0][1:] == out[1][1:]
