@@ -15,7 +15,7 @@ certificate, the gradient mapping ``max_i |d_i|/t_i < tol`` at the current posit
 Why an inertial solver. After a radius change the slow error is a long-wavelength
 contraction of the whole packing (``benchmarks/results/increment_relaxation.md``).
 FISTA with gradient restart and FIRE both converge at a rate set by the packing's
-size, but FIRE's constant is smaller here: 0.5-0.7x FISTA's iterations on the scale
+size, but FIRE's constant is smaller here: 0.48-0.74x FISTA's iterations on the scale
 case's increments, 0.69x FIRE 2.0 with unit masses on the frictionless peers case
 (``benchmarks/bench_relax_peers.py``).
 

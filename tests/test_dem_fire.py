@@ -69,9 +69,16 @@ def test_fire_runs_are_deterministic_certified_and_break_bonds_like_fista():
     assert abs(broken(a) - broken(fista)) <= 0.1 * broken(fista)
 
 
-def test_the_command_line_offers_the_solver():
-    from dem.params import CHOICES
+def test_the_command_line_runs_it_as_the_library_does(capsys):
+    import json
 
-    assert "fire" in CHOICES["solver"]
-    assert dem.Params(phi=2, delta_hat=0.1, friction=0.01, beads=10,
-                      solver="fire").solver == "fire"
+    from compare.cli import main
+
+    argv = ["--phi", "2", "--delta-hat", "0.1", "--friction", "0.01", "--disk-radius", "4",
+            "--json"]
+    assert main(["simulate", *argv, "--solver", "fire"]) == 0
+    s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    r = dem.simulate(dem.Params(phi=2, delta_hat=0.1, friction=0.01, disk_radius=4,
+                                solver="fire"))
+    assert (s["u"], s["iterations"]) == (r.u, r.iterations)
+    assert r.iterations != dem.simulate(r.params.replace(solver="fista")).iterations
