@@ -147,8 +147,9 @@ class Params:
         gradient (the reference: no momentum, the overdamped path of beads sliding
         against friction; 5-10x slower), or ``"fire"``: the drying increments relaxed
         with FIRE 2.0's inertial adaptation over the same proximal displacement
-        (``dem._fire``), the events with FISTA as the default. All three meet the same
-        certificate. On random packings of 10^4 beads fista and proximal break the
+        (``dem._fire``), the events with FISTA as the default (0.7x the default's CPU
+        time at 10^5-10^6 beads, the same ensemble statistics). All three meet the
+        same certificate. On random packings of 10^4 beads fista and proximal break the
         same bonds within 0.5 %; on a perfect lattice of 36,295 beads the proximal
         gradient breaks 11 % fewer (``benchmarks/results/solver_path.md``). For
         ``"fire"`` against the default see ``benchmarks/results/dem_scale_notes.md``
