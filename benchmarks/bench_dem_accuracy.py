@@ -1,4 +1,5 @@
-"""Benchmark 3: speed against error, over drying resolution, event mode and solver tolerance.
+"""Benchmark 3: speed against error, over drying resolution, event mode, solver and its
+tolerance.
 
 For each case a reference is run at 8x the default drying resolution (``n_steps`` x8,
 ``max_overlap_step`` /8) and ``tol=1e-9``. Each variant is run on the same packings;
@@ -39,6 +40,9 @@ VARIANTS = [
     ("tol=1e-7", dict(res=1, tol=1e-7)),
     ("tol=1e-10", dict(res=1, tol=1e-10)),
     ("solver=proximal", dict(res=1, solver="proximal")),
+    ("solver=fire", dict(res=1, solver="fire")),
+    ("solver=fire, tol=1e-6", dict(res=1, solver="fire", tol=1e-6)),
+    ("solver=fire, tol=1e-10", dict(res=1, solver="fire", tol=1e-10)),
 ]
 
 
@@ -85,7 +89,10 @@ def main():
     body = "\n\n".join(parts)
     body += (f"\n\nResolution xk: n_steps = 100k, max_overlap_step = 0.1/k. Total time "
              f"{time.perf_counter() - t0:.0f} s. Disordered runs include building the "
-             "packing (~0.3 s for 200 beads).")
+             "packing (~0.3 s for 200 beads). The paper case is one run of a perfect "
+             "lattice, whose crack count is set by the solver's dynamics "
+             "(`solver_path.md`); its reference is a FISTA run, so the rows of the other "
+             "solvers there hold a path difference as well as an error.")
     write("dem_accuracy", "DEM benchmark 3: speed against error", body)
 
 
