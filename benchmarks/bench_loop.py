@@ -31,6 +31,7 @@ import crackvision  # noqa: E402
 import dem  # noqa: E402
 from dem.rendering import RESOLVABLE_GAP_PX, render  # noqa: E402
 from _agreement import TOL_PX, agreement, isolated_share  # noqa: E402
+from crackvision.analysis import LENGTH_REL_ERR  # noqa: E402
 from crackvision.network import LOOSE  # noqa: E402
 from scipy import ndimage as ndi  # noqa: E402
 
@@ -173,6 +174,52 @@ def _resolution_split(panel) -> str:
         top = "" if hi == np.inf else f"{hi:.0%}"
         lines.append(f"| {lo:.0%}-{top} | {len(rows)} | {stats(rows, 'N_cells_err')} "
                      f"| {stats(rows, 'N_res_err')} |")
+    return "\n".join(lines)
+
+
+def _coverage(rows, length_rel_err):
+    """Share of ``rows`` whose ``|N - N_cells|`` lies within 1 and 2 times the ``N_err``
+    crackvision would state with ``length_rel_err``.
+
+    ``N_err`` is first order (crackvision.measure.n_from_length): its ``L_c`` term is
+    ``2 r L_c / L_eff`` relative, the rest (outline radius, bead radius) is read off the
+    stated ``N_err``, taken at :data:`crackvision.analysis.LENGTH_REL_ERR`.
+    """
+    inside = np.zeros((len(rows), 2), bool)
+    for i, row in enumerate(rows):
+        s = row["measured"]
+        lc, lb = s["crack_length_um"], s["boundary_length_um"]
+        gain = 2 * lc / (lc - 0.5 * lb)
+        other2 = max((s["N_err"] / s["N"]) ** 2 - (gain * LENGTH_REL_ERR) ** 2, 0.0)
+        rel = np.sqrt(other2 + (gain * length_rel_err) ** 2)
+        dev = abs(s["N"] - row["N_cells"]) / s["N"]
+        inside[i] = dev <= rel, dev <= 2 * rel
+    return inside.mean(axis=0)
+
+
+def _uncertainty_section(panel) -> str:
+    """How well crackvision's stated ``N_err`` covers the DEM's ``N_cells`` on the panel,
+    and the ``L_c`` uncertainty that would make it a standard uncertainty (68%)."""
+    rows = [r for r in panel if r["measured"].get("N") and r["measured"].get("N_err")
+            and r["N_cells"]]
+    one, two = _coverage(rows, LENGTH_REL_ERR)
+    grid = np.round(np.arange(0.01, 0.301, 0.005), 3)
+    shares = np.array([_coverage(rows, r)[0] for r in grid])
+    calibrated = float(grid[np.argmax(shares >= 0.68)]) if (shares >= 0.68).any() else float("nan")
+    l_err = _abs_errors(rows, "L_err")
+    lines = ["## Stated uncertainty", "",
+             f"crackvision states `N_err` to first order, with `L_c` uncertain by "
+             f"`length_rel_err` (default `crackvision.analysis.LENGTH_REL_ERR` = "
+             f"{LENGTH_REL_ERR:g}). Over the {len(rows)} panel states, `|N - N_cells|` lies "
+             f"within `N_err` in {one:.0%} and within `2 N_err` in {two:.0%} (a standard "
+             f"uncertainty: 68% and 95%). The smallest `length_rel_err` with 68% coverage "
+             f"is {calibrated:g}. `|L_c error|` has its 68th percentile at "
+             f"{np.percentile(l_err, 68):.1%}, and {np.mean(l_err <= LENGTH_REL_ERR):.0%} of "
+             f"the states lie within {LENGTH_REL_ERR:.0%}.", "",
+             "| length_rel_err | within N_err | within 2 N_err |", "|---|---|---|"]
+    for r in (0.02, 0.04, 0.05, 0.06, 0.07, 0.08, 0.1):
+        a, b = _coverage(rows, r)
+        lines.append(f"| {r:g} | {a:.0%} | {b:.0%} |")
     return "\n".join(lines)
 
 
@@ -415,6 +462,8 @@ def main(argv=None) -> int:
               f"|L_c error| {np.median(l_err):.1%} (target {PANEL_L_MEDIAN:.0%})."]
     lines += ["", _resolution_split(panel), "", _ambiguity_line(panel)]
     print("\n".join(lines[-3:]), flush=True)
+    lines += ["", _uncertainty_section(panel)]
+    print(lines[-1], flush=True)
     lines += ["", _agreement_section(list(kept.items()) + [(lab, r) for (lab, _), r in
                                                          zip(PAPER_SETS + SPAN_SETS, paper)])]
     print(lines[-1], flush=True)

@@ -22,8 +22,14 @@ from .segment import (DEFAULT_SCALE_PX, INNER_PX, SegmentParams, Segmentation, _
                       _into_frame, _packing_box, pixel_scale, segment)
 
 #: Relative standard uncertainty of the measured ``L_c`` used in ``N_err`` by default:
-#: the accuracy the estimator reaches on the synthetic networks (tests/test_vision_*).
-LENGTH_REL_ERR = 0.02
+#: the method's accuracy on micrographs of packings, calibrated on the loop panel
+#: (``benchmarks/bench_loop.py``, "Stated uncertainty": DEM states rendered at 4-16 px
+#: per bead radius, read against the renderer's truth). With it, ``N_err`` covers the
+#: DEM's ``N_cells`` in 70% of the panel's 63 states and ``2 N_err`` in 95%, and ``L_c``
+#: lies within 7% of its truth in 79%. (Until December 2026 this was 0.02, the accuracy
+#: on drawn networks without beads, tests/test_vision_*: ``N_err`` then covered 25% of
+#: the panel.) Lines drawn on a smooth background may pass ``length_rel_err=0.02``.
+LENGTH_REL_ERR = 0.07
 #: Contrast (relative to the threshold) above which a pixel looks like a faint crack:
 #: gap bridging must run along such pixels (network.py).
 GAP_LEVEL = 0.15
@@ -371,7 +377,8 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     min_cluster_area : float
         Smallest cluster, in bead areas ``pi R**2`` (with a bead radius) or px^2.
     length_rel_err : float
-        Relative standard uncertainty of ``L_c`` entering ``N_err``.
+        Relative standard uncertainty of ``L_c`` entering ``N_err`` (default
+        :data:`LENGTH_REL_ERR`, 7%: calibrated on rendered packings, see there).
     name : str, optional
         Name reported for an array input.
     roi : (r0, c0, r1, c1), optional

@@ -215,6 +215,22 @@ def test_loop_full_cluster_size(label):
     assert abs(n_err) <= N_TOL, msg
 
 
+@pytest.mark.slow
+def test_loop_stated_uncertainty_covers_the_truth():
+    # crackvision's N_err is a standard uncertainty on packing micrographs: over the 14
+    # sets |N - N_cells| lies within N_err in most (a standard uncertainty covers 68%)
+    # and within 2 N_err in all but one (95%). The default length_rel_err is calibrated
+    # on the whole panel (bench_loop.py, "Stated uncertainty"); the 2% it replaced
+    # covered 3 of these 14.
+    within = []
+    for label in SETS:
+        truth, measured = analyse(simulate(SETS[label]), px_per_radius=8)
+        within.append(abs(measured["N"] - truth["N_cells"]) / measured["N_err"])
+    within = np.array(within)
+    assert np.count_nonzero(within <= 1) >= 8, within.round(2)
+    assert np.count_nonzero(within <= 2) >= len(SETS) - 1, within.round(2)
+
+
 _ORD_B_N = "ord-b's known defect (test_loop_full_cluster_size): L_c long, solid area short"
 
 

@@ -9,6 +9,7 @@ import tifffile
 from PIL import Image
 
 from _cli_helpers import run_cli
+from crackvision.analysis import LENGTH_REL_ERR
 from crackvision.synthetic import voronoi_packing
 
 KEYS = ("image", "pixel_size_um", "crack_length_um", "interior_crack_length_um",
@@ -68,7 +69,10 @@ def test_json_has_the_contract_keys(tiff):
     assert d["N"] == pytest.approx(2 * np.sqrt(3) * np.pi * eta * rp2 ** 2 / (l_eff ** 2 * 64),
                                    rel=1e-9)
     assert d["N"] == pytest.approx(_truth_N(s, 4.0), rel=0.10)
-    assert 0.02 * d["N"] < d["N_err"] < 0.2 * d["N"]
+    # N_err: L_c's default relative uncertainty over L_eff, twice, and the imaged outline
+    # radius's half pixel (imaged frame: the solid radius) four times, to first order
+    gain = 2 * LENGTH_REL_ERR * d["crack_length_um"] / l_eff
+    assert gain * d["N"] < d["N_err"] < 1.2 * gain * d["N"]
 
 
 def test_packing_area_cells_flag(tiff):

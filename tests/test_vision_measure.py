@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import crackvision
+from crackvision.analysis import LENGTH_REL_ERR
 from crackvision.measure import HEX_PACKING_FRACTION, n_from_area, n_from_length
 from crackvision.synthetic import voronoi_packing
 
@@ -166,8 +167,10 @@ def test_frames_imaged_and_wet(synth):
     assert img.boundary_length_px > 0
     expect = 2 * math.sqrt(3) * math.pi * HEX_PACKING_FRACTION * Rp ** 4 / (L_eff ** 2 * R ** 2)
     assert img.N == pytest.approx(expect, rel=1e-9)
-    # The bead-radius uncertainty (10 %) enters twice; L_c's default 2 % twice too.
-    assert img.N_err / img.N >= 2 * 0.1
+    # First order: the bead radius (10 %) and L_c (the default relative uncertainty, of
+    # L_c over L_eff) enter twice, the imaged outline radius (half a pixel) four times.
+    expect_rel = math.hypot(math.hypot(2 * 0.1, 2 * LENGTH_REL_ERR * L / L_eff), 4 * 0.5 / Rp)
+    assert img.N_err / img.N == pytest.approx(expect_rel, rel=1e-9)
     wet = crackvision.analyze(s.image, spacing=2.0, bead_radius=10.0, wet_bead_radius=20.0,
                               packing_radius=2 * Rp * 2.0)
     assert wet.radii == {"bead": "wet", "packing": "given", "bead_radius_px": 10.0,
@@ -209,8 +212,12 @@ def test_cell_frame_against_the_generator_geometry(synth):
     assert res.solid_area_px2 == pytest.approx(solid, rel=0.05)
     assert res.packing_area_px2 == pytest.approx(outline, rel=0.03)
     assert res.N == pytest.approx(truth, rel=0.10)
-    # uncertainty: eta, Rp (half a pixel), L_c (2 %) and R as in the solid frame
-    assert 0.04 * res.N < res.N_err < 0.2 * res.N
+    # uncertainty: Rp (half a pixel) and L_c (the default relative uncertainty) as in
+    # the solid frame; eta and R are exact here
+    L = res.crack_length_px
+    rp = res.radii["packing_radius_px"]
+    expect_rel = math.hypot(2 * LENGTH_REL_ERR * L / (L - 0.5 * res.boundary_length_px), 2 / rp)
+    assert res.N_err / res.N == pytest.approx(expect_rel, rel=1e-9)
 
 
 def test_without_bead_radius_no_N(synth):
