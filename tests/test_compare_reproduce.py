@@ -129,6 +129,7 @@ def test_report_numbers_match_the_tables(tiny):
         comb = np.hypot(r["N_image_err"], np.nan_to_num(r["N_dem_frame_err"]))
         agrees = bool(abs(r["N_image"] - dem_n) <= comb)
         assert bool(r["within_error_frame"]) == agrees
+        assert bool(r["within_2_error_frame"]) == bool(abs(r["N_image"] - dem_n) <= 2 * comb)
         assert r["packing"] == packing
         # the image against its own rendered state, beside the comparison with the runs
         truth = pd.read_csv(DATA / "metadata.csv").set_index("image")["truth_N_cells"]
@@ -140,7 +141,10 @@ def test_report_numbers_match_the_tables(tiny):
                 f"{'yes' if agrees else 'no'} | {_f(r['N_dem'])} |") in report
     # the collapse's observable first, then the bond count (column N DEM)
     assert (f"; {int(matched['within_error_frame'].sum())} of {len(matched)} agree within "
-            "the combined error bar. Against the bond count N_u") in report
+            f"the combined error bar ({int(matched['within_2_error_frame'].sum())} within "
+            "twice it; exact standard uncertainties would give about "
+            f"{0.68 * len(matched):.1f} and {0.95 * len(matched):.1f}). Against the bond "
+            "count N_u") in report
     assert f"{int(matched['within_error'].sum())} of {len(matched)} agree." in report
     assert "N_crack" in sims and np.isfinite(pd.to_numeric(sims["N_crack"])).all()
     fsize = pd.read_csv(out / "finite_size.csv")

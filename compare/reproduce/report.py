@@ -167,6 +167,12 @@ def render_report(out: Path, res) -> str:
     # frame); the bond count N_u, the paper's own count, follows.
     agree = (f"; {int(matched['within_error_frame'].sum())} of {len(matched)} agree within "
              "the combined error bar" if "within_error_frame" in matched else "")
+    if "within_2_error_frame" in matched:
+        # Standard uncertainties cover 68% and 95%: what a loop with exact error bars
+        # would give, so that a count can be read against chance.
+        agree += (f" ({int(matched['within_2_error_frame'].sum())} within twice it; exact "
+                  f"standard uncertainties would give about {0.68 * len(matched):.1f} and "
+                  f"{0.95 * len(matched):.1f})")
     L += ["", f"Geometric-mean ratio N_image/N_DEM against the DEM's crack-length N in the "
           f"image's frame ({_frame_names(matched)}, the collapse's observable): "
           f"{_f(gm_crack)}{agree}. Against the bond count N_u (column N DEM): {_f(gm)}; "

@@ -292,7 +292,8 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
     ``"solid"`` -> ``N_crack``; :data:`compare.law.FRAME_DEM_SIZES`), named in
     ``dem_frame_size``; NaN for another frame or runs without that observable.
     ``within_error_frame`` compares the image's ``N`` with it as ``within_error`` does
-    with ``N_dem`` (``N_u``, the collapse's default DEM ``N``).
+    with ``N_dem`` (``N_u``, the collapse's default DEM ``N``); ``within_2_error_frame``
+    within twice the combined error bar.
     """
     def mean_of(g, col):
         return (float(pd.to_numeric(g[col], errors="coerce").mean())
@@ -307,10 +308,10 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
         ni, ne = float(e["N"]), float(e["N_err"])
         frame = e.get("N_frame")
         frame_size = FRAME_DEM_SIZES.get(frame if isinstance(frame, str) else "")
-        def agrees(dem_n, dem_err):
+        def agrees(dem_n, dem_err, k=1.0):
             comb = math.hypot(ne if math.isfinite(ne) else 0.0,
                               dem_err if math.isfinite(dem_err) else 0.0)
-            return bool(comb > 0 and abs(ni - dem_n) <= comb)
+            return bool(comb > 0 and abs(ni - dem_n) <= k * comb)
 
         n_frame = mean_of(g, frame_size) if frame_size else math.nan
         n_frame_err = (float(pd.to_numeric(g[frame_size], errors="coerce").std(ddof=1))
@@ -331,6 +332,8 @@ def _matched_table(exp: pd.DataFrame, mrows: pd.DataFrame) -> pd.DataFrame:
             "dem_frame_size": frame_size or "",
             "N_dem_frame": n_frame, "N_dem_frame_err": n_frame_err,
             "within_error_frame": agrees(n_frame, n_frame_err),
+            # standard uncertainties cover 68% at one combined error bar, 95% at two
+            "within_2_error_frame": agrees(n_frame, n_frame_err, 2.0),
             # crack length measured in the image over the renderer's geometric truth:
             # isolates the image analysis from the N definitions
             "L_c_ratio": float(e.get("L_c_um", math.nan)) / float(e.get("truth_L_c_um",
