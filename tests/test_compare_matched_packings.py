@@ -47,7 +47,7 @@ def _exp(*packings):
 
 
 def test_nominal_matched_runs_are_one_per_seed_on_the_named_packing():
-    plan = dataclasses.replace(PLANS["quick"], seeds=(1, 2), matched_draws=0)
+    plan = dataclasses.replace(PLANS["quick"], seeds=(1, 2), matched_seeds=None, matched_draws=0)
     runs, owner = _matched_runs(_exp("ordered", "disordered", "lattice"), plan)
     assert owner == [0, 0, 1, 1, 2]  # the perfect lattice has no seed to vary
     assert [r["seed"] for r in runs] == [1, 2, 1, 2, 0]
@@ -58,6 +58,15 @@ def test_nominal_matched_runs_are_one_per_seed_on_the_named_packing():
         assert r["phi"] == 2.0 and r["delta_hat"] == pytest.approx(0.1)
         assert r["friction"] == pytest.approx(0.02 / 5.0)
         assert "H_eff" not in r and "draw" not in r
+
+
+def test_matched_seeds_replace_the_sweep_seeds():
+    # quick mode: the sweeps at seeds 1 and 2, the images' matched runs at 1-4
+    plan = PLANS["quick"]
+    assert plan.seeds == (1, 2) and plan.matched_seeds == (1, 2, 3, 4)
+    runs, owner = _matched_runs(_exp("disordered", "lattice"), plan)
+    assert owner == [0, 0, 0, 0, 1]
+    assert [r["seed"] for r in runs] == [1, 2, 3, 4, 0]
 
 
 def test_drawn_matched_runs_pair_each_draw_with_a_seed():

@@ -13,7 +13,8 @@ collapse everything on the scaling law, and write tables, figures and report.md 
 --out. DEM runs are kept in OUT/runs/, so an interrupted run resumes.
 
 --quick: 613-bead packings, a lattice with 5% radius scatter and a random packing at
-seeds 1 and 2 (about 4 minutes on two cores).
+seeds 1 and 2, the runs matched to the images at seeds 1-4 (about 2 minutes on two
+cores).
 Default (full): ~3300-bead packings, three seeds, sizes up to ~7300 beads (about
 70 minutes on two cores, every core used).
 """

@@ -81,6 +81,10 @@ class Plan:
         The simulations' ``N`` in the collapse (:func:`compare.tables.with_dem_size`):
         ``"auto"`` (default) is ``N_cells``, the crack length in the cell frame that
         the images' ``N`` measures too.
+    matched_seeds : tuple of int or None
+        Seeds of the runs matched to each image (None: ``seeds``). Their spread is the
+        DEM's error bar against one imaged state, so it wants more runs than a sweep
+        point's mean does: a standard deviation from two runs has one degree of freedom.
     """
 
     name: str
@@ -97,6 +101,7 @@ class Plan:
     gallery: bool = True
     geometries: tuple = DEFAULT_GEOMETRIES
     dem_size: str = "auto"
+    matched_seeds: tuple | None = None
 
 
 def fit_mask(table: pd.DataFrame, *, min_n=N_MIN, min_clusters=K_MIN) -> np.ndarray:
@@ -147,14 +152,16 @@ PLANS = {
                  phis=(2.0, 3.0, 4.0), delta_hats=(0.05, 0.1, 0.2),
                  finite_size_radii=(5, 6), matched_disk_radius=6, matched_draws=0,
                  n_boot=200, images=3, gallery=True, geometries=PHYSICAL_GEOMETRIES),
-    # The README's first command: about 4 min on two cores (README).
+    # The README's first command: about 2 min on two cores (README).
     # (matched runs, here and in "full", at disk radius 13: the size of the packings the
     # sample images were rendered from, M = 613 ordered and about 580 disordered)
+    # (four seeds per image: the sd of two runs was below that of eight for 8 of the 9
+    # images, by 1.3-17 times, benchmarks/results/matched_spread.md)
     "quick": Plan("quick", disk_radius=13, seeds=(1, 2),
                   frictions=(0.05, 0.025, 0.0125, 0.00625),
                   phis=(1.25, 1.5, 2.0, 3.0, 4.0), delta_hats=(0.025, 0.05, 0.1, 0.2, 0.4),
                   finite_size_radii=(8, 13, 18), matched_disk_radius=13, matched_draws=0,
-                  n_boot=1000, geometries=PHYSICAL_GEOMETRIES),
+                  n_boot=1000, geometries=PHYSICAL_GEOMETRIES, matched_seeds=(1, 2, 3, 4)),
     # Large packings (N << M), repeated seeds, finite-size series; about 70 min on two
     # cores (README).
     "full": Plan("full", disk_radius=30, seeds=(1, 2, 3),

@@ -126,7 +126,8 @@ def render_report(out: Path, res) -> str:
           f"disk radius {plan.matched_disk_radius} on the packing its metadata names "
           "(column `packing`: ordered = triangular lattice with 5% radius scatter, "
           "disordered = random jammed packing; disordered when not given), one run per "
-          f"seed ({', '.join(str(k) for k in plan.seeds)}; one for a perfect lattice)"
+          f"seed ({', '.join(str(k) for k in (plan.matched_seeds or plan.seeds))}; one "
+          "for a perfect lattice)"
           + (f", at {plan.matched_draws} draws of the uncertain inputs"
              if plan.matched_draws else ", at the nominal values")
           + ". The DEM's ± is the spread (standard deviation) over those runs; an image "

@@ -30,9 +30,10 @@ def _matched_runs(exp: pd.DataFrame, plan: Plan) -> tuple[list[dict], list]:
     """DEM runs matched to each image, and the image index each belongs to.
 
     Each image gets its metadata's packing (:func:`compare.packings.packing_geometry`)
-    as an ensemble: one run per plan seed (one for the seedless perfect lattice), or
-    ``plan.matched_draws`` runs when more, run ``j`` at draw ``j`` of the uncertain
-    inputs (nominal values without draws) and seed ``plan.seeds[j % len]``. The sample
+    as an ensemble: one run per matched seed (``plan.matched_seeds``, else
+    ``plan.seeds``; one for the seedless perfect lattice), or ``plan.matched_draws``
+    runs when more, run ``j`` at draw ``j`` of the uncertain inputs (nominal values
+    without draws) and seed ``seeds[j % len]``. The sample
     images were made at DEM seed 0, outside every plan's seeds, so that the matched
     ensemble is independent of the imaged state.
     """
@@ -43,7 +44,7 @@ def _matched_runs(exp: pd.DataFrame, plan: Plan) -> tuple[list[dict], list]:
     mruns, owner = [], []
     for i, row in exp.iterrows():
         geometry = packing_geometry(row)
-        seeds = plan.seeds if seeded(geometry) else (0,)
+        seeds = (plan.matched_seeds or plan.seeds) if seeded(geometry) else (0,)
         n = max(plan.matched_draws, len(seeds))
         draws = (sample_matches(row, n, rng=1000 + i) if plan.matched_draws
                  else [match_experiment(row)] * n)
