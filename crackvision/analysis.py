@@ -409,7 +409,8 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     FileNotFoundError
         Missing file.
     ValueError
-        Unreadable or unusable image, or a length in um asked for without a pixel size.
+        Unreadable or unusable image, a length in um asked for without a pixel size, or
+        an uncertainty that is negative or not a number.
 
     Examples
     --------
@@ -419,6 +420,9 @@ def analyze(image_or_path, *, spacing=None, bead_radius=None, bead_radius_px=Non
     >>> abs(res.crack_length_px / s.total_length_px - 1) < 0.03
     True
     """
+    _check_uncertainties(bead_radius_err=bead_radius_err, wet_bead_radius_err=wet_bead_radius_err,
+                         packing_radius_err=packing_radius_err,
+                         packing_fraction_err=packing_fraction_err, length_rel_err=length_rel_err)
     mg = _load(image_or_path, spacing, trust_resolution_tags, name)
     px = mg.pixel_size_um
     pixels, packing_circle, mask, box = _crop(mg.pixels, roi, packing_circle, mask)
@@ -600,6 +604,18 @@ def _crack_along_rim(net, packing, s: float) -> float:
     along = np.count_nonzero(net.skeleton & packing & (net.to_edge <= band))
     mouths = int(np.count_nonzero(net.nodes["kind"].to_numpy() == "boundary"))
     return float(along - 2 * band * mouths)
+
+
+def _check_uncertainties(**errors) -> None:
+    """Every standard uncertainty must be a finite number >= 0 (a negative one would
+    enter N_err squared, unnoticed; NaN would make it NaN)."""
+    for name, value in errors.items():
+        try:
+            ok = math.isfinite(float(value)) and float(value) >= 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
 
 
 def _cluster_sizes(res, *, R, R_err, bead, rp_given, rp_given_err, packing_area,

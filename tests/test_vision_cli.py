@@ -75,6 +75,26 @@ def test_json_has_the_contract_keys(tiff):
     assert gain * d["N"] < d["N_err"] < 1.2 * gain * d["N"]
 
 
+def test_length_rel_err_flag(tiff):
+    # --length-rel-err sets L_c's uncertainty in N_err: N_err/N scales with it where it
+    # dominates; N does not move. The help states the library's default.
+    p, _ = tiff
+    runs = {}
+    for r in (None, 0.02, 0.14):
+        extra = () if r is None else ("--length-rel-err", r)
+        proc = _cli(p, "--bead-radius", 8, "--json", *extra)
+        assert proc.returncode == 0, proc.stderr
+        runs[r] = json.loads(proc.stdout)
+    assert runs[0.02]["N"] == runs[None]["N"] == runs[0.14]["N"]
+    assert runs[0.02]["N_err"] < runs[None]["N_err"] < runs[0.14]["N_err"]
+    assert runs[0.14]["N_err"] == pytest.approx(2 * runs[None]["N_err"], rel=0.05)
+    bad = _cli(p, "--bead-radius", 8, "--length-rel-err", -0.1)
+    assert bad.returncode == 2 and "length_rel_err must be a finite number >= 0" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
+    helptext = run_cli("analyze", "--help").stdout
+    assert f"(default {LENGTH_REL_ERR:g}:" in " ".join(helptext.split())
+
+
 def test_packing_area_cells_flag(tiff):
     # --packing-area cells: the bead count from the solid area, the cell count from the
     # outlined one (the generator's disk), N = 2 sqrt(3) pi eta Rp_s**2 Rp_o**2 /

@@ -252,3 +252,15 @@ def test_a_mean_area_under_one_unit_is_valid():
     # Areas are in any unit: 0.5 (of, say, mm**2) is a mean cluster area like any other.
     N, _ = n_from_area(0.5, bead_radius=0.1, packing_fraction=0.9)
     assert N == pytest.approx(0.9 * 0.5 / (math.pi * 0.01), rel=1e-12)
+
+
+@pytest.mark.parametrize("kw", [{"bead_radius_err": -1.0}, {"packing_fraction_err": -0.01},
+                                {"packing_radius_err": float("nan")},
+                                {"wet_bead_radius_err": float("inf")},
+                                {"length_rel_err": -0.07}, {"length_rel_err": "7%"}])
+def test_bad_uncertainty_is_a_clear_error(kw):
+    # A negative uncertainty would enter N_err squared and pass unnoticed; NaN would
+    # make N_err NaN. Both are refused before the image is read.
+    (name, value), = kw.items()
+    with pytest.raises(ValueError, match=f"{name} must be a finite number >= 0"):
+        crackvision.analyze(np.zeros((8, 8)), bead_radius_px=4, **kw)

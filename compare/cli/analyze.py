@@ -96,6 +96,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--packing-fraction", type=float, default=None, metavar="ETA",
                    help="bead area fraction eta (default close packing 0.9069)")
     g.add_argument("--packing-fraction-err", type=float, default=0.0, metavar="S")
+    # (the default is crackvision.analysis.LENGTH_REL_ERR, not imported here so that
+    # --help stays fast; tests/test_vision_cli.py checks that the two agree)
+    g.add_argument("--length-rel-err", type=float, default=None, metavar="F",
+                   help="relative standard uncertainty of L_c entering N_err (default "
+                        "0.07: the method's accuracy on rendered packings, "
+                        "benchmarks/results/loop.md; 0.02 for lines on a smooth background)")
     g = p.add_argument_group("method")
     g.add_argument("--cracks", choices=("auto", "bright", "dark"), default="auto",
                    help="cracks brighter or darker than the beads (default auto)")
@@ -170,7 +176,8 @@ def _kwargs(args) -> dict:
                 packing_area=args.packing_area, cracks=args.cracks,
                 packing=args.packing, threshold=args.threshold, denoise=args.denoise,
                 roi=args.roi, packing_circle=args.packing_circle, mask=args.mask,
-                trust_resolution_tags=args.trust_resolution_tags)
+                trust_resolution_tags=args.trust_resolution_tags,
+                **({} if args.length_rel_err is None else {"length_rel_err": args.length_rel_err}))
 
 
 def _row(summary: dict, label: str) -> dict:
