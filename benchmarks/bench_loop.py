@@ -220,6 +220,19 @@ def _uncertainty_section(panel) -> str:
     for r in (0.02, 0.04, 0.05, 0.06, 0.07, 0.08, 0.1):
         a, b = _coverage(rows, r)
         lines.append(f"| {r:g} | {a:.0%} | {b:.0%} |")
+    # Where the stated uncertainty is optimistic: the same coverage by sampling and by
+    # packing, at the default.
+    groups = [(f"{px:g} px per bead radius", lambda r, px=px: r["truth"]["render"]["px_per_radius"] == px)
+              for px in sorted({r["truth"]["render"]["px_per_radius"] for r in rows})]
+    groups += [("ordered (lattices)", lambda r: not r["truth"]["params"].get("disordered")),
+               ("disordered (random packings)", lambda r: bool(r["truth"]["params"].get("disordered")))]
+    lines += ["", f"At the default ({LENGTH_REL_ERR:g}), by state:", "",
+              "| states | n | within N_err | within 2 N_err |", "|---|---|---|---|"]
+    for name, keep in groups:
+        sub = [r for r in rows if keep(r)]
+        if sub:
+            a, b = _coverage(sub, LENGTH_REL_ERR)
+            lines.append(f"| {name} | {len(sub)} | {a:.0%} | {b:.0%} |")
     return "\n".join(lines)
 
 
