@@ -210,6 +210,10 @@ def main(argv=None) -> int:
     c.add_argument("after", type=Path)
     c.add_argument("--min-gain", type=float, default=0.015,
                    help="least fall of the median |N error| (default 0.015)")
+    c.add_argument("--title", default=None,
+                   help="with --out: a heading naming the change and the panel")
+    c.add_argument("--out", type=Path, default=None,
+                   help="also append the report to this Markdown file")
     args = p.parse_args(argv)
     try:
         if args.step == "build":
@@ -221,7 +225,13 @@ def main(argv=None) -> int:
         else:
             v = verdict(json.loads(args.before.read_text()), json.loads(args.after.read_text()),
                         min_gain=args.min_gain)
-            print(_report(v))
+            text = _report(v)
+            print(text)
+            if args.out is not None:
+                title = args.title or f"{args.before.name} -> {args.after.name}"
+                old = args.out.read_text() if args.out.exists() else ""
+                _atomic(args.out, lambda tmp: Path(tmp).write_text(
+                    f"{old}\n## {title}\n\n{text}\n" if old else f"## {title}\n\n{text}\n"))
     except (OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

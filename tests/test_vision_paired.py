@@ -70,6 +70,12 @@ def test_build_read_compare_end_to_end(tmp_path):
         assert paired.main(["read", "--dir", str(tmp_path), "--out", str(path)]) == 0
     assert json.loads(before.read_text()) == json.loads(after.read_text())
     assert paired.main(["compare", str(before), str(after)]) == 0
+    md = tmp_path / "judged.md"
+    for _ in range(2):  # appended, atomically
+        assert paired.main(["compare", str(before), str(after), "--out", str(md),
+                            "--title", "nothing changed"]) == 0
+    text = md.read_text()
+    assert text.count("## nothing changed") == 2 and "Does NOT pass" in text
 
 
 def test_missing_folder_is_a_clear_error(tmp_path, capsys):
