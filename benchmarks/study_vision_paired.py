@@ -50,14 +50,18 @@ SAME = 0.005
 def panel_states(seed=None):
     """``(name, Params keywords, px per bead radius)`` of the panel: the loop sets, the
     paper's classes and the Phi span at 8 px per bead radius, and the first eight loop
-    sets at 4 px. ``seed`` replaces every state's DEM seed (a held-out panel)."""
+    sets at 4 px. ``seed`` replaces every state's DEM seed (a held-out panel), and then
+    leaves out the perfect lattices: at these sizes each dries to one state whatever its
+    seed, even with its sites moved by 1 % of a radius (``Params.site_jitter``; measured
+    on ord-b), so they would be the selection's own states."""
     from bench_loop import LOOP_SETS, PAPER_SETS, SPAN_SETS, PX_PER_RADIUS
 
     sets = LOOP_SETS + PAPER_SETS + SPAN_SETS
     out = [(name, params, PX_PER_RADIUS) for name, params in sets]
     out += [(f"{name}@4px", params, 4.0) for name, params in LOOP_SETS[:8]]
     if seed is not None:
-        out = [(name, {**params, "seed": int(seed)}, px) for name, params, px in out]
+        out = [(name, {**params, "seed": int(seed)}, px) for name, params, px in out
+               if params.get("disordered") or params.get("lattice_polydispersity")]
     return out
 
 

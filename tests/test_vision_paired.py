@@ -83,3 +83,16 @@ def test_missing_folder_is_a_clear_error(tmp_path, capsys):
                         str(tmp_path / "r.json")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no saved renders" in err[0]
+
+
+def test_a_held_out_panel_has_only_seeded_states():
+    # The perfect lattices dry to one state whatever the seed (ord-b, measured): a
+    # held-out panel leaves them out rather than repeat the selection's own states.
+    own = {name: p for name, p, _ in paired.panel_states()}
+    held = {name: p for name, p, _ in paired.panel_states(11)}
+    assert set(held) < set(own)
+    for name, p in own.items():
+        seeded = bool(p.get("disordered") or p.get("lattice_polydispersity"))
+        assert (name in held) == seeded, name
+    for name, p in held.items():
+        assert p == {**own[name], "seed": 11}
