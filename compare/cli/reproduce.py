@@ -16,7 +16,7 @@ collapse everything on the scaling law, and write tables, figures and report.md 
 seeds 1 and 2, the runs matched to the images at seeds 1-4 (about 2 minutes on two
 cores).
 Default (full): ~3300-bead packings, three seeds, sizes up to ~7300 beads (about
-70 minutes on two cores, every core used).
+13 minutes on two cores, every core used).
 """
 
 

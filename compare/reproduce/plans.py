@@ -162,7 +162,7 @@ PLANS = {
                   phis=(1.25, 1.5, 2.0, 3.0, 4.0), delta_hats=(0.025, 0.05, 0.1, 0.2, 0.4),
                   finite_size_radii=(8, 13, 18), matched_disk_radius=13, matched_draws=0,
                   n_boot=1000, geometries=PHYSICAL_GEOMETRIES, matched_seeds=(1, 2, 3, 4)),
-    # Large packings (N << M), repeated seeds, finite-size series; about 70 min on two
+    # Large packings (N << M), repeated seeds, finite-size series; about 13 min on two
     # cores (README).
     "full": Plan("full", disk_radius=30, seeds=(1, 2, 3),
                  frictions=(0.05, 0.025, 0.0125, 0.00625, 0.003125),
