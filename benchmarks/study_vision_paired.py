@@ -133,6 +133,15 @@ def read_one(path: Path, **options) -> dict:
 
 
 def read(folder: Path, **options) -> list[dict]:
+    """Every saved render in ``folder`` read with ``crackvision.analyze(**options)``."""
+    import inspect
+
+    import crackvision
+
+    known = inspect.signature(crackvision.analyze).parameters
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise ValueError(f"crackvision.analyze has no option {', '.join(unknown)}")
     paths = sorted(folder.glob("*.npz"))
     if not paths:
         raise FileNotFoundError(f"no saved renders in {folder} (run 'build' first)")

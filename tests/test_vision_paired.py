@@ -96,3 +96,9 @@ def test_a_held_out_panel_has_only_seeded_states():
         assert (name in held) == seeded, name
     for name, p in held.items():
         assert p == {**own[name], "seed": 11}
+
+
+def test_unknown_option_is_a_clear_error(tmp_path, capsys):
+    assert paired.main(["read", "--dir", str(tmp_path), "--out", str(tmp_path / "r.json"),
+                        "bridges=0"]) == 2
+    assert "crackvision.analyze has no option bridges" in capsys.readouterr().err
