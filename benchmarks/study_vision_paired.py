@@ -30,9 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from _crackscale_io import atomic_output, write_text_atomic  # noqa: E402
 from _report import param_overrides  # noqa: E402
 
 #: A state reads better or worse only when its |N error| moves by more than this.
@@ -65,17 +64,6 @@ def panel_states(seed=None):
     return out
 
 
-def _atomic(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".part")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-
-
 def build(folder: Path, *, seed=None, states=None, progress=True) -> int:
     """Simulate and render every panel state into ``folder`` (skipping those there)."""
     import dem
@@ -96,11 +84,9 @@ def build(folder: Path, *, seed=None, states=None, progress=True) -> int:
                    photons=2000.0, blur_px=0.8, labels=True, truth_cracks=True)
         truth = json.dumps(r.truth, default=lambda o: o.tolist() if hasattr(o, "tolist") else float(o))
 
-        def write(tmp, r=r, truth=truth):
-            with open(tmp, "wb") as f:
-                np.savez_compressed(f, image=r.image, labels=r.labels,
-                                    truth_cracks=r.truth_cracks, truth=np.array(truth))
-        _atomic(path, write)
+        with atomic_output(path) as tmp, open(tmp, "wb") as f:
+            np.savez_compressed(f, image=r.image, labels=r.labels,
+                                truth_cracks=r.truth_cracks, truth=np.array(truth))
         made += 1
         if progress:
             print(f"built {name}", flush=True)
@@ -233,7 +219,7 @@ def main(argv=None) -> int:
             print(f"{build(args.dir, seed=args.seed)} renders made in {args.dir}")
         elif args.step == "read":
             rows = read(args.dir, **param_overrides(args.options))
-            _atomic(args.out, lambda tmp: Path(tmp).write_text(json.dumps(rows, indent=1)))
+            write_text_atomic(args.out, json.dumps(rows, indent=1))
             print(f"{len(rows)} states read into {args.out}")
         else:
             v = verdict(json.loads(args.before.read_text()), json.loads(args.after.read_text()),
@@ -243,8 +229,8 @@ def main(argv=None) -> int:
             if args.out is not None:
                 title = args.title or f"{args.before.name} -> {args.after.name}"
                 old = args.out.read_text() if args.out.exists() else ""
-                _atomic(args.out, lambda tmp: Path(tmp).write_text(
-                    f"{old}\n## {title}\n\n{text}\n" if old else f"## {title}\n\n{text}\n"))
+                write_text_atomic(args.out, f"{old}\n## {title}\n\n{text}\n" if old
+                                  else f"## {title}\n\n{text}\n")
     except (OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
