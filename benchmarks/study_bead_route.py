@@ -1,0 +1,198 @@
+"""Reading the crack network from the beads of a micrograph: a first measurement (issue 13).
+
+crackvision's pixel route thins a crack mask. It cannot tell an enlarged pore from an
+isolated opening, nor a row of pores from a crack (``results/findings.md``). A reading
+from the beads themselves could apply the truth's own hop rule: find the beads, decide
+which neighbours touch, and call a gap a crack where its beads lie more than
+``crack_hops`` contacts apart. ``study_observable_truth.py`` showed that this can at
+best give rule ``G0`` (the contacts taken as the only bonds), not the bond-based truth.
+This study measures how near an image gets to ``G0``, in two steps, on the loop panel's
+36 states at 8 px per bead radius (the renders of ``bench_loop.py``):
+
+- **contacts**: the exact bead centres and radii, with each neighbour pair's contact
+  read from the image: the crack contrast (``crackvision.segment``) along the line of
+  centres, across the surface gap and ``CONTACT_SPAN`` bead radii either side of it,
+  the image stays below ``CONTACT_RATIO`` times the two beads' own level for a contact.
+  This is the error of the contact judgement alone.
+- **beads**: the bead centres found in the image as well (the peaks of the normalised
+  cross-correlation with a dark ring of radius 0.85-1.15 R, above ``MIN_SCORE``), every
+  bead of the mean radius. This is the whole route.
+
+Both are read with the rule of ``G0`` (:func:`dem.crack_size.crack_network` with the
+contacts as the only bonds) and compared with ``G0`` computed on the state, and with the
+truth. Exploration, not a candidate: its constants were set on 11 of the states and no
+pass criterion was stated. Not part of crackvision.
+
+    python benchmarks/study_bead_route.py      # about 3 min on 2 cores
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+from scipy import ndimage as ndi
+from scipy.spatial import cKDTree
+from skimage.feature import peak_local_max
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import bench_loop as B  # noqa: E402
+import dem  # noqa: E402
+from crackvision.segment import segment  # noqa: E402
+from dem.crack_size import CRACK_RULE  # noqa: E402
+from dem.rendering import _frame, _load_state, render  # noqa: E402
+from study_observable_truth import (  # noqa: E402
+    components, n_cells, neighbour_pairs, observable_rules)
+from _report import table, write  # noqa: E402
+
+#: A neighbour pair touches when the brightest point across its gap stays below this
+#: multiple of its beads' own level (bead-free background reads about 1.7 times it).
+CONTACT_RATIO = 1.2
+#: How far either side of the surface gap the contrast is read [bead radii].
+CONTACT_SPAN = 0.35
+#: Template radii [mean bead radii] and the least correlation that is a bead.
+RING_SCALES = (0.85, 0.92, 1.0, 1.08, 1.15)
+MIN_SCORE = 0.25
+#: A found centre matches a true one within this distance [bead radii].
+MATCH = 0.5
+
+
+def _ring(radius, sigma, half):
+    # A dark rim at 0.93 of the radius (where a bead's edge scatters light away).
+    y, x = np.mgrid[-half:half + 1, -half:half + 1]
+    return (-np.exp(-0.5 * ((np.hypot(x, y) - 0.93 * radius) / sigma) ** 2)).astype(np.float32)
+
+
+def find_beads(gray, packing, radius_px):
+    """Bead centres ``(x, y)`` [px], (M, 2): peaks of the best ring correlation."""
+    sigma = max(0.7, 0.1 * radius_px)
+    half = int(np.ceil(1.3 * radius_px * max(RING_SCALES) + 2 * sigma))
+    padded = cv2.copyMakeBorder(gray, half, half, half, half, cv2.BORDER_REFLECT)
+    score = np.max([cv2.matchTemplate(padded, _ring(s * radius_px, sigma, half),
+                                      cv2.TM_CCOEFF_NORMED) for s in RING_SCALES], axis=0)
+    region = ndi.binary_dilation(packing, iterations=int(radius_px))
+    peaks = peak_local_max(score, min_distance=max(2, round(0.75 * radius_px * min(RING_SCALES))),
+                           threshold_abs=MIN_SCORE, labels=region.astype(np.uint8),
+                           exclude_border=False)
+    centres = peaks[:, ::-1].astype(float)
+    # Sub-pixel: the vertex of a parabola through each peak and its two neighbours.
+    for axis in (0, 1):
+        step = np.eye(2, dtype=int)[axis]
+        i, j = peaks[:, 0], peaks[:, 1]
+        inner = ((peaks - step >= 0) & (peaks + step < score.shape)).all(axis=1)
+        a = score[np.where(inner, i - step[0], i), np.where(inner, j - step[1], j)]
+        c = score[np.where(inner, i + step[0], i), np.where(inner, j + step[1], j)]
+        b = score[i, j]
+        curve = a - 2 * b + c
+        shift = np.where(inner & (curve < 0), 0.5 * (a - c) / np.where(curve < 0, curve, -1), 0.0)
+        centres[:, 1 - axis] += np.clip(shift, -0.5, 0.5)
+    return centres
+
+
+def read_contacts(gray, centres, radii, pairs):
+    """Which neighbour pairs touch in the image, (E,) bool (module docstring)."""
+    a, b = centres[pairs[:, 0]], centres[pairs[:, 1]]
+    d = np.linalg.norm(b - a, axis=1)
+    unit = (b - a) / d[:, None]
+    gap = d - radii[pairs].sum(axis=1)
+    middle = a + unit * ((d + radii[pairs[:, 0]] - radii[pairs[:, 1]]) / 2)[:, None]
+    reach = np.maximum(gap, 0) / 2 + CONTACT_SPAN * radii.mean()
+    t = np.linspace(-1.0, 1.0, 15)
+    pts = middle[:, None, :] + (t[None, :, None] * reach[:, None, None]) * unit[:, None, :]
+    across = ndi.map_coordinates(gray, [pts[..., 1].ravel(), pts[..., 0].ravel()],
+                                 order=1).reshape(pts.shape[:2]).max(axis=1)
+    # Each bead's own level: the median over a ring at half its radius (inside the dark
+    # rim, outside the bright centre). Against it, not against the background, so that
+    # uneven illumination and the packing's outline do not enter.
+    angle = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+    ring = 0.5 * radii[:, None, None] * np.stack([np.cos(angle), np.sin(angle)], axis=-1)[None]
+    ring = centres[:, None, :] + ring
+    level = np.median(ndi.map_coordinates(gray, [ring[..., 1].ravel(), ring[..., 0].ravel()],
+                                          order=1).reshape(ring.shape[:2]), axis=1)
+    bead_level = 0.5 * (level[pairs[:, 0]] + level[pairs[:, 1]])
+    return (across < CONTACT_RATIO * bead_level) & (gap < 1.0 * radii.mean())
+
+
+def g0_from(centres, radii, contact, pairs):
+    """``N_cells`` by rule G0 with these contacts."""
+    labels = components(len(centres), pairs[contact])
+    return n_cells(centres, radii, labels, pairs[contact], np.ones(int(contact.sum()), bool))
+
+
+def study_one(params, px_per_radius=B.PX_PER_RADIUS):
+    """The two readings of one state against its G0 and its truth."""
+    result = dem.simulate(dem.Params(**params))
+    rules = observable_rules(result)
+    r = render(result, px_per_radius=px_per_radius, bead_radius_um=B.BEAD_RADIUS_UM, seed=0,
+               photons=2000.0, blur_px=0.8)
+    st = _load_state(result)
+    per_unit = px_per_radius / float(st.radii.mean())
+    _, to_px = _frame(st, per_unit, px_per_radius, 0.06, r.image.shape)
+    centres = np.column_stack(to_px(st.positions))
+    radii = st.radii * per_unit
+    gray = r.image.astype(np.float32)
+    gray /= np.percentile(gray, 99.9)
+    seg = segment(gray, scale_px=px_per_radius)
+
+    pairs, _ = neighbour_pairs(centres, radii)
+    exact = g0_from(centres, radii, read_contacts(gray, centres, radii, pairs), pairs)
+
+    found = find_beads(gray, seg.packing, px_per_radius)
+    found_r = np.full(len(found), float(px_per_radius))
+    f_pairs, _ = neighbour_pairs(found, found_r)
+    beads = g0_from(found, found_r, read_contacts(gray, found, found_r, f_pairs), f_pairs)
+    dist, idx = cKDTree(found).query(centres)
+    hit = dist < MATCH * px_per_radius
+    return dict(M=len(centres), missed=int((~hit).sum()),
+                extra=int(len(found) - len(np.unique(idx[hit]))),
+                rms_px=float(np.sqrt(np.mean(dist[hit] ** 2))),
+                G0=rules["G0"] / rules["truth"] - 1, contacts=exact / rules["G0"] - 1,
+                beads=beads / rules["G0"] - 1, beads_truth=beads / rules["truth"] - 1)
+
+
+def main(argv=None) -> int:
+    rows, errs = [], {k: [] for k in ("G0", "contacts", "beads", "beads_truth")}
+    for label, params in B.LOOP_SETS + B.PAPER_SETS + B.SPAN_SETS:
+        o = study_one(params)
+        for k in errs:
+            errs[k].append(o[k])
+        rows.append((label, o["M"], o["missed"], o["extra"], f"{o['rms_px']:.2f}",
+                     f"{o['G0']:+.1%}", f"{o['contacts']:+.1%}", f"{o['beads']:+.1%}",
+                     f"{o['beads_truth']:+.1%}"))
+        print(rows[-1], flush=True)
+
+    def stats(key):
+        e = np.abs(errs[key])
+        return (f"{np.median(e):.1%}", f"{e.mean():.1%}", f"{e.max():.1%}",
+                f"{int((e <= 0.05).sum())} of {len(e)}", f"{int((e <= 0.10).sum())} of {len(e)}")
+
+    labels = {"G0": "G0 against the truth (the definition, no image)",
+              "contacts": "contacts read from the image, exact centres, against G0",
+              "beads": "beads and contacts from the image, against G0",
+              "beads_truth": "beads and contacts from the image, against the truth"}
+    body = "\n".join([
+        f"{len(rows)} states of the loop panel at {B.PX_PER_RADIUS:g} px per bead radius, "
+        f"2000 photons, blur 0.8 px. Contact: the image under {CONTACT_RATIO:g} times the "
+        f"beads' level across the gap and {CONTACT_SPAN:g} R either side; beads: ring "
+        "correlation over "
+        f"{min(RING_SCALES):g}-{max(RING_SCALES):g} R, peaks above {MIN_SCORE:g}; rule G0 "
+        f"with the truth's crack_hops {CRACK_RULE['crack_hops']} and min_crack_gap "
+        f"{CRACK_RULE['min_crack_gap']:g} R. Method: the module docstring.", "",
+        table(("|N / reference - 1|", "median", "mean", "worst", "within 5%", "within 10%"),
+              [(labels[k], *stats(k)) for k in errs]), "",
+        "## State by state", "",
+        "`missed`: true beads with no centre found within half a radius; `extra`: centres "
+        "found that match no bead; `rms`: position error of the matched ones.", "",
+        table(("state", "M", "missed", "extra", "rms [px]", "G0 / truth - 1",
+               "contacts / G0 - 1", "beads / G0 - 1", "beads / truth - 1"), rows),
+    ])
+    write("bead_route", "Reading the crack network from the beads (issue 13, exploration)", body)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
