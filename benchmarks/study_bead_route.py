@@ -45,8 +45,7 @@ import dem  # noqa: E402
 from crackvision.segment import segment  # noqa: E402
 from dem.crack_size import CRACK_RULE  # noqa: E402
 from dem.rendering import _frame, _load_state, render  # noqa: E402
-from study_observable_truth import (  # noqa: E402
-    components, n_cells, neighbour_pairs, observable_rules)
+from _observable import components, n_cells, neighbour_pairs, observable_rules  # noqa: E402
 from _report import table, write  # noqa: E402
 
 #: A neighbour pair touches when the brightest point across its gap stays below this

@@ -40,84 +40,19 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_loop as B  # noqa: E402
 import dem  # noqa: E402
-from dem.crack_size import CRACK_RULE, crack_network, crack_size  # noqa: E402
-from dem.geometry import regular_triangulation  # noqa: E402
+from dem.crack_size import CRACK_RULE  # noqa: E402
+from _observable import RESOLVED_GAP, observable_rules  # noqa: E402
 from _report import table, write  # noqa: E402
 
 #: A perfect lattice's bracket (H2) and the bracket's median width (H3), stated before.
 H2_TOLERANCE = 0.05
 H3_MIN_WIDTH = 0.20
-#: The narrowest surface gap an image at 8 px per bead radius resolves [bead radii]
-#: (``dem.rendering.RESOLVABLE_GAP_PX`` = 2 px).
-RESOLVED_GAP = 0.25
-
-
-def neighbour_pairs(positions, radii):
-    """Edges of the regular triangulation, (E, 2) int, and their surface gaps (E,)."""
-    simplices, _ = regular_triangulation(np.asarray(positions, float), np.asarray(radii, float))
-    e = np.concatenate([simplices[:, [0, 1]], simplices[:, [1, 2]], simplices[:, [2, 0]]])
-    e = np.unique(np.sort(e, axis=1), axis=0)
-    gap = np.linalg.norm(positions[e[:, 1]] - positions[e[:, 0]], axis=1) - radii[e].sum(axis=1)
-    return e, gap
-
-
-def components(n, pairs):
-    """Connected components of the graph on ``n`` beads with edges ``pairs``; (n,) int."""
-    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    return connected_components(graph, directed=False)[1]
-
-
-def n_cells(positions, radii, labels, bonds, intact):
-    """``N_cells`` with the default crack rule fed these clusters and bonds."""
-    geo = crack_network(positions, radii, labels, bonds, intact)
-    return crack_size(geo, radii)["N_cells"]
-
-
-def observable_rules(result) -> dict:
-    """``N_cells`` of one state: the truth, and the crack rule fed geometry only.
-
-    Returns
-    -------
-    dict
-        ``truth``; ``closed`` (broken bonds whose beads touch counted as intact);
-        ``closed_8px`` (the same for gaps up to :data:`RESOLVED_GAP`);
-        ``G0`` and ``G1`` (module docstring); ``closed_share``, the share of broken
-        bonds whose beads touch (surface gap at most ``min_crack_gap``).
-    """
-    pos, radii = np.asarray(result.positions, float), np.asarray(result.radii, float)
-    bonds, intact = np.asarray(result.bonds).reshape(-1, 2), np.asarray(result.intact, bool)
-    n = len(pos)
-    touch = CRACK_RULE["min_crack_gap"] * float(radii.mean())
-    out = {"truth": n_cells(pos, radii, result.labels, bonds, intact)}
-
-    bond_gap = (np.linalg.norm(pos[bonds[:, 1]] - pos[bonds[:, 0]], axis=1)
-                - radii[bonds].sum(axis=1))
-    closed = ~intact & (bond_gap <= touch)
-    out["closed_share"] = float(closed.sum() / max((~intact).sum(), 1))
-    held = intact | closed
-    out["closed"] = n_cells(pos, radii, components(n, bonds[held]), bonds, held)
-    # The same at the narrowest gap an 8-px image resolves (2 px, a quarter radius).
-    blurred = intact | (bond_gap <= RESOLVED_GAP * float(radii.mean()))
-    out["closed_8px"] = n_cells(pos, radii, components(n, bonds[blurred]), bonds, blurred)
-
-    pairs, gap = neighbour_pairs(pos, radii)
-    contact = gap <= touch
-    labels = components(n, pairs[contact])
-    # G0: the contacts are the only bonds there ever were.
-    out["G0"] = n_cells(pos, radii, labels, pairs[contact], np.ones(int(contact.sum()), bool))
-    # G1: every neighbour pair was bonded; those that gap now broke.
-    out["G1"] = n_cells(pos, radii, labels, pairs, contact)
-    return out
-
 
 def main(argv=None) -> int:
     keys = ("closed", "closed_8px", "G0", "G1", "image", "image/G0", "image/G1")
@@ -126,6 +61,7 @@ def main(argv=None) -> int:
     for label, params in B.LOOP_SETS + B.PAPER_SETS + B.SPAN_SETS:
         result = dem.simulate(dem.Params(**params))
         r = observable_rules(result)
+        r["closed_8px"] = r["closed_resolved"]
         image_n = B.loop_one(None, result=result)["N"]
         t = r["truth"]
         errs = {k: r[k] / t - 1.0 for k in ("closed", "closed_8px", "G0", "G1")}

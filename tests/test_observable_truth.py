@@ -1,5 +1,7 @@
-"""The geometry-only crack rules of benchmarks/study_observable_truth.py, on hand-made
-lattice states whose answer is known without the code."""
+"""The geometry-only crack rules (benchmarks/_observable.py, used by
+study_observable_truth.py and bench_loop.py) and the bead route's tools
+(study_bead_route.py), on hand-made lattice states whose answer is known without the
+code."""
 
 import sys
 from pathlib import Path
@@ -11,7 +13,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 
 import dem  # noqa: E402
-import study_observable_truth as ot  # noqa: E402
+import _observable as ot  # noqa: E402
 
 
 def _state(positions, radii, bonds, intact):
