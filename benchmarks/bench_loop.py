@@ -31,6 +31,7 @@ import crackvision  # noqa: E402
 import dem  # noqa: E402
 from dem.rendering import RESOLVABLE_GAP_PX, render  # noqa: E402
 from _agreement import TOL_PX, agreement, isolated_share  # noqa: E402
+from _observable import observable_rules  # noqa: E402
 from crackvision.analysis import LENGTH_REL_ERR  # noqa: E402
 from crackvision.network import LOOSE  # noqa: E402
 from scipy import ndimage as ndi  # noqa: E402
@@ -122,7 +123,16 @@ def loop_one(params: dict, *, px_per_radius=PX_PER_RADIUS, photons=2000.0, seed=
     n_cells_res = (t["N_cells"] * (l_eff / l_eff_res) ** 2
                    if (t["N_cells"] and l_eff_res > 0) else None)
 
-    return dict(result=result, truth=t, measured=s,
+    # What an image at this sampling cannot read (_observable.py, findings.md): the truth
+    # with the broken bonds whose gap is under RESOLVABLE_GAP_PX counted as intact (the
+    # bonds known, no gap seen below that width), and the truth's rule fed
+    # the dried geometry alone (G0: contacts are the only bonds; G1: every open pair a
+    # broken bond), which cannot know which pairs held a bridge before drying.
+    seen = observable_rules(result, resolved_gap=RESOLVABLE_GAP_PX / px_per_radius)
+    unseen = dict(resolved=rel(seen["closed_resolved"], seen["truth"]),
+                 G0=rel(seen["G0"], seen["truth"]), G1=rel(seen["G1"], seen["truth"]))
+
+    return dict(result=result, truth=t, measured=s, unseen=unseen,
                 L_true=t["crack_length_um"], L_meas=s["crack_length_um"],
                 L_err=s["crack_length_um"] / t["crack_length_um"] - 1.0,
                 L_res_err=rel(s["crack_length_um"], t["resolvable_crack_length_um"]),
@@ -174,6 +184,58 @@ def _resolution_split(panel) -> str:
         top = "" if hi == np.inf else f"{hi:.0%}"
         lines.append(f"| {lo:.0%}-{top} | {len(rows)} | {stats(rows, 'N_cells_err')} "
                      f"| {stats(rows, 'N_res_err')} |")
+    return "\n".join(lines)
+
+
+def _unseen_section(panel) -> str:
+    """The panel split by how far the truth moves when the gaps under
+    ``RESOLVABLE_GAP_PX`` are closed (``unseen["resolved"]``): the error of a reading
+    that knew every bond and saw no gap narrower than that. Not a strict floor: an
+    image shows part of the 1-2 px gaps (faintly), and errors of either sign cancel."""
+    def stats(rows):
+        e = _abs_errors(rows, "N_cells_err")
+        if not len(e):
+            return "none"
+        return (f"median {np.median(e):.1%}, worst {e.max():.1%}, "
+                f"{int((e <= PANEL_N_WORST).sum())} of {len(e)} within {PANEL_N_WORST:.0%}")
+    blind = np.array([abs(r["unseen"]["resolved"]) for r in panel])
+    width = np.array([r["unseen"]["G0"] - r["unseen"]["G1"] for r in panel])
+    lattice = np.array([not (r["truth"]["params"].get("disordered")
+                             or r["truth"]["params"].get("lattice_polydispersity"))
+                        for r in panel])
+    lines = ["## What the truth holds that the image does not show", "",
+             "Per state, the truth's `N_cells` recomputed with the broken bonds whose gap "
+             f"is under {RESOLVABLE_GAP_PX:g} px counted as intact: a reading that knew "
+             "every bond but saw no gap narrower than that would find this `N_cells` "
+             f"(median {np.median(blind):.1%} from the truth over the {len(panel)} states; "
+             "an image does show part of the 1-2 px gaps, faintly, so this is a guide, "
+             "not a strict floor). Beside "
+             "it, the truth's rule fed the dried geometry alone (contacts the only bonds, "
+             "G0, or every open pair a broken bond, G1; `_observable.py`): a single "
+             "image cannot know which pairs held a bridge before drying, and the two "
+             f"bracket the truth by a median {np.median(width):.0%} "
+             f"({np.median(width[lattice]):.0%} on the perfect lattices, "
+             f"{np.median(width[~lattice]):.0%} on the others). "
+             "Findings: `results/findings.md`, `observable_truth.md`.", "",
+             f"| abs(N_cells(gaps under {RESOLVABLE_GAP_PX:g} px closed) / N_cells - 1) "
+             "| states | N / N_cells - 1 |",
+             "|---|---|---|"]
+    bins = ((0.0, PANEL_N_MEDIAN), (PANEL_N_MEDIAN, PANEL_N_WORST), (PANEL_N_WORST, np.inf))
+    for lo, hi in bins:
+        rows = [r for r, f in zip(panel, blind) if lo <= f < hi]
+        top = "" if hi == np.inf else f"{hi:.0%}"
+        lines.append(f"| {lo:.0%}-{top} | {len(rows)} | {stats(rows)} |")
+    # The states whose truth the image can know: geometry alone (either rule) reads it
+    # within the target, and closing the gaps under RESOLVABLE_GAP_PX moves it by less.
+    clear = [r for r, f in zip(panel, blind) if f < PANEL_N_MEDIAN
+             and max(abs(r["unseen"]["G0"]), abs(r["unseen"]["G1"])) < PANEL_N_MEDIAN]
+    if clear:
+        e = _abs_errors(clear, "N_cells_err")
+        lines += ["", f"On the {len(clear)} states whose truth the image can know (closing "
+                  f"the gaps under {RESOLVABLE_GAP_PX:g} px moves it by under "
+                  f"{PANEL_N_MEDIAN:.0%}, and G0 and G1 both read it within "
+                  f"{PANEL_N_MEDIAN:.0%}), the image's N reads a median {np.median(e):.1%} "
+                  f"off, worst {e.max():.1%}: there the error is the method's."]
     return "\n".join(lines)
 
 
@@ -278,8 +340,9 @@ def _agreement_section(labelled) -> str:
             f"pixels over the truth's.", "",
             "| state | interior L err | matched | ratio | image-only (rim / interior) "
             "| truth-only (rim / interior) | image in beads | truth in isolated short cracks "
-            "| N / N_cells - 1 | N / N_cells(without them) - 1 | ambiguous |",
-            "|" + "---|" * 11]
+            "| N / N_cells - 1 | N / N_cells(without them) - 1 | gaps < 2 px closed "
+            "| G0 / G1 | ambiguous |",
+            "|" + "---|" * 13]
     rows, keys = [], ("matched", "ratio", "image_only", "truth_only", "in_bead")
     for label, r in labelled:
         g, t, s = r["agree"], r["truth"], r["measured"]
@@ -298,7 +361,9 @@ def _agreement_section(labelled) -> str:
                     f"{g['image_only_interior']:.1%}) | {g['truth_only']:.1%} "
                     f"({g['truth_only_rim']:.1%} / {g['truth_only_interior']:.1%}) "
                     f"| {g['in_bead']:.1%} | {g['isolated']:.1%} | {r['N_cells_err']:+.1%} "
-                    f"| {n_without:+.1%} | {_ambiguous(r) or '-'} |")
+                    f"| {n_without:+.1%} | {r['unseen']['resolved']:+.1%} "
+                    f"| {r['unseen']['G0']:+.1%} / {r['unseen']['G1']:+.1%} "
+                    f"| {_ambiguous(r) or '-'} |")
     med = {k: float(np.median([row[k] for row in rows])) for k in keys}
     head += ["", f"Over these {len(rows)} states (medians): the image passes near "
              f"{med['matched']:.1%} of the truth's network, and where both trace a crack "
@@ -323,7 +388,10 @@ def _agreement_section(labelled) -> str:
              f"({sum(abs(row['n_err']) <= PANEL_N_WORST for row in rows)}): where the truth "
              f"counts such pieces, the image reads about as much length elsewhere, along "
              f"the main cracks (the image-only column), so the net N agrees better than "
-             f"the networks do."]
+             f"the networks do.", "",
+             "`gaps < 2 px closed`: the truth with the broken bonds under "
+             f"{RESOLVABLE_GAP_PX:g} px counted as intact; `G0 / G1`: the truth's rule fed "
+             "the dried geometry alone (section above)."]
     return "\n".join(head)
 
 
@@ -475,6 +543,8 @@ def main(argv=None) -> int:
               f"|L_c error| {np.median(l_err):.1%} (target {PANEL_L_MEDIAN:.0%})."]
     lines += ["", _resolution_split(panel), "", _ambiguity_line(panel)]
     print("\n".join(lines[-3:]), flush=True)
+    lines += ["", _unseen_section(panel)]
+    print(lines[-1], flush=True)
     lines += ["", _uncertainty_section(panel)]
     print(lines[-1], flush=True)
     lines += ["", _agreement_section(list(kept.items()) + [(lab, r) for (lab, _), r in
@@ -573,7 +643,15 @@ def main(argv=None) -> int:
               "strands narrower than the illumination's block (8 bead radii) still share "
               "the beads' light; wider ones are found since session 9 "
               "(`crackvision.segment._void_blocks`: fig1e at H 16 on a random packing, "
-              "disk radius 16, read N 2.7 times the DEM's before, 1.04 after)."]
+              "disk radius 16, read N 2.7 times the DEM's before, 1.04 after).",
+              "- What no dried image can see (`observable_truth.md`, session 23): the truth's "
+              "crack rule uses the bonds, which pairs held a capillary bridge before drying. "
+              "On the random and `ord5` states, the rule fed exact geometry alone (contacts "
+              "as the only bonds, or every open pair a broken bond) reads N a median 17-18% "
+              "off the truth, on either side of it, and a reading that knew the bonds but "
+              "not the gaps under 2 px (a quarter radius at 8 px) would still read 12% off. "
+              "On the perfect lattices geometry decides (within 2-3%), so the -15% of "
+              "ord-b, ord-c and ord-f is the method's."]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")
