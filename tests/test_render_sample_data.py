@@ -81,3 +81,21 @@ def test_compare_reads_the_table():
     meta = tables.normalize_metadata(META)
     assert len(meta) == len(pd.read_csv(META))
     assert (meta["F_fr"] == 0.02).all()
+
+
+@pytest.mark.slow
+def test_the_sample_data_regenerates_bit_for_bit():
+    # compare/data/README.md promises that make_sample_data.py regenerates every file
+    # byte for byte with the same software. A change to the DEM or the renderer that
+    # moves the samples' states must regenerate them (session 23 found 0 of 19 files
+    # identical: the samples had been made by the engine before session 20's).
+    import subprocess
+    import sys
+
+    script = DATA / "make_sample_data.py"
+    done = subprocess.run([sys.executable, str(script), "--check"], capture_output=True,
+                          text=True, timeout=900)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    import re
+    same, total = map(int, re.search(r"(\d+) of (\d+) files identical", done.stdout).groups())
+    assert same == total == len(list(DATA.glob("fig1*"))) + 1  # the images, truths, table
