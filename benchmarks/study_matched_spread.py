@@ -1,14 +1,14 @@
 """How far one sample image's DEM state lies from other seeds of the same run (issue 13).
 
 ``crackscale reproduce --quick`` compares each embedded sample image's ``N`` with runs
-matched to it: the same parameters and packing, seeds 1 and 2, their spread (standard
-deviation) taken as the DEM's error bar. The image itself was rendered from seed 0.
+matched to it: the same parameters and packing, seeds 1-4 (seeds 1 and 2 until session
+22), their spread (standard deviation) taken as the DEM's error bar. The image itself was rendered from seed 0.
 This study reruns every sample's parameters (its ``<image>.truth.json``) on seeds
 0-7 and reports, per image:
 
 - ``N_cells`` (the collapse's observable) of each seed, their geometric mean, and the
   sd of ``ln N_cells`` over the 8 seeds (one run's chaos) against the sd that seeds 1
-  and 2 alone give (what ``--quick`` uses);
+  and 2 alone give (what ``--quick`` used until session 22);
 - where the image's own state (seed 0) lies among them: its rank and its distance from
   the mean of the other seven in units of their sd;
 - the image analysis's share: ``N`` read from the image over its own state's
