@@ -39,8 +39,12 @@ HEIGHTS = (4, 8, 16)         # packing height H [bead monolayers]
 F_FR = 0.02                  # reduced substrate friction of the experiments (paper)
 DISK_RADIUS = 13             # packing disk radius [lattice spacings]: M = 613 (the paper's Fig. 2a-c)
 PX_PER_RADIUS = 8.0          # pixels per drawn (dry) bead radius (the loop benchmark's)
-DEM_SEED = 0                 # outside reproduce's seeds (1, 2, 3): the matched runs are
-                             # other realisations of the imaged packing, not its replay
+# Each image's packing is its own realisation, as each experiment prepares a fresh
+# packing: DEM seed DEM_SEED_BASE + 3 k + j for class k and height index j, outside
+# reproduce's seeds (1-4), so the matched runs are other realisations, not its replay.
+# (Until session 23 every image used seed 0, and the six disordered images shared one
+# packing: nine comparisons that were about two independent draws.)
+DEM_SEED_BASE = 101
 # The packing of each class (compare.packings.PACKINGS), fixed before the images were
 # seen: real micrographs of these packings are disordered, and one class is drawn
 # ordered (a lattice with 5% radius scatter) so that reproduce meets both.
@@ -64,12 +68,13 @@ def make(out: Path, *, verbose: bool = True) -> list[dict]:
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for k, (name, phi, phi_err, d_wet, d_err, r_wet, r_err) in enumerate(CLASSES):
-        for h in HEIGHTS:
+        for j, h in enumerate(HEIGHTS):
             t0 = time.perf_counter()
             packing = PACKING[name]
             geometry = PACKINGS[packing]
+            dem_seed = DEM_SEED_BASE + len(HEIGHTS) * k + j
             params = dem.Params(phi=phi, delta_hat=d_wet / r_wet, friction=F_FR / h,
-                                disk_radius=DISK_RADIUS, seed=DEM_SEED, **geometry)
+                                disk_radius=DISK_RADIUS, seed=dem_seed, **geometry)
             result = dem.simulate(params)
             seed = 1000 * k + h
             rendering = dem.render(result, px_per_radius=PX_PER_RADIUS, wet_radius_um=r_wet,
@@ -90,7 +95,7 @@ def make(out: Path, *, verbose: bool = True) -> list[dict]:
                 "packing_fraction_err": PACKING_FRACTION[packing][1],
                 "disordered": params.disordered,
                 "lattice_polydispersity": params.lattice_polydispersity,
-                "dem_seed": DEM_SEED, "seed": seed,
+                "dem_seed": dem_seed, "seed": seed,
                 "truth_L_c_um": round(t["crack_length_um"], 6),
                 "truth_N_u": "" if t["N_u"] is None else round(t["N_u"], 6),
                 "truth_N_crack": "" if t["N_crack"] is None else round(t["N_crack"], 6),

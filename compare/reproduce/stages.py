@@ -34,8 +34,9 @@ def _matched_runs(exp: pd.DataFrame, plan: Plan) -> tuple[list[dict], list]:
     ``plan.seeds``; one for the seedless perfect lattice), or ``plan.matched_draws``
     runs when more, run ``j`` at draw ``j`` of the uncertain inputs (nominal values
     without draws) and seed ``seeds[j % len]``. The sample
-    images were made at DEM seed 0, outside every plan's seeds, so that the matched
-    ensemble is independent of the imaged state.
+    images were made at DEM seeds 101-109 (one per image; seed 0 until session 23),
+    outside every plan's seeds, so that the matched ensemble is independent of the
+    imaged state.
     """
     from compare.matching import match_experiment, sample_matches
     from compare.packings import packing_geometry
