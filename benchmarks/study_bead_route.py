@@ -20,10 +20,20 @@ This study measures how near an image gets to ``G0``, in two steps, on the loop 
 
 Both are read with the rule of ``G0`` (:func:`dem.crack_size.crack_network` with the
 contacts as the only bonds) and compared with ``G0`` computed on the state, and with the
-truth. Exploration, not a candidate: its constants were set on 11 of the states and no
-pass criterion was stated. Not part of crackvision.
+truth.
 
-    python benchmarks/study_bead_route.py      # about 3 min on 2 cores
+- **two frames**: what a time lapse would add, the bonds. The wet packing (the run's
+  initial positions and wet radii) is rendered with the same camera (its beads
+  ``Phi**(1/3)`` times larger in pixels), and its contacts read from that image are the
+  bonds. The dried image's contacts among those bonds are the intact ones. The truth's
+  own rule is applied to them. The beads' centres are exact and their identities are
+  known in both frames (perfect tracking), so this measures the two contact readings,
+  at 8 and 16 px per dried bead radius.
+
+Exploration, not a candidate: its constants were set on 11 of the states and no pass
+criterion was stated. Not part of crackvision.
+
+    python benchmarks/study_bead_route.py      # about 6 min on 2 cores
 """
 
 from __future__ import annotations
@@ -58,6 +68,8 @@ RING_SCALES = (0.85, 0.92, 1.0, 1.08, 1.15)
 MIN_SCORE = 0.25
 #: A found centre matches a true one within this distance [bead radii].
 MATCH = 0.5
+#: Samplings of the two-frame reading [px per dried bead radius].
+TWO_FRAME_PX = (8.0, 16.0)
 
 
 def _ring(radius, sigma, half):
@@ -122,19 +134,23 @@ def g0_from(centres, radii, contact, pairs):
     return n_cells(centres, radii, labels, pairs[contact], np.ones(int(contact.sum()), bool))
 
 
-def study_one(params, px_per_radius=B.PX_PER_RADIUS):
-    """The two readings of one state against its G0 and its truth."""
-    result = dem.simulate(dem.Params(**params))
-    rules = observable_rules(result)
-    r = render(result, px_per_radius=px_per_radius, bead_radius_um=B.BEAD_RADIUS_UM, seed=0,
+def _frame_of(state, px_per_radius):
+    """A render of ``state`` and its exact bead centres and radii in its pixels."""
+    r = render(state, px_per_radius=px_per_radius, bead_radius_um=B.BEAD_RADIUS_UM, seed=0,
                photons=2000.0, blur_px=0.8)
-    st = _load_state(result)
+    st = _load_state(state)
     per_unit = px_per_radius / float(st.radii.mean())
     _, to_px = _frame(st, per_unit, px_per_radius, 0.06, r.image.shape)
-    centres = np.column_stack(to_px(st.positions))
-    radii = st.radii * per_unit
     gray = r.image.astype(np.float32)
     gray /= np.percentile(gray, 99.9)
+    return gray, np.column_stack(to_px(st.positions)), st.radii * per_unit
+
+
+def study_one(params, px_per_radius=B.PX_PER_RADIUS):
+    """The readings of one state against its G0 and its truth."""
+    result = dem.simulate(dem.Params(**params))
+    rules = observable_rules(result)
+    gray, centres, radii = _frame_of(result, px_per_radius)
     seg = segment(gray, scale_px=px_per_radius)
 
     pairs, _ = neighbour_pairs(centres, radii)
@@ -144,24 +160,48 @@ def study_one(params, px_per_radius=B.PX_PER_RADIUS):
     found_r = np.full(len(found), float(px_per_radius))
     f_pairs, _ = neighbour_pairs(found, found_r)
     beads = g0_from(found, found_r, read_contacts(gray, found, found_r, f_pairs), f_pairs)
+    two = {px: two_frames(result, params["phi"], px) for px in TWO_FRAME_PX}
     dist, idx = cKDTree(found).query(centres)
     hit = dist < MATCH * px_per_radius
     return dict(M=len(centres), missed=int((~hit).sum()),
                 extra=int(len(found) - len(np.unique(idx[hit]))),
                 rms_px=float(np.sqrt(np.mean(dist[hit] ** 2))),
                 G0=rules["G0"] / rules["truth"] - 1, contacts=exact / rules["G0"] - 1,
-                beads=beads / rules["G0"] - 1, beads_truth=beads / rules["truth"] - 1)
+                beads=beads / rules["G0"] - 1, beads_truth=beads / rules["truth"] - 1,
+                **{f"two_{px:g}": two[px][0] for px in TWO_FRAME_PX},
+                bonds_missed=two[TWO_FRAME_PX[-1]][1], bonds_extra=two[TWO_FRAME_PX[-1]][2],
+                bonds=two[TWO_FRAME_PX[-1]][3])
+
+
+def two_frames(result, phi, px_per_radius):
+    """``N_cells`` from the bonds read in the wet image and the contacts read in the
+    dried one (module docstring), over the truth's; and the bonds it misses and adds."""
+    truth = observable_rules(result)["truth"]
+    wet = dict(positions=result.initial_positions, radii=result.wet_radii,
+               bonds=result.bonds, intact=np.ones(len(result.bonds), bool))
+    gray_w, centres_w, radii_w = _frame_of(wet, px_per_radius * phi ** (1 / 3))
+    gray_d, centres_d, radii_d = _frame_of(result, px_per_radius)
+    pairs, _ = neighbour_pairs(centres_w, radii_w)
+    bonds = pairs[read_contacts(gray_w, centres_w, radii_w, pairs)]
+    intact = read_contacts(gray_d, centres_d, radii_d, bonds)
+    n = n_cells(centres_d, radii_d, components(len(centres_d), bonds[intact]), bonds, intact)
+    true_bonds = set(map(tuple, np.sort(np.asarray(result.bonds), axis=1)))
+    read = set(map(tuple, bonds))
+    return n / truth - 1, len(true_bonds - read), len(read - true_bonds), len(true_bonds)
 
 
 def main(argv=None) -> int:
-    rows, errs = [], {k: [] for k in ("G0", "contacts", "beads", "beads_truth")}
+    keys = ("G0", "contacts", "beads", "beads_truth", *(f"two_{px:g}" for px in TWO_FRAME_PX))
+    rows, errs = [], {k: [] for k in keys}
     for label, params in B.LOOP_SETS + B.PAPER_SETS + B.SPAN_SETS:
         o = study_one(params)
         for k in errs:
             errs[k].append(o[k])
         rows.append((label, o["M"], o["missed"], o["extra"], f"{o['rms_px']:.2f}",
                      f"{o['G0']:+.1%}", f"{o['contacts']:+.1%}", f"{o['beads']:+.1%}",
-                     f"{o['beads_truth']:+.1%}"))
+                     f"{o['beads_truth']:+.1%}",
+                     *(f"{o[f'two_{px:g}']:+.1%}" for px in TWO_FRAME_PX),
+                     f"{o['bonds_missed']} / {o['bonds_extra']} of {o['bonds']}"))
         print(rows[-1], flush=True)
 
     def stats(key):
@@ -172,7 +212,9 @@ def main(argv=None) -> int:
     labels = {"G0": "G0 against the truth (the definition, no image)",
               "contacts": "contacts read from the image, exact centres, against G0",
               "beads": "beads and contacts from the image, against G0",
-              "beads_truth": "beads and contacts from the image, against the truth"}
+              "beads_truth": "beads and contacts from the image, against the truth",
+              **{f"two_{px:g}": f"two frames (bonds from the wet image), {px:g} px, against "
+                 "the truth" for px in TWO_FRAME_PX}}
     body = "\n".join([
         f"{len(rows)} states of the loop panel at {B.PX_PER_RADIUS:g} px per bead radius, "
         f"2000 photons, blur 0.8 px. Contact: the image under {CONTACT_RATIO:g} times the "
@@ -186,8 +228,13 @@ def main(argv=None) -> int:
         "## State by state", "",
         "`missed`: true beads with no centre found within half a radius; `extra`: centres "
         "found that match no bead; `rms`: position error of the matched ones.", "",
+        "`two frames`: the bonds from the wet image and the contacts from the dried one, "
+        f"exact centres, perfect tracking; `bonds missed / added`: at "
+        f"{TWO_FRAME_PX[-1]:g} px, the wet image's bonds against the run's.", "",
         table(("state", "M", "missed", "extra", "rms [px]", "G0 / truth - 1",
-               "contacts / G0 - 1", "beads / G0 - 1", "beads / truth - 1"), rows),
+               "contacts / G0 - 1", "beads / G0 - 1", "beads / truth - 1",
+               *(f"two frames {px:g} px / truth - 1" for px in TWO_FRAME_PX),
+               "bonds missed / added"), rows),
     ])
     write("bead_route", "Reading the crack network from the beads (issue 13, exploration)", body)
     return 0

@@ -133,3 +133,24 @@ def test_the_bead_route_reads_touching_beads_as_contacts_and_a_crack_as_gaps():
     assert in_px == pytest.approx(ot.n_cells(pos, radii, labels, pairs[contact],
                                              np.ones(int(contact.sum()), bool)), rel=1e-9)
     assert in_px >= ot.observable_rules(_state(pos, radii, bonds, intact))["G0"]
+
+
+def test_two_frames_read_the_truth_of_a_split_lattice():
+    # Wet: the intact lattice. Dried: every bond across x = 0 broken and the right half
+    # moved half a radius away. At 16 px per radius every gap shows (the diagonal
+    # pairs' 0.19 radii are 3 px), so the bonds read from the wet image and the contacts
+    # from the dried one are the state's own (the bead texture can hide one contact of
+    # the 240; a lone missing bond inside the lattice is no crack), and N_cells is the
+    # truth's.
+    import study_bead_route as br
+
+    wet_pos, radii, bonds = _lattice()
+    pos = wet_pos.copy()
+    right = pos[:, 0] > 1e-9
+    pos[right, 0] += 0.5
+    intact = right[bonds[:, 0]] == right[bonds[:, 1]]
+    state = _state(pos, radii, bonds, intact)
+    state.initial_positions, state.wet_radii = wet_pos, radii
+    err, missed, added, total = br.two_frames(state, 1.0, 16.0)
+    assert missed <= 2 and added == 0 and total == len(bonds)
+    assert err == pytest.approx(0.0, abs=1e-9)
