@@ -28,7 +28,8 @@ truth.
   bonds. The dried image's contacts among those bonds are the intact ones. The truth's
   own rule is applied to them. The beads' centres are exact and their identities are
   known in both frames (perfect tracking), so this measures the two contact readings,
-  at 8 and 16 px per dried bead radius.
+  at 8 and 16 px per dried bead radius; at 16 px also with the centres found in each
+  frame.
 
 Exploration, not a candidate: its constants were set on 11 of the states and no pass
 criterion was stated. Not part of crackvision.
@@ -160,7 +161,8 @@ def study_one(params, px_per_radius=B.PX_PER_RADIUS):
     found_r = np.full(len(found), float(px_per_radius))
     f_pairs, _ = neighbour_pairs(found, found_r)
     beads = g0_from(found, found_r, read_contacts(gray, found, found_r, f_pairs), f_pairs)
-    two = {px: two_frames(result, params["phi"], px) for px in TWO_FRAME_PX}
+    two = {px: two_frames(result, params["phi"], px, find=px == TWO_FRAME_PX[-1])
+           for px in TWO_FRAME_PX}
     dist, idx = cKDTree(found).query(centres)
     hit = dist < MATCH * px_per_radius
     return dict(M=len(centres), missed=int((~hit).sum()),
@@ -168,30 +170,69 @@ def study_one(params, px_per_radius=B.PX_PER_RADIUS):
                 rms_px=float(np.sqrt(np.mean(dist[hit] ** 2))),
                 G0=rules["G0"] / rules["truth"] - 1, contacts=exact / rules["G0"] - 1,
                 beads=beads / rules["G0"] - 1, beads_truth=beads / rules["truth"] - 1,
-                **{f"two_{px:g}": two[px][0] for px in TWO_FRAME_PX},
-                bonds_missed=two[TWO_FRAME_PX[-1]][1], bonds_extra=two[TWO_FRAME_PX[-1]][2],
-                bonds=two[TWO_FRAME_PX[-1]][3])
+                **{f"two_{px:g}": two[px]["exact"] for px in TWO_FRAME_PX},
+                two_found=two[TWO_FRAME_PX[-1]]["found"], lost=two[TWO_FRAME_PX[-1]]["lost"],
+                bonds_missed=two[TWO_FRAME_PX[-1]]["missed"],
+                bonds_extra=two[TWO_FRAME_PX[-1]]["added"], bonds=two[TWO_FRAME_PX[-1]]["bonds"])
 
 
-def two_frames(result, phi, px_per_radius):
-    """``N_cells`` from the bonds read in the wet image and the contacts read in the
-    dried one (module docstring), over the truth's; and the bonds it misses and adds."""
-    truth = observable_rules(result)["truth"]
-    wet = dict(positions=result.initial_positions, radii=result.wet_radii,
-               bonds=result.bonds, intact=np.ones(len(result.bonds), bool))
-    gray_w, centres_w, radii_w = _frame_of(wet, px_per_radius * phi ** (1 / 3))
-    gray_d, centres_d, radii_d = _frame_of(result, px_per_radius)
+def _two_frame_n(wet, dried):
+    """``N_cells`` from the bonds read in the wet frame and the contacts read in the
+    dried one; each frame ``(gray, centres, radii)``, bead ``i`` the same in both."""
+    (gray_w, centres_w, radii_w), (gray_d, centres_d, radii_d) = wet, dried
     pairs, _ = neighbour_pairs(centres_w, radii_w)
     bonds = pairs[read_contacts(gray_w, centres_w, radii_w, pairs)]
     intact = read_contacts(gray_d, centres_d, radii_d, bonds)
-    n = n_cells(centres_d, radii_d, components(len(centres_d), bonds[intact]), bonds, intact)
+    labels = components(len(centres_d), bonds[intact])
+    return n_cells(centres_d, radii_d, labels, bonds, intact), bonds
+
+
+def _found(gray, centres, px_per_radius):
+    """The centres found in a frame, matched to the true beads: (found centres in the
+    true beads' order, which true beads were found)."""
+    seg = segment(gray, scale_px=px_per_radius)
+    found = find_beads(gray, seg.packing, px_per_radius)
+    dist, idx = cKDTree(found).query(centres)
+    return found[idx], dist < MATCH * px_per_radius
+
+
+def two_frames(result, phi, px_per_radius, *, find=False):
+    """The two-frame reading of one run (module docstring), against the truth.
+
+    Returns
+    -------
+    dict
+        ``exact``: ``N_cells / truth - 1`` with the exact centres; ``missed`` and
+        ``added``: the wet image's bonds against the run's ``bonds``. With ``find``,
+        also ``found``: the same with the centres found in each frame (uniform radii;
+        the beads found in both frames, identified by the nearest true bead, as a
+        perfect tracker would), and ``lost``: the beads not found in one of them.
+    """
+    truth = observable_rules(result)["truth"]
+    wet = dict(positions=result.initial_positions, radii=result.wet_radii,
+               bonds=result.bonds, intact=np.ones(len(result.bonds), bool))
+    px_wet = px_per_radius * phi ** (1 / 3)
+    frame_w = _frame_of(wet, px_wet)
+    frame_d = _frame_of(result, px_per_radius)
+    n, bonds = _two_frame_n(frame_w, frame_d)
     true_bonds = set(map(tuple, np.sort(np.asarray(result.bonds), axis=1)))
     read = set(map(tuple, bonds))
-    return n / truth - 1, len(true_bonds - read), len(read - true_bonds), len(true_bonds)
+    out = dict(exact=n / truth - 1, missed=len(true_bonds - read),
+               added=len(read - true_bonds), bonds=len(true_bonds))
+    if find:
+        at_w, hit_w = _found(frame_w[0], frame_w[1], px_wet)
+        at_d, hit_d = _found(frame_d[0], frame_d[1], px_per_radius)
+        keep = hit_w & hit_d
+        k = int(keep.sum())
+        n_found, _ = _two_frame_n((frame_w[0], at_w[keep], np.full(k, px_wet)),
+                                  (frame_d[0], at_d[keep], np.full(k, float(px_per_radius))))
+        out.update(found=n_found / truth - 1, lost=int((~keep).sum()))
+    return out
 
 
 def main(argv=None) -> int:
-    keys = ("G0", "contacts", "beads", "beads_truth", *(f"two_{px:g}" for px in TWO_FRAME_PX))
+    keys = ("G0", "contacts", "beads", "beads_truth", *(f"two_{px:g}" for px in TWO_FRAME_PX),
+            "two_found")
     rows, errs = [], {k: [] for k in keys}
     for label, params in B.LOOP_SETS + B.PAPER_SETS + B.SPAN_SETS:
         o = study_one(params)
@@ -201,6 +242,7 @@ def main(argv=None) -> int:
                      f"{o['G0']:+.1%}", f"{o['contacts']:+.1%}", f"{o['beads']:+.1%}",
                      f"{o['beads_truth']:+.1%}",
                      *(f"{o[f'two_{px:g}']:+.1%}" for px in TWO_FRAME_PX),
+                     f"{o['two_found']:+.1%} ({o['lost']} lost)",
                      f"{o['bonds_missed']} / {o['bonds_extra']} of {o['bonds']}"))
         print(rows[-1], flush=True)
 
@@ -214,7 +256,9 @@ def main(argv=None) -> int:
               "beads": "beads and contacts from the image, against G0",
               "beads_truth": "beads and contacts from the image, against the truth",
               **{f"two_{px:g}": f"two frames (bonds from the wet image), {px:g} px, against "
-                 "the truth" for px in TWO_FRAME_PX}}
+                 "the truth" for px in TWO_FRAME_PX},
+              "two_found": f"two frames, beads found in each, {TWO_FRAME_PX[-1]:g} px, "
+                           "against the truth"}
     body = "\n".join([
         f"{len(rows)} states of the loop panel at {B.PX_PER_RADIUS:g} px per bead radius, "
         f"2000 photons, blur 0.8 px. Contact: the image under {CONTACT_RATIO:g} times the "
@@ -229,12 +273,14 @@ def main(argv=None) -> int:
         "`missed`: true beads with no centre found within half a radius; `extra`: centres "
         "found that match no bead; `rms`: position error of the matched ones.", "",
         "`two frames`: the bonds from the wet image and the contacts from the dried one, "
-        f"exact centres, perfect tracking; `bonds missed / added`: at "
-        f"{TWO_FRAME_PX[-1]:g} px, the wet image's bonds against the run's.", "",
+        "exact centres, perfect tracking; `found beads`: the same with the centres found "
+        "in each frame (the beads found in both, identified by the nearest true bead); "
+        f"`bonds missed / added`: at {TWO_FRAME_PX[-1]:g} px, the wet image's bonds "
+        "against the run's.", "",
         table(("state", "M", "missed", "extra", "rms [px]", "G0 / truth - 1",
                "contacts / G0 - 1", "beads / G0 - 1", "beads / truth - 1",
                *(f"two frames {px:g} px / truth - 1" for px in TWO_FRAME_PX),
-               "bonds missed / added"), rows),
+               f"found beads, {TWO_FRAME_PX[-1]:g} px", "bonds missed / added"), rows),
     ])
     write("bead_route", "Reading the crack network from the beads (issue 13, exploration)", body)
     return 0

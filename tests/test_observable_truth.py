@@ -151,6 +151,10 @@ def test_two_frames_read_the_truth_of_a_split_lattice():
     intact = right[bonds[:, 0]] == right[bonds[:, 1]]
     state = _state(pos, radii, bonds, intact)
     state.initial_positions, state.wet_radii = wet_pos, radii
-    err, missed, added, total = br.two_frames(state, 1.0, 16.0)
-    assert missed <= 2 and added == 0 and total == len(bonds)
-    assert err == pytest.approx(0.0, abs=1e-9)
+    two = br.two_frames(state, 1.0, 16.0, find=True)
+    assert two["missed"] <= 2 and two["added"] == 0 and two["bonds"] == len(bonds)
+    assert two["exact"] == pytest.approx(0.0, abs=1e-9)
+    # With the centres found in each image: every bead found, and N within 3 % (the
+    # found centres are off by a few tenths of a pixel, and every bead gets the mean
+    # radius: the outline and the power diagram move by about a percent).
+    assert two["lost"] == 0 and abs(two["found"]) < 0.03
