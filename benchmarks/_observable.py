@@ -45,6 +45,20 @@ def n_cells(positions, radii, labels, bonds, intact):
     return crack_size(geo, radii)["N_cells"]
 
 
+def n_cells_of_bonds(positions, radii, bonds, intact):
+    """``N_cells`` with the default crack rule, the clusters those of the intact bonds."""
+    bonds = np.asarray(bonds, dtype=np.int64).reshape(-1, 2)
+    intact = np.asarray(intact, dtype=bool)
+    labels = components(len(positions), bonds[intact])
+    return n_cells(positions, radii, labels, bonds, intact)
+
+
+def g0(positions, radii, pairs, contact):
+    """``N_cells`` by rule G0: the ``pairs`` in ``contact`` are the only bonds there are."""
+    bonds = np.asarray(pairs)[np.asarray(contact, dtype=bool)]
+    return n_cells_of_bonds(positions, radii, bonds, np.ones(len(bonds), bool))
+
+
 def observable_rules(result, *, resolved_gap=RESOLVED_GAP) -> dict:
     """``N_cells`` of one state: the truth, and the crack rule fed geometry only.
 
@@ -66,7 +80,6 @@ def observable_rules(result, *, resolved_gap=RESOLVED_GAP) -> dict:
     """
     pos, radii = np.asarray(result.positions, float), np.asarray(result.radii, float)
     bonds, intact = np.asarray(result.bonds).reshape(-1, 2), np.asarray(result.intact, bool)
-    n = len(pos)
     touch = CRACK_RULE["min_crack_gap"] * float(radii.mean())
     out = {"truth": n_cells(pos, radii, result.labels, bonds, intact)}
 
@@ -74,17 +87,15 @@ def observable_rules(result, *, resolved_gap=RESOLVED_GAP) -> dict:
                 - radii[bonds].sum(axis=1))
     closed = ~intact & (bond_gap <= touch)
     out["closed_share"] = float(closed.sum() / max((~intact).sum(), 1))
-    held = intact | closed
-    out["closed"] = n_cells(pos, radii, components(n, bonds[held]), bonds, held)
+    out["closed"] = n_cells_of_bonds(pos, radii, bonds, intact | closed)
     # The same at the narrowest gap the image resolves.
     blurred = intact | (bond_gap <= resolved_gap * float(radii.mean()))
-    out["closed_resolved"] = n_cells(pos, radii, components(n, bonds[blurred]), bonds, blurred)
+    out["closed_resolved"] = n_cells_of_bonds(pos, radii, bonds, blurred)
 
     pairs, gap = neighbour_pairs(pos, radii)
     contact = gap <= touch
-    labels = components(n, pairs[contact])
     # G0: the contacts are the only bonds there ever were.
-    out["G0"] = n_cells(pos, radii, labels, pairs[contact], np.ones(int(contact.sum()), bool))
+    out["G0"] = g0(pos, radii, pairs, contact)
     # G1: every neighbour pair was bonded; those that gap now broke.
-    out["G1"] = n_cells(pos, radii, labels, pairs, contact)
+    out["G1"] = n_cells_of_bonds(pos, radii, pairs, contact)
     return out

@@ -56,7 +56,8 @@ import dem  # noqa: E402
 from crackvision.segment import segment  # noqa: E402
 from dem.crack_size import CRACK_RULE  # noqa: E402
 from dem.rendering import _frame, _load_state, render  # noqa: E402
-from _observable import components, n_cells, neighbour_pairs, observable_rules  # noqa: E402
+from _observable import (  # noqa: E402
+    g0, n_cells, n_cells_of_bonds, neighbour_pairs, observable_rules)
 from _report import table, write  # noqa: E402
 
 #: A neighbour pair touches when the brightest point across its gap stays below this
@@ -129,16 +130,12 @@ def read_contacts(gray, centres, radii, pairs):
     return (across < CONTACT_RATIO * bead_level) & (gap < 1.0 * radii.mean())
 
 
-def g0_from(centres, radii, contact, pairs):
-    """``N_cells`` by rule G0 with these contacts."""
-    labels = components(len(centres), pairs[contact])
-    return n_cells(centres, radii, labels, pairs[contact], np.ones(int(contact.sum()), bool))
-
-
-def _frame_of(state, px_per_radius):
-    """A render of ``state`` and its exact bead centres and radii in its pixels."""
+def _frame_of(state, px_per_radius, **look):
+    """A render of ``state`` (the loop's camera; ``look``: other :func:`dem.render`
+    options) and its exact bead centres and radii in its pixels."""
+    look = {"photons": 2000.0, "blur_px": 0.8, **look}
     r = render(state, px_per_radius=px_per_radius, bead_radius_um=B.BEAD_RADIUS_UM, seed=0,
-               photons=2000.0, blur_px=0.8)
+               **look)
     st = _load_state(state)
     per_unit = px_per_radius / float(st.radii.mean())
     _, to_px = _frame(st, per_unit, px_per_radius, 0.06, r.image.shape)
@@ -155,13 +152,16 @@ def study_one(params, px_per_radius=B.PX_PER_RADIUS):
     seg = segment(gray, scale_px=px_per_radius)
 
     pairs, _ = neighbour_pairs(centres, radii)
-    exact = g0_from(centres, radii, read_contacts(gray, centres, radii, pairs), pairs)
+    exact = g0(centres, radii, pairs, read_contacts(gray, centres, radii, pairs))
 
     found = find_beads(gray, seg.packing, px_per_radius)
     found_r = np.full(len(found), float(px_per_radius))
     f_pairs, _ = neighbour_pairs(found, found_r)
-    beads = g0_from(found, found_r, read_contacts(gray, found, found_r, f_pairs), f_pairs)
-    two = {px: two_frames(result, params["phi"], px, find=px == TWO_FRAME_PX[-1])
+    beads = g0(found, found_r, f_pairs, read_contacts(gray, found, found_r, f_pairs))
+    # (the dried frame at this sampling is the one read above)
+    two = {px: two_frames(result, params["phi"], px, find=px == TWO_FRAME_PX[-1],
+                          truth=rules["truth"],
+                          dried=(gray, centres, radii) if px == px_per_radius else None)
            for px in TWO_FRAME_PX}
     dist, idx = cKDTree(found).query(centres)
     hit = dist < MATCH * px_per_radius
@@ -183,8 +183,7 @@ def _two_frame_n(wet, dried):
     pairs, _ = neighbour_pairs(centres_w, radii_w)
     bonds = pairs[read_contacts(gray_w, centres_w, radii_w, pairs)]
     intact = read_contacts(gray_d, centres_d, radii_d, bonds)
-    labels = components(len(centres_d), bonds[intact])
-    return n_cells(centres_d, radii_d, labels, bonds, intact), bonds
+    return n_cells_of_bonds(centres_d, radii_d, bonds, intact), bonds
 
 
 def _found(gray, centres, px_per_radius):
@@ -196,8 +195,11 @@ def _found(gray, centres, px_per_radius):
     return found[idx], dist < MATCH * px_per_radius
 
 
-def two_frames(result, phi, px_per_radius, *, find=False):
+def two_frames(result, phi, px_per_radius, *, find=False, truth=None, dried=None):
     """The two-frame reading of one run (module docstring), against the truth.
+
+    ``truth`` (the run's ``N_cells``) and ``dried`` (its dried frame at this sampling,
+    as :func:`_frame_of` returns it) are computed when not given.
 
     Returns
     -------
@@ -208,12 +210,14 @@ def two_frames(result, phi, px_per_radius, *, find=False):
         the beads found in both frames, identified by the nearest true bead, as a
         perfect tracker would), and ``lost``: the beads not found in one of them.
     """
-    truth = observable_rules(result)["truth"]
+    if truth is None:
+        truth = n_cells(result.positions, result.radii, result.labels, result.bonds,
+                        result.intact)
     wet = dict(positions=result.initial_positions, radii=result.wet_radii,
                bonds=result.bonds, intact=np.ones(len(result.bonds), bool))
     px_wet = px_per_radius * phi ** (1 / 3)
     frame_w = _frame_of(wet, px_wet)
-    frame_d = _frame_of(result, px_per_radius)
+    frame_d = _frame_of(result, px_per_radius) if dried is None else dried
     n, bonds = _two_frame_n(frame_w, frame_d)
     true_bonds = set(map(tuple, np.sort(np.asarray(result.bonds), axis=1)))
     read = set(map(tuple, bonds))

@@ -83,19 +83,14 @@ def test_a_vacancy_is_a_pore_for_the_bonds_and_a_crack_for_rule_g1():
 # --------------------------------------------------------------------------- bead route
 
 def _rendered(pos, radii, bonds, intact, px=8.0, **look):
-    """A render of the state, its bead centres and radii in the image's pixels, and the
-    crack contrast that study_bead_route reads."""
+    """study_bead_route's render of the state (its frame and the segmentation that its
+    bead finder uses): the module, the gray image, the segmentation, the bead centres
+    and radii in the image's pixels."""
     import study_bead_route as br
-    from dem.rendering import _frame, _load_state, render
 
     state = dict(positions=pos, radii=radii, bonds=bonds, intact=intact)
-    r = render(state, px_per_radius=px, bead_radius_um=20.0, seed=0, **look)
-    st = _load_state(state)
-    _, to_px = _frame(st, px / radii.mean(), px, 0.06, r.image.shape)
-    gray = r.image.astype(np.float32)
-    gray /= np.percentile(gray, 99.9)
-    seg = br.segment(gray, scale_px=px)
-    return br, gray, seg, np.column_stack(to_px(pos)), radii * px / radii.mean()
+    gray, centres, rad = br._frame_of(state, px, **look)
+    return br, gray, br.segment(gray, scale_px=px), centres, rad
 
 
 def test_the_bead_route_finds_every_bead_of_a_small_lattice():
@@ -128,7 +123,7 @@ def test_the_bead_route_reads_touching_beads_as_contacts_and_a_crack_as_gaps():
     # G0 of the image's contacts, computed in pixels, is the same rule in the state's
     # units (N is a ratio of areas); reading hairlines as contacts can only remove
     # cracks, so it is at least the state's own G0 (contacts: gaps under 0.1 radii).
-    in_px = br.g0_from(centres, rad, contact, pairs)
+    in_px = ot.g0(centres, rad, pairs, contact)
     labels = ot.components(len(pos), pairs[contact])
     assert in_px == pytest.approx(ot.n_cells(pos, radii, labels, pairs[contact],
                                              np.ones(int(contact.sum()), bool)), rel=1e-9)
