@@ -1,0 +1,306 @@
+"""Beads and their contacts, read from a micrograph whose beads are resolved.
+
+The pixel route (:mod:`crackvision.segment`, :mod:`crackvision.network`) reads a crack
+network from the crack pixels. Where the beads are resolved (about 8 px per radius and
+more), an image also says where each bead is and which neighbours touch. This module
+reads that; :mod:`crackvision.tracking` follows the beads through a time lapse, and
+``compare.drying_reading`` turns a wet frame's contacts (the capillary bonds) and a dried
+frame's (the bonds still intact) into the crack network by the simulation's own rule.
+
+- :func:`find_beads`: bead centres, the peaks of the normalised cross-correlation of
+  the image with a dark ring (a brightfield bead's rim scatters light away) over a few
+  radii around the expected one, refined to sub-pixel precision.
+- :func:`neighbour_pairs`: candidate neighbours, the edges of the Delaunay triangulation
+  of the centres (beads of one size: the regular triangulation is the Delaunay one).
+- :func:`read_contacts`: a pair touches when, across its surface gap and a little either
+  side along the line of centres, the image stays below :data:`CONTACT_RATIO` times the
+  two beads' own level: light passes a gap, not a contact.
+- :func:`radius_from_contacts`: the beads' radius in the image, half the median distance
+  between touching neighbours.
+
+Everything is in pixels, centres as ``(x, y)`` = (column, row). The constants were set on
+simulated micrographs (``benchmarks/study_bead_route.py``), seeds other than the loop
+panel's; ``benchmarks/bench_loop_timelapse.py`` measures the reading.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["CONTACT_RATIO", "CONTACT_SPAN", "MIN_SCORE", "RING_SCALES", "find_beads",
+           "neighbour_pairs", "radius_from_contacts", "read_contacts"]
+
+#: A pair touches when the brightest point across its gap stays below this multiple of
+#: its beads' own level (bead-free background reads about 1.7 times it in brightfield).
+CONTACT_RATIO = 1.2
+#: How far either side of the surface gap the image is read [bead radii]: a contact's
+#: dark neck is narrower than this, a gap's light spreads over it.
+CONTACT_SPAN = 0.35
+#: Ring template radii [expected bead radii], and the least correlation that is a bead.
+RING_SCALES = (0.85, 0.92, 1.0, 1.08, 1.15)
+MIN_SCORE = 0.2
+#: Least distance between two bead centres [expected radii]. Touching beads sit two
+#: radii apart (1.9 in a wet packing's overlaps); the false peaks of the ring template
+#: lie about one radius from a bead's centre, where two or three rims meet.
+SEPARATION = 1.3
+#: A bead's middle (a ring at 0.3 radii) transmits at most this share of the light that
+#: passes a gap nearby (beads about 0.6-0.8 in brightfield); pores and bead-free
+#: background, where the ring template also finds dark rims around, transmit it all.
+MAX_CENTRE_LEVEL = 0.9
+#: How far the local background is sought [radii]: far enough to reach a pore or the
+#: outside from inside a compressed wet packing, near enough to follow the illumination.
+BACKGROUND_REACH = 10.0
+#: Light brighter than this multiple of the beads' middles is bead-free (beads pass
+#: about 0.6-0.8 of it in brightfield).
+BRIGHTER_THAN_BEADS = 1.3
+
+
+def _ring(radius, sigma, half):
+    # A dark rim at 0.93 of the radius, where a brightfield bead's edge is darkest.
+    y, x = np.mgrid[-half:half + 1, -half:half + 1]
+    return (-np.exp(-0.5 * ((np.hypot(x, y) - 0.93 * radius) / sigma) ** 2)).astype(np.float32)
+
+
+def _as_gray(image) -> np.ndarray:
+    from .io import to_gray
+
+    if np.ndim(image) not in (2, 3):
+        raise ValueError(f"need a 2D gray or RGB image, got shape {np.shape(image)}")
+    gray = to_gray(image)
+    if not np.all(np.isfinite(gray)):
+        raise ValueError("image contains NaN or inf")
+    return gray
+
+
+def _check_radius(radius_px) -> float:
+    r = float(radius_px)
+    if not (np.isfinite(r) and r >= 2.0):
+        raise ValueError(f"bead radius must be at least 2 px to find beads, got {radius_px!r}")
+    return r
+
+
+def _bead_like(gray, peaks, r):
+    """(P,) bool: False for the peaks that sit in light that passes a gap, a pore or the
+    outside: their middle (a ring at 0.3 radii) is at least ``MAX_CENTRE_LEVEL`` times
+    the local background, the brightest blurred level within ``BACKGROUND_REACH``
+    radii. Where that brightest level is itself a bead's (inside a compressed packing,
+    no bead-free light within reach: under ``BRIGHTER_THAN_BEADS`` times the peaks'
+    median middle), nothing is rejected."""
+    import cv2
+    from scipy import ndimage as ndi
+
+    if len(peaks) == 0:
+        return np.zeros(0, bool)
+    size = 2 * int(np.ceil(BACKGROUND_REACH * r)) + 1
+    background = cv2.dilate(cv2.GaussianBlur(gray, (0, 0), max(1.0, 0.15 * r)),
+                            np.ones((size, size), np.uint8))[peaks[:, 0], peaks[:, 1]]
+    angle = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+    xy = peaks[:, None, ::-1] + 0.3 * r * np.stack([np.cos(angle), np.sin(angle)], -1)[None]
+    middle = np.median(ndi.map_coordinates(gray, [xy[..., 1].ravel(), xy[..., 0].ravel()],
+                                           order=1, mode="nearest").reshape(xy.shape[:2]),
+                       axis=1)
+    lit = background > BRIGHTER_THAN_BEADS * np.median(middle)
+    return ~lit | (middle < MAX_CENTRE_LEVEL * background)
+
+
+def _strongest_apart(peaks, values, distance):
+    """The peaks kept by greedy non-maximum suppression: strongest first, each kept
+    unless a kept one lies within ``distance`` [px]; ties by position."""
+    from scipy.spatial import cKDTree
+
+    if len(peaks) == 0:
+        return peaks
+    order = np.lexsort((peaks[:, 1], peaks[:, 0], -values))
+    tree = cKDTree(peaks[order].astype(float))
+    neighbours = tree.query_ball_point(peaks[order].astype(float), distance)
+    keep = np.zeros(len(order), bool)
+    for rank, near in enumerate(neighbours):
+        keep[rank] = not any(keep[n] for n in near if n < rank)
+    return peaks[order[keep]]
+
+
+def find_beads(image, radius_px: float, *, region=None, min_score: float = MIN_SCORE,
+               scales=RING_SCALES, polarity: str = "bright"):
+    """Find the bead centres in a micrograph.
+
+    Parameters
+    ----------
+    image : (H, W) or (H, W, 3) array_like
+        Gray micrograph (any linear scale); RGB is converted to luminance.
+    radius_px : float
+        Expected bead radius [px], at least 2; the beads found may be ``scales`` times
+        it.
+    region : (H, W) bool array, optional
+        Where beads may be (for instance the packing's region, dilated by a radius);
+        everywhere by default.
+    min_score : float
+        Least normalised correlation (-1..1) with the ring that counts as a bead.
+    scales : sequence of float
+        Ring radii tried, in units of ``radius_px``.
+    polarity : {"bright", "dark"}
+        ``"bright"``: the gaps between beads are brighter than the beads (brightfield);
+        ``"dark"``: the image is inverted first.
+
+    Returns
+    -------
+    centres : (K, 2) float
+        ``(x, y)`` [px] of each bead, sorted by row then column.
+    radii : (K,) float
+        The ring radius that matched each bead best, interpolated between the
+        templates [px] (the median over many beads is good to about 2%;
+        :func:`radius_from_contacts` is better where beads touch).
+    """
+    import cv2
+    from skimage.feature import peak_local_max
+
+    gray = _as_gray(image)
+    if polarity not in ("bright", "dark"):
+        raise ValueError(f"polarity must be 'bright' or 'dark', got {polarity!r}")
+    if polarity == "dark":
+        gray = gray.max() - gray
+    r = _check_radius(radius_px)
+    scales = np.asarray(scales, float)
+    sigma = max(0.7, 0.1 * r)
+    half = int(np.ceil(1.3 * r * scales.max() + 2 * sigma))
+    padded = cv2.copyMakeBorder(gray, half, half, half, half, cv2.BORDER_REFLECT)
+    scores = np.stack([cv2.matchTemplate(padded, _ring(s * r, sigma, half),
+                                         cv2.TM_CCOEFF_NORMED) for s in scales])
+    best = scores.argmax(axis=0)
+    score = np.take_along_axis(scores, best[None], axis=0)[0]
+    score = np.nan_to_num(score, nan=-1.0)
+    labels = None
+    if region is not None:
+        region = np.asarray(region, dtype=bool)
+        if region.shape != gray.shape:
+            raise ValueError(f"region has shape {region.shape}, image {gray.shape}")
+        labels = region.astype(np.uint8)
+    peaks = peak_local_max(score, min_distance=2, threshold_abs=float(min_score),
+                           labels=labels, exclude_border=False)
+    # A centre within half a radius of the frame's edge is mostly out of view, and the
+    # mirrored border makes rings of its own there.
+    edge = 0.5 * r
+    inside = ((peaks >= edge) & (peaks <= np.array(gray.shape) - 1 - edge)).all(axis=1)
+    peaks = peaks[inside]
+    peaks = peaks[_bead_like(gray, peaks, r)]
+    peaks = _strongest_apart(peaks, score[peaks[:, 0], peaks[:, 1]], SEPARATION * r)
+    peaks = peaks[np.lexsort((peaks[:, 1], peaks[:, 0]))]
+    centres = peaks[:, ::-1].astype(float)
+    # Sub-pixel: the vertex of the parabola through each peak and its two neighbours.
+    for axis in (0, 1):
+        step = np.eye(2, dtype=int)[axis]
+        i, j = peaks[:, 0], peaks[:, 1]
+        inner = ((peaks - step >= 0) & (peaks + step < score.shape)).all(axis=1)
+        a = score[np.where(inner, i - step[0], i), np.where(inner, j - step[1], j)]
+        c = score[np.where(inner, i + step[0], i), np.where(inner, j + step[1], j)]
+        b = score[i, j]
+        curve = a - 2 * b + c
+        shift = np.where(inner & (curve < 0), 0.5 * (a - c) / np.where(curve < 0, curve, -1), 0.0)
+        centres[:, 1 - axis] += np.clip(shift, -0.5, 0.5)
+    # The radius: the vertex of the parabola through the scores at the best ring and
+    # its two neighbours (the templates step by about 8% of a radius).
+    i, j = peaks[:, 0], peaks[:, 1]
+    k = best[i, j]
+    inner = (k > 0) & (k < len(scales) - 1)
+    lo, hi = np.maximum(k - 1, 0), np.minimum(k + 1, len(scales) - 1)
+    a, b, c = scores[lo, i, j], scores[k, i, j], scores[hi, i, j]
+    curve = a - 2 * b + c
+    shift = np.where(inner & (curve < 0), 0.5 * (a - c) / np.where(curve < 0, curve, -1), 0.0)
+    shift = np.clip(np.nan_to_num(shift), -0.5, 0.5)
+    step = np.where(shift < 0, scales[k] - scales[lo], scales[hi] - scales[k])
+    radii = (scales[k] + shift * step) * r
+    return centres, radii
+
+
+def neighbour_pairs(centres) -> np.ndarray:
+    """Candidate neighbours: the Delaunay edges of ``centres`` (K, 2), as (E, 2) int with
+    ``i < j``, sorted. Fewer than three beads (or all in a line) give the pairs of
+    consecutive beads."""
+    from scipy.spatial import Delaunay, QhullError
+
+    centres = np.asarray(centres, float).reshape(-1, 2)
+    k = len(centres)
+    if k < 2:
+        return np.zeros((0, 2), np.int64)
+    try:
+        tri = Delaunay(centres).simplices
+    except (QhullError, ValueError):  # collinear or too few: neighbours along the line
+        order = np.lexsort((centres[:, 1], centres[:, 0]))
+        e = np.column_stack([order[:-1], order[1:]])
+        return np.unique(np.sort(e, axis=1), axis=0).astype(np.int64)
+    e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    return np.unique(np.sort(e, axis=1), axis=0).astype(np.int64)
+
+
+def read_contacts(image, centres, radius_px, pairs, *, ratio: float = CONTACT_RATIO,
+                  span: float = CONTACT_SPAN, polarity: str = "bright") -> np.ndarray:
+    """Which neighbour pairs touch in the image (module docstring).
+
+    Parameters
+    ----------
+    image : (H, W) array_like
+    centres : (K, 2) float
+        Bead centres ``(x, y)`` [px].
+    radius_px : float or (K,) float
+        Bead radii [px].
+    pairs : (E, 2) int
+        The pairs to judge.
+    ratio, span : float
+        :data:`CONTACT_RATIO` and :data:`CONTACT_SPAN`.
+    polarity : {"bright", "dark"}
+        As in :func:`find_beads`.
+
+    Returns
+    -------
+    (E,) bool
+        True where the pair touches. A pair whose surface gap (from the centres and
+        radii) exceeds a bead radius never does.
+    """
+    from scipy import ndimage as ndi
+
+    gray = _as_gray(image)
+    if polarity == "dark":
+        gray = gray.max() - gray
+    elif polarity != "bright":
+        raise ValueError(f"polarity must be 'bright' or 'dark', got {polarity!r}")
+    centres = np.asarray(centres, float).reshape(-1, 2)
+    radii = np.broadcast_to(np.asarray(radius_px, float), (len(centres),))
+    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
+    if len(pairs) == 0:
+        return np.zeros(0, bool)
+    a, b = centres[pairs[:, 0]], centres[pairs[:, 1]]
+    d = np.linalg.norm(b - a, axis=1)
+    unit = (b - a) / np.maximum(d, 1e-9)[:, None]
+    gap = d - radii[pairs].sum(axis=1)
+    middle = a + unit * ((d + radii[pairs[:, 0]] - radii[pairs[:, 1]]) / 2)[:, None]
+    mean_r = float(radii.mean())
+    reach = np.maximum(gap, 0) / 2 + span * mean_r
+    t = np.linspace(-1.0, 1.0, 15)
+    pts = middle[:, None, :] + (t[None, :, None] * reach[:, None, None]) * unit[:, None, :]
+    across = ndi.map_coordinates(gray, [pts[..., 1].ravel(), pts[..., 0].ravel()], order=1,
+                                 mode="nearest").reshape(pts.shape[:2]).max(axis=1)
+    # Each bead's own level: the median over a ring at half its radius (inside the dark
+    # rim, outside the bright centre). Against it, not against the background, so that
+    # uneven illumination and the packing's outline do not enter.
+    angle = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+    ring = 0.5 * radii[:, None, None] * np.stack([np.cos(angle), np.sin(angle)], axis=-1)[None]
+    ring = centres[:, None, :] + ring
+    level = np.median(ndi.map_coordinates(gray, [ring[..., 1].ravel(), ring[..., 0].ravel()],
+                                          order=1, mode="nearest").reshape(ring.shape[:2]),
+                      axis=1)
+    bead_level = 0.5 * (level[pairs[:, 0]] + level[pairs[:, 1]])
+    return (across < ratio * bead_level) & (gap < mean_r)
+
+
+def radius_from_contacts(centres, pairs, contact) -> float:
+    """Half the median centre distance of the touching pairs [px] (NaN with none).
+
+    Touching beads sit one diameter apart (a dried contact overlaps by a few percent of a
+    radius at most), so this is the beads' radius to better than the ring templates'
+    steps.
+    """
+    centres = np.asarray(centres, float).reshape(-1, 2)
+    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)[np.asarray(contact, bool)]
+    if len(pairs) == 0:
+        return float("nan")
+    return 0.5 * float(np.median(np.linalg.norm(centres[pairs[:, 1]] - centres[pairs[:, 0]],
+                                                axis=1)))

@@ -1,0 +1,146 @@
+"""Beads, contacts and tracking (crackvision.beads, crackvision.tracking): hand-made
+cases whose answer is known without the code, then rendered lattices."""
+
+import numpy as np
+import pytest
+
+import dem
+from crackvision.beads import (find_beads, neighbour_pairs, radius_from_contacts,
+                               read_contacts)
+from crackvision.tracking import link, track
+
+
+# --------------------------------------------------------------------------- tracking
+
+def test_link_pairs_each_bead_with_its_nearest_and_leaves_far_ones():
+    previous = np.array([[0.0, 0.0], [10.0, 0.0], [50.0, 50.0]])
+    current = np.array([[10.5, 0.2], [0.4, -0.3], [90.0, 90.0]])
+    assert link(previous, current, 2.0).tolist() == [1, 0, -1]
+
+
+def test_link_gives_a_contested_bead_to_the_nearer_one():
+    # Both earlier beads are within reach of the one found; the nearer keeps it.
+    previous = np.array([[0.0, 0.0], [3.0, 0.0]])
+    current = np.array([[2.0, 0.0]])
+    assert link(previous, current, 5.0).tolist() == [-1, 0]
+
+
+def test_link_breaks_an_exact_tie_by_index_and_skips_unknown_rows():
+    previous = np.array([[np.nan, np.nan], [-1.0, 0.0], [1.0, 0.0]])
+    current = np.array([[0.0, 0.0]])
+    assert link(previous, current, 2.0).tolist() == [-1, 0, -1]
+    with pytest.raises(ValueError, match="max_step"):
+        link(previous, current, 0.0)
+
+
+def test_track_follows_a_bead_through_a_missed_frame_within_its_memory():
+    path = [np.array([[0.0, 0.0], [20.0, 0.0]]),
+            np.array([[1.0, 0.0]]),                    # the second bead is missed here
+            np.array([[2.0, 0.0], [21.0, 0.0]])]
+    out = track(path, 1.5, memory=1)
+    assert out[2].tolist() == [[2.0, 0.0], [21.0, 0.0]]
+    assert np.isnan(out[1, 1]).all()
+    lost = track(path, 1.5, memory=0)
+    assert np.isnan(lost[2, 1]).all() and lost[2, 0].tolist() == [2.0, 0.0]
+
+
+def test_track_does_not_follow_a_jump_larger_than_the_step():
+    out = track([np.array([[0.0, 0.0]]), np.array([[5.0, 0.0]])], 2.0)
+    assert np.isnan(out[1]).all()
+
+
+# --------------------------------------------------------------------------- geometry
+
+def test_neighbour_pairs_of_a_square_and_of_beads_in_a_line():
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.1], [1.0, 1.1]])
+    pairs = neighbour_pairs(square)
+    # Four sides and one diagonal.
+    assert len(pairs) == 5 and {(0, 1), (0, 2), (1, 3), (2, 3)} <= set(map(tuple, pairs))
+    line = np.array([[0.0, 0.0], [2.0, 0.0], [4.0, 0.0]])
+    assert neighbour_pairs(line).tolist() == [[0, 1], [1, 2]]
+    assert neighbour_pairs(line[:1]).shape == (0, 2)
+
+
+def test_radius_from_contacts_is_half_the_median_contact_distance():
+    centres = np.array([[0.0, 0.0], [10.0, 0.0], [30.0, 0.0]])
+    pairs = np.array([[0, 1], [1, 2]])
+    assert radius_from_contacts(centres, pairs, [True, False]) == 5.0
+    assert np.isnan(radius_from_contacts(centres, pairs, [False, False]))
+
+
+# --------------------------------------------------------------------------- rendered
+
+def _lattice_image(px=10.0, *, spacing=1.9, shift_right=0.0, seed=0):
+    """A lattice disk drawn by the time-lapse camera: its image, exact centres [px] and
+    radii [px]; the beads right of x = 0 moved ``shift_right`` bead radii to the right."""
+    p = dem.lattice_disk(6, delta_hat=0.1)
+    pos = p.positions * (spacing / 1.9)
+    pos[pos[:, 0] > 0.1, 0] += shift_right
+    lapse = dem.render_time_lapse([dict(positions=pos, radii=p.radii)], px_per_wet_radius=px,
+                                  seed=seed)
+    return lapse.images[0], lapse.centres_px[0], lapse.radii_px[0], pos
+
+
+@pytest.mark.parametrize("px", [8.0, 12.0])
+def test_every_bead_of_a_lattice_is_found_near_its_centre(px):
+    image, centres, radii, _ = _lattice_image(px, spacing=2.0)
+    found, rings = find_beads(image, px)
+    # Each found centre lies within a fifth of a radius of a bead, no bead is found
+    # twice, at most one in a hundred is missed (a bead whose texture weakens its rim),
+    # and the found ones are placed to a few hundredths of a radius.
+    d = np.linalg.norm(found[:, None] - centres[None], axis=2)
+    assert d.min(axis=1).max() < 0.2 * px
+    assert len(np.unique(d.argmin(axis=1))) == len(found)
+    hit = d.min(axis=0) < 0.2 * px
+    assert hit.mean() >= 0.99
+    assert np.sqrt(np.mean(d.min(axis=0)[hit] ** 2)) < 0.06 * px
+    assert np.median(rings) == pytest.approx(px, rel=0.05)
+
+
+def test_touching_beads_read_as_contacts_and_a_three_pixel_crack_as_gaps():
+    px = 10.0
+    image, centres, radii, pos = _lattice_image(px, spacing=2.0, shift_right=0.3)
+    pairs = neighbour_pairs(centres)
+    contact = read_contacts(image, centres, radii, pairs)
+    gap = np.linalg.norm(centres[pairs[:, 1]] - centres[pairs[:, 0]], axis=1) - 2 * px
+    across = (pos[pairs[:, 0], 0] > 0.1) != (pos[pairs[:, 1], 0] > 0.1)
+    touching = (gap < 0.05 * px) & ~across
+    assert touching.sum() > 300
+    assert contact[touching].mean() >= 0.99     # touching (a rim pair may misread)
+    # Across the cut, the pairs along the rows open by 3 px; the diagonal ones by half
+    # that, which no image resolves.
+    assert across[gap > 2.5].sum() >= 10
+    assert not contact[across & (gap > 2.5)].any()
+
+
+def test_the_radius_read_from_contacts_is_the_beads_in_a_touching_lattice():
+    px = 12.0
+    image, centres, _, _ = _lattice_image(px, spacing=2.0)
+    found, rings = find_beads(image, px)
+    pairs = neighbour_pairs(found)
+    contact = read_contacts(image, found, float(np.median(rings)), pairs)
+    assert radius_from_contacts(found, pairs, contact) == pytest.approx(px, rel=0.01)
+
+
+def test_dark_polarity_finds_the_beads_of_an_inverted_image():
+    image, centres, _, _ = _lattice_image(10.0, spacing=2.0)
+    inverted = image.max() - image.astype(np.float32)
+    found, _ = find_beads(inverted, 10.0, polarity="dark")
+    d = np.linalg.norm(found[:, None] - centres[None], axis=2)
+    assert (d.min(axis=0) < 2.0).mean() >= 0.99 and d.min(axis=1).max() < 2.0
+
+
+def test_a_blank_image_has_no_beads_and_bad_input_is_refused():
+    rng = np.random.default_rng(0)
+    flat = 1000 + rng.normal(0, 30, (120, 120))
+    assert len(find_beads(flat, 8.0)[0]) == 0
+    with pytest.raises(ValueError, match="at least 2 px"):
+        find_beads(flat, 1.0)
+    with pytest.raises(ValueError, match="2D"):
+        find_beads(np.zeros((4, 4, 4, 4)), 8.0)
+    with pytest.raises(ValueError, match="polarity"):
+        find_beads(flat, 8.0, polarity="grey")
+    bad = flat.copy()
+    bad[0, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        find_beads(bad, 8.0)
