@@ -8,6 +8,7 @@ line's ``--help`` do not load numba)::
 
     dem.Params(...); dem.simulate(params) -> dem.Result; dem.load_result(path)
     dem.render(state, ...) -> dem.Rendering; dem.write_micrograph(rendering, path)
+    dem.FrameRecorder(every=...) (an observer); dem.render_time_lapse(frames, ...)
     dem.lattice_disk(...), dem.lattice_disk_radius_for_beads(...), dem.Packing
     dem.packing_stats(packing, delta_hat) -> dict
     dem.hairline_breaks(...), dem.OPEN_GAP
@@ -29,13 +30,16 @@ _EXPORTS = {
     "Params": "dem.params",
     "Rendering": "dem.rendering", "render": "dem.rendering",
     "write_micrograph": "dem.rendering",
+    "FrameRecorder": "dem.time_lapse", "TimeLapse": "dem.time_lapse",
+    "render_time_lapse": "dem.time_lapse", "write_time_lapse": "dem.time_lapse",
     "OPEN_GAP": "dem.result", "Result": "dem.result", "hairline_breaks": "dem.result",
     "load_result": "dem.result",
 }
 
 __all__ = ["Packing", "lattice_disk", "lattice_disk_radius_for_beads", "packing_stats",
            "Params", "simulate", "Result", "load_result", "hairline_breaks", "OPEN_GAP",
-           "render", "Rendering", "write_micrograph"]
+           "render", "Rendering", "write_micrograph", "FrameRecorder", "TimeLapse",
+           "render_time_lapse", "write_time_lapse"]
 
 
 def __getattr__(name):
