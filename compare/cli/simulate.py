@@ -78,6 +78,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "opens in OVITO)")
     g.add_argument("--trajectory-every", type=int, default=1, metavar="K",
                    help="keep every K-th drying increment in --trajectory (default 1)")
+    g.add_argument("--time-lapse", metavar="FILE.tif",
+                   help="also draw the drying as a time-lapse TIFF stack (one camera, wet "
+                        "frame first; 'crackscale beads' reads it) with the last frame's "
+                        "truth in FILE.truth.json")
+    g.add_argument("--time-lapse-every", type=int, default=5, metavar="K",
+                   help="a frame every K drying increments (default 5)")
+    g.add_argument("--time-lapse-px", type=float, default=8.0, metavar="F",
+                   help="pixels per dried bead radius in the time lapse (default 8; the wet "
+                        "beads are Phi^(1/3) times larger; R_wet is drawn as 35 um)")
     g.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
                    help="progress bar on stderr (auto: when stderr is a terminal and the "
                         "run is long)")
@@ -147,13 +156,28 @@ def run(args) -> int:
 
         kw.update(checkpoint=Path(args.out) / "checkpoint.npz",
                   checkpoint_every=args.checkpoint_every)
+    recorder = None
+    if args.time_lapse:
+        if args.checkpoint_every is not None:
+            raise ValueError("--checkpoint-every cannot be combined with --time-lapse "
+                             "(a resumed run would miss the frames before the checkpoint)")
+        if not str(args.time_lapse).lower().endswith((".tif", ".tiff")):
+            raise ValueError(f"--time-lapse must name a .tif file, got {args.time_lapse}")
+        if not (args.time_lapse_px > 0):
+            raise ValueError(f"--time-lapse-px must be > 0, got {args.time_lapse_px}")
+        recorder = dem.FrameRecorder(every=args.time_lapse_every)
     if args.trajectory:
         from dem.trajectory import TrajectoryWriter
 
         with TrajectoryWriter(args.trajectory, every=args.trajectory_every) as traj:
-            result = dem.simulate(params, progress=progress, observer=traj, **kw)
+            observer = traj if recorder is None else _both(traj, recorder)
+            result = dem.simulate(params, progress=progress, observer=observer, **kw)
     else:
-        result = dem.simulate(params, progress=progress, **kw)
+        result = dem.simulate(params, progress=progress, observer=recorder, **kw)
+    if recorder is not None:
+        lapse = dem.render_time_lapse(recorder.finish(),
+                                      px_per_wet_radius=args.time_lapse_px * params.phi ** (1 / 3))
+        lapse.save(args.time_lapse)
     summary = result.summary()
     if args.out:
         from pathlib import Path
@@ -180,4 +204,15 @@ def run(args) -> int:
               f"{s['wall_s']:.2f} s" + ("" if s["converged"] else ", NOT all converged"))
         if args.out:
             print(f"wrote {args.out}/state.npz and {args.out}/summary.json")
+        if recorder is not None:
+            print(f"wrote {args.time_lapse} ({len(lapse.images)} frames at "
+                  f"{lapse.pixel_um:.4g} um/px) and its truth JSON")
     return 0
+
+
+def _both(first, second):
+    """One observer that calls two."""
+    def observe(frame):
+        first(frame)
+        second(frame)
+    return observe

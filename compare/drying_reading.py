@@ -1,0 +1,268 @@
+"""The crack network of a drying time lapse, read from its beads by the simulation's rule.
+
+One micrograph of a dried packing shows where beads touch, not which neighbours held a
+capillary bridge before drying; the crack rule (``dem.crack_size``) decides from the
+bridges, and on disordered packings the two readings it allows differ by a median 22%
+in ``N`` (``benchmarks/results/observable_truth.md``). A time lapse of the drying shows
+both, so :func:`read_drying` reads the network the way the simulation defines it:
+
+1. the wet frame: the beads (:func:`crackvision.beads.find_beads`) and which neighbours
+   touch (:func:`crackvision.beads.read_contacts`); those contacts are the bonds;
+2. every frame after it: the beads found and linked to the previous frame's
+   (:func:`crackvision.tracking.track`), so that each wet bead is known in the dried
+   frame;
+3. the dried (last) frame: which bonds still touch (intact) and which opened (broken);
+   the clusters are the components of the intact bonds;
+4. the crack network and ``N`` by the simulation's own rule
+   (:func:`dem.crack_size.crack_network`, :func:`dem.crack_size.crack_size`): ``N`` is
+   ``N_cells``, lengths are the rule's (outline plus power-diagram edges between
+   cracked neighbours).
+
+Beads not found in the wet frame, or lost on the way, are left out of the dried frame;
+each leaves a hole, which the rule reads as a pore or, next to a broken bond, a crack.
+The reading reports how many were lost. It lives in ``compare`` because it uses both
+``crackvision`` (the image) and ``dem`` (the rule): one definition of a crack for the
+simulation and the image.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["DryingReading", "draw_reading", "read_drying"]
+
+#: Largest displacement of a bead between consecutive frames [bead radii] that the
+#: tracker follows; half the distance to a touching neighbour is one radius.
+MAX_STEP = 0.7
+
+
+@dataclass(frozen=True)
+class DryingReading:
+    """What :func:`read_drying` read from a time lapse.
+
+    Lengths are in pixels, with ``_um`` twins when the pixel size is known.
+
+    Attributes
+    ----------
+    N : float
+        ``N_cells`` [beads] of the dried frame, by the simulation's rule.
+    n_clusters : int
+        Components of the intact bonds (lone beads included).
+    crack_length_px, interior_crack_length_px, boundary_length_px : float
+        ``L_c`` (outline included), its interior part and the outline [px].
+    beads : int
+        Beads followed from the wet frame to the dried one (the network's beads).
+    beads_lost : int
+        Beads found in the wet frame but not followed to the dried one.
+    bonds, bonds_intact : int
+        Contacts in the wet frame between followed beads, and those that still touch.
+    radius_wet_px, radius_dried_px : float
+        Bead radius in the first and last frames [px]: half the median distance of
+        touching neighbours (short of the radius by half their overlap, 5% in a wet
+        packing compressed as the simulation's).
+    positions : (F, K, 2) float
+        Each wet bead's position in every frame [px], NaN where it was not found.
+    bond_pairs : (B, 2) int
+        The bonds, as indices into the wet frame's beads.
+    intact : (B,) bool
+        Whether each bond still touches in the dried frame (False for a bond with a
+        lost bead).
+    pixel_um : float or None
+    """
+
+    N: float
+    n_clusters: int
+    crack_length_px: float
+    interior_crack_length_px: float
+    boundary_length_px: float
+    beads: int
+    beads_lost: int
+    bonds: int
+    bonds_intact: int
+    radius_wet_px: float
+    radius_dried_px: float
+    positions: np.ndarray = field(repr=False)
+    bond_pairs: np.ndarray = field(repr=False)
+    intact: np.ndarray = field(repr=False)
+    pixel_um: float | None = None
+
+    def summary(self) -> dict:
+        """Scalars for a table row or ``--json`` (lengths also in um when known)."""
+        out = {"N": self.N, "n_clusters": self.n_clusters, "beads": self.beads,
+               "beads_lost": self.beads_lost, "bonds": self.bonds,
+               "bonds_intact": self.bonds_intact, "radius_wet_px": self.radius_wet_px,
+               "radius_dried_px": self.radius_dried_px,
+               "frames": int(self.positions.shape[0]), "pixel_size_um": self.pixel_um}
+        for name in ("crack_length", "interior_crack_length", "boundary_length"):
+            px = getattr(self, f"{name}_px")
+            out[f"{name}_px"] = px
+            if self.pixel_um is not None:
+                out[f"{name}_um"] = px * self.pixel_um
+        return out
+
+
+def _frame_radius(image, centres, guess, pairs=None, **opts):
+    from crackvision.beads import neighbour_pairs, radius_from_contacts, read_contacts
+
+    pairs = neighbour_pairs(centres) if pairs is None else pairs
+    contact = read_contacts(image, centres, guess, pairs, **opts)
+    r = radius_from_contacts(centres, pairs, contact)
+    return (guess if not np.isfinite(r) else r), pairs
+
+
+def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
+                max_step: float = MAX_STEP, memory: int = 3, min_score: float | None = None,
+                polarity: str = "bright", progress: bool = False) -> DryingReading:
+    """Read the crack network of a drying packing from a time lapse of it.
+
+    Parameters
+    ----------
+    images : iterable of (H, W) array_like
+        The frames, wet first and dried last, taken often enough that a bead moves less
+        than ``max_step`` radii from one to the next, by one camera that does not move.
+        Read one at a time (a generator over a long stack is fine).
+    radius_px : float
+        Wet bead radius in the first frame [px] (to about 10%; at least 2 px, and 8 or
+        more for contacts that read reliably).
+    pixel_um : float, optional
+        Pixel size [um], for the lengths in um.
+    max_step : float
+        Largest displacement between consecutive frames [bead radii].
+    memory : int
+        Frames a bead may go unfound and still be followed.
+    min_score : float, optional
+        Least ring correlation that is a bead (default
+        :data:`crackvision.beads.MIN_SCORE`).
+    polarity : {"bright", "dark"}
+        Whether the gaps between beads are brighter than the beads (brightfield).
+    progress : bool
+        Show a tqdm bar over the frames.
+
+    Returns
+    -------
+    DryingReading
+
+    Raises
+    ------
+    ValueError
+        Fewer than two frames, frames of different shapes, or too few beads found in
+        the wet frame (under 3) for a network.
+    """
+    from crackvision.beads import MIN_SCORE, find_beads, read_contacts
+    from crackvision.tracking import track
+    from dem.crack_size import crack_network, crack_size
+    from dem.rendering import _cluster_labels
+
+    if pixel_um is not None and not (np.isfinite(pixel_um) and pixel_um > 0):
+        raise ValueError(f"pixel size must be a positive number of um, got {pixel_um!r}")
+    if not (np.isfinite(max_step) and max_step > 0):
+        raise ValueError(f"max_step must be a positive number of radii, got {max_step!r}")
+    find = dict(min_score=MIN_SCORE if min_score is None else float(min_score),
+                polarity=polarity)
+    # Later frames: templates around the previous frame's radius, which shrinks slowly.
+    near = (0.9, 0.95, 1.0, 1.05, 1.1)
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        total = len(images) if hasattr(images, "__len__") else None
+        bar = tqdm(total=total, unit="frame", desc="tracking beads", leave=False)
+    # Frame by frame, so that a long stack is never held in memory: only the wet and
+    # the latest frame are kept.
+    first = last = None
+    found, steps = [], []
+    try:
+        for im in images:
+            if first is None:
+                first = np.asarray(im)
+                centres0, rings = find_beads(first, radius_px, **find)
+                if len(centres0) < 3:
+                    raise ValueError(f"found {len(centres0)} beads in the wet frame; check "
+                                     "radius_px and polarity")
+                r_wet, pairs0 = _frame_radius(first, centres0, float(np.median(rings)),
+                                              polarity=polarity)
+                bonds = pairs0[read_contacts(first, centres0, r_wet, pairs0,
+                                             polarity=polarity)]
+                found, r = [centres0], r_wet
+            else:
+                im = np.asarray(im)
+                if im.shape[:2] != first.shape[:2]:
+                    raise ValueError(f"the frames differ in size: {first.shape[:2]} and "
+                                     f"{im.shape[:2]} (frame {len(found)})")
+                last = im
+                c, rings = find_beads(im, r, scales=near, **find)
+                steps.append(max_step * r)
+                found.append(c)
+                if len(c) >= 3:
+                    r, _ = _frame_radius(im, c, float(np.median(rings)), polarity=polarity)
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    if last is None:
+        raise ValueError("a time lapse needs at least two frames (wet and dried)")
+    positions = track(found, steps, memory=memory)
+    dried = positions[-1]
+    kept = np.isfinite(dried).all(axis=1)
+    r_dried, _ = _frame_radius(last, found[-1], r, polarity=polarity)
+
+    # The network's beads: those followed to the end, renumbered.
+    index = np.full(len(centres0), -1, np.int64)
+    index[kept] = np.arange(int(kept.sum()))
+    both = kept[bonds].all(axis=1) if len(bonds) else np.zeros(0, bool)
+    sub = index[bonds[both]]
+    centres = dried[kept]
+    radii = np.full(len(centres), r_dried)
+    touching = read_contacts(last, centres, r_dried, sub, polarity=polarity)
+    intact = np.zeros(len(bonds), bool)
+    intact[np.flatnonzero(both)] = touching
+    if len(centres) < 3:
+        raise ValueError(f"only {len(centres)} beads were followed to the dried frame; "
+                         "take frames more often or check radius_px")
+    labels = _cluster_labels(len(centres), sub[touching])
+    geo = crack_network(centres, radii, labels, sub, touching)
+    size = crack_size(geo, radii)
+    interior = float(geo["medial_interior_length"])
+    boundary = float(geo["boundary_length"])
+    return DryingReading(
+        N=float(size["N_cells"]), n_clusters=int(labels.max() + 1) if len(labels) else 0,
+        crack_length_px=interior + boundary, interior_crack_length_px=interior,
+        boundary_length_px=boundary, beads=int(kept.sum()),
+        beads_lost=int((~kept).sum()), bonds=int(both.sum()),
+        bonds_intact=int(touching.sum()), radius_wet_px=float(r_wet),
+        radius_dried_px=float(r_dried),
+        positions=positions, bond_pairs=bonds, intact=intact,
+        pixel_um=None if pixel_um is None else float(pixel_um))
+
+
+def draw_reading(reading: DryingReading, dried_image) -> np.ndarray:
+    """The dried frame with the bonds drawn: intact green, broken red; (H, W, 3) uint8.
+
+    Each bond is a line between its beads' dried centres; a bond with a lost bead is not
+    drawn. The broken bonds trace the cracks the rule reads (a broken bond between beads
+    within ``crack_hops`` intact bonds of each other, a pore, is drawn red too).
+    """
+    import cv2
+
+    from crackvision.io import to_gray
+
+    gray = to_gray(np.asarray(dried_image)).astype(np.float64)
+    lo, hi = np.percentile(gray, [0.5, 99.5])
+    base = np.clip((gray - lo) / max(hi - lo, 1e-12) * 255, 0, 255).astype(np.uint8)
+    rgb = cv2.cvtColor(base, cv2.COLOR_GRAY2RGB)
+    dried = reading.positions[-1]
+    shift = 4
+    scale = float(1 << shift)
+    width = max(1, int(round(reading.radius_dried_px / 6)))
+    for (i, j), ok in zip(reading.bond_pairs, reading.intact):
+        a, b = dried[i], dried[j]
+        if not (np.isfinite(a).all() and np.isfinite(b).all()):
+            continue
+        colour = (40, 200, 60) if ok else (230, 30, 30)
+        cv2.line(rgb, tuple(int(v) for v in np.round(a * scale)),
+                 tuple(int(v) for v in np.round(b * scale)), colour, width, cv2.LINE_AA, shift)
+    return rgb

@@ -1,0 +1,186 @@
+"""Time lapses of drying packings: recorded (dem.FrameRecorder), drawn by one camera
+(dem.render_time_lapse) and read back through the beads (compare.drying_reading), on
+hand-made lattice states whose crack network is known without the code."""
+
+import numpy as np
+import pytest
+
+import dem
+from compare.drying_reading import read_drying
+from dem.crack_size import crack_network, crack_size
+from dem.rendering import _cluster_labels
+
+
+def _lattice(radius=6.0):
+    p = dem.lattice_disk(radius, delta_hat=0.1)
+    return p.positions.copy(), p.radii.copy(), np.asarray(p.bonds)
+
+
+def _drying(split=0.0, frames=12, rho=0.8, radius=6.0):
+    """A lattice disk drying to radius ``rho``: it contracts about its centre, and over
+    the last third of the frames its right half (x > 0) slides ``split`` dried radii to
+    the right. Returns the frames and the exact dried state."""
+    pos0, radii0, bonds = _lattice(radius)
+    right = pos0[:, 0] > 0.1
+    out = []
+    for k in range(frames):
+        t = k / (frames - 1)
+        r = 1.0 - (1.0 - rho) * t
+        pos = pos0 * r
+        slide = np.clip((t - 2 / 3) * 3, 0, 1) * split * rho
+        pos[right, 0] += slide
+        out.append(dict(step=k, positions=pos, radii=radii0 * r))
+    across = right[bonds[:, 0]] != right[bonds[:, 1]]
+    intact = ~across if split > 0 else np.ones(len(bonds), bool)
+    return out, dict(positions=out[-1]["positions"], radii=out[-1]["radii"], bonds=bonds,
+                     intact=intact)
+
+
+def _truth(state):
+    labels = _cluster_labels(len(state["positions"]), state["bonds"][state["intact"]])
+    geo = crack_network(state["positions"], state["radii"], labels, state["bonds"],
+                        state["intact"])
+    return crack_size(geo, state["radii"])["N_cells"], int(labels.max() + 1)
+
+
+# --------------------------------------------------------------------------- recording
+
+def test_the_recorder_keeps_the_wet_frame_every_kth_and_the_last():
+    rec = dem.FrameRecorder(every=4)
+    result = dem.simulate(dem.Params(phi=2.0, delta_hat=0.1, friction=0.02, disk_radius=3),
+                          observer=rec)
+    frames = rec.finish()
+    steps = [f["step"] for f in frames]
+    last = result.stats["increments"]
+    assert steps[0] == 0 and steps[-1] == last
+    assert all(s % 4 == 0 for s in steps[:-1]) and len(steps) == last // 4 + 1 + (last % 4 > 0)
+    assert np.array_equal(frames[-1]["positions"], result.positions)
+    assert np.array_equal(frames[0]["positions"], result.initial_positions)
+    with pytest.raises(ValueError, match="every"):
+        dem.FrameRecorder(every=0)
+
+
+def test_one_camera_draws_every_frame_at_the_same_scale():
+    frames, _ = _drying(frames=3)
+    lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0, wet_radius_um=30.0)
+    assert lapse.images.shape[0] == 3 and lapse.pixel_um == 3.0
+    # The packing contracts about its centre, which stays where it was drawn; the radii
+    # in pixels are the state's times the wet frame's scale.
+    assert np.allclose(lapse.centres_px[:, :, :].mean(axis=1), lapse.centres_px[0].mean(axis=0))
+    assert np.allclose(lapse.radii_px[-1], 10.0 * frames[-1]["radii"])
+    # Each frame has its own noise.
+    still = dem.render_time_lapse([frames[0], frames[0]], px_per_wet_radius=10.0)
+    assert not np.array_equal(still.images[0], still.images[1])
+    assert np.array_equal(still.centres_px[0], still.centres_px[1])
+
+
+def test_the_time_lapse_renderer_refuses_bad_frames():
+    frames, _ = _drying(frames=2)
+    with pytest.raises(ValueError, match="at least one"):
+        dem.render_time_lapse([])
+    with pytest.raises(ValueError, match="same beads"):
+        dem.render_time_lapse([frames[0], dict(positions=frames[1]["positions"][:-1],
+                                               radii=frames[1]["radii"][:-1])])
+    with pytest.raises(TypeError, match="unknown"):
+        dem.render_time_lapse(frames, exposure=3)
+    with pytest.raises(ValueError, match="px_per_wet_radius"):
+        dem.render_time_lapse(frames, px_per_wet_radius=-1)
+
+
+# --------------------------------------------------------------------------- reading
+
+def test_an_uncracked_packing_reads_its_outline_only():
+    frames, state = _drying(split=0.0)
+    lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
+    reading = read_drying(lapse.images, 10.0)
+    n_true, clusters = _truth(state)
+    assert clusters == 1 and reading.n_clusters == 1
+    assert reading.beads == len(state["positions"]) and reading.beads_lost == 0
+    assert reading.bonds >= 0.99 * len(state["bonds"])
+    assert reading.bonds_intact >= 0.99 * reading.bonds
+    assert reading.N == pytest.approx(n_true, rel=0.02)
+    # The outline alone: N_cells = 2 sqrt(3) M A / (L/2)^2 of a disk-like outline.
+    assert reading.interior_crack_length_px < 0.02 * reading.boundary_length_px
+
+
+def test_a_packing_split_in_two_reads_the_crack_between_the_halves():
+    # A slide of one radius opens the pairs along the rows by a radius (8 px) and the
+    # diagonal ones by half that.
+    frames, state = _drying(split=1.0)
+    lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
+    reading = read_drying(lapse.images, 10.0, pixel_um=2.0)
+    n_true, clusters = _truth(state)
+    assert clusters == 2 and reading.n_clusters == 2
+    assert reading.N == pytest.approx(n_true, rel=0.03)
+    # The tracker followed every bead, and the bonds across the cut read broken.
+    assert reading.beads_lost == 0
+    right = state["positions"][:, 0] > 0.1
+    assert reading.bonds - reading.bonds_intact >= 0.95 * np.sum(
+        right[state["bonds"][:, 0]] != right[state["bonds"][:, 1]])
+    s = reading.summary()
+    assert s["crack_length_um"] == pytest.approx(2.0 * reading.crack_length_px)
+    assert s["frames"] == len(frames)
+
+
+def test_a_mirrored_time_lapse_reads_the_same():
+    frames, _ = _drying(split=1.0)
+    lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
+    straight = read_drying(lapse.images, 10.0)
+    mirrored = read_drying(lapse.images[:, :, ::-1], 10.0)
+    assert mirrored.n_clusters == straight.n_clusters
+    assert mirrored.N == pytest.approx(straight.N, rel=0.01)
+
+
+def test_too_few_frames_or_beads_are_refused():
+    frames, _ = _drying(frames=2)
+    lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
+    with pytest.raises(ValueError, match="at least two frames"):
+        read_drying(lapse.images[:1], 10.0)
+    with pytest.raises(ValueError, match="differ in size"):
+        read_drying([lapse.images[0], lapse.images[1][:-3]], 10.0)
+    blank = np.full((2, 80, 80), 1000.0)
+    with pytest.raises(ValueError, match="beads in the wet frame"):
+        read_drying(blank, 10.0)
+    with pytest.raises(ValueError, match="pixel size"):
+        read_drying(lapse.images, 10.0, pixel_um=0)
+
+
+# --------------------------------------------------------------------------- command line
+
+def test_simulate_writes_a_time_lapse_that_beads_reads_back(tmp_path):
+    import json
+
+    from _cli_helpers import run_cli
+
+    lapse = tmp_path / "lapse.tif"
+    done = run_cli("simulate", "--phi", "2", "--delta-hat", "0.1", "--friction", "0.02",
+                   "--disk-radius", "5", "--time-lapse", lapse, "--time-lapse-every", "10",
+                   "--time-lapse-px", "8", "--json")
+    assert done.returncode == 0, done.stderr
+    truth = json.loads((tmp_path / "lapse.truth.json").read_text())
+    wet_px = 8 * 2 ** (1 / 3)
+    assert truth["pixel_size_um"] == pytest.approx(35 / wet_px)
+    read = run_cli("beads", lapse, "--bead-radius", 35, "--json", "--out", tmp_path / "res")
+    assert read.returncode == 0, read.stderr
+    s = json.loads(read.stdout)
+    assert s["frames"] == len(truth["steps"]) and s["beads"] >= truth["M"] - 1
+    assert s["N"] == pytest.approx(truth["N_cells"], rel=0.1)
+    assert s["crack_length_um"] == pytest.approx(truth["crack_length_um"], rel=0.05)
+    assert (tmp_path / "res" / "lapse_beads.png").stat().st_size > 0
+    assert json.loads((tmp_path / "res" / "lapse_beads.json").read_text())["N"] == s["N"]
+
+
+def test_beads_refuses_a_missing_stack_and_a_radius_without_a_scale(tmp_path):
+    import tifffile
+
+    from _cli_helpers import run_cli
+
+    missing = run_cli("beads", tmp_path / "none.tif", "--bead-radius-px", 8)
+    assert missing.returncode == 2 and "no such stack file" in missing.stderr
+    bare = tmp_path / "bare.tif"
+    tifffile.imwrite(bare, np.zeros((2, 40, 40), np.uint16))
+    no_scale = run_cli("beads", bare, "--bead-radius", 30)
+    assert no_scale.returncode == 2 and "no pixel size" in no_scale.stderr
+    assert len(no_scale.stderr.strip().splitlines()) == 1
+    blank = run_cli("beads", bare, "--bead-radius-px", 8)
+    assert blank.returncode == 2 and "beads in the wet frame" in blank.stderr
