@@ -36,6 +36,10 @@ __all__ = ["DryingReading", "draw_reading", "read_drying"]
 #: Largest displacement of a bead between consecutive frames [bead radii] that the
 #: tracker follows; half the distance to a touching neighbour is one radius.
 MAX_STEP = 0.7
+#: ``N_err`` is half the spread of ``N`` with the contact threshold
+#: (:data:`crackvision.beads.CONTACT_RATIO`, 1.2 times the beads' level) moved by this
+#: much either way: how much the reading hangs on that one judgement.
+CONTACT_RATIO_STEP = 0.1
 
 
 @dataclass(frozen=True)
@@ -48,6 +52,10 @@ class DryingReading:
     ----------
     N : float
         ``N_cells`` [beads] of the dried frame, by the simulation's rule.
+    N_err : float
+        Half the spread of ``N`` with the contact threshold moved by
+        :data:`CONTACT_RATIO_STEP` either way (the contact judgement's part of the
+        error; the beads lost are counted in ``beads_lost``).
     n_clusters : int
         Components of the intact bonds (lone beads included).
     crack_length_px, interior_crack_length_px, boundary_length_px : float
@@ -73,6 +81,7 @@ class DryingReading:
     """
 
     N: float
+    N_err: float
     n_clusters: int
     crack_length_px: float
     interior_crack_length_px: float
@@ -90,7 +99,7 @@ class DryingReading:
 
     def summary(self) -> dict:
         """Scalars for a table row or ``--json`` (lengths also in um when known)."""
-        out = {"N": self.N, "n_clusters": self.n_clusters, "beads": self.beads,
+        out = {"N": self.N, "N_err": self.N_err, "n_clusters": self.n_clusters, "beads": self.beads,
                "beads_lost": self.beads_lost, "bonds": self.bonds,
                "bonds_intact": self.bonds_intact, "radius_wet_px": self.radius_wet_px,
                "radius_dried_px": self.radius_dried_px,
@@ -150,7 +159,7 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         Fewer than two frames, frames of different shapes, or too few beads found in
         the wet frame (under 3) for a network.
     """
-    from crackvision.beads import MIN_SCORE, find_beads, read_contacts
+    from crackvision.beads import CONTACT_RATIO, MIN_SCORE, find_beads, read_contacts
     from crackvision.tracking import track
     from dem.crack_size import crack_network, crack_size
     from dem.rendering import _cluster_labels
@@ -210,26 +219,40 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
     kept = np.isfinite(dried).all(axis=1)
     r_dried, _ = _frame_radius(last, found[-1], r, polarity=polarity)
 
+    if int(kept.sum()) < 3:
+        raise ValueError(f"only {int(kept.sum())} beads were followed to the dried frame; "
+                         "take frames more often or check radius_px")
     # The network's beads: those followed to the end, renumbered.
     index = np.full(len(centres0), -1, np.int64)
     index[kept] = np.arange(int(kept.sum()))
-    both = kept[bonds].all(axis=1) if len(bonds) else np.zeros(0, bool)
-    sub = index[bonds[both]]
     centres = dried[kept]
     radii = np.full(len(centres), r_dried)
-    touching = read_contacts(last, centres, r_dried, sub, polarity=polarity)
+
+    def network(bonds, ratio):
+        """Bonds between followed beads, which of them touch in the dried frame, the
+        rule's network and ``N_cells``."""
+        both = kept[bonds].all(axis=1) if len(bonds) else np.zeros(0, bool)
+        sub = index[bonds[both]]
+        touching = read_contacts(last, centres, r_dried, sub, ratio=ratio, polarity=polarity)
+        labels = _cluster_labels(len(centres), sub[touching])
+        geo = crack_network(centres, radii, labels, sub, touching)
+        return both, touching, labels, geo, crack_size(geo, radii)["N_cells"]
+
+    both, touching, labels, geo, n_cells = network(bonds, CONTACT_RATIO)
+    # The uncertainty of the contact judgement: N with the contact threshold moved by
+    # CONTACT_RATIO_STEP either way, in both frames.
+    spread = [n_cells]
+    for ratio in (CONTACT_RATIO - CONTACT_RATIO_STEP, CONTACT_RATIO + CONTACT_RATIO_STEP):
+        other = pairs0[read_contacts(first, centres0, r_wet, pairs0, ratio=ratio,
+                                     polarity=polarity)]
+        spread.append(network(other, ratio)[-1])
     intact = np.zeros(len(bonds), bool)
     intact[np.flatnonzero(both)] = touching
-    if len(centres) < 3:
-        raise ValueError(f"only {len(centres)} beads were followed to the dried frame; "
-                         "take frames more often or check radius_px")
-    labels = _cluster_labels(len(centres), sub[touching])
-    geo = crack_network(centres, radii, labels, sub, touching)
-    size = crack_size(geo, radii)
     interior = float(geo["medial_interior_length"])
     boundary = float(geo["boundary_length"])
     return DryingReading(
-        N=float(size["N_cells"]), n_clusters=int(labels.max() + 1) if len(labels) else 0,
+        N=float(n_cells), N_err=0.5 * float(max(spread) - min(spread)),
+        n_clusters=int(labels.max() + 1) if len(labels) else 0,
         crack_length_px=interior + boundary, interior_crack_length_px=interior,
         boundary_length_px=boundary, beads=int(kept.sum()),
         beads_lost=int((~kept).sum()), bonds=int(both.sum()),

@@ -91,9 +91,16 @@ def _bead_like(gray, peaks, r):
 
     if len(peaks) == 0:
         return np.zeros(0, bool)
-    size = 2 * int(np.ceil(BACKGROUND_REACH * r)) + 1
-    background = cv2.dilate(cv2.GaussianBlur(gray, (0, 0), max(1.0, 0.15 * r)),
-                            np.ones((size, size), np.uint8))[peaks[:, 0], peaks[:, 1]]
+    # On a grid coarser by a quarter radius: the background varies over many radii.
+    k = max(1, int(r // 4))
+    blurred = cv2.GaussianBlur(gray, (0, 0), max(1.0, 0.15 * r))
+    coarse = cv2.resize(blurred, (max(1, gray.shape[1] // k), max(1, gray.shape[0] // k)),
+                        interpolation=cv2.INTER_AREA) if k > 1 else blurred
+    size = 2 * int(np.ceil(BACKGROUND_REACH * r / k)) + 1
+    coarse = cv2.dilate(coarse, np.ones((size, size), np.uint8))
+    rows = np.minimum(peaks[:, 0] // k, coarse.shape[0] - 1)
+    cols = np.minimum(peaks[:, 1] // k, coarse.shape[1] - 1)
+    background = coarse[rows, cols]
     angle = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
     xy = peaks[:, None, ::-1] + 0.3 * r * np.stack([np.cos(angle), np.sin(angle)], -1)[None]
     middle = np.median(ndi.map_coordinates(gray, [xy[..., 1].ravel(), xy[..., 0].ravel()],

@@ -1,0 +1,240 @@
+"""The loop closed through a time lapse: the crack network read from tracked beads (issue 13).
+
+``bench_loop.py`` reads each simulated state from one micrograph of the dried packing.
+That reading cannot know which neighbours were bonded (``results/observable_truth.md``).
+Here each run is drawn as a time lapse (``dem.FrameRecorder``, ``dem.render_time_lapse``:
+one camera, the wet frame at ``px * Phi**(1/3)`` px per wet radius so that the dried beads
+have ``px`` px per radius, a frame every ``CADENCE`` drying increments, each with its own
+noise) and read by ``compare.drying_reading.read_drying``: the beads found and followed,
+the wet frame's contacts as the bonds, the dried frame's as the intact ones, and the
+simulation's own crack rule. Its ``N`` is compared with the state's ``N_cells`` (the same
+rule on the exact state), its ``L_c`` with the truth's ``L_c``.
+
+Stated before the first full run (session 24): the targets are the issue's, median
+``|N / N_cells - 1|`` <= 5%, worst <= 10%, median ``|L_c|`` error <= 3%, on the loop
+panel's 36 states (the 14 sets, the paper's classes, the Phi span) at 8 px per dried
+bead radius, 2000 photons, blur 0.8 px, and on the whole 63-state panel of
+``bench_loop.py`` with its robustness cases (4-16 px, 200-2000 photons) and blur
+(0.4-2.4 px) added. The bead finder's constants were set on three
+of those states (fig1d-H16-dis, dis-f, fig1e-H8-dis, at the default seed), so the same
+reading is also reported on the disordered states at another seed (``HELD_OUT_SEED``),
+which nothing was set on. Also: 16 px per radius, and the cadence (a frame every 1, 5
+or 20 increments) against error and wall time on a subset.
+
+    python benchmarks/bench_loop_timelapse.py            # about 15 min on 2 cores
+    python benchmarks/bench_loop_timelapse.py --quick    # 4 states, about 1 min
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import bench_loop as B  # noqa: E402
+import dem  # noqa: E402
+from compare.drying_reading import read_drying  # noqa: E402
+from dem.crack_size import crack_network, crack_size  # noqa: E402
+from _report import table, write  # noqa: E402
+
+#: Drying increments between frames of the panel's time lapses.
+CADENCE = 5
+#: Seed of the held-out disordered packings (the panel's are at seeds 0 and 1).
+HELD_OUT_SEED = 11
+CADENCE_SETS = ("ord-b", "dis-a", "dis-f", "fig1e-H8-dis", "fig1d-H16-dis", "phi6-dis")
+#: The loop panel's robustness cases (bench_loop.py): sampling and photon count on four
+#: sets, and blur on one, as (px per dried radius, photons, blur [px]).
+ROBUSTNESS_SETS = ("ord-d", "ord-b", "ord-a", "dis-a")
+ROBUSTNESS = ((4.0, 2000.0, 0.8), (16.0, 2000.0, 0.8), (8.0, 500.0, 0.8), (8.0, 200.0, 0.8),
+              (4.0, 200.0, 0.8))
+BLUR_SET, BLURS = "ord-d", (0.4, 1.6, 2.4)
+N_TARGET, WORST_TARGET, L_TARGET = 0.05, 0.10, 0.03
+
+
+def _truth(result):
+    """``N_cells`` and ``L_c`` [R_wet] of the dried state, by the default rule."""
+    geo = crack_network(result.positions, result.radii, result.labels, result.bonds,
+                        result.intact)
+    size = crack_size(geo, result.radii)
+    return size["N_cells"], float(geo["medial_interior_length"] + geo["boundary_length"])
+
+
+def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None, **look):
+    """Simulate one state (or take ``recorded`` = (result, frames)) and read its time
+    lapse at each cadence (``look``: :func:`dem.render_time_lapse` camera options).
+    Returns the result, its frames and one dict per cadence."""
+    if recorded is None:
+        rec = dem.FrameRecorder(every=1)
+        result = dem.simulate(dem.Params(**params), observer=rec)
+        frames = rec.finish()
+    else:
+        result, frames = recorded
+    n_true, l_true = _truth(result)
+    px_wet = px_per_radius * params["phi"] ** (1 / 3)
+    out = []
+    for cadence in cadences:
+        kept = frames[::cadence] if (len(frames) - 1) % cadence == 0 \
+            else frames[::cadence] + [frames[-1]]
+        t0 = time.perf_counter()
+        lapse = dem.render_time_lapse(kept, px_per_wet_radius=px_wet, **look)
+        t1 = time.perf_counter()
+        reading = read_drying(lapse.images, px_wet)
+        t2 = time.perf_counter()
+        out.append(dict(cadence=cadence, frames=len(kept), N=reading.N, N_true=n_true,
+                        N_sigma=reading.N_err,
+                        covered=abs(reading.N - n_true) <= reading.N_err,
+                        covered2=abs(reading.N - n_true) <= 2 * reading.N_err,
+                        N_err=reading.N / n_true - 1,
+                        L_err=reading.crack_length_px / (l_true * px_wet) - 1,
+                        lost=result.M - reading.beads, M=result.M, bonds=reading.bonds,
+                        bonds_true=len(result.bonds), intact=reading.bonds_intact,
+                        intact_true=int(result.intact.sum()), t_render=t1 - t0,
+                        t_read=t2 - t1))
+    return result, frames, out
+
+
+def _stats(errs):
+    e = np.abs(np.asarray(errs, float))
+    return (f"{np.median(e):.1%}", f"{e.max():.1%}", f"{int((e <= N_TARGET).sum())} of {len(e)}",
+            f"{int((e <= WORST_TARGET).sum())} of {len(e)}")
+
+
+def _verdict(n_errs, l_errs):
+    n, l = np.abs(n_errs), np.abs(l_errs)
+    checks = [("median |N err| <= 5%", np.median(n) <= N_TARGET),
+              ("worst |N err| <= 10%", n.max() <= WORST_TARGET),
+              ("median |L_c err| <= 3%", np.median(l) <= L_TARGET)]
+    return "; ".join(f"{name}: {'pass' if ok else 'fail'}" for name, ok in checks)
+
+
+def _row(label, o):
+    return (label, o["M"], o["frames"], f"{o['N_true']:.3g}",
+            f"{o['N']:.3g} ± {o['N_sigma']:.2g}",
+            f"{o['N_err']:+.1%}", f"{o['L_err']:+.1%}", o["lost"],
+            f"{o['bonds']} / {o['bonds_true']}", f"{o['intact']} / {o['intact_true']}",
+            f"{o['t_render']:.1f}", f"{o['t_read']:.1f}")
+
+
+HEADER = ("state", "M", "frames", "N_cells", "N (time lapse)", "N err", "L_c err",
+          "beads not followed", "bonds read / run", "intact read / run", "t_render [s]",
+          "t_read [s]")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="four states at 8 px only")
+    args = ap.parse_args(argv)
+    sets = B.LOOP_SETS + B.PAPER_SETS + B.SPAN_SETS
+    if args.quick:
+        sets = [s for s in sets if s[0] in ("ord-b", "dis-a", "dis-f", "fig1e-H8-dis")]
+    panel, rows8, rows16, cadence_rows, recorded_runs = [], [], [], [], {}
+    for label, params in sets:
+        cadences = (1, CADENCE, 20) if (label in CADENCE_SETS and not args.quick) else (CADENCE,)
+        result, frames, outs = run_one(params, cadences=cadences)
+        if label in ROBUSTNESS_SETS:
+            recorded_runs[label] = (result, frames)
+        o = next(o for o in outs if o["cadence"] == CADENCE)
+        panel.append(o)
+        rows8.append(_row(label, o))
+        print(rows8[-1], flush=True)
+        for c in outs:
+            if len(outs) > 1:
+                cadence_rows.append((label, c["cadence"], c["frames"], f"{c['N_err']:+.1%}",
+                                     f"{c['L_err']:+.1%}", c["lost"],
+                                     f"{c['t_render'] + c['t_read']:.1f}"))
+        if not args.quick:
+            _, _, (o16,) = run_one(params, px_per_radius=16.0, recorded=(result, frames))
+            rows16.append(_row(label, o16))
+            print("16 px", rows16[-1], flush=True)
+    robust, robust_rows = [], []
+    if not args.quick:
+        by_label = dict(sets)
+        for label in ROBUSTNESS_SETS:
+            rec = recorded_runs[label]
+            for px, photons, blur in ROBUSTNESS:
+                _, _, (o,) = run_one(by_label[label], px_per_radius=px, recorded=rec,
+                                     photons=photons, blur_px=blur)
+                robust.append(o)
+                robust_rows.append(_row(f"{label}, {px:g} px, {photons:g} photons", o))
+                print("robust", robust_rows[-1], flush=True)
+        for blur in BLURS:
+            _, _, (o,) = run_one(by_label[BLUR_SET], recorded=recorded_runs[BLUR_SET],
+                                 blur_px=blur)
+            robust.append(o)
+            robust_rows.append(_row(f"{BLUR_SET}, blur {blur:g} px", o))
+            print("robust", robust_rows[-1], flush=True)
+    held = []
+    if not args.quick:
+        for label, params in sets:
+            if not params.get("disordered"):
+                continue
+            _, _, (o,) = run_one({**params, "seed": HELD_OUT_SEED})
+            held.append((label, o))
+            print("held out", _row(label, o), flush=True)
+
+    n8 = [o["N_err"] for o in panel]
+    l8 = [o["L_err"] for o in panel]
+    lines = [
+        f"{len(panel)} states of the loop panel, each drawn as a time lapse (a frame every "
+        f"{CADENCE} drying increments, the wet frame at 8 Phi^(1/3) px per wet radius, "
+        "2000 photons, blur 0.8 px) and read by `compare.drying_reading.read_drying`; "
+        "`N_cells` and `L_c` of the exact dried state are the reference. Targets and the "
+        "held-out check stated before the first full run: the module docstring.", "",
+        "| reading | median |N err| | worst | within 5% | within 10% | median |L_c err| |",
+        "|---|---|---|---|---|---|",
+        f"| time lapse, 8 px | {' | '.join(_stats(n8))} | {np.median(np.abs(l8)):.1%} |"]
+    if rows16:
+        n16 = [float(r[5].rstrip("%")) / 100 for r in rows16]
+        l16 = [float(r[6].rstrip("%")) / 100 for r in rows16]
+        lines.append(f"| time lapse, 16 px | {' | '.join(_stats(n16))} | "
+                     f"{np.median(np.abs(l16)):.1%} |")
+    if held:
+        nh = [o["N_err"] for _, o in held]
+        lh = [o["L_err"] for _, o in held]
+        lines.append(f"| time lapse, 8 px, disordered states at seed {HELD_OUT_SEED} "
+                     f"(held out) | {' | '.join(_stats(nh))} | {np.median(np.abs(lh)):.1%} |")
+    if robust:
+        whole = panel + robust
+        nw = [o["N_err"] for o in whole]
+        lw = [o["L_err"] for o in whole]
+        lines.append(f"| the whole panel ({len(whole)} states: the 36 at 8 px, the "
+                     "robustness and blur cases) | "
+                     f"{' | '.join(_stats(nw))} | {np.median(np.abs(lw)):.1%} |")
+    cover = panel + robust
+    lines += ["", f"`N_err` (the contact judgement's part, `compare.drying_reading`) covers "
+              f"the error on {np.mean([o['covered'] for o in cover]):.0%} of the "
+              f"{len(cover)} states at 8 px and in the robustness cases, twice it on "
+              f"{np.mean([o['covered2'] for o in cover]):.0%} (a standard uncertainty: 68% "
+              "and 95%)."]
+    lines += ["", f"Against the targets at 8 px: {_verdict(n8, l8)}."]
+    if rows16:
+        lines.append(f"At 16 px: {_verdict(n16, l16)}.")
+    if robust:
+        lines.append(f"On the whole panel ({len(whole)} states): {_verdict(nw, lw)}.")
+    lines += ["", "## 8 px per dried bead radius", "", table(HEADER, rows8)]
+    if rows16:
+        lines += ["", "## 16 px per dried bead radius", "", table(HEADER, rows16)]
+    if robust_rows:
+        lines += ["", "## Robustness and blur (the loop panel's cases)", "",
+                  table(HEADER, robust_rows)]
+    if held:
+        lines += ["", f"## Held out: the disordered states at seed {HELD_OUT_SEED}, 8 px", "",
+                  table(HEADER, [_row(label, o) for label, o in held])]
+    if cadence_rows:
+        lines += ["", "## Cadence: drying increments between frames, against error and time",
+                  "", "Wall time: rendering and reading the whole time lapse (8 px).", "",
+                  table(("state", "increments per frame", "frames", "N err", "L_c err",
+                         "beads lost", "t [s]"), cadence_rows)]
+    write("loop_timelapse" + ("_quick" if args.quick else ""),
+          "The loop closed through a time lapse (issue 13)", "\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
