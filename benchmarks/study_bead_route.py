@@ -32,7 +32,10 @@ truth.
   frame.
 
 Exploration, not a candidate: its constants were set on 11 of the states and no pass
-criterion was stated. Not part of crackvision.
+criterion was stated. Session 24 moved the bead finder and the contact reading into
+``crackvision.beads`` (with a lower correlation threshold, non-maximum suppression and
+a check that a bead's middle is darker than the light around it); this study now calls
+them, and ``bench_loop_timelapse.py`` measures the whole time-lapse reading.
 
     python benchmarks/study_bead_route.py      # about 6 min on 2 cores
 """
@@ -42,17 +45,18 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import cv2
 import numpy as np
 from scipy import ndimage as ndi
 from scipy.spatial import cKDTree
-from skimage.feature import peak_local_max
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_loop as B  # noqa: E402
 import dem  # noqa: E402
+from crackvision.beads import (CONTACT_RATIO, CONTACT_SPAN, MIN_SCORE,  # noqa: E402
+                               RING_SCALES, read_contacts)
+from crackvision.beads import find_beads as _find_beads  # noqa: E402
 from crackvision.segment import segment  # noqa: E402
 from dem.crack_size import CRACK_RULE  # noqa: E402
 from dem.rendering import _frame, _load_state, render  # noqa: E402
@@ -60,74 +64,17 @@ from _observable import (  # noqa: E402
     g0, n_cells, n_cells_of_bonds, neighbour_pairs, observable_rules)
 from _report import table, write  # noqa: E402
 
-#: A neighbour pair touches when the brightest point across its gap stays below this
-#: multiple of its beads' own level (bead-free background reads about 1.7 times it).
-CONTACT_RATIO = 1.2
-#: How far either side of the surface gap the contrast is read [bead radii].
-CONTACT_SPAN = 0.35
-#: Template radii [mean bead radii] and the least correlation that is a bead.
-RING_SCALES = (0.85, 0.92, 1.0, 1.08, 1.15)
-MIN_SCORE = 0.25
 #: A found centre matches a true one within this distance [bead radii].
 MATCH = 0.5
 #: Samplings of the two-frame reading [px per dried bead radius].
 TWO_FRAME_PX = (8.0, 16.0)
 
 
-def _ring(radius, sigma, half):
-    # A dark rim at 0.93 of the radius (where a bead's edge scatters light away).
-    y, x = np.mgrid[-half:half + 1, -half:half + 1]
-    return (-np.exp(-0.5 * ((np.hypot(x, y) - 0.93 * radius) / sigma) ** 2)).astype(np.float32)
-
-
 def find_beads(gray, packing, radius_px):
-    """Bead centres ``(x, y)`` [px], (M, 2): peaks of the best ring correlation."""
-    sigma = max(0.7, 0.1 * radius_px)
-    half = int(np.ceil(1.3 * radius_px * max(RING_SCALES) + 2 * sigma))
-    padded = cv2.copyMakeBorder(gray, half, half, half, half, cv2.BORDER_REFLECT)
-    score = np.max([cv2.matchTemplate(padded, _ring(s * radius_px, sigma, half),
-                                      cv2.TM_CCOEFF_NORMED) for s in RING_SCALES], axis=0)
+    """Bead centres ``(x, y)`` [px], (K, 2): :func:`crackvision.beads.find_beads` within
+    a radius of the packing region."""
     region = ndi.binary_dilation(packing, iterations=int(radius_px))
-    peaks = peak_local_max(score, min_distance=max(2, round(0.75 * radius_px * min(RING_SCALES))),
-                           threshold_abs=MIN_SCORE, labels=region.astype(np.uint8),
-                           exclude_border=False)
-    centres = peaks[:, ::-1].astype(float)
-    # Sub-pixel: the vertex of a parabola through each peak and its two neighbours.
-    for axis in (0, 1):
-        step = np.eye(2, dtype=int)[axis]
-        i, j = peaks[:, 0], peaks[:, 1]
-        inner = ((peaks - step >= 0) & (peaks + step < score.shape)).all(axis=1)
-        a = score[np.where(inner, i - step[0], i), np.where(inner, j - step[1], j)]
-        c = score[np.where(inner, i + step[0], i), np.where(inner, j + step[1], j)]
-        b = score[i, j]
-        curve = a - 2 * b + c
-        shift = np.where(inner & (curve < 0), 0.5 * (a - c) / np.where(curve < 0, curve, -1), 0.0)
-        centres[:, 1 - axis] += np.clip(shift, -0.5, 0.5)
-    return centres
-
-
-def read_contacts(gray, centres, radii, pairs):
-    """Which neighbour pairs touch in the image, (E,) bool (module docstring)."""
-    a, b = centres[pairs[:, 0]], centres[pairs[:, 1]]
-    d = np.linalg.norm(b - a, axis=1)
-    unit = (b - a) / d[:, None]
-    gap = d - radii[pairs].sum(axis=1)
-    middle = a + unit * ((d + radii[pairs[:, 0]] - radii[pairs[:, 1]]) / 2)[:, None]
-    reach = np.maximum(gap, 0) / 2 + CONTACT_SPAN * radii.mean()
-    t = np.linspace(-1.0, 1.0, 15)
-    pts = middle[:, None, :] + (t[None, :, None] * reach[:, None, None]) * unit[:, None, :]
-    across = ndi.map_coordinates(gray, [pts[..., 1].ravel(), pts[..., 0].ravel()],
-                                 order=1).reshape(pts.shape[:2]).max(axis=1)
-    # Each bead's own level: the median over a ring at half its radius (inside the dark
-    # rim, outside the bright centre). Against it, not against the background, so that
-    # uneven illumination and the packing's outline do not enter.
-    angle = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
-    ring = 0.5 * radii[:, None, None] * np.stack([np.cos(angle), np.sin(angle)], axis=-1)[None]
-    ring = centres[:, None, :] + ring
-    level = np.median(ndi.map_coordinates(gray, [ring[..., 1].ravel(), ring[..., 0].ravel()],
-                                          order=1).reshape(ring.shape[:2]), axis=1)
-    bead_level = 0.5 * (level[pairs[:, 0]] + level[pairs[:, 1]])
-    return (across < CONTACT_RATIO * bead_level) & (gap < 1.0 * radii.mean())
+    return _find_beads(gray, radius_px, region=region)[0]
 
 
 def _frame_of(state, px_per_radius, **look):

@@ -131,6 +131,20 @@ def test_a_mirrored_time_lapse_reads_the_same():
     assert mirrored.N == pytest.approx(straight.N, rel=0.01)
 
 
+def test_a_seven_bead_packing_reads_its_truth_and_two_beads_are_refused():
+    p = dem.lattice_disk(1.0, delta_hat=0.1)
+    frames = [dict(positions=p.positions * r, radii=p.radii * r, bonds=p.bonds,
+                   intact=np.ones(len(p.bonds), bool)) for r in np.linspace(1.0, 0.8, 5)]
+    lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
+    reading = read_drying(lapse.images, 10.0)
+    assert reading.beads == 7 and reading.n_clusters == 1 and np.isfinite(reading.N_err)
+    assert reading.N == pytest.approx(lapse.truth["N_cells"], rel=0.01)
+    pair = [dict(positions=f["positions"][:2], radii=f["radii"][:2]) for f in frames]
+    two = dem.render_time_lapse(pair, px_per_wet_radius=10.0)
+    with pytest.raises(ValueError, match="found 2 beads"):
+        read_drying(two.images, 10.0)
+
+
 def test_too_few_frames_or_beads_are_refused():
     frames, _ = _drying(frames=2)
     lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
@@ -184,3 +198,13 @@ def test_beads_refuses_a_missing_stack_and_a_radius_without_a_scale(tmp_path):
     assert len(no_scale.stderr.strip().splitlines()) == 1
     blank = run_cli("beads", bare, "--bead-radius-px", 8)
     assert blank.returncode == 2 and "beads in the wet frame" in blank.stderr
+
+
+def test_the_same_frames_and_seed_give_the_same_stack_and_reading_bit_for_bit():
+    frames, _ = _drying(split=1.0, frames=6)
+    a = dem.render_time_lapse(frames, px_per_wet_radius=10.0, seed=3)
+    b = dem.render_time_lapse(frames, px_per_wet_radius=10.0, seed=3)
+    assert np.array_equal(a.images, b.images)
+    ra, rb = read_drying(a.images, 10.0), read_drying(b.images, 10.0)
+    assert ra.summary() == rb.summary()
+    assert np.array_equal(ra.positions, rb.positions, equal_nan=True)
