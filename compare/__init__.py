@@ -10,6 +10,7 @@ Public names (imported on first use, so that the command line starts fast)::
     compare.experiment_rows(analyses, metadata); compare.simulation_row(result)
     compare.match_experiment(row)
     compare.predict(fit, phi=2, delta_wet_um=3, r_wet_um=60, height=8)   # -> Prediction
+    compare.read_drying(frames, radius_px)   # a time lapse's network, from its beads
 """
 
 import importlib
@@ -24,6 +25,7 @@ _EXPORTS = {
     "predict": "compare.prediction", "Prediction": "compare.prediction",
     "ensemble": "compare.ensembles", "collapse_windowed": "compare.window",
     "WindowedFit": "compare.window", "in_window": "compare.window",
+    "read_drying": "compare.drying_reading", "DryingReading": "compare.drying_reading",
 }
 
 __all__ = list(_EXPORTS)

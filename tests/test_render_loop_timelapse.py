@@ -1,0 +1,63 @@
+"""The loop through a time lapse: simulate -> draw the drying -> read it from the beads.
+
+``compare.drying_reading.read_drying`` reads a time lapse by the simulation's own crack
+rule, so its ``N`` is compared with the state's ``N_cells`` directly and its ``L_c``
+with the rule's length (``dem.render_time_lapse``'s truth). Bounds: the issue's worst
+case, ``|N / N_cells - 1| <= 10%``, and ``|L_c| <= 5%``. A quick subset runs by default
+(bench_loop's quick sets that dry in under 70 increments at 8 px per dried radius); the
+loop sets at 16 px are ``slow``. ``benchmarks/bench_loop_timelapse.py`` prints the whole
+panel.
+"""
+
+import pytest
+
+import dem
+from compare.drying_reading import read_drying
+
+N_TOL, L_TOL = 0.10, 0.05
+CADENCE = 5
+
+SETS = {
+    "ord-a": dict(phi=2.0, delta_hat=0.1, friction=0.02, disk_radius=13),
+    "ord-b": dict(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=13),
+    "ord-c": dict(phi=2.0, delta_hat=0.1, friction=0.007, disk_radius=16),
+    "ord-d": dict(phi=8.5, delta_hat=0.3, friction=0.003, disk_radius=13),
+    "ord-e": dict(phi=2.0, delta_hat=1 / 34, friction=0.0025, disk_radius=16),
+    "ord-f": dict(phi=2.0, delta_hat=0.1, friction=0.006, disk_radius=16),
+    "dis-a": dict(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=13, disordered=True),
+    "dis-b": dict(phi=4.0, delta_hat=0.1, friction=0.005, disk_radius=13, disordered=True),
+    "dis-c": dict(phi=2.0, delta_hat=0.1, friction=0.003, disk_radius=16, disordered=True),
+    "dis-d": dict(phi=2.0, delta_hat=1 / 34, friction=0.007, disk_radius=13, disordered=True),
+    "dis-e": dict(phi=2.0, delta_hat=0.1, friction=0.002, disk_radius=13, disordered=True),
+    "dis-f": dict(phi=2.0, delta_hat=0.3, friction=0.003, disk_radius=13, disordered=True),
+    "dis-g": dict(phi=4.0, delta_hat=0.3, friction=0.007, disk_radius=13, disordered=True),
+    "dis-h": dict(phi=2.0, delta_hat=0.1, friction=0.015, disk_radius=13, disordered=True),
+}
+QUICK = ["ord-a", "ord-e", "dis-h"]
+
+
+def _loop(params, px_per_radius):
+    rec = dem.FrameRecorder(every=CADENCE)
+    dem.simulate(dem.Params(**params), observer=rec)
+    px_wet = px_per_radius * params["phi"] ** (1 / 3)
+    lapse = dem.render_time_lapse(rec.finish(), px_per_wet_radius=px_wet)
+    reading = read_drying(lapse.images, px_wet)
+    t = lapse.truth
+    return (reading.N / t["N_cells"] - 1, reading.crack_length_px / t["crack_length_px"] - 1,
+            reading)
+
+
+@pytest.mark.parametrize("label", QUICK)
+def test_a_time_lapse_reads_the_state_s_n_cells_at_8_px(label):
+    n_err, l_err, reading = _loop(SETS[label], 8.0)
+    assert reading.beads_lost <= 0.02 * reading.beads
+    assert abs(l_err) <= L_TOL, f"{label}: L_c {l_err:+.1%}"
+    assert abs(n_err) <= N_TOL, f"{label}: N {n_err:+.1%}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("label", sorted(SETS))
+def test_every_loop_set_reads_within_the_bounds_at_16_px(label):
+    n_err, l_err, _ = _loop(SETS[label], 16.0)
+    assert abs(l_err) <= L_TOL, f"{label}: L_c {l_err:+.1%}"
+    assert abs(n_err) <= N_TOL, f"{label}: N {n_err:+.1%}"
