@@ -39,7 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_loop as B  # noqa: E402
 import dem  # noqa: E402
-from compare.drying_reading import read_drying  # noqa: E402
+from compare.drying_reading import TRACK_PX, read_drying  # noqa: E402
 from dem.crack_size import crack_network, crack_size  # noqa: E402
 from _report import table, write  # noqa: E402
 
@@ -65,7 +65,8 @@ def _truth(result):
     return size["N_cells"], float(geo["medial_interior_length"] + geo["boundary_length"])
 
 
-def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None, **look):
+def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
+            track_px=TRACK_PX, **look):
     """Simulate one state (or take ``recorded`` = (result, frames)) and read its time
     lapse at each cadence (``look``: :func:`dem.render_time_lapse` camera options).
     Returns the result, its frames and one dict per cadence."""
@@ -84,7 +85,7 @@ def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None, **
         t0 = time.perf_counter()
         lapse = dem.render_time_lapse(kept, px_per_wet_radius=px_wet, **look)
         t1 = time.perf_counter()
-        reading = read_drying(lapse.images, px_wet)
+        reading = read_drying(lapse.images, px_wet, track_px=track_px)
         t2 = time.perf_counter()
         out.append(dict(cadence=cadence, frames=len(kept), N=reading.N, N_true=n_true,
                         N_sigma=reading.N_err,
@@ -134,6 +135,7 @@ def main(argv=None) -> int:
     if args.quick:
         sets = [s for s in sets if s[0] in ("ord-b", "dis-a", "dis-f", "fig1e-H8-dis")]
     panel, rows8, rows16, cadence_rows, recorded_runs = [], [], [], [], {}
+    shrink_rows = []
     for label, params in sets:
         cadences = (1, CADENCE, 20) if (label in CADENCE_SETS and not args.quick) else (CADENCE,)
         result, frames, outs = run_one(params, cadences=cadences)
@@ -152,6 +154,12 @@ def main(argv=None) -> int:
             _, _, (o16,) = run_one(params, px_per_radius=16.0, recorded=(result, frames))
             rows16.append(_row(label, o16))
             print("16 px", rows16[-1], flush=True)
+            if label in CADENCE_SETS:
+                _, _, (full,) = run_one(params, px_per_radius=16.0, recorded=(result, frames),
+                                        track_px=None)
+                shrink_rows.append((label, f"{o16['N_err']:+.1%}", f"{full['N_err']:+.1%}",
+                                    f"{o16['t_read']:.1f}", f"{full['t_read']:.1f}"))
+                print("full size", shrink_rows[-1], flush=True)
     robust, robust_rows = [], []
     if not args.quick:
         by_label = dict(sets)
@@ -231,6 +239,14 @@ def main(argv=None) -> int:
                   "", "Wall time: rendering and reading the whole time lapse (8 px).", "",
                   table(("state", "increments per frame", "frames", "N err", "L_c err",
                          "beads lost", "t [s]"), cadence_rows)]
+    if shrink_rows:
+        lines += ["", "## Tracking on shrunk frames against full size (16 px per dried radius)",
+                  "", f"`read_drying(track_px={TRACK_PX:g})` (the default) searches the frames "
+                  "between the first and the last shrunk by an integer factor so that the "
+                  f"beads have about {TRACK_PX:g} px radii; `track_px=None` reads every frame "
+                  "at full size (the reference).", "",
+                  table(("state", "N err (shrunk)", "N err (full size)", "t_read shrunk [s]",
+                         "t_read full size [s]"), shrink_rows)]
     write("loop_timelapse" + ("_quick" if args.quick else ""),
           "The loop closed through a time lapse (issue 13)", "\n".join(lines))
     return 0

@@ -40,6 +40,8 @@ MAX_STEP = 0.7
 #: (:data:`crackvision.beads.CONTACT_RATIO`, 1.2 times the beads' level) moved by this
 #: much either way: how much the reading hangs on that one judgement.
 CONTACT_RATIO_STEP = 0.1
+#: Bead radius [px] at which the frames between the first and the last are searched.
+TRACK_PX = 8.0
 
 
 @dataclass(frozen=True)
@@ -121,9 +123,37 @@ def _frame_radius(image, centres, guess, pairs=None, **opts):
     return (guess if not np.isfinite(r) else r), pairs
 
 
+def _coarse_factor(radius_px, track_px):
+    """The integer factor by which a frame is shrunk for tracking (1: not at all)."""
+    if track_px is None:
+        return 1
+    return max(1, int(radius_px // track_px))
+
+
+def _find_coarse(image, radius_px, track_px, **find):
+    """:func:`crackvision.beads.find_beads` on the image shrunk so that the beads have
+    about ``track_px`` px radii (area averaging), centres and radii in full-size pixels.
+    A frame shrunk by ``k`` has pixel ``j`` over full-size pixels ``k j .. k j + k - 1``,
+    so its centre is at ``k j + (k - 1) / 2``."""
+    import cv2
+
+    from crackvision.beads import find_beads
+    from crackvision.io import to_gray
+
+    k = _coarse_factor(radius_px, track_px)
+    if k == 1:
+        return find_beads(image, radius_px, **find)
+    gray = to_gray(image)
+    small = cv2.resize(gray, (gray.shape[1] // k, gray.shape[0] // k),
+                       interpolation=cv2.INTER_AREA)
+    centres, radii = find_beads(small, radius_px / k, **find)
+    return centres * k + (k - 1) / 2, radii * k
+
+
 def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
                 max_step: float = MAX_STEP, memory: int = 3, min_score: float | None = None,
-                polarity: str = "bright", progress: bool = False) -> DryingReading:
+                polarity: str = "bright", track_px: float | None = TRACK_PX,
+                progress: bool = False) -> DryingReading:
     """Read the crack network of a drying packing from a time lapse of it.
 
     Parameters
@@ -146,6 +176,12 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         :data:`crackvision.beads.MIN_SCORE`).
     polarity : {"bright", "dark"}
         Whether the gaps between beads are brighter than the beads (brightfield).
+    track_px : float or None
+        The frames between the first and the last are searched shrunk so that the
+        beads have about this radius [px] (an integer factor; :data:`TRACK_PX`): they
+        serve the tracking only, and cost the square of the factor less. The first and
+        last frames are read at full size. None: every frame at full size (the
+        reference; ``benchmarks/bench_loop_timelapse.py`` compares the two).
     progress : bool
         Show a tqdm bar over the frames.
 
@@ -160,7 +196,7 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         the wet frame (under 3) for a network.
     """
     from crackvision.beads import CONTACT_RATIO, MIN_SCORE, find_beads, read_contacts
-    from crackvision.tracking import track
+    from crackvision.tracking import link, track
     from dem.crack_size import crack_network, crack_size
     from dem.rendering import _cluster_labels
 
@@ -202,7 +238,7 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
                     raise ValueError(f"the frames differ in size: {first.shape[:2]} and "
                                      f"{im.shape[:2]} (frame {len(found)})")
                 last = im
-                c, rings = find_beads(im, r, scales=near, **find)
+                c, rings = _find_coarse(im, r, track_px, scales=near, **find)
                 steps.append(max_step * r)
                 found.append(c)
                 if len(c) >= 3:
@@ -215,6 +251,12 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
     if last is None:
         raise ValueError("a time lapse needs at least two frames (wet and dried)")
     positions = track(found, steps, memory=memory)
+    if _coarse_factor(r, track_px) > 1:
+        # The dried frame's centres enter the rule: find them again at full resolution.
+        fine, _ = find_beads(last, r, scales=near, **find)
+        match = link(positions[-1], fine, 0.5 * r)
+        positions[-1, match >= 0] = fine[match[match >= 0]]
+        found[-1] = fine
     dried = positions[-1]
     kept = np.isfinite(dried).all(axis=1)
     r_dried, _ = _frame_radius(last, found[-1], r, polarity=polarity)

@@ -208,3 +208,17 @@ def test_the_same_frames_and_seed_give_the_same_stack_and_reading_bit_for_bit():
     ra, rb = read_drying(a.images, 10.0), read_drying(b.images, 10.0)
     assert ra.summary() == rb.summary()
     assert np.array_equal(ra.positions, rb.positions, equal_nan=True)
+
+
+def test_tracking_on_shrunk_frames_reads_what_full_size_frames_read():
+    # At 20 px per wet radius the frames between the first and the last are searched
+    # at half size; the dried frame is read again at full size.
+    frames, state = _drying(split=1.0, frames=8)
+    lapse = dem.render_time_lapse(frames, px_per_wet_radius=20.0)
+    coarse = read_drying(lapse.images, 20.0)
+    full = read_drying(lapse.images, 20.0, track_px=None)
+    assert coarse.beads == full.beads == len(state["positions"])
+    assert coarse.n_clusters == full.n_clusters == 2
+    assert coarse.N == pytest.approx(full.N, rel=0.01)
+    assert np.abs(coarse.positions[-1] - full.positions[-1]).max() < 0.5
+    assert np.abs(coarse.positions[1] - full.positions[1]).max() < 2.0
