@@ -204,6 +204,8 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         raise ValueError(f"pixel size must be a positive number of um, got {pixel_um!r}")
     if not (np.isfinite(max_step) and max_step > 0):
         raise ValueError(f"max_step must be a positive number of radii, got {max_step!r}")
+    if track_px is not None and not (np.isfinite(track_px) and track_px >= 2):
+        raise ValueError(f"track_px must be at least 2 px (or None), got {track_px!r}")
     find = dict(min_score=MIN_SCORE if min_score is None else float(min_score),
                 polarity=polarity)
     # Later frames: templates around the previous frame's radius, which shrinks slowly.

@@ -52,6 +52,9 @@ def add_arguments(p) -> None:
                    help="gaps brighter (brightfield, default) or darker than the beads")
     g.add_argument("--max-step", type=float, default=None, metavar="R",
                    help="largest move of a bead between frames [bead radii] (default 0.7)")
+    g.add_argument("--track-px", type=float, default=None, metavar="PX",
+                   help="search the frames between the first and the last shrunk to about "
+                        "this bead radius (default 8; 0: every frame at full size, slower)")
     g = p.add_argument_group("output")
     g.add_argument("--out", metavar="DIR", help="write DIR/<stem>_beads.json and _beads.png")
     g.add_argument("--json", action="store_true", help="print the result as one JSON line")
@@ -64,7 +67,7 @@ def run(args) -> int:
     from pathlib import Path
 
     from compare._cliutil import print_json
-    from compare.drying_reading import MAX_STEP, draw_reading, read_drying
+    from compare.drying_reading import MAX_STEP, TRACK_PX, draw_reading, read_drying
     from crackvision import io as _io
     from crackvision import stack as _stack
 
@@ -97,7 +100,9 @@ def run(args) -> int:
 
     reading = read_drying(frames_read(), radius_px, pixel_um=pixel_um,
                           max_step=MAX_STEP if args.max_step is None else args.max_step,
-                          polarity=args.polarity, progress=progress)
+                          polarity=args.polarity, progress=progress,
+                          track_px=TRACK_PX if args.track_px is None
+                          else (None if args.track_px == 0 else args.track_px))
     summary = {"stack": str(path), **reading.summary()}
     if args.out:
         import matplotlib.image
