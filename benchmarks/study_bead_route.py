@@ -118,6 +118,7 @@ def study_one(params, px_per_radius=B.PX_PER_RADIUS):
                 G0=rules["G0"] / rules["truth"] - 1, contacts=exact / rules["G0"] - 1,
                 beads=beads / rules["G0"] - 1, beads_truth=beads / rules["truth"] - 1,
                 **{f"two_{px:g}": two[px]["exact"] for px in TWO_FRAME_PX},
+                **{f"bonds_{px:g}": two[px]["run_bonds"] for px in TWO_FRAME_PX},
                 two_found=two[TWO_FRAME_PX[-1]]["found"], lost=two[TWO_FRAME_PX[-1]]["lost"],
                 bonds_missed=two[TWO_FRAME_PX[-1]]["missed"],
                 bonds_extra=two[TWO_FRAME_PX[-1]]["added"], bonds=two[TWO_FRAME_PX[-1]]["bonds"])
@@ -168,8 +169,14 @@ def two_frames(result, phi, px_per_radius, *, find=False, truth=None, dried=None
     n, bonds = _two_frame_n(frame_w, frame_d)
     true_bonds = set(map(tuple, np.sort(np.asarray(result.bonds), axis=1)))
     read = set(map(tuple, bonds))
-    out = dict(exact=n / truth - 1, missed=len(true_bonds - read),
-               added=len(read - true_bonds), bonds=len(true_bonds))
+    # The same with the run's own bonds (what the wet image would give if it showed
+    # exactly the bridges): only the dried frame's contact reading is left.
+    run_bonds = np.sort(np.asarray(result.bonds), axis=1)
+    g, c, r = frame_d
+    n_bonds = n_cells_of_bonds(c, r, run_bonds, read_contacts(g, c, r, run_bonds))
+    out = dict(exact=n / truth - 1, run_bonds=n_bonds / truth - 1,
+               missed=len(true_bonds - read), added=len(read - true_bonds),
+               bonds=len(true_bonds))
     if find:
         at_w, hit_w = _found(frame_w[0], frame_w[1], px_wet)
         at_d, hit_d = _found(frame_d[0], frame_d[1], px_per_radius)
@@ -183,7 +190,7 @@ def two_frames(result, phi, px_per_radius, *, find=False, truth=None, dried=None
 
 def main(argv=None) -> int:
     keys = ("G0", "contacts", "beads", "beads_truth", *(f"two_{px:g}" for px in TWO_FRAME_PX),
-            "two_found")
+            *(f"bonds_{px:g}" for px in TWO_FRAME_PX), "two_found")
     rows, errs = [], {k: [] for k in keys}
     for label, params in B.LOOP_SETS + B.PAPER_SETS + B.SPAN_SETS:
         o = study_one(params)
@@ -193,6 +200,7 @@ def main(argv=None) -> int:
                      f"{o['G0']:+.1%}", f"{o['contacts']:+.1%}", f"{o['beads']:+.1%}",
                      f"{o['beads_truth']:+.1%}",
                      *(f"{o[f'two_{px:g}']:+.1%}" for px in TWO_FRAME_PX),
+                     *(f"{o[f'bonds_{px:g}']:+.1%}" for px in TWO_FRAME_PX),
                      f"{o['two_found']:+.1%} ({o['lost']} lost)",
                      f"{o['bonds_missed']} / {o['bonds_extra']} of {o['bonds']}"))
         print(rows[-1], flush=True)
@@ -208,6 +216,8 @@ def main(argv=None) -> int:
               "beads_truth": "beads and contacts from the image, against the truth",
               **{f"two_{px:g}": f"two frames (bonds from the wet image), {px:g} px, against "
                  "the truth" for px in TWO_FRAME_PX},
+              **{f"bonds_{px:g}": f"two frames with the run's own bonds (only the dried "
+                 f"contacts read), {px:g} px, against the truth" for px in TWO_FRAME_PX},
               "two_found": f"two frames, beads found in each, {TWO_FRAME_PX[-1]:g} px, "
                            "against the truth"}
     body = "\n".join([
@@ -231,6 +241,7 @@ def main(argv=None) -> int:
         table(("state", "M", "missed", "extra", "rms [px]", "G0 / truth - 1",
                "contacts / G0 - 1", "beads / G0 - 1", "beads / truth - 1",
                *(f"two frames {px:g} px / truth - 1" for px in TWO_FRAME_PX),
+               *(f"run's bonds {px:g} px / truth - 1" for px in TWO_FRAME_PX),
                f"found beads, {TWO_FRAME_PX[-1]:g} px", "bonds missed / added"), rows),
     ])
     write("bead_route", "Reading the crack network from the beads (issue 13, exploration)", body)
