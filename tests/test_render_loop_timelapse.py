@@ -13,26 +13,11 @@ import pytest
 
 import dem
 from compare.drying_reading import read_drying
+from test_render_loop import SETS  # the loop sets, by label (bench_loop.LOOP_SETS)
 
 N_TOL, L_TOL = 0.10, 0.05
 CADENCE = 5
 
-SETS = {
-    "ord-a": dict(phi=2.0, delta_hat=0.1, friction=0.02, disk_radius=13),
-    "ord-b": dict(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=13),
-    "ord-c": dict(phi=2.0, delta_hat=0.1, friction=0.007, disk_radius=16),
-    "ord-d": dict(phi=8.5, delta_hat=0.3, friction=0.003, disk_radius=13),
-    "ord-e": dict(phi=2.0, delta_hat=1 / 34, friction=0.0025, disk_radius=16),
-    "ord-f": dict(phi=2.0, delta_hat=0.1, friction=0.006, disk_radius=16),
-    "dis-a": dict(phi=2.0, delta_hat=0.1, friction=0.01, disk_radius=13, disordered=True),
-    "dis-b": dict(phi=4.0, delta_hat=0.1, friction=0.005, disk_radius=13, disordered=True),
-    "dis-c": dict(phi=2.0, delta_hat=0.1, friction=0.003, disk_radius=16, disordered=True),
-    "dis-d": dict(phi=2.0, delta_hat=1 / 34, friction=0.007, disk_radius=13, disordered=True),
-    "dis-e": dict(phi=2.0, delta_hat=0.1, friction=0.002, disk_radius=13, disordered=True),
-    "dis-f": dict(phi=2.0, delta_hat=0.3, friction=0.003, disk_radius=13, disordered=True),
-    "dis-g": dict(phi=4.0, delta_hat=0.3, friction=0.007, disk_radius=13, disordered=True),
-    "dis-h": dict(phi=2.0, delta_hat=0.1, friction=0.015, disk_radius=13, disordered=True),
-}
 QUICK = ["ord-a", "ord-e", "dis-h"]
 
 
