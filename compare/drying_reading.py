@@ -101,8 +101,8 @@ class DryingReading:
 
     def summary(self) -> dict:
         """Scalars for a table row or ``--json`` (lengths also in um when known)."""
-        out = {"N": self.N, "N_err": self.N_err, "n_clusters": self.n_clusters, "beads": self.beads,
-               "beads_lost": self.beads_lost, "bonds": self.bonds,
+        out = {"N": self.N, "N_err": self.N_err, "n_clusters": self.n_clusters,
+               "beads": self.beads, "beads_lost": self.beads_lost, "bonds": self.bonds,
                "bonds_intact": self.bonds_intact, "radius_wet_px": self.radius_wet_px,
                "radius_dried_px": self.radius_dried_px,
                "frames": int(self.positions.shape[0]), "pixel_size_um": self.pixel_um}
@@ -198,7 +198,7 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
     from crackvision.beads import CONTACT_RATIO, MIN_SCORE, find_beads, read_contacts
     from crackvision.tracking import link, track
     from dem.crack_size import crack_network, crack_size
-    from dem.rendering import _cluster_labels
+    from dem.result import cluster_labels
 
     if pixel_um is not None and not (np.isfinite(pixel_um) and pixel_um > 0):
         raise ValueError(f"pixel size must be a positive number of um, got {pixel_um!r}")
@@ -278,7 +278,7 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         both = kept[bonds].all(axis=1) if len(bonds) else np.zeros(0, bool)
         sub = index[bonds[both]]
         touching = read_contacts(last, centres, r_dried, sub, ratio=ratio, polarity=polarity)
-        labels = _cluster_labels(len(centres), sub[touching])
+        labels = cluster_labels(len(centres), sub, touching)
         geo = crack_network(centres, radii, labels, sub, touching)
         return both, touching, labels, geo, crack_size(geo, radii)["N_cells"]
 

@@ -179,12 +179,12 @@ def render_time_lapse(frames, *, px_per_wet_radius: float = 12.0,
 
 def _last_frame_truth(frame, px_per_unit, pixel_um) -> dict:
     from dem.crack_size import crack_network, crack_size
-    from dem.rendering import _cluster_labels
+    from dem.result import cluster_labels
 
     pos, radii = np.asarray(frame["positions"], float), np.asarray(frame["radii"], float)
     bonds = np.asarray(frame["bonds"], np.int64).reshape(-1, 2)
     intact = np.asarray(frame["intact"], bool)
-    labels = _cluster_labels(len(pos), bonds[intact])
+    labels = cluster_labels(len(pos), bonds, intact)
     geo = crack_network(pos, radii, labels, bonds, intact)
     size = crack_size(geo, radii)
     out = {"M": int(len(pos)), "n_clusters": int(labels.max() + 1), "N_cells": size["N_cells"]}

@@ -8,7 +8,7 @@ import pytest
 import dem
 from compare.drying_reading import read_drying
 from dem.crack_size import crack_network, crack_size
-from dem.rendering import _cluster_labels
+from dem.result import cluster_labels
 
 
 def _lattice(radius=6.0):
@@ -37,7 +37,7 @@ def _drying(split=0.0, frames=12, rho=0.8, radius=6.0):
 
 
 def _truth(state):
-    labels = _cluster_labels(len(state["positions"]), state["bonds"][state["intact"]])
+    labels = cluster_labels(len(state["positions"]), state["bonds"], state["intact"])
     geo = crack_network(state["positions"], state["radii"], labels, state["bonds"],
                         state["intact"])
     return crack_size(geo, state["radii"])["N_cells"], int(labels.max() + 1)
