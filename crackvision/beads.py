@@ -79,6 +79,20 @@ def _check_radius(radius_px) -> float:
     return r
 
 
+def _ring_level(gray, centres, radius):
+    """(K,) the median gray level over 16 points on a circle of ``radius`` [px] (a
+    scalar or one per centre) about each centre ``(x, y)``."""
+    from scipy import ndimage as ndi
+
+    angle = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+    unit = np.stack([np.cos(angle), np.sin(angle)], axis=-1)[None]
+    radius = np.broadcast_to(np.asarray(radius, float), (len(centres),))
+    xy = centres[:, None, :] + radius[:, None, None] * unit
+    values = ndi.map_coordinates(gray, [xy[..., 1].ravel(), xy[..., 0].ravel()], order=1,
+                                 mode="nearest").reshape(xy.shape[:2])
+    return np.median(values, axis=1)
+
+
 def _bead_like(gray, peaks, r):
     """(P,) bool: False for the peaks that sit in light that passes a gap, a pore or the
     outside: their middle (a ring at 0.3 radii) is at least ``MAX_CENTRE_LEVEL`` times
@@ -87,7 +101,6 @@ def _bead_like(gray, peaks, r):
     no bead-free light within reach: under ``BRIGHTER_THAN_BEADS`` times the peaks'
     median middle), nothing is rejected."""
     import cv2
-    from scipy import ndimage as ndi
 
     if len(peaks) == 0:
         return np.zeros(0, bool)
@@ -101,11 +114,7 @@ def _bead_like(gray, peaks, r):
     rows = np.minimum(peaks[:, 0] // k, coarse.shape[0] - 1)
     cols = np.minimum(peaks[:, 1] // k, coarse.shape[1] - 1)
     background = coarse[rows, cols]
-    angle = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
-    xy = peaks[:, None, ::-1] + 0.3 * r * np.stack([np.cos(angle), np.sin(angle)], -1)[None]
-    middle = np.median(ndi.map_coordinates(gray, [xy[..., 1].ravel(), xy[..., 0].ravel()],
-                                           order=1, mode="nearest").reshape(xy.shape[:2]),
-                       axis=1)
+    middle = _ring_level(gray, peaks[:, ::-1].astype(float), 0.3 * r)
     lit = background > BRIGHTER_THAN_BEADS * np.median(middle)
     return ~lit | (middle < MAX_CENTRE_LEVEL * background)
 
@@ -288,12 +297,7 @@ def read_contacts(image, centres, radius_px, pairs, *, ratio: float = CONTACT_RA
     # Each bead's own level: the median over a ring at half its radius (inside the dark
     # rim, outside the bright centre). Against it, not against the background, so that
     # uneven illumination and the packing's outline do not enter.
-    angle = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
-    ring = 0.5 * radii[:, None, None] * np.stack([np.cos(angle), np.sin(angle)], axis=-1)[None]
-    ring = centres[:, None, :] + ring
-    level = np.median(ndi.map_coordinates(gray, [ring[..., 1].ravel(), ring[..., 0].ravel()],
-                                          order=1, mode="nearest").reshape(ring.shape[:2]),
-                      axis=1)
+    level = _ring_level(gray, centres, 0.5 * radii)
     bead_level = 0.5 * (level[pairs[:, 0]] + level[pairs[:, 1]])
     return (across < ratio * bead_level) & (gap < mean_r)
 
