@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -155,9 +156,7 @@ def render_time_lapse(frames, *, px_per_wet_radius: float = 12.0,
     # the extent is taken over all frames in case a bead slides outward).
     lo = np.min([(p - r[:, None]).min(axis=0) for p, r in states], axis=0)
     hi = np.max([(p + r[:, None]).max(axis=0) for p, r in states], axis=0)
-    corners = np.array([lo, hi])
-    view = type("View", (), {})()
-    view.positions, view.radii = corners, np.zeros(2)
+    view = SimpleNamespace(positions=np.array([lo, hi]), radii=np.zeros(2))
     shape, to_px = _frame(view, px_per_wet_radius, px_per_wet_radius, margin, None)
     images = np.empty((len(states),) + tuple(shape), np.uint16)
     centres = np.empty((len(states), len(states[0][0]), 2))
