@@ -42,6 +42,9 @@ MAX_STEP = 0.7
 CONTACT_RATIO_STEP = 0.1
 #: Bead radius [px] at which the frames between the first and the last are searched.
 TRACK_PX = 8.0
+#: Share of the wet frame's beads lost on the way above which the reading warns (the
+#: loop panel loses under 3 % where frames come often enough).
+LOST_WARNING = 0.05
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,9 @@ class DryingReading:
         Whether each bond still touches in the dried frame (False for a bond with a
         lost bead).
     pixel_um : float or None
+    warnings : tuple of str
+        One-line caveats: many beads lost (frames too far apart, or beads too small),
+        few beads found.
     """
 
     N: float
@@ -98,6 +104,7 @@ class DryingReading:
     bond_pairs: np.ndarray = field(repr=False)
     intact: np.ndarray = field(repr=False)
     pixel_um: float | None = None
+    warnings: tuple = ()
 
     def summary(self) -> dict:
         """Scalars for a table row or ``--json`` (lengths also in um when known)."""
@@ -105,7 +112,8 @@ class DryingReading:
                "beads": self.beads, "beads_lost": self.beads_lost, "bonds": self.bonds,
                "bonds_intact": self.bonds_intact, "radius_wet_px": self.radius_wet_px,
                "radius_dried_px": self.radius_dried_px,
-               "frames": int(self.positions.shape[0]), "pixel_size_um": self.pixel_um}
+               "frames": int(self.positions.shape[0]), "pixel_size_um": self.pixel_um,
+               "warnings": list(self.warnings)}
         for name in ("crack_length", "interior_crack_length", "boundary_length"):
             px = getattr(self, f"{name}_px")
             out[f"{name}_px"] = px
@@ -294,6 +302,13 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
     intact[np.flatnonzero(both)] = touching
     interior = float(geo["medial_interior_length"])
     boundary = float(geo["boundary_length"])
+    warnings = []
+    lost = int((~kept).sum())
+    if lost > LOST_WARNING * len(kept):
+        # Each lost bead leaves a hole that the rule reads as a pore or a crack.
+        warnings.append(f"{lost} of {len(kept)} beads were not followed to the dried frame "
+                        f"(N is unreliable): take frames more often (a bead may move at "
+                        f"most {max_step:g} radii between frames) or check radius_px")
     return DryingReading(
         N=float(n_cells), N_err=0.5 * float(max(spread) - min(spread)),
         n_clusters=int(labels.max() + 1) if len(labels) else 0,
@@ -303,7 +318,7 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         bonds_intact=int(touching.sum()), radius_wet_px=float(r_wet),
         radius_dried_px=float(r_dried),
         positions=positions, bond_pairs=bonds, intact=intact,
-        pixel_um=None if pixel_um is None else float(pixel_um))
+        pixel_um=None if pixel_um is None else float(pixel_um), warnings=tuple(warnings))
 
 
 def draw_reading(reading: DryingReading, dried_image) -> np.ndarray:

@@ -222,3 +222,15 @@ def test_tracking_on_shrunk_frames_reads_what_full_size_frames_read():
     assert coarse.N == pytest.approx(full.N, rel=0.01)
     assert np.abs(coarse.positions[-1] - full.positions[-1]).max() < 0.5
     assert np.abs(coarse.positions[1] - full.positions[1]).max() < 2.0
+
+
+def test_frames_too_far_apart_lose_beads_and_say_so():
+    # Wet and dried frames alone: the rim beads move over two radii between them.
+    frames, _ = _drying(split=0.0, frames=12)
+    lapse = dem.render_time_lapse([frames[0], frames[-1]], px_per_wet_radius=10.0)
+    jumped = read_drying(lapse.images, 10.0)
+    assert jumped.beads_lost > 0.05 * (jumped.beads + jumped.beads_lost)
+    assert len(jumped.warnings) == 1 and "take frames more often" in jumped.warnings[0]
+    assert jumped.summary()["warnings"] == list(jumped.warnings)
+    often = read_drying(dem.render_time_lapse(frames, px_per_wet_radius=10.0).images, 10.0)
+    assert often.warnings == ()

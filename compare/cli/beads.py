@@ -104,6 +104,8 @@ def run(args) -> int:
                           track_px=TRACK_PX if args.track_px is None
                           else (None if args.track_px == 0 else args.track_px))
     summary = {"stack": str(path), **reading.summary()}
+    for warning in reading.warnings:
+        print(f"warning: {path.name}: {warning}", file=sys.stderr)
     if args.out:
         import matplotlib.image
 
