@@ -161,7 +161,7 @@ def _find_coarse(image, radius_px, track_px, **find):
 def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
                 max_step: float = MAX_STEP, memory: int = 3, min_score: float | None = None,
                 polarity: str = "bright", track_px: float | None = TRACK_PX,
-                progress: bool = False) -> DryingReading:
+                contact_ratio: float | None = None, progress: bool = False) -> DryingReading:
     """Read the crack network of a drying packing from a time lapse of it.
 
     Parameters
@@ -190,6 +190,10 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         serve the tracking only, and cost the square of the factor less. The first and
         last frames are read at full size. None: every frame at full size (the
         reference; ``benchmarks/bench_loop_timelapse.py`` compares the two).
+    contact_ratio : float, optional
+        A pair touches where the light across its gap stays under this multiple of
+        its beads' own level (default :data:`crackvision.beads.CONTACT_RATIO`), in the
+        wet frame (the bonds) and the dried one (the intact bonds).
     progress : bool
         Show a tqdm bar over the frames.
 
@@ -216,6 +220,10 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         raise ValueError(f"track_px must be at least 2 px (or None), got {track_px!r}")
     find = dict(min_score=MIN_SCORE if min_score is None else float(min_score),
                 polarity=polarity)
+    ratio0 = CONTACT_RATIO if contact_ratio is None else float(contact_ratio)
+    if not (np.isfinite(ratio0) and ratio0 > CONTACT_RATIO_STEP):
+        raise ValueError(f"contact_ratio must be a number above {CONTACT_RATIO_STEP:g}, "
+                         f"got {contact_ratio!r}")
     # Later frames: templates around the previous frame's radius, which shrinks slowly.
     near = (0.9, 0.95, 1.0, 1.05, 1.1)
 
@@ -239,7 +247,7 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
                                      "radius_px and polarity")
                 r_wet, pairs0 = _frame_radius(first, centres0, float(np.median(rings)),
                                               polarity=polarity)
-                bonds = pairs0[read_contacts(first, centres0, r_wet, pairs0,
+                bonds = pairs0[read_contacts(first, centres0, r_wet, pairs0, ratio=ratio0,
                                              polarity=polarity)]
                 found, r = [centres0], r_wet
             else:
@@ -290,11 +298,11 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         geo = crack_network(centres, radii, labels, sub, touching)
         return both, touching, labels, geo, crack_size(geo, radii)["N_cells"]
 
-    both, touching, labels, geo, n_cells = network(bonds, CONTACT_RATIO)
+    both, touching, labels, geo, n_cells = network(bonds, ratio0)
     # The uncertainty of the contact judgement: N with the contact threshold moved by
     # CONTACT_RATIO_STEP either way, in both frames.
     spread = [n_cells]
-    for ratio in (CONTACT_RATIO - CONTACT_RATIO_STEP, CONTACT_RATIO + CONTACT_RATIO_STEP):
+    for ratio in (ratio0 - CONTACT_RATIO_STEP, ratio0 + CONTACT_RATIO_STEP):
         other = pairs0[read_contacts(first, centres0, r_wet, pairs0, ratio=ratio,
                                      polarity=polarity)]
         spread.append(network(other, ratio)[-1])

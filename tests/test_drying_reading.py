@@ -157,6 +157,8 @@ def test_too_few_frames_or_beads_are_refused():
         read_drying(blank, 10.0)
     with pytest.raises(ValueError, match="pixel size"):
         read_drying(lapse.images, 10.0, pixel_um=0)
+    with pytest.raises(ValueError, match="contact_ratio"):
+        read_drying(lapse.images, 10.0, contact_ratio=0.05)
 
 
 # --------------------------------------------------------------------------- command line
