@@ -188,15 +188,9 @@ def analyze_stack(path, *, frames=None, stack_axis: str | None = None, workers=N
         (say a blank one) gives a row with an ``error`` instead.
     """
     path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"no such image file: {path}")
-    if not _stack.is_tiff(path):
-        raise ValueError(f"{path.name} is not a TIFF file; stacks are read from TIFF "
-                         "(multi-page, ImageJ hyperstack or OME-TIFF)")
-    with _stack.open_tiff(path) as tif:
-        layout = _stack.read_layout(tif, path.name, axis=stack_axis)
-        size, source, dpi_notes = _io.editor_dpi_rule(
-            *_io._tiff_pixel_size(tif), trust=bool(analyze_kwargs.get("trust_resolution_tags")))
+    layout, size, source, dpi_notes = stack_scale(
+        path, stack_axis=stack_axis,
+        trust_resolution_tags=bool(analyze_kwargs.get("trust_resolution_tags")))
     chosen = _stack.select_frames(frames, layout.n_frames, name=path.name)
     if sheet_frames is None:
         sheet = _evenly(chosen, SHEET_FRAMES)
@@ -248,6 +242,46 @@ def analyze_stack(path, *, frames=None, stack_axis: str | None = None, workers=N
         table["warnings"] = ["; ".join([*dpi_notes, w] if w else dpi_notes) for w in table["warnings"]]
     return StackAnalysis(name=path.name, layout=layout, table=table, summaries=summaries,
                          thumbnails=thumbs, sheet_frames=list(sheet), movie_frames=movie_frames)
+
+
+def stack_scale(path, *, stack_axis: str | None = None,
+                trust_resolution_tags: bool = False):
+    """A stack's layout and pixel size, from its metadata (no pixels read).
+
+    Parameters
+    ----------
+    path : str or Path
+        TIFF file.
+    stack_axis : str, optional
+        The frame axis (:func:`crackvision.stack.read_layout`).
+    trust_resolution_tags : bool
+        Take 72 or 96 dpi resolution tags as a scale (:func:`crackvision.io.editor_dpi_rule`).
+
+    Returns
+    -------
+    layout : crackvision.stack.StackLayout
+    pixel_size_um : float or None
+    source : str
+        Where the pixel size came from (``crackvision.io``'s names; ``"none"``).
+    notes : tuple of str
+        One-line warnings (editor-default dpi tags set aside).
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        No such file; not a TIFF; a stack refused by ``read_layout``.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no such image file: {path}")
+    if not _stack.is_tiff(path):
+        raise ValueError(f"{path.name} is not a TIFF file; stacks are read from TIFF "
+                         "(multi-page, ImageJ hyperstack or OME-TIFF)")
+    with _stack.open_tiff(path) as tif:
+        layout = _stack.read_layout(tif, path.name, axis=stack_axis)
+        size, source, notes = _io.editor_dpi_rule(*_io._tiff_pixel_size(tif),
+                                                  trust=trust_resolution_tags)
+    return layout, size, source, notes
 
 
 def _analyze_frames(path, frames, axis, kwargs, sheet, source) -> list[dict]:

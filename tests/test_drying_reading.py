@@ -236,3 +236,24 @@ def test_frames_too_far_apart_lose_beads_and_say_so():
     assert jumped.summary()["warnings"] == list(jumped.warnings)
     often = read_drying(dem.render_time_lapse(frames, px_per_wet_radius=10.0).images, 10.0)
     assert often.warnings == ()
+
+
+def test_beads_sets_aside_an_image_editor_s_72_dpi_tags(tmp_path):
+    import tifffile
+
+    from _cli_helpers import run_cli
+
+    frames, _ = _drying(frames=4)
+    lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
+    path = tmp_path / "edited.tif"
+    tifffile.imwrite(path, lapse.images, resolution=(72, 72), resolutionunit="INCH",
+                     photometric="minisblack", metadata={"axes": "TYX"})
+    refused = run_cli("beads", path, "--bead-radius", 35)
+    assert refused.returncode == 2 and "no pixel size" in refused.stderr
+    assert "72 dpi" in refused.stderr
+    trusted = run_cli("beads", path, "--bead-radius-px", 10, "--json",
+                      "--trust-resolution-tags")
+    assert trusted.returncode == 0, trusted.stderr
+    import json
+
+    assert json.loads(trusted.stdout)["pixel_size_um"] == pytest.approx(25400 / 72)

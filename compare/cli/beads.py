@@ -21,7 +21,9 @@ brighter than beads; --polarity dark otherwise), a camera that does not move, an
 frames often enough that a bead moves under --max-step radii (0.7) between them.
 
 The bead radius of the first (wet) frame is given in pixels (--bead-radius-px) or in
-um (--bead-radius, with the pixel size from the stack's metadata or --pixel-size).
+um (--bead-radius, with the pixel size from the stack's metadata or --pixel-size;
+resolution tags of 72 or 96 dpi are an image editor's default and are ignored unless
+--trust-resolution-tags is given, as in 'crackscale analyze').
 With --out DIR it writes DIR/<stem>_beads.json and DIR/<stem>_beads.png (the dried
 frame with the intact bonds green and the broken ones red).
 
@@ -43,6 +45,9 @@ def add_arguments(p) -> None:
                       help="bead radius in the first (wet) frame [um]; needs a pixel size")
     g.add_argument("--pixel-size", type=float, metavar="UM",
                    help="pixel size in um (overrides the stack's metadata)")
+    g.add_argument("--trust-resolution-tags", action="store_true",
+                   help="take 72 or 96 dpi TIFF resolution tags as the scale (by default "
+                        "they are an image editor's default and ignored)")
     g = p.add_argument_group("reading")
     g.add_argument("--frames", metavar="SPEC",
                    help="frames to read, e.g. 0:400:2 or 0,5,10 (default all)")
@@ -70,17 +75,19 @@ def run(args) -> int:
     from compare.drying_reading import MAX_STEP, TRACK_PX, draw_reading, read_drying
     from crackvision import io as _io
     from crackvision import stack as _stack
+    from crackvision.timelapse import stack_scale
 
     path = Path(args.stack)
     if not path.is_file():
         raise FileNotFoundError(f"no such stack file: {path}")
-    if not _stack.is_tiff(path):
-        raise ValueError(f"{path.name} is not a TIFF stack (a time lapse is read from a "
-                         "multi-page, ImageJ or OME TIFF)")
-    with _stack.open_tiff(path) as tif:
-        layout = _stack.read_layout(tif, path.name, axis=args.stack_axis)
-        size, _source = _io._tiff_pixel_size(tif)
-    pixel_um = _io.check_pixel_size(args.pixel_size) if args.pixel_size is not None else size
+    layout, size, _source, notes = stack_scale(
+        path, stack_axis=args.stack_axis, trust_resolution_tags=args.trust_resolution_tags)
+    if args.pixel_size is not None:
+        pixel_um, notes = _io.check_pixel_size(args.pixel_size), ()
+    else:
+        pixel_um = size
+    for note in notes:
+        print(f"warning: {path.name}: {note}", file=sys.stderr)
     if args.bead_radius is not None:
         if pixel_um is None:
             raise ValueError(f"--bead-radius is in um but {path.name} has no pixel size "
