@@ -40,7 +40,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_loop as B  # noqa: E402
 import dem  # noqa: E402
 from compare.drying_reading import TRACK_PX, read_drying  # noqa: E402
-from dem.crack_size import crack_network, crack_size  # noqa: E402
 from _report import table, write  # noqa: E402
 
 #: Drying increments between frames of the panel's time lapses.
@@ -57,14 +56,6 @@ BLUR_SET, BLURS = "ord-d", (0.4, 1.6, 2.4)
 N_TARGET, WORST_TARGET, L_TARGET = 0.05, 0.10, 0.03
 
 
-def _truth(result):
-    """``N_cells`` and ``L_c`` [R_wet] of the dried state, by the default rule."""
-    geo = crack_network(result.positions, result.radii, result.labels, result.bonds,
-                        result.intact)
-    size = crack_size(geo, result.radii)
-    return size["N_cells"], float(geo["medial_interior_length"] + geo["boundary_length"])
-
-
 def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
             track_px=TRACK_PX, **look):
     """Simulate one state (or take ``recorded`` = (result, frames)) and read its time
@@ -76,7 +67,6 @@ def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
         frames = rec.finish()
     else:
         result, frames = recorded
-    n_true, l_true = _truth(result)
     px_wet = px_per_radius * params["phi"] ** (1 / 3)
     out = []
     for cadence in cadences:
@@ -87,12 +77,14 @@ def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
         t1 = time.perf_counter()
         reading = read_drying(lapse.images, px_wet, track_px=track_px)
         t2 = time.perf_counter()
+        # The reference: the rule on the exact dried state (the lapse's last frame).
+        n_true, l_true = lapse.truth["N_cells"], lapse.truth["crack_length_px"]
         out.append(dict(cadence=cadence, frames=len(kept), N=reading.N, N_true=n_true,
                         N_sigma=reading.N_err,
                         covered=abs(reading.N - n_true) <= reading.N_err,
                         covered2=abs(reading.N - n_true) <= 2 * reading.N_err,
                         N_err=reading.N / n_true - 1,
-                        L_err=reading.crack_length_px / (l_true * px_wet) - 1,
+                        L_err=reading.crack_length_px / l_true - 1,
                         lost=result.M - reading.beads, M=result.M, bonds=reading.bonds,
                         bonds_true=len(result.bonds), intact=reading.bonds_intact,
                         intact_true=int(result.intact.sum()), t_render=t1 - t0,
