@@ -10,11 +10,20 @@ frame's (the bonds still intact) into the crack network by the simulation's own 
 - :func:`find_beads`: bead centres, the peaks of the normalised cross-correlation of
   the image with a dark ring (a brightfield bead's rim scatters light away) over a few
   radii around the expected one, refined to sub-pixel precision.
+- :func:`refine_centres`: each centre again, as the centre of the circle through the
+  darkest point of the bead's rim along rays that point away from its neighbours. The
+  ring template's peak is pulled towards a bead's contacts, where two rims darken
+  together (0.3-0.5 px at 8 px radii on the faces of a crack, which reads as that much
+  more gap); a ray into a gap or a pore sees the bead's own rim alone.
 - :func:`neighbour_pairs`: candidate neighbours, the edges of the Delaunay triangulation
   of the centres (beads of one size: the regular triangulation is the Delaunay one).
 - :func:`read_contacts`: a pair touches when, across its surface gap and a little either
   side along the line of centres, the image stays below :data:`CONTACT_RATIO` times the
-  two beads' own level: light passes a gap, not a contact.
+  two beads' own level: light passes a gap, not a contact. Nor does a pair touch where
+  the light between its two dark rims rises above both of them by more than
+  :data:`GAP_RISE` of the beads' level and :data:`NOISE_SIGMAS` times the image's noise:
+  a gap of a pixel or two, too narrow to pass much light through the blur, still shows
+  as a bright line between the rims, where a contact shows one dark neck.
 - :func:`radius_from_contacts`: the beads' radius in the image, half the median distance
   between touching neighbours.
 
@@ -27,8 +36,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["CONTACT_RATIO", "CONTACT_SPAN", "MIN_SCORE", "RING_SCALES", "find_beads",
-           "neighbour_pairs", "radius_from_contacts", "read_contacts"]
+__all__ = ["CONTACT_RATIO", "CONTACT_SPAN", "GAP_RISE", "MIN_SCORE", "NOISE_SIGMAS",
+           "RING_SCALES", "find_beads", "gap_rise", "image_noise", "neighbour_pairs",
+           "radius_from_contacts", "read_contacts", "refine_centres"]
 
 #: A pair touches when the brightest point across its gap stays below this multiple of
 #: its beads' own level (bead-free background reads about 1.7 times it in brightfield).
@@ -36,6 +46,31 @@ CONTACT_RATIO = 1.2
 #: How far either side of the surface gap the image is read [bead radii]: a contact's
 #: dark neck is narrower than this, a gap's light spreads over it.
 CONTACT_SPAN = 0.35
+#: A pair is open where the light between its two rims rises above the darker of them
+#: by more than this share of the beads' level (and :data:`NOISE_SIGMAS` times the
+#: noise): a contact has a single dark neck between the beads' middles.
+GAP_RISE = 0.05
+#: ... and by more than this many times the image's noise relative to the beads' level,
+#: so that noise alone (a 200-photon frame) does not open touching pairs.
+NOISE_SIGMAS = 2.0
+#: The light between the rims is sought within this distance [bead radii] of the
+#: middle of the surface gap, beyond half the gap, and averaged over lines this far
+#: either side of the line of centres [bead radii] (along the gap, where a gap's light
+#: is the same, and the noise is not).
+GAP_WINDOW = 0.2
+GAP_LINES = 0.125
+#: Rays of :func:`refine_centres`: how many round a bead, the radii searched for the
+#: rim's darkest point [the bead's radius], the half-angle blocked round the direction
+#: of each neighbour [degrees] and the surface gap under which a bead is a neighbour
+#: [mean radii].
+RIM_RAYS = 72
+RIM_SEARCH = (0.7, 1.15)
+RIM_BLOCKED_DEG = 20.0
+RIM_NEIGHBOUR_GAP = 0.15
+#: A fit that moves a centre further than this [radii] caught something other than the
+#: bead's rim (moves over 0.15 radii made the centres worse on the loop panel's dried
+#: frames; the template's pull towards the contacts is about 0.05 radii).
+RIM_MAX_MOVE = 0.15
 #: Ring template radii [expected bead radii], and the least correlation that is a bead.
 RING_SCALES = (0.85, 0.92, 1.0, 1.08, 1.15)
 MIN_SCORE = 0.2
@@ -169,11 +204,7 @@ def find_beads(image, radius_px: float, *, region=None, min_score: float = MIN_S
     import cv2
     from skimage.feature import peak_local_max
 
-    gray = _as_gray(image)
-    if polarity not in ("bright", "dark"):
-        raise ValueError(f"polarity must be 'bright' or 'dark', got {polarity!r}")
-    if polarity == "dark":
-        gray = gray.max() - gray
+    gray = _polarised(image, polarity)
     r = _check_radius(radius_px)
     scales = np.asarray(scales, float)
     sigma = max(0.7, 0.1 * r)
@@ -227,6 +258,103 @@ def find_beads(image, radius_px: float, *, region=None, min_score: float = MIN_S
     return centres, radii
 
 
+def refine_centres(image, centres, radii, *, iterations: int = 2,
+                   polarity: str = "bright"):
+    """Bead centres fitted to the beads' own dark rims, clear of their neighbours.
+
+    Along :data:`RIM_RAYS` rays from each centre, the darkest point between
+    :data:`RIM_SEARCH` times its radius (sub-pixel, the vertex of a parabola) is a point
+    of its rim, unless the ray points within :data:`RIM_BLOCKED_DEG` of a neighbour
+    (a bead whose surface gap is under :data:`RIM_NEIGHBOUR_GAP` mean radii), where the
+    two rims darken together at the contact. The centre is that of the least-squares
+    circle through the clear rays' points (Kasa's algebraic fit), repeated
+    ``iterations`` times from the new centre.
+
+    Parameters
+    ----------
+    image : (H, W) array_like
+    centres : (K, 2) float
+        Centres ``(x, y)`` [px], for instance :func:`find_beads`'s.
+    radii : float or (K,) float
+        Bead radii [px] (to about 10%), which scale the search.
+    iterations : int
+    polarity : {"bright", "dark"}
+
+    Returns
+    -------
+    centres : (K, 2) float
+        The refined centres [px]. A bead keeps its centre where fewer than 8 rays are
+        clear, where they lie to one side (their mean direction over 0.5 long), or where
+        the fit moves it by more than :data:`RIM_MAX_MOVE` radii.
+    rim_radii : (K,) float
+        The radius of each fitted circle [px] (the rim's darkest line, about 0.9 of the
+        bead's radius in brightfield); ``radii`` where the centre was kept.
+    """
+    from scipy import ndimage as ndi
+    from scipy.spatial import cKDTree
+
+    gray = _polarised(image, polarity)
+    centres = np.asarray(centres, float).reshape(-1, 2)
+    k = len(centres)
+    radii = np.broadcast_to(np.asarray(radii, float), (k,)).copy()
+    if k == 0:
+        return centres.copy(), radii
+    angle = np.linspace(0.0, 2 * np.pi, RIM_RAYS, endpoint=False)
+    ray = np.stack([np.cos(angle), np.sin(angle)], axis=-1)          # (A, 2)
+    # Rays blocked by a neighbour, from the centres given (they move by a fraction of a
+    # pixel, not enough to change which rays meet a neighbour).
+    mean_r = float(radii.mean())
+    pairs = cKDTree(centres).query_pairs(2 * radii.max() + RIM_NEIGHBOUR_GAP * mean_r,
+                                         output_type="ndarray").reshape(-1, 2)
+    d = np.linalg.norm(centres[pairs[:, 1]] - centres[pairs[:, 0]], axis=1)
+    pairs = pairs[d - radii[pairs].sum(axis=1) < RIM_NEIGHBOUR_GAP * mean_r]
+    blocked = np.zeros((k, RIM_RAYS), bool)
+    if len(pairs):
+        towards = centres[pairs[:, 1]] - centres[pairs[:, 0]]
+        towards /= np.linalg.norm(towards, axis=1, keepdims=True)
+        cos_blocked = np.cos(np.radians(RIM_BLOCKED_DEG))
+        np.logical_or.at(blocked, pairs[:, 0], (towards @ ray.T) > cos_blocked)   # (P, A)
+        np.logical_or.at(blocked, pairs[:, 1], (-towards @ ray.T) > cos_blocked)
+    clear = ~blocked
+    n_clear = clear.sum(axis=1)
+    balanced = np.linalg.norm(clear @ ray / np.maximum(n_clear, 1)[:, None], axis=1) <= 0.5
+    usable = (n_clear >= 8) & balanced
+    steps = np.linspace(RIM_SEARCH[0], RIM_SEARCH[1], 19)
+    start = centres.copy()
+    out, rim = centres.copy(), radii.copy()
+    for _ in range(max(1, int(iterations))):
+        reach = steps[None, :] * radii[:, None]                      # (K, S) [px]
+        pts = out[:, None, None, :] + reach[:, None, :, None] * ray[None, :, None, :]
+        v = ndi.map_coordinates(gray, [pts[..., 1].ravel(), pts[..., 0].ravel()], order=1,
+                                mode="nearest").reshape(pts.shape[:3])  # (K, A, S)
+        j = np.clip(v.argmin(axis=2), 1, len(steps) - 2)
+        a, b, c = (np.take_along_axis(v, (j + o)[..., None], axis=2)[..., 0]
+                   for o in (-1, 0, 1))
+        curve = a - 2 * b + c
+        shift = np.where(curve > 0, 0.5 * (a - c) / np.where(curve > 0, curve, 1.0), 0.0)
+        at = steps[0] + (j + np.clip(shift, -0.5, 0.5)) * (steps[1] - steps[0])
+        dark = at * radii[:, None]                                     # (K, A) [px]
+        x = out[:, 0, None] + dark * ray[None, :, 0]                 # (K, A) rim points
+        y = out[:, 1, None] + dark * ray[None, :, 1]
+        # Kasa's fit, x^2 + y^2 = 2 a x + 2 b y + c, by the normal equations of the clear
+        # rays only, bead by bead (relative to the current centre, for conditioning).
+        xr, yr = x - out[:, 0, None], y - out[:, 1, None]
+        w = clear.astype(float)
+        design = np.stack([xr, yr, np.ones_like(xr)], axis=-1)        # (K, A, 3)
+        lhs = np.einsum("ka,kai,kaj->kij", w, design, design)
+        rhs = np.einsum("ka,kai,ka->ki", w, design, xr ** 2 + yr ** 2)
+        solvable = usable & (np.abs(np.linalg.det(lhs)) > 1e-9)
+        sol = np.zeros((k, 3))
+        if solvable.any():
+            sol[solvable] = np.linalg.solve(lhs[solvable], rhs[solvable][..., None])[..., 0]
+        moved = out + 0.5 * sol[:, :2]
+        circle = np.sqrt(np.maximum(sol[:, 2] + 0.25 * (sol[:, :2] ** 2).sum(axis=1), 0.0))
+        ok = solvable & (np.linalg.norm(moved - start, axis=1) < RIM_MAX_MOVE * radii)
+        out = np.where(ok[:, None], moved, out)
+        rim = np.where(ok, circle, rim)
+    return out, rim
+
+
 def neighbour_pairs(centres) -> np.ndarray:
     """Candidate neighbours: the Delaunay edges of ``centres`` (K, 2), as (E, 2) int with
     ``i < j``, sorted. Fewer than three beads (or all in a line) give the pairs of
@@ -247,8 +375,101 @@ def neighbour_pairs(centres) -> np.ndarray:
     return np.unique(np.sort(e, axis=1), axis=0).astype(np.int64)
 
 
+def image_noise(image) -> float:
+    """Standard deviation of the pixel-to-pixel noise of an image [its gray units].
+
+    The image filtered with the 3x3 mask ``[[1, -2, 1], [-2, 4, -2], [1, -2, 1]]``,
+    which cancels any plane and most of a smooth image and multiplies white noise's
+    standard deviation by 6 (Immerkaer 1996); the median of its magnitude over the
+    image, rather than the mean, so that the edges of beads and cracks do not count.
+    """
+    import cv2
+
+    gray = _as_gray(image)    # refuses images too small to analyse
+    mask = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], np.float32)
+    filtered = cv2.filter2D(gray.astype(np.float32), -1, mask)[1:-1, 1:-1]
+    # 1.4826: the median of |x| of a normal variable is 0.6745 of its standard deviation.
+    return float(1.4826 * np.median(np.abs(filtered)) / 6.0)
+
+
+def gap_rise(image, centres, radius_px, pairs, *, span: float = CONTACT_SPAN,
+             polarity: str = "bright") -> np.ndarray:
+    """How far the light between two beads' rims rises above the darker rim.
+
+    Along the line of centres, from ``span`` radii inside one bead to ``span`` inside
+    the other (averaged over lines :data:`GAP_LINES` radii either side, along the gap),
+    the brightest point within :data:`GAP_WINDOW` radii of the middle of the surface gap
+    (beyond half the gap) less the darker of the two minima either side of it, over the
+    two beads' own level. A contact has one dark neck there (a rise near 0); a gap has a
+    bright line between two dark rims, however narrow.
+
+    Parameters
+    ----------
+    image : (H, W) array_like
+    centres : (K, 2) float
+        Bead centres ``(x, y)`` [px].
+    radius_px : float or (K,) float
+        Bead radii [px].
+    pairs : (E, 2) int
+    span : float
+        As in :func:`read_contacts`.
+    polarity : {"bright", "dark"}
+
+    Returns
+    -------
+    (E,) float
+        The rise, in units of the beads' level (the median over a ring at half a
+        radius, as in :func:`read_contacts`).
+    """
+    from scipy import ndimage as ndi
+
+    gray = _polarised(image, polarity)
+    centres = np.asarray(centres, float).reshape(-1, 2)
+    radii = np.broadcast_to(np.asarray(radius_px, float), (len(centres),))
+    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
+    if len(pairs) == 0:
+        return np.zeros(0)
+    a, b = centres[pairs[:, 0]], centres[pairs[:, 1]]
+    d = np.linalg.norm(b - a, axis=1)
+    unit = (b - a) / np.maximum(d, 1e-9)[:, None]
+    normal = np.stack([-unit[:, 1], unit[:, 0]], axis=-1)
+    gap = d - radii[pairs].sum(axis=1)
+    middle = a + unit * ((d + radii[pairs[:, 0]] - radii[pairs[:, 1]]) / 2)[:, None]
+    mean_r = float(radii.mean())
+    half_gap = np.maximum(gap, 0) / 2
+    reach = half_gap + span * mean_r
+    t = np.linspace(-1.0, 1.0, 41)
+    along = t[None, :] * reach[:, None]                      # (E, 41) [px] from the middle
+    profile = np.zeros(along.shape)
+    offsets = np.linspace(-GAP_LINES, GAP_LINES, 5) * mean_r
+    for w in offsets:
+        pts = middle[:, None, :] + along[..., None] * unit[:, None, :] + w * normal[:, None, :]
+        profile += ndi.map_coordinates(gray, [pts[..., 1].ravel(), pts[..., 0].ravel()],
+                                       order=1, mode="nearest").reshape(along.shape)
+    profile /= len(offsets)
+    central = np.abs(along) <= (half_gap + GAP_WINDOW * mean_r)[:, None]
+    top = np.where(central, profile, -np.inf).argmax(axis=1)
+    peak = profile[np.arange(len(top)), top]
+    index = np.arange(len(t))[None, :]
+    left = np.where(index <= top[:, None], profile, np.inf).min(axis=1)
+    right = np.where(index >= top[:, None], profile, np.inf).min(axis=1)
+    level = _ring_level(gray, centres, 0.5 * radii)
+    bead_level = 0.5 * (level[pairs[:, 0]] + level[pairs[:, 1]])
+    return (peak - np.maximum(left, right)) / np.maximum(bead_level, 1e-12)
+
+
+def _polarised(image, polarity):
+    gray = _as_gray(image)
+    if polarity == "dark":
+        return gray.max() - gray
+    if polarity != "bright":
+        raise ValueError(f"polarity must be 'bright' or 'dark', got {polarity!r}")
+    return gray
+
+
 def read_contacts(image, centres, radius_px, pairs, *, ratio: float = CONTACT_RATIO,
-                  span: float = CONTACT_SPAN, polarity: str = "bright") -> np.ndarray:
+                  span: float = CONTACT_SPAN, rise: float | None = GAP_RISE,
+                  polarity: str = "bright") -> np.ndarray:
     """Which neighbour pairs touch in the image (module docstring).
 
     Parameters
@@ -262,6 +483,11 @@ def read_contacts(image, centres, radius_px, pairs, *, ratio: float = CONTACT_RA
         The pairs to judge.
     ratio, span : float
         :data:`CONTACT_RATIO` and :data:`CONTACT_SPAN`.
+    rise : float or None
+        A pair whose :func:`gap_rise` exceeds this share of its beads' level, and
+        :data:`NOISE_SIGMAS` times the image's noise (:func:`image_noise`) relative to
+        the beads' median level, is open (:data:`GAP_RISE`). None: the light across the
+        gap alone decides (the reading before session 25).
     polarity : {"bright", "dark"}
         As in :func:`find_beads`.
 
@@ -273,11 +499,7 @@ def read_contacts(image, centres, radius_px, pairs, *, ratio: float = CONTACT_RA
     """
     from scipy import ndimage as ndi
 
-    gray = _as_gray(image)
-    if polarity == "dark":
-        gray = gray.max() - gray
-    elif polarity != "bright":
-        raise ValueError(f"polarity must be 'bright' or 'dark', got {polarity!r}")
+    gray = _polarised(image, polarity)
     centres = np.asarray(centres, float).reshape(-1, 2)
     radii = np.broadcast_to(np.asarray(radius_px, float), (len(centres),))
     pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
@@ -299,7 +521,13 @@ def read_contacts(image, centres, radius_px, pairs, *, ratio: float = CONTACT_RA
     # uneven illumination and the packing's outline do not enter.
     level = _ring_level(gray, centres, 0.5 * radii)
     bead_level = 0.5 * (level[pairs[:, 0]] + level[pairs[:, 1]])
-    return (across < ratio * bead_level) & (gap < mean_r)
+    touching = (across < ratio * bead_level) & (gap < mean_r)
+    if rise is not None and touching.any():
+        least = max(float(rise), NOISE_SIGMAS * image_noise(gray) / float(np.median(level)))
+        judged = np.flatnonzero(touching)
+        lit = gap_rise(gray, centres, radii, pairs[judged], span=span) > least
+        touching[judged[lit]] = False
+    return touching
 
 
 def radius_from_contacts(centres, pairs, contact) -> float:

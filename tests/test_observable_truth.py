@@ -127,7 +127,8 @@ def test_the_bead_route_reads_touching_beads_as_contacts_and_a_crack_as_gaps():
     labels = ot.components(len(pos), pairs[contact])
     assert in_px == pytest.approx(ot.n_cells(pos, radii, labels, pairs[contact],
                                              np.ones(int(contact.sum()), bool)), rel=1e-9)
-    assert in_px >= ot.observable_rules(_state(pos, radii, bonds, intact))["G0"]
+    g0_state = ot.observable_rules(_state(pos, radii, bonds, intact))["G0"]
+    assert in_px >= g0_state * (1 - 1e-9)
 
 
 def test_two_frames_read_the_truth_of_a_split_lattice():

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import dem
-from crackvision.beads import (find_beads, neighbour_pairs, radius_from_contacts,
-                               read_contacts)
+from crackvision.beads import (GAP_RISE, find_beads, gap_rise, image_noise, neighbour_pairs,
+                               radius_from_contacts, read_contacts, refine_centres)
 from crackvision.tracking import link, track
 
 
@@ -144,3 +144,98 @@ def test_a_blank_image_has_no_beads_and_bad_input_is_refused():
     bad[0, 0] = np.nan
     with pytest.raises(ValueError, match="NaN"):
         find_beads(bad, 8.0)
+
+
+# ------------------------------------------------------- noise, hairline gaps, rim fit
+
+def test_image_noise_reads_the_standard_deviation_of_white_noise_on_a_ramp():
+    rng = np.random.default_rng(1)
+    y, x = np.mgrid[0:200, 0:300]
+    ramp = 1000 + 2.0 * x + 1.5 * y            # a plane: the mask cancels it exactly
+    assert image_noise(ramp + rng.normal(0, 7.0, ramp.shape)) == pytest.approx(7.0, rel=0.05)
+    assert image_noise(ramp) < 0.01
+    with pytest.raises(ValueError, match="too small"):
+        image_noise(np.zeros((2, 5)))
+
+
+def _split_pairs(px, shift, **look):
+    """A lattice split at x = 0 and opened by ``shift`` radii: its image, centres, pairs,
+    which pairs touch (gap under 0.02 radii, same side) and which straddle the cut
+    along the rows (gap at least 0.9 of the shift)."""
+    p = dem.lattice_disk(6, delta_hat=0.1)
+    pos = p.positions * (2.0 / 1.9)
+    right = pos[:, 0] > 0.1
+    pos[right, 0] += shift
+    lapse = dem.render_time_lapse([dict(positions=pos, radii=p.radii)], px_per_wet_radius=px,
+                                  seed=3, **look)
+    centres, radii = lapse.centres_px[0], lapse.radii_px[0]
+    pairs = neighbour_pairs(centres)
+    gap = np.linalg.norm(centres[pairs[:, 1]] - centres[pairs[:, 0]], axis=1) - 2 * px
+    across = right[pairs[:, 0]] != right[pairs[:, 1]]
+    return lapse.images[0], centres, radii, pairs, (gap < 0.02 * px) & ~across, \
+        across & (gap >= 0.9 * shift * px)
+
+
+def test_a_one_pixel_gap_reads_open_by_the_light_between_the_rims():
+    # 8 px radii, the cut opened by 0.15 radii (1.2 px): too little light passes through
+    # the blur for the level test, but a bright line shows between the two rims.
+    image, centres, radii, pairs, touching, opened = _split_pairs(8.0, 0.15)
+    assert opened.sum() >= 10 and touching.sum() > 300
+    rise = gap_rise(image, centres, radii, pairs)
+    assert np.median(rise[opened]) > 2 * GAP_RISE
+    assert np.percentile(rise[touching], 99) < GAP_RISE
+    level_only = read_contacts(image, centres, radii, pairs, rise=None)
+    both = read_contacts(image, centres, radii, pairs)
+    assert level_only[opened].mean() > 0.5     # the level test alone takes most for contacts
+    assert not both[opened].any()
+    assert both[touching].mean() >= 0.99
+
+
+def test_noise_alone_does_not_open_touching_pairs():
+    # 200 photons: the gap-rise threshold follows the noise (twice it), so the touching
+    # pairs still read as contacts, and a wide gap still reads open.
+    image, centres, radii, pairs, touching, opened = _split_pairs(8.0, 0.4, photons=200.0)
+    contact = read_contacts(image, centres, radii, pairs)
+    level_only = read_contacts(image, centres, radii, pairs, rise=None)
+    assert contact[touching].mean() >= 0.97
+    assert contact[touching].mean() >= level_only[touching].mean() - 0.01
+    assert not contact[opened].any()
+
+
+def test_refined_centres_are_not_pulled_towards_the_contacts_on_a_crack_face():
+    # The faces of a 3-px crack: the template's centres lean away from the crack (towards
+    # the contacts), the rim fit's do not, and it is closer everywhere on average.
+    px = 8.0
+    image, centres, radii, pairs, _, opened = _split_pairs(px, 0.4)
+    found, rings = find_beads(image, px)
+    refined, rim = refine_centres(image, found, rings)
+    d = np.linalg.norm(found[:, None] - centres[None], axis=2)
+    bead = d.min(axis=1) < 0.5 * px          # the found centres that are beads
+    found, refined, rim = found[bead], refined[bead], rim[bead]
+    nearest = d[bead].argmin(axis=1)
+    truth = centres[nearest]
+    face = np.isin(nearest, pairs[opened].ravel())
+    # +x is away from the crack for the right face, -x for the left.
+    away = np.where(truth[:, 0] > centres[:, 0].mean(), 1.0, -1.0)
+    lean_found = np.mean(((found - truth)[:, 0] * away)[face])
+    lean_refined = np.mean(((refined - truth)[:, 0] * away)[face])
+    assert face.sum() >= 20
+    assert lean_found > 0.15 and abs(lean_refined) < 0.5 * lean_found
+    err = lambda c: np.sqrt(np.mean(np.sum((c - truth) ** 2, axis=1)))  # noqa: E731
+    assert err(refined) < err(found)
+    # The rim's darkest line: inside the edge, near where the renderer darkens it (0.93).
+    assert 0.8 * px < np.median(rim) < 0.95 * px
+
+
+def test_refine_centres_keeps_what_it_cannot_fit():
+    image, centres, radii, _, _, _ = _split_pairs(8.0, 0.0)
+    # No beads; and a bead hemmed in all round (six neighbours at 60 degrees block
+    # 40 degrees each: 240 of 360 clear, so it is fitted) against one whose neighbours
+    # were moved onto every side (nothing clear): kept where it was.
+    empty, rim = refine_centres(image, np.zeros((0, 2)), 8.0)
+    assert empty.shape == (0, 2) and rim.shape == (0,)
+    ring = np.array([[np.cos(a), np.sin(a)] for a in np.linspace(0, 2 * np.pi, 24,
+                                                                  endpoint=False)])
+    crowd = np.vstack([[100.0, 100.0], 100.0 + 16.0 * ring])
+    out, _ = refine_centres(np.zeros((200, 200)), crowd, 8.0)
+    assert out[0].tolist() == [100.0, 100.0]
