@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from crackvision.beads import GAP_RISE
+
 __all__ = ["DryingReading", "draw_reading", "read_drying"]
 
 #: Largest displacement of a bead between consecutive frames [bead radii] that the
@@ -161,7 +163,8 @@ def _find_coarse(image, radius_px, track_px, **find):
 def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
                 max_step: float = MAX_STEP, memory: int = 3, min_score: float | None = None,
                 polarity: str = "bright", track_px: float | None = TRACK_PX,
-                contact_ratio: float | None = None, progress: bool = False) -> DryingReading:
+                contact_ratio: float | None = None, contact_rise: float | None = GAP_RISE,
+                refine: bool = True, progress: bool = False) -> DryingReading:
     """Read the crack network of a drying packing from a time lapse of it.
 
     Parameters
@@ -194,6 +197,18 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         A pair touches where the light across its gap stays under this multiple of
         its beads' own level (default :data:`crackvision.beads.CONTACT_RATIO`), in the
         wet frame (the bonds) and the dried one (the intact bonds).
+    contact_rise : float or None
+        A pair is open where the light between its rims rises by more than this share
+        of its beads' level (and twice the image's noise; :func:`crackvision.beads.
+        read_contacts`, default :data:`crackvision.beads.GAP_RISE`), in both frames.
+        None: the light across the gap alone decides (the reading before session 25).
+    refine : bool
+        Fit the dried frame's centres to the beads' rims
+        (:func:`crackvision.beads.refine_centres`): the ring template's centres sit
+        0.3-0.5 px towards a bead's contacts on the faces of a crack at 8 px radii, and
+        the rule reads that as more crack. Not the wet frame's: its compressed contacts
+        leave too few rays clear of a neighbour, and its contacts read well without.
+        False: the template's centres (the reading before session 25).
     progress : bool
         Show a tqdm bar over the frames.
 
@@ -207,7 +222,8 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         Fewer than two frames, frames of different shapes, or too few beads found in
         the wet frame (under 3) for a network.
     """
-    from crackvision.beads import CONTACT_RATIO, MIN_SCORE, find_beads, read_contacts
+    from crackvision.beads import (CONTACT_RATIO, MIN_SCORE, find_beads, read_contacts,
+                                   refine_centres)
     from crackvision.tracking import link, track
     from dem.crack_size import crack_network, crack_size
     from dem.result import cluster_labels
@@ -224,6 +240,10 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
     if not (np.isfinite(ratio0) and ratio0 > CONTACT_RATIO_STEP):
         raise ValueError(f"contact_ratio must be a number above {CONTACT_RATIO_STEP:g}, "
                          f"got {contact_ratio!r}")
+    if contact_rise is not None and not (np.isfinite(contact_rise) and contact_rise >= 0):
+        raise ValueError(f"contact_rise must be a non-negative number (or None), "
+                         f"got {contact_rise!r}")
+    judge = dict(polarity=polarity, rise=contact_rise)   # how every contact is read
     # Later frames: templates around the previous frame's radius, which shrinks slowly.
     near = (0.9, 0.95, 1.0, 1.05, 1.1)
 
@@ -246,9 +266,9 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
                     raise ValueError(f"found {len(centres0)} beads in the wet frame; check "
                                      "radius_px and polarity")
                 r_wet, pairs0 = _frame_radius(first, centres0, float(np.median(rings)),
-                                              polarity=polarity)
+                                              **judge)
                 bonds = pairs0[read_contacts(first, centres0, r_wet, pairs0, ratio=ratio0,
-                                             polarity=polarity)]
+                                             **judge)]
                 found, r = [centres0], r_wet
             else:
                 im = np.asarray(im)
@@ -260,7 +280,7 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
                 steps.append(max_step * r)
                 found.append(c)
                 if len(c) >= 3:
-                    r, _ = _frame_radius(im, c, float(np.median(rings)), polarity=polarity)
+                    r, _ = _frame_radius(im, c, float(np.median(rings)), **judge)
             if bar is not None:
                 bar.update(1)
     finally:
@@ -269,15 +289,18 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
     if last is None:
         raise ValueError("a time lapse needs at least two frames (wet and dried)")
     positions = track(found, steps, memory=memory)
-    if _coarse_factor(r, track_px) > 1:
-        # The dried frame's centres enter the rule: find them again at full resolution.
-        fine, _ = find_beads(last, r, scales=near, **find)
+    if _coarse_factor(r, track_px) > 1 or refine:
+        # The dried frame's centres enter the rule: find them again at full resolution
+        # (and fit them to the beads' rims).
+        fine, fine_r = find_beads(last, r, scales=near, **find)
+        if refine:
+            fine = refine_centres(last, fine, fine_r, polarity=polarity)[0]
         match = link(positions[-1], fine, 0.5 * r)
         positions[-1, match >= 0] = fine[match[match >= 0]]
         found[-1] = fine
     dried = positions[-1]
     kept = np.isfinite(dried).all(axis=1)
-    r_dried, _ = _frame_radius(last, found[-1], r, polarity=polarity)
+    r_dried, _ = _frame_radius(last, found[-1], r, **judge)
 
     if int(kept.sum()) < 3:
         raise ValueError(f"only {int(kept.sum())} beads were followed to the dried frame; "
@@ -293,7 +316,7 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         rule's network and ``N_cells``."""
         both = kept[bonds].all(axis=1) if len(bonds) else np.zeros(0, bool)
         sub = index[bonds[both]]
-        touching = read_contacts(last, centres, r_dried, sub, ratio=ratio, polarity=polarity)
+        touching = read_contacts(last, centres, r_dried, sub, ratio=ratio, **judge)
         labels = cluster_labels(len(centres), sub, touching)
         geo = crack_network(centres, radii, labels, sub, touching)
         return both, touching, labels, geo, crack_size(geo, radii)["N_cells"]
@@ -303,8 +326,7 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
     # CONTACT_RATIO_STEP either way, in both frames.
     spread = [n_cells]
     for ratio in (ratio0 - CONTACT_RATIO_STEP, ratio0 + CONTACT_RATIO_STEP):
-        other = pairs0[read_contacts(first, centres0, r_wet, pairs0, ratio=ratio,
-                                     polarity=polarity)]
+        other = pairs0[read_contacts(first, centres0, r_wet, pairs0, ratio=ratio, **judge)]
         spread.append(network(other, ratio)[-1])
     intact = np.zeros(len(bonds), bool)
     intact[np.flatnonzero(both)] = touching

@@ -122,6 +122,27 @@ def test_a_packing_split_in_two_reads_the_crack_between_the_halves():
     assert s["frames"] == len(frames)
 
 
+def test_bonds_opened_by_a_pixel_read_broken_and_no_others():
+    # A slide of 0.25 dried radii opens the pairs along the rows by 0.15 radii (1.2 px at
+    # 8 px radii): too little light passes through the blur for the level test alone,
+    # which reads them as contacts; the bright line between the rims reads them open.
+    # The diagonal pairs across the cut stay within 0.1 radii (closed to any image).
+    frames, state = _drying(split=0.25)
+    lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
+    pos, radii, bonds = state["positions"], state["radii"], state["bonds"]
+    gap = np.linalg.norm(pos[bonds[:, 1]] - pos[bonds[:, 0]], axis=1) - radii[bonds].sum(axis=1)
+    opened = gap > 0.1 * radii.mean()
+    new = read_drying(lapse.images, 10.0)
+    old = read_drying(lapse.images, 10.0, contact_rise=None, refine=False)
+    assert opened.sum() >= 8 and opened.sum() == (~state["intact"] & opened).sum()
+    # Most of them (a pair at the outline, beside the bright outside, may read closed).
+    assert new.bonds - new.bonds_intact >= 0.7 * opened.sum()
+    assert new.bonds - new.bonds_intact <= (~state["intact"]).sum()
+    assert old.bonds - old.bonds_intact <= 0.3 * opened.sum()
+    with pytest.raises(ValueError, match="contact_rise"):
+        read_drying(lapse.images, 10.0, contact_rise=-0.1)
+
+
 def test_a_mirrored_time_lapse_reads_the_same():
     frames, _ = _drying(split=1.0)
     lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
