@@ -202,6 +202,16 @@ def test_simulate_writes_a_time_lapse_that_beads_reads_back(tmp_path):
     s = json.loads(read.stdout)
     assert s["frames"] == len(truth["steps"]) and s["beads"] >= truth["M"] - 1
     assert s["N"] == pytest.approx(truth["N_cells"], rel=0.1)
+    # The reading's options reach read_drying: session 24's reading, from the command
+    # line and from Python, on the same stack.
+    import tifffile
+
+    old = run_cli("beads", lapse, "--bead-radius", 35, "--json", "--no-gap-rise",
+                  "--no-rim-fit")
+    assert old.returncode == 0, old.stderr
+    direct = read_drying(tifffile.imread(lapse), 35 / truth["pixel_size_um"],
+                         contact_rise=None, refine=False)
+    assert json.loads(old.stdout)["N"] == pytest.approx(direct.N, rel=1e-9)
     assert s["crack_length_um"] == pytest.approx(truth["crack_length_um"], rel=0.05)
     assert (tmp_path / "res" / "lapse_beads.png").stat().st_size > 0
     assert json.loads((tmp_path / "res" / "lapse_beads.json").read_text())["N"] == s["N"]
@@ -221,6 +231,9 @@ def test_beads_refuses_a_missing_stack_and_a_radius_without_a_scale(tmp_path):
     assert len(no_scale.stderr.strip().splitlines()) == 1
     blank = run_cli("beads", bare, "--bead-radius-px", 8)
     assert blank.returncode == 2 and "beads in the wet frame" in blank.stderr
+    for bad in (("--gap-rise", "-0.1"), ("--gap-rise", "0.1", "--no-gap-rise")):
+        refused = run_cli("beads", bare, "--bead-radius-px", 8, *bad)
+        assert refused.returncode == 2 and "gap-rise" in refused.stderr
 
 
 def test_the_same_frames_and_seed_give_the_same_stack_and_reading_bit_for_bit():

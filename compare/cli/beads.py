@@ -57,6 +57,16 @@ def add_arguments(p) -> None:
                    help="gaps brighter (brightfield, default) or darker than the beads")
     g.add_argument("--max-step", type=float, default=None, metavar="R",
                    help="largest move of a bead between frames [bead radii] (default 0.7)")
+    g.add_argument("--gap-rise", type=float, default=None, metavar="F",
+                   help="a pair is open where the light between its two rims rises above "
+                        "them by this share of the beads' level and twice the image's "
+                        "noise (default 0.05): a gap of 1-2 px passes too little light "
+                        "through the blur to brighten it, but shows as a bright line")
+    g.add_argument("--no-gap-rise", action="store_true",
+                   help="judge contacts by the light across the gap alone")
+    g.add_argument("--no-rim-fit", action="store_true",
+                   help="keep the ring template's centres in the dried frame (by default "
+                        "they are fitted to the beads' rims, clear of their neighbours)")
     g.add_argument("--track-px", type=float, default=None, metavar="PX",
                    help="search the frames between the first and the last shrunk to about "
                         "this bead radius (default 8; 0: every frame at full size, slower)")
@@ -75,6 +85,7 @@ def run(args) -> int:
     from compare.drying_reading import MAX_STEP, TRACK_PX, draw_reading, read_drying
     from crackvision import io as _io
     from crackvision import stack as _stack
+    from crackvision.beads import GAP_RISE
     from crackvision.timelapse import stack_scale
 
     path = Path(args.stack)
@@ -105,7 +116,15 @@ def run(args) -> int:
             last["image"] = pixels
             yield pixels
 
+    if args.no_gap_rise and args.gap_rise is not None:
+        raise ValueError("give --gap-rise or --no-gap-rise, not both")
+    if args.gap_rise is not None and not (args.gap_rise >= 0 and args.gap_rise < float("inf")):
+        raise ValueError(f"--gap-rise must be a non-negative share of the beads' level, "
+                         f"got {args.gap_rise!r}")
+    rise = None if args.no_gap_rise else (GAP_RISE if args.gap_rise is None
+                                          else args.gap_rise)
     reading = read_drying(frames_read(), radius_px, pixel_um=pixel_um,
+                          contact_rise=rise, refine=not args.no_rim_fit,
                           max_step=MAX_STEP if args.max_step is None else args.max_step,
                           polarity=args.polarity, progress=progress,
                           track_px=TRACK_PX if args.track_px is None
