@@ -160,11 +160,46 @@ def _find_coarse(image, radius_px, track_px, **find):
     return centres * k + (k - 1) / 2, radii * k
 
 
+def _recover(positions, dried_found, bonds, reach):
+    """Give the beads lost on the way a dried position, in place, where one can be had.
+
+    A bead last seen in frame ``f`` is predicted in the dried frame at its position
+    there plus the mean displacement, from ``f`` to the dried frame, of its bonded
+    neighbours that were followed to the end. The predictions are linked
+    (:func:`crackvision.tracking.link`, within ``reach`` px) to the dried frame's beads
+    that no track took.
+    """
+    from crackvision.tracking import link
+
+    seen = np.isfinite(positions).all(axis=2)                      # (F, K)
+    lost = np.flatnonzero(~seen[-1] & seen[0])
+    if len(lost) == 0 or len(bonds) == 0 or len(dried_found) == 0:
+        return
+    taken = link(positions[-1], dried_found, reach)
+    free = np.setdiff1d(np.arange(len(dried_found)), taken[taken >= 0])
+    if len(free) == 0:
+        return
+    last_seen = positions.shape[0] - 1 - np.argmax(seen[::-1], axis=0)
+    both = np.concatenate([bonds, bonds[:, ::-1]])
+    guess = np.full((len(lost), 2), np.nan)
+    for n, k in enumerate(lost):
+        f = last_seen[k]
+        mates = both[both[:, 0] == k, 1]
+        mates = mates[seen[f, mates] & seen[-1, mates]]
+        if len(mates):
+            move = (positions[-1, mates] - positions[f, mates]).mean(axis=0)
+            guess[n] = positions[f, k] + move
+    match = link(guess, dried_found[free], reach)
+    hit = match >= 0
+    positions[-1, lost[hit]] = dried_found[free[match[hit]]]
+
+
 def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
                 max_step: float = MAX_STEP, memory: int = 3, min_score: float | None = None,
                 polarity: str = "bright", track_px: float | None = TRACK_PX,
                 contact_ratio: float | None = None, contact_rise: float | None = GAP_RISE,
-                refine: bool = True, progress: bool = False) -> DryingReading:
+                refine: bool = True, carry: bool = True,
+                progress: bool = False) -> DryingReading:
     """Read the crack network of a drying packing from a time lapse of it.
 
     Parameters
@@ -209,6 +244,11 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         the rule reads that as more crack. Not the wet frame's: its compressed contacts
         leave too few rays clear of a neighbour, and its contacts read well without.
         False: the template's centres (the reading before session 25).
+    carry : bool
+        A bead lost on the way (a jump at a crack's opening, longer than ``max_step``)
+        is sought in the dried frame where its wet-frame contacts carried it since it
+        was last seen (:func:`_recover`). False: lost beads stay lost (the reading
+        before session 25).
     progress : bool
         Show a tqdm bar over the frames.
 
@@ -298,6 +338,8 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         match = link(positions[-1], fine, 0.5 * r)
         positions[-1, match >= 0] = fine[match[match >= 0]]
         found[-1] = fine
+    if carry:
+        _recover(positions, found[-1], bonds, 0.5 * r)
     dried = positions[-1]
     kept = np.isfinite(dried).all(axis=1)
     r_dried, _ = _frame_radius(last, found[-1], r, **judge)

@@ -143,6 +143,31 @@ def test_bonds_opened_by_a_pixel_read_broken_and_no_others():
         read_drying(lapse.images, 10.0, contact_rise=-0.1)
 
 
+def test_a_bead_lost_on_the_way_is_found_where_its_contacts_took_it():
+    from compare.drying_reading import _recover
+
+    # Three frames of four beads in a row, all sliding +5 px a frame; bead 1 jumps out
+    # of the tracker's reach after the wet frame. Its bonded neighbours (0 and 2) moved
+    # +10 px since, so it is sought at 15 + 10 px: the dried frame's free bead there.
+    nan = np.nan
+    positions = np.array([[[0.0, 0], [15, 0], [30, 0], [45, 0]],
+                          [[5, 0], [nan, nan], [35, 0], [50, 0]],
+                          [[10, 0], [nan, nan], [40, 0], [55, 0]]])
+    dried = np.array([[10.0, 0], [25.6, 0.3], [40, 0], [55, 0], [90, 0]])
+    bonds = np.array([[0, 1], [1, 2], [2, 3]])
+    out = positions.copy()
+    _recover(out, dried, bonds, 3.0)
+    assert out[-1, 1].tolist() == [25.6, 0.3]
+    assert np.array_equal(out[:-1], positions[:-1], equal_nan=True)
+    # Nothing free near the prediction (or no bonded neighbour followed): still lost.
+    far = positions.copy()
+    _recover(far, np.delete(dried, 1, axis=0), bonds, 3.0)
+    assert np.isnan(far[-1, 1]).all()
+    alone = positions.copy()
+    _recover(alone, dried, np.array([[2, 3]]), 3.0)
+    assert np.isnan(alone[-1, 1]).all()
+
+
 def test_a_mirrored_time_lapse_reads_the_same():
     frames, _ = _drying(split=1.0)
     lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
