@@ -421,14 +421,34 @@ def gap_rise(image, centres, radius_px, pairs, *, span: float = CONTACT_SPAN,
         The rise, in units of the beads' level (the median over a ring at half a
         radius, as in :func:`read_contacts`).
     """
+    if len(np.asarray(pairs).reshape(-1, 2)) == 0:
+        return np.zeros(0)
+    pair = _across_pairs(_polarised(image, polarity), centres, radius_px, pairs, span=span,
+                         samples=41, lines=np.linspace(-GAP_LINES, GAP_LINES, 5))
+    profile, along = pair["profile"], pair["along"]
+    central = np.abs(along) <= (pair["half_gap"] + GAP_WINDOW * pair["mean_r"])[:, None]
+    top = np.where(central, profile, -np.inf).argmax(axis=1)
+    peak = profile[np.arange(len(top)), top]
+    index = np.arange(profile.shape[1])[None, :]
+    left = np.where(index <= top[:, None], profile, np.inf).min(axis=1)
+    right = np.where(index >= top[:, None], profile, np.inf).min(axis=1)
+    return (peak - np.maximum(left, right)) / np.maximum(pair["bead_level"], 1e-12)
+
+
+def _across_pairs(gray, centres, radius_px, pairs, *, span, samples, lines=(0.0,)):
+    """The light along each pair's line of centres, from ``span`` mean radii inside one
+    bead to as far inside the other (beyond half the surface gap), averaged over lines
+    ``lines`` mean radii to either side; with the pairs' geometry and beads' level.
+
+    Returns a dict: ``profile`` (E, samples) gray levels, ``along`` (E, samples) [px]
+    from the middle of the surface gap, ``gap`` and ``half_gap`` (E,) [px], ``mean_r``
+    [px], ``level`` (K,) each bead's own level and ``bead_level`` (E,) the pair's mean.
+    """
     from scipy import ndimage as ndi
 
-    gray = _polarised(image, polarity)
     centres = np.asarray(centres, float).reshape(-1, 2)
     radii = np.broadcast_to(np.asarray(radius_px, float), (len(centres),))
     pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
-    if len(pairs) == 0:
-        return np.zeros(0)
     a, b = centres[pairs[:, 0]], centres[pairs[:, 1]]
     d = np.linalg.norm(b - a, axis=1)
     unit = (b - a) / np.maximum(d, 1e-9)[:, None]
@@ -437,25 +457,20 @@ def gap_rise(image, centres, radius_px, pairs, *, span: float = CONTACT_SPAN,
     middle = a + unit * ((d + radii[pairs[:, 0]] - radii[pairs[:, 1]]) / 2)[:, None]
     mean_r = float(radii.mean())
     half_gap = np.maximum(gap, 0) / 2
-    reach = half_gap + span * mean_r
-    t = np.linspace(-1.0, 1.0, 41)
-    along = t[None, :] * reach[:, None]                      # (E, 41) [px] from the middle
+    t = np.linspace(-1.0, 1.0, samples)
+    along = t[None, :] * (half_gap + span * mean_r)[:, None]
     profile = np.zeros(along.shape)
-    offsets = np.linspace(-GAP_LINES, GAP_LINES, 5) * mean_r
-    for w in offsets:
+    for w in np.asarray(lines, float) * mean_r:
         pts = middle[:, None, :] + along[..., None] * unit[:, None, :] + w * normal[:, None, :]
         profile += ndi.map_coordinates(gray, [pts[..., 1].ravel(), pts[..., 0].ravel()],
                                        order=1, mode="nearest").reshape(along.shape)
-    profile /= len(offsets)
-    central = np.abs(along) <= (half_gap + GAP_WINDOW * mean_r)[:, None]
-    top = np.where(central, profile, -np.inf).argmax(axis=1)
-    peak = profile[np.arange(len(top)), top]
-    index = np.arange(len(t))[None, :]
-    left = np.where(index <= top[:, None], profile, np.inf).min(axis=1)
-    right = np.where(index >= top[:, None], profile, np.inf).min(axis=1)
+    profile /= len(lines)
+    # Each bead's own level: the median over a ring at half its radius (inside the dark
+    # rim, outside the bright centre). Against it, not against the background, so that
+    # uneven illumination and the packing's outline do not enter.
     level = _ring_level(gray, centres, 0.5 * radii)
-    bead_level = 0.5 * (level[pairs[:, 0]] + level[pairs[:, 1]])
-    return (peak - np.maximum(left, right)) / np.maximum(bead_level, 1e-12)
+    return dict(profile=profile, along=along, gap=gap, half_gap=half_gap, mean_r=mean_r,
+                level=level, bead_level=0.5 * (level[pairs[:, 0]] + level[pairs[:, 1]]))
 
 
 def _polarised(image, polarity):
@@ -497,33 +512,18 @@ def read_contacts(image, centres, radius_px, pairs, *, ratio: float = CONTACT_RA
         True where the pair touches. A pair whose surface gap (from the centres and
         radii) exceeds a bead radius never does.
     """
-    from scipy import ndimage as ndi
-
     gray = _polarised(image, polarity)
     centres = np.asarray(centres, float).reshape(-1, 2)
     radii = np.broadcast_to(np.asarray(radius_px, float), (len(centres),))
     pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
     if len(pairs) == 0:
         return np.zeros(0, bool)
-    a, b = centres[pairs[:, 0]], centres[pairs[:, 1]]
-    d = np.linalg.norm(b - a, axis=1)
-    unit = (b - a) / np.maximum(d, 1e-9)[:, None]
-    gap = d - radii[pairs].sum(axis=1)
-    middle = a + unit * ((d + radii[pairs[:, 0]] - radii[pairs[:, 1]]) / 2)[:, None]
-    mean_r = float(radii.mean())
-    reach = np.maximum(gap, 0) / 2 + span * mean_r
-    t = np.linspace(-1.0, 1.0, 15)
-    pts = middle[:, None, :] + (t[None, :, None] * reach[:, None, None]) * unit[:, None, :]
-    across = ndi.map_coordinates(gray, [pts[..., 1].ravel(), pts[..., 0].ravel()], order=1,
-                                 mode="nearest").reshape(pts.shape[:2]).max(axis=1)
-    # Each bead's own level: the median over a ring at half its radius (inside the dark
-    # rim, outside the bright centre). Against it, not against the background, so that
-    # uneven illumination and the packing's outline do not enter.
-    level = _ring_level(gray, centres, 0.5 * radii)
-    bead_level = 0.5 * (level[pairs[:, 0]] + level[pairs[:, 1]])
-    touching = (across < ratio * bead_level) & (gap < mean_r)
+    pair = _across_pairs(gray, centres, radii, pairs, span=span, samples=15)
+    across = pair["profile"].max(axis=1)
+    touching = (across < ratio * pair["bead_level"]) & (pair["gap"] < pair["mean_r"])
     if rise is not None and touching.any():
-        least = max(float(rise), NOISE_SIGMAS * image_noise(gray) / float(np.median(level)))
+        least = max(float(rise),
+                    NOISE_SIGMAS * image_noise(gray) / float(np.median(pair["level"])))
         judged = np.flatnonzero(touching)
         lit = gap_rise(gray, centres, radii, pairs[judged], span=span) > least
         touching[judged[lit]] = False
