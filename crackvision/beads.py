@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["CONTACT_RATIO", "CONTACT_SPAN", "GAP_RISE", "MIN_SCORE", "NOISE_SIGMAS",
-           "RING_SCALES", "find_beads", "gap_rise", "image_noise", "neighbour_pairs",
+           "RING_SCALES", "ROOM", "ROOM_SCORE_SHARE", "find_beads", "gap_rise", "image_noise", "neighbour_pairs",
            "radius_from_contacts", "read_contacts", "refine_centres"]
 
 #: A pair touches when the brightest point across its gap stays below this multiple of
@@ -74,6 +74,13 @@ RIM_MAX_MOVE = 0.15
 #: Ring template radii [expected bead radii], and the least correlation that is a bead.
 RING_SCALES = (0.85, 0.92, 1.0, 1.08, 1.15)
 MIN_SCORE = 0.2
+#: A weaker peak, down to this share of ``min_score``, is a bead where a whole bead has
+#: room: at least :data:`ROOM` expected radii from every stronger bead (two radii less a
+#: compressed wet contact's overlap) and from the other weak peaks taken.
+ROOM_SCORE_SHARE = 0.6
+ROOM = 1.7
+#: ... and has two stronger beads within this many expected radii (touching reach).
+ROOM_NEIGHBOURS_REACH = 2.3
 #: Least distance between two bead centres [expected radii]. Touching beads sit two
 #: radii apart (1.9 in a wet packing's overlaps); the false peaks of the ring template
 #: lie about one radius from a bead's centre, where two or three rims meet.
@@ -185,7 +192,8 @@ def find_beads(image, radius_px: float, *, region=None, min_score: float = MIN_S
         Where beads may be (for instance the packing's region, dilated by a radius);
         everywhere by default.
     min_score : float
-        Least normalised correlation (-1..1) with the ring that counts as a bead.
+        Least normalised correlation (-1..1) with the ring that counts as a bead;
+        :data:`ROOM_SCORE_SHARE` of it where a whole bead has room (:data:`ROOM`).
     scales : sequence of float
         Ring radii tried, in units of ``radius_px``.
     polarity : {"bright", "dark"}
@@ -221,7 +229,8 @@ def find_beads(image, radius_px: float, *, region=None, min_score: float = MIN_S
         if region.shape != gray.shape:
             raise ValueError(f"region has shape {region.shape}, image {gray.shape}")
         labels = region.astype(np.uint8)
-    peaks = peak_local_max(score, min_distance=2, threshold_abs=float(min_score),
+    peaks = peak_local_max(score, min_distance=2,
+                           threshold_abs=float(ROOM_SCORE_SHARE * min_score),
                            labels=labels, exclude_border=False)
     # A centre within half a radius of the frame's edge is mostly out of view, and the
     # mirrored border makes rings of its own there.
@@ -229,7 +238,26 @@ def find_beads(image, radius_px: float, *, region=None, min_score: float = MIN_S
     inside = ((peaks >= edge) & (peaks <= np.array(gray.shape) - 1 - edge)).all(axis=1)
     peaks = peaks[inside]
     peaks = peaks[_bead_like(gray, peaks, r)]
-    peaks = _strongest_apart(peaks, score[peaks[:, 0], peaks[:, 1]], SEPARATION * r)
+    values = score[peaks[:, 0], peaks[:, 1]]
+    strong = values >= min_score
+    beads = _strongest_apart(peaks[strong], values[strong], SEPARATION * r)
+    weak = peaks[~strong]
+    if len(beads) and len(weak):
+        # A weaker ring where a whole bead has room (a small bead beside a pore, whose
+        # bright light dilutes the correlation): far from every bead, and from each
+        # other. The template's false peaks sit about a radius from a bead.
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(beads.astype(float))
+        weak = weak[tree.query(weak.astype(float))[0] >= ROOM * r]
+        # ... and held among beads, as a bead of the packing is: two of them within
+        # touching reach (the correlation's noise outside the packing is not).
+        near = tree.query_ball_point(weak.astype(float), ROOM_NEIGHBOURS_REACH * r,
+                                     return_length=True) if len(weak) else np.zeros(0)
+        weak = weak[np.asarray(near) >= 2]
+        weak = _strongest_apart(weak, score[weak[:, 0], weak[:, 1]], ROOM * r)
+        beads = np.concatenate([beads, weak])
+    peaks = beads
     peaks = peaks[np.lexsort((peaks[:, 1], peaks[:, 0]))]
     centres = peaks[:, ::-1].astype(float)
     # Sub-pixel: the vertex of the parabola through each peak and its two neighbours.

@@ -204,7 +204,7 @@ def test_noise_alone_does_not_open_touching_pairs():
 
 def test_refined_centres_are_not_pulled_towards_the_contacts_on_a_crack_face():
     # The faces of a 3-px crack: the template's centres lean away from the crack (towards
-    # the contacts), the rim fit's do not, and it is closer everywhere on average.
+    # the contacts), the rim fit's do not, and it places the typical bead closer.
     px = 8.0
     image, centres, radii, pairs, _, opened = _split_pairs(px, 0.4)
     found, rings = find_beads(image, px)
@@ -217,12 +217,15 @@ def test_refined_centres_are_not_pulled_towards_the_contacts_on_a_crack_face():
     face = np.isin(nearest, pairs[opened].ravel())
     # +x is away from the crack for the right face, -x for the left.
     away = np.where(truth[:, 0] > centres[:, 0].mean(), 1.0, -1.0)
-    lean_found = np.mean(((found - truth)[:, 0] * away)[face])
-    lean_refined = np.mean(((refined - truth)[:, 0] * away)[face])
+    lean_found = ((found - truth)[:, 0] * away)[face]
+    lean_refined = ((refined - truth)[:, 0] * away)[face]
     assert face.sum() >= 20
-    assert lean_found > 0.15 and abs(lean_refined) < 0.5 * lean_found
-    err = lambda c: np.sqrt(np.mean(np.sum((c - truth) ** 2, axis=1)))  # noqa: E731
-    assert err(refined) < err(found)
+    assert np.median(lean_found) > 0.2 and abs(np.median(lean_refined)) < 0.1
+    # Where the crack meets the outline a few beads are fitted worse (a ray into the
+    # bright outside and one into the crack disagree): at most one face bead in six.
+    assert np.mean(np.abs(lean_refined) > 1.0) <= 1 / 6
+    err = lambda c: np.median(np.linalg.norm(c - truth, axis=1))  # noqa: E731
+    assert err(refined) < 0.8 * err(found)           # the typical bead, not the few
     # The rim's darkest line: inside the edge, near where the renderer darkens it (0.93).
     assert 0.8 * px < np.median(rim) < 0.95 * px
 
@@ -239,3 +242,30 @@ def test_refine_centres_keeps_what_it_cannot_fit():
     crowd = np.vstack([[100.0, 100.0], 100.0 + 16.0 * ring])
     out, _ = refine_centres(np.zeros((200, 200)), crowd, 8.0)
     assert out[0].tolist() == [100.0, 100.0]
+
+
+def test_small_beads_beside_pores_in_a_wet_random_packing_are_found(monkeypatch):
+    # A wet random packing (the loop panel's fig1d-H8-dis, 584 beads at 10 px radii):
+    # some small beads beside pores correlate with the ring under MIN_SCORE, because the
+    # pore's light dilutes the correlation. Where a whole bead has room they are taken at
+    # a lower score; without that rule the finder misses several.
+    import crackvision.beads as cb
+    from dem.drying import build_packing
+
+    params = dem.Params(phi=2.0, delta_hat=1 / 34, friction=0.0025, disk_radius=13, seed=1,
+                        disordered=True)
+    p = build_packing(params)
+    px = 8 * 2 ** (1 / 3)
+    lapse = dem.render_time_lapse([dict(positions=p.positions, radii=p.radii)],
+                                  px_per_wet_radius=px)
+    truth = lapse.centres_px[0]
+
+    def missed_and_extra():
+        found, _ = find_beads(lapse.images[0], px)
+        d = np.linalg.norm(found[:, None] - truth[None], axis=2)
+        return int((d.min(axis=0) > 0.5 * px).sum()), int((d.min(axis=1) > 0.5 * px).sum())
+
+    missed, extra = missed_and_extra()
+    assert missed <= 2 and extra <= 2
+    monkeypatch.setattr(cb, "ROOM_SCORE_SHARE", 1.0)
+    assert missed_and_extra()[0] >= missed + 5
