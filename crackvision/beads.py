@@ -135,13 +135,13 @@ def _ring_level(gray, centres, radius):
     return np.median(values, axis=1)
 
 
-def _bead_like(gray, peaks, r):
+def _bead_like(gray, peaks, r, reference=None):
     """(P,) bool: False for the peaks that sit in light that passes a gap, a pore or the
     outside: their middle (a ring at 0.3 radii) is at least ``MAX_CENTRE_LEVEL`` times
     the local background, the brightest blurred level within ``BACKGROUND_REACH``
     radii. Where that brightest level is itself a bead's (inside a compressed packing,
-    no bead-free light within reach: under ``BRIGHTER_THAN_BEADS`` times the peaks'
-    median middle), nothing is rejected."""
+    no bead-free light within reach: under ``BRIGHTER_THAN_BEADS`` times the median
+    middle of the ``reference`` peaks, by default ``peaks``), nothing is rejected."""
     import cv2
 
     if len(peaks) == 0:
@@ -157,7 +157,9 @@ def _bead_like(gray, peaks, r):
     cols = np.minimum(peaks[:, 1] // k, coarse.shape[1] - 1)
     background = coarse[rows, cols]
     middle = _ring_level(gray, peaks[:, ::-1].astype(float), 0.3 * r)
-    lit = background > BRIGHTER_THAN_BEADS * np.median(middle)
+    typical = middle if reference is None else _ring_level(
+        gray, np.asarray(reference)[:, ::-1].astype(float), 0.3 * r)
+    lit = background > BRIGHTER_THAN_BEADS * np.median(typical)
     return ~lit | (middle < MAX_CENTRE_LEVEL * background)
 
 
@@ -237,12 +239,15 @@ def find_beads(image, radius_px: float, *, region=None, min_score: float = MIN_S
     edge = 0.5 * r
     inside = ((peaks >= edge) & (peaks <= np.array(gray.shape) - 1 - edge)).all(axis=1)
     peaks = peaks[inside]
+    strong = score[peaks[:, 0], peaks[:, 1]] >= min_score
+    weak, peaks = peaks[~strong], peaks[strong]
+    # The beads' own level is judged on the strong peaks alone: the weak ones include
+    # pores and background, which would shift it.
+    reference = peaks
     peaks = peaks[_bead_like(gray, peaks, r)]
-    values = score[peaks[:, 0], peaks[:, 1]]
-    strong = values >= min_score
-    beads = _strongest_apart(peaks[strong], values[strong], SEPARATION * r)
-    weak = peaks[~strong]
+    beads = _strongest_apart(peaks, score[peaks[:, 0], peaks[:, 1]], SEPARATION * r)
     if len(beads) and len(weak):
+        weak = weak[_bead_like(gray, weak, r, reference=reference)]
         # A weaker ring where a whole bead has room (a small bead beside a pore, whose
         # bright light dilutes the correlation): far from every bead, and from each
         # other. The template's false peaks sit about a radius from a bead.
