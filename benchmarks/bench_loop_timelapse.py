@@ -21,7 +21,21 @@ reading is also reported on the disordered states at another seed (``HELD_OUT_SE
 which nothing was set on. Also: 16 px per radius, and the cadence (a frame every 1, 5
 or 20 increments) against error and wall time on a subset.
 
-    python benchmarks/bench_loop_timelapse.py            # about 15 min on 2 cores
+Stated before the first full run of session 25's reading: session 24's reading missed
+broken bonds whose gaps (1-2 px at 8 px) pass too little light through the blur (the
+`Phi` 6 states, +60 to +80%), and its template centres sat 0.3-0.5 px towards a bead's
+contacts on a crack's faces (the rule read more crack: ord-a -10% with every bond read
+right). Session 25 reads a gap also as a bright line between two rims
+(``crackvision.beads.gap_rise``), fits the dried centres to the rims
+(``crackvision.beads.refine_centres``), seeks a bead lost on the way where its contacts
+carried it (``compare.drying_reading._recover``), and takes a weaker ring where a whole
+bead has room (``crackvision.beads.ROOM_SCORE_SHARE``: small beads beside pores). The
+first two were measured on scratch runs of the 36 states before this run, the last two
+on three and seven states (two of them at the held-out seed). Both readings are reported at 8 px on the 36 states and the
+held-out seed. The new reading is kept if, on the held-out states, its median does not
+rise by more than a point and its worst falls; the issue's targets are unchanged.
+
+    python benchmarks/bench_loop_timelapse.py            # about 40 min on 2 cores
     python benchmarks/bench_loop_timelapse.py --quick    # 4 states, about 1 min
 """
 
@@ -46,6 +60,22 @@ from _report import table, write  # noqa: E402
 CADENCE = 5
 #: Seed of the held-out disordered packings (the panel's are at seeds 0 and 1).
 HELD_OUT_SEED = 11
+#: Session 24's reading (before the gap-rise test, the rim fit, the recovery of lost
+#: beads and the weaker rings where a bead has room), for comparison.
+BEFORE = dict(contact_rise=None, refine=False, carry=False)
+
+
+def session24_reading(images, px_wet, *, track_px=TRACK_PX):
+    """``read_drying`` as session 24 read: :data:`BEFORE`, and a bead finder without
+    the weaker rings (``crackvision.beads.ROOM_SCORE_SHARE`` 1)."""
+    import crackvision.beads as cb
+
+    saved = cb.ROOM_SCORE_SHARE
+    cb.ROOM_SCORE_SHARE = 1.0
+    try:
+        return read_drying(images, px_wet, track_px=track_px, **BEFORE)
+    finally:
+        cb.ROOM_SCORE_SHARE = saved
 CADENCE_SETS = ("ord-b", "dis-a", "dis-f", "fig1e-H8-dis", "fig1d-H16-dis", "phi6-dis")
 #: The loop panel's robustness cases (bench_loop.py): sampling and photon count on four
 #: sets, and blur on one, as (px per dried radius, photons, blur [px]).
@@ -57,10 +87,11 @@ N_TARGET, WORST_TARGET, L_TARGET = 0.05, 0.10, 0.03
 
 
 def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
-            track_px=TRACK_PX, **look):
+            track_px=TRACK_PX, before=False, **look):
     """Simulate one state (or take ``recorded`` = (result, frames)) and read its time
-    lapse at each cadence (``look``: :func:`dem.render_time_lapse` camera options).
-    Returns the result, its frames and one dict per cadence."""
+    lapse at each cadence (``look``: :func:`dem.render_time_lapse` camera options;
+    ``before``: also with session 24's reading, :data:`BEFORE`, as ``N_err_before`` and
+    ``L_err_before``). Returns the result, its frames and one dict per cadence."""
     if recorded is None:
         rec = dem.FrameRecorder(every=1)
         result = dem.simulate(dem.Params(**params), observer=rec)
@@ -89,6 +120,10 @@ def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
                         bonds_true=len(result.bonds), intact=reading.bonds_intact,
                         intact_true=int(result.intact.sum()), t_render=t1 - t0,
                         t_read=t2 - t1))
+        if before:
+            old = session24_reading(lapse.images, px_wet, track_px=track_px)
+            out[-1].update(N_err_before=old.N / n_true - 1,
+                           L_err_before=old.crack_length_px / l_true - 1)
     return result, frames, out
 
 
@@ -130,7 +165,7 @@ def main(argv=None) -> int:
     shrink_rows = []
     for label, params in sets:
         cadences = (1, CADENCE, 20) if (label in CADENCE_SETS and not args.quick) else (CADENCE,)
-        result, frames, outs = run_one(params, cadences=cadences)
+        result, frames, outs = run_one(params, cadences=cadences, before=True)
         if label in ROBUSTNESS_SETS:
             recorded_runs[label] = (result, frames)
         o = next(o for o in outs if o["cadence"] == CADENCE)
@@ -174,12 +209,20 @@ def main(argv=None) -> int:
         for label, params in sets:
             if not params.get("disordered"):
                 continue
-            _, _, (o,) = run_one({**params, "seed": HELD_OUT_SEED})
+            _, _, (o,) = run_one({**params, "seed": HELD_OUT_SEED}, before=True)
             held.append((label, o))
             print("held out", _row(label, o), flush=True)
 
     n8 = [o["N_err"] for o in panel]
     l8 = [o["L_err"] for o in panel]
+    hb = [o for _, o in held]
+    compare_rows = [(name, *_stats([o[f"N_err{tag}"] for o in group]),
+                     f"{np.median(np.abs([o[f'L_err{tag}'] for o in group])):.1%}")
+                    for name, group in ((f"{len(panel)} states", panel),
+                                        (f"held out (seed {HELD_OUT_SEED})", hb))
+                    if group
+                    for name, tag in ((f"{name}, session 24's reading", "_before"),
+                                      (f"{name}, this reading", ""))]
     lines = [
         f"{len(panel)} states of the loop panel, each drawn as a time lapse (a frame every "
         f"{CADENCE} drying increments, the wet frame at 8 Phi^(1/3) px per wet radius, "
@@ -212,6 +255,21 @@ def main(argv=None) -> int:
               f"{len(cover)} states at 8 px and in the robustness cases, twice it on "
               f"{np.mean([o['covered2'] for o in cover]):.0%} (a standard uncertainty: 68% "
               "and 95%)."]
+    lines += ["", "## Session 24's reading against this one (8 px)", "",
+              "Session 24's: `read_drying(contact_rise=None, refine=False, carry=False)` "
+              "with `crackvision.beads.ROOM_SCORE_SHARE` 1; this one adds the gap-rise "
+              "test, the rim fit, the recovery of lost beads and the weaker rings where a "
+              "bead has room (the module docstring; rule for keeping it stated there "
+              "before the run).", "",
+              table(("reading", "median |N err|", "worst", "within 5%", "within 10%",
+                     "median |L_c err|"), compare_rows)]
+    if hb:
+        med = [np.median(np.abs([o[k] for o in hb])) for k in ("N_err_before", "N_err")]
+        worst = [np.max(np.abs([o[k] for o in hb])) for k in ("N_err_before", "N_err")]
+        keep = med[1] <= med[0] + 0.01 and worst[1] < worst[0]
+        lines += ["", f"Held out: median {med[0]:.1%} -> {med[1]:.1%}, worst {worst[0]:.1%} -> "
+                  f"{worst[1]:.1%}: the new reading is {'kept' if keep else 'NOT kept'} by the "
+                  "stated rule."]
     lines += ["", f"Against the targets at 8 px: {_verdict(n8, l8)}."]
     if rows16:
         lines.append(f"At 16 px: {_verdict(n16, l16)}.")

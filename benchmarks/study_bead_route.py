@@ -12,8 +12,10 @@ This study measures how near an image gets to ``G0``, in two steps, on the loop 
 - **contacts**: the exact bead centres and radii, with each neighbour pair's contact
   read from the image: the crack contrast (``crackvision.segment``) along the line of
   centres, across the surface gap and ``CONTACT_SPAN`` bead radii either side of it,
-  the image stays below ``CONTACT_RATIO`` times the two beads' own level for a contact.
-  This is the error of the contact judgement alone.
+  the image stays below ``CONTACT_RATIO`` times the two beads' own level for a contact,
+  and no bright line rises between the two rims (``crackvision.beads.gap_rise``, above
+  ``GAP_RISE`` of that level; session 25). This is the error of the contact judgement
+  alone.
 - **beads**: the bead centres found in the image as well (the peaks of the normalised
   cross-correlation with a dark ring of radius 0.85-1.15 R, above ``MIN_SCORE``), every
   bead of the mean radius. This is the whole route.
@@ -54,8 +56,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_loop as B  # noqa: E402
 import dem  # noqa: E402
-from crackvision.beads import (CONTACT_RATIO, CONTACT_SPAN, MIN_SCORE,  # noqa: E402
-                               RING_SCALES, read_contacts)
+from crackvision.beads import (CONTACT_RATIO, CONTACT_SPAN, GAP_RISE,  # noqa: E402
+                               MIN_SCORE, RING_SCALES, ROOM_SCORE_SHARE, read_contacts)
 from crackvision.beads import find_beads as _find_beads  # noqa: E402
 from crackvision.segment import segment  # noqa: E402
 from dem.crack_size import CRACK_RULE  # noqa: E402
@@ -223,9 +225,11 @@ def main(argv=None) -> int:
     body = "\n".join([
         f"{len(rows)} states of the loop panel at {B.PX_PER_RADIUS:g} px per bead radius, "
         f"2000 photons, blur 0.8 px. Contact: the image under {CONTACT_RATIO:g} times the "
-        f"beads' level across the gap and {CONTACT_SPAN:g} R either side; beads: ring "
+        f"beads' level across the gap and {CONTACT_SPAN:g} R either side, and no rise "
+        f"between the rims over {GAP_RISE:g} of it (and twice the noise); beads: ring "
         "correlation over "
-        f"{min(RING_SCALES):g}-{max(RING_SCALES):g} R, peaks above {MIN_SCORE:g}; rule G0 "
+        f"{min(RING_SCALES):g}-{max(RING_SCALES):g} R, peaks above {MIN_SCORE:g} (and "
+        f"{ROOM_SCORE_SHARE * MIN_SCORE:g} where a bead has room); rule G0 "
         f"with the truth's crack_hops {CRACK_RULE['crack_hops']} and min_crack_gap "
         f"{CRACK_RULE['min_crack_gap']:g} R. Method: the module docstring.", "",
         table(("|N / reference - 1|", "median", "mean", "worst", "within 5%", "within 10%"),
