@@ -269,3 +269,19 @@ def test_small_beads_beside_pores_in_a_wet_random_packing_are_found(monkeypatch)
     assert missed <= 2 and extra <= 2
     monkeypatch.setattr(cb, "ROOM_SCORE_SHARE", 1.0)
     assert missed_and_extra()[0] >= missed + 5
+
+
+def test_every_bead_of_a_wet_lattice_at_20_px_is_found():
+    # 931 beads at 20 px radii (the loop set ord-e, wet, at 16 px per dried radius). A
+    # weak ring at the outline once shifted the beads' level that the bead-like check
+    # compares with, and 8 real beads were rejected.
+    from dem.drying import build_packing
+
+    p = build_packing(dem.Params(phi=2.0, delta_hat=1 / 34, friction=0.0025,
+                                 disk_radius=16))
+    px = 16 * 2 ** (1 / 3)
+    lapse = dem.render_time_lapse([dict(positions=p.positions, radii=p.radii)],
+                                  px_per_wet_radius=px)
+    found, _ = find_beads(lapse.images[0], px)
+    d = np.linalg.norm(found[:, None] - lapse.centres_px[0][None], axis=2)
+    assert (d.min(axis=0) > 0.5 * px).sum() <= 1 and (d.min(axis=1) > 0.5 * px).sum() <= 1
