@@ -160,6 +160,24 @@ def _find_coarse(image, radius_px, track_px, **find):
     return centres * k + (k - 1) / 2, radii * k
 
 
+def _matched_bonds(found, centres, pairs, reach):
+    """``pairs`` of beads at ``centres`` (px), as pairs of the ``found`` beads that each
+    matches within ``reach`` px (one to one, nearest first); sorted, unmatched dropped."""
+    from crackvision.tracking import link
+
+    centres = np.asarray(centres, float)
+    pairs = np.asarray(pairs)
+    if centres.ndim != 2 or centres.shape[1] != 2 or pairs.ndim != 2 or pairs.shape[1] != 2:
+        raise ValueError(f"wet_bonds must be ((K, 2) centres, (B, 2) pairs), got shapes "
+                         f"{centres.shape} and {pairs.shape}")
+    if len(pairs) and (pairs.min() < 0 or pairs.max() >= len(centres)):
+        raise ValueError(f"wet_bonds: pair indices must lie in 0..{len(centres) - 1}")
+    match = link(centres, found, reach)
+    both = match[pairs.astype(np.int64)].reshape(-1, 2)
+    both = np.sort(both[(both >= 0).all(axis=1)], axis=1)
+    return both[np.lexsort((both[:, 1], both[:, 0]))]
+
+
 def _recover(positions, dried_found, bonds, reach):
     """Give the beads lost on the way a dried position, in place, where one can be had.
 
@@ -198,7 +216,7 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
                 max_step: float = MAX_STEP, memory: int = 3, min_score: float | None = None,
                 polarity: str = "bright", track_px: float | None = TRACK_PX,
                 contact_ratio: float | None = None, contact_rise: float | None = GAP_RISE,
-                refine: bool = True, carry: bool = True,
+                refine: bool = True, carry: bool = True, wet_bonds=None,
                 progress: bool = False) -> DryingReading:
     """Read the crack network of a drying packing from a time lapse of it.
 
@@ -249,6 +267,15 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         is sought in the dried frame where its wet-frame contacts carried it since it
         was last seen (:func:`_recover`). False: lost beads stay lost (the reading
         before session 25).
+    wet_bonds : tuple of ((K, 2) float, (B, 2) int), optional
+        Bonds known from elsewhere, used instead of the wet frame's contacts: the wet
+        centres [px, (x, y)] of ``K`` beads in the first frame's pixels and ``B`` pairs
+        of indices into them (a simulation's own bonds drawn by the same camera, or
+        bridges seen in another channel). Each bead is matched to the nearest bead
+        found in the wet frame within half a radius; a bond with an unmatched bead is
+        dropped. The dried frame is read as usual, and ``N_err`` then holds only its
+        contact judgement. ``benchmarks/bench_loop_timelapse.py`` uses it to measure
+        what the wet frame cannot show: which touching beads hold a bridge.
     progress : bool
         Show a tqdm bar over the frames.
 
@@ -307,8 +334,11 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
                                      "radius_px and polarity")
                 r_wet, pairs0 = _frame_radius(first, centres0, float(np.median(rings)),
                                               **judge)
-                bonds = pairs0[read_contacts(first, centres0, r_wet, pairs0, ratio=ratio0,
-                                             **judge)]
+                if wet_bonds is None:
+                    bonds = pairs0[read_contacts(first, centres0, r_wet, pairs0,
+                                                 ratio=ratio0, **judge)]
+                else:
+                    bonds = _matched_bonds(centres0, *wet_bonds, 0.5 * r_wet)
                 found, r = [centres0], r_wet
             else:
                 im = np.asarray(im)
@@ -368,7 +398,8 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
     # CONTACT_RATIO_STEP either way, in both frames.
     spread = [n_cells]
     for ratio in (ratio0 - CONTACT_RATIO_STEP, ratio0 + CONTACT_RATIO_STEP):
-        other = pairs0[read_contacts(first, centres0, r_wet, pairs0, ratio=ratio, **judge)]
+        other = bonds if wet_bonds is not None else \
+            pairs0[read_contacts(first, centres0, r_wet, pairs0, ratio=ratio, **judge)]
         spread.append(network(other, ratio)[-1])
     intact = np.zeros(len(bonds), bool)
     intact[np.flatnonzero(both)] = touching

@@ -168,6 +168,43 @@ def test_a_bead_lost_on_the_way_is_found_where_its_contacts_took_it():
     assert np.isnan(alone[-1, 1]).all()
 
 
+
+def test_bonds_given_from_elsewhere_replace_the_wet_frames_contacts():
+    frames, state = _drying(split=1.0)
+    lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
+    bonds, centres = state["bonds"], lapse.centres_px[0]
+    read = read_drying(lapse.images, 10.0)
+    given = read_drying(lapse.images, 10.0, wet_bonds=(centres, bonds))
+    # Every bead found: the given bonds are the lattice's own, renumbered to the beads
+    # found (the same pairs of positions), and the halves read as from the image.
+    assert given.bonds == len(bonds) and given.n_clusters == 2
+    found = given.positions[0]
+    got = {tuple(sorted(map(tuple, np.round(found[p], 6).tolist()))) for p in given.bond_pairs}
+    near = np.argmin(np.linalg.norm(centres[:, None] - found[None], axis=2), axis=1)
+    want = {tuple(sorted(map(tuple, np.round(found[near[p]], 6).tolist()))) for p in bonds}
+    assert got == want
+    assert given.N == pytest.approx(read.N, rel=0.02)
+    # The same beads listed in another order give the same bonds.
+    order = np.random.default_rng(0).permutation(len(centres))
+    where = np.argsort(order)
+    shuffled = read_drying(lapse.images, 10.0, wet_bonds=(centres[order], where[bonds]))
+    assert np.array_equal(shuffled.bond_pairs, given.bond_pairs)
+    # Pairs across the cut that never held a bridge: they are no bonds, the halves are
+    # still two clusters with the crack between them, and the intact bonds are the same.
+    right = state["positions"][:, 0] > 0.1
+    across = right[bonds[:, 0]] != right[bonds[:, 1]]
+    never = read_drying(lapse.images, 10.0, wet_bonds=(centres, bonds[~across]))
+    assert never.bonds == (~across).sum() and never.bonds_intact == given.bonds_intact
+    assert never.n_clusters == 2 and never.N == pytest.approx(given.N, rel=1e-9)
+    # A bead of the list that is nowhere in the image drops its bonds.
+    away = np.vstack([centres, [[-500.0, -500.0]]])
+    extra = np.vstack([bonds, [[0, len(centres)]]])
+    assert read_drying(lapse.images, 10.0, wet_bonds=(away, extra)).bonds == len(bonds)
+    with pytest.raises(ValueError, match="wet_bonds"):
+        read_drying(lapse.images, 10.0, wet_bonds=(centres[:, :1], bonds))
+    with pytest.raises(ValueError, match="wet_bonds"):
+        read_drying(lapse.images, 10.0, wet_bonds=(centres, bonds + len(centres)))
+
 def test_a_mirrored_time_lapse_reads_the_same():
     frames, _ = _drying(split=1.0)
     lapse = dem.render_time_lapse(frames, px_per_wet_radius=10.0)
