@@ -35,6 +35,17 @@ on three and seven states (two of them at the held-out seed). Both readings are 
 held-out seed. The new reading is kept if, on the held-out states, its median does not
 rise by more than a point and its worst falls; the issue's targets are unchanged.
 
+Stated before session 26's run (the reading is session 25's, unchanged): the issue
+allows an xfail only for a documented ambiguity, shown in the table. One is documented
+(``results/findings.md``, session 25): the model's jammed preparation leaves 2-16 % of
+the touching wet neighbours without a bond (a bridge), and no wet micrograph tells them
+from bonded ones. Each state at 8 px (the 36 and the held-out seed) is therefore read a
+second time with the run's own wet bonds (``read_drying(wet_bonds=...)``: the bonds'
+beads matched to those found in the wet frame; everything else still from the images).
+A state over the worst-case target (``|N err|`` > 10 %) is put down to the unbridged
+contacts, and marked so, if read with the run's bonds it is within 10 %. The verdicts
+are reported with and without those states; no other state is set aside.
+
     python benchmarks/bench_loop_timelapse.py            # about 40 min on 2 cores
     python benchmarks/bench_loop_timelapse.py --quick    # 4 states, about 1 min
 """
@@ -42,8 +53,10 @@ rise by more than a point and its worst falls; the issue's targets are unchanged
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -87,11 +100,13 @@ N_TARGET, WORST_TARGET, L_TARGET = 0.05, 0.10, 0.03
 
 
 def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
-            track_px=TRACK_PX, before=False, **look):
+            track_px=TRACK_PX, before=False, run_bonds=False, **look):
     """Simulate one state (or take ``recorded`` = (result, frames)) and read its time
     lapse at each cadence (``look``: :func:`dem.render_time_lapse` camera options;
     ``before``: also with session 24's reading, :data:`BEFORE`, as ``N_err_before`` and
-    ``L_err_before``). Returns the result, its frames and one dict per cadence."""
+    ``L_err_before``; ``run_bonds``: also with the run's own wet bonds, as
+    ``N_err_run_bonds`` and ``L_err_run_bonds``). Returns the result, its frames and one
+    dict per cadence."""
     if recorded is None:
         rec = dem.FrameRecorder(every=1)
         result = dem.simulate(dem.Params(**params), observer=rec)
@@ -124,6 +139,13 @@ def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
             old = session24_reading(lapse.images, px_wet, track_px=track_px)
             out[-1].update(N_err_before=old.N / n_true - 1,
                            L_err_before=old.crack_length_px / l_true - 1)
+        if run_bonds:
+            # Which touching wet beads hold a bridge, from the run instead of the image
+            # (the bonds' beads at their wet-frame pixels); all else read as above.
+            own = read_drying(lapse.images, px_wet, track_px=track_px,
+                              wet_bonds=(lapse.centres_px[0], result.bonds))
+            out[-1].update(N_err_run_bonds=own.N / n_true - 1,
+                           L_err_run_bonds=own.crack_length_px / l_true - 1)
     return result, frames, out
 
 
@@ -152,70 +174,105 @@ def _row(label, o):
 HEADER = ("state", "M", "frames", "N_cells", "N (time lapse)", "N err", "L_c err",
           "beads not followed", "bonds read / run", "intact read / run", "t_render [s]",
           "t_read [s]")
+HEADER_BONDS = HEADER + ("N err, the run's wet bonds",)
+
+
+def _unbridged(o):
+    """Whether a state's miss is the model's unbridged wet contacts (the rule stated in
+    the module docstring): over the worst-case target, within it with the run's bonds."""
+    return abs(o["N_err"]) > WORST_TARGET and abs(o["N_err_run_bonds"]) <= WORST_TARGET
+
+
+def _row_bonds(label, o):
+    mark = " (unbridged contacts)" if _unbridged(o) else ""
+    return _row(label, o) + (f"{o['N_err_run_bonds']:+.1%}{mark}",)
+
+
+def _panel_state(label, params, quick):
+    """Everything the benchmark reads of one panel state (one worker's task): 8 px with
+    both readings and the run's own wet bonds, the cadences, 16 px shrunk and full size,
+    and the robustness and blur cases of the sets that have them."""
+    cadences = (1, CADENCE, 20) if (label in CADENCE_SETS and not quick) else (CADENCE,)
+    result, frames, outs = run_one(params, cadences=cadences, before=True, run_bonds=True)
+    out = dict(o8=next(o for o in outs if o["cadence"] == CADENCE), cadence_rows=[],
+               o16=None, shrink_row=None, robust=[], blur=[])
+    for c in outs:
+        if len(outs) > 1:
+            out["cadence_rows"].append((label, c["cadence"], c["frames"], f"{c['N_err']:+.1%}",
+                                        f"{c['L_err']:+.1%}", c["lost"],
+                                        f"{c['t_render'] + c['t_read']:.1f}"))
+    if quick:
+        return out
+    _, _, (out["o16"],) = run_one(params, px_per_radius=16.0, recorded=(result, frames))
+    if label in CADENCE_SETS:
+        _, _, (full,) = run_one(params, px_per_radius=16.0, recorded=(result, frames),
+                                track_px=None)
+        out["shrink_row"] = (label, f"{out['o16']['N_err']:+.1%}", f"{full['N_err']:+.1%}",
+                             f"{out['o16']['t_read']:.1f}", f"{full['t_read']:.1f}")
+    if label in ROBUSTNESS_SETS:
+        for px, photons, blur in ROBUSTNESS:
+            _, _, (o,) = run_one(params, px_per_radius=px, recorded=(result, frames),
+                                 photons=photons, blur_px=blur)
+            out["robust"].append((f"{label}, {px:g} px, {photons:g} photons", o))
+    if label == BLUR_SET:
+        for blur in BLURS:
+            _, _, (o,) = run_one(params, recorded=(result, frames), blur_px=blur)
+            out["blur"].append((f"{BLUR_SET}, blur {blur:g} px", o))
+    return out
+
+
+def _held_state(label, params):
+    """A disordered set at the held-out seed, 8 px, both readings and the run's bonds."""
+    return run_one({**params, "seed": HELD_OUT_SEED}, before=True, run_bonds=True)[2][0]
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="four states at 8 px only")
+    ap.add_argument("--workers", type=int, default=2,
+                    help="processes, one state each at a time (default 2; the rows do "
+                         "not depend on it)")
     args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error("--workers must be at least 1")
     sets = B.LOOP_SETS + B.PAPER_SETS + B.SPAN_SETS
     if args.quick:
         sets = [s for s in sets if s[0] in ("ord-b", "dis-a", "dis-f", "fig1e-H8-dis")]
-    panel, rows8, rows16, cadence_rows, recorded_runs = [], [], [], [], {}
-    shrink_rows = []
-    for label, params in sets:
-        cadences = (1, CADENCE, 20) if (label in CADENCE_SETS and not args.quick) else (CADENCE,)
-        result, frames, outs = run_one(params, cadences=cadences, before=True)
-        if label in ROBUSTNESS_SETS:
-            recorded_runs[label] = (result, frames)
-        o = next(o for o in outs if o["cadence"] == CADENCE)
-        panel.append(o)
-        rows8.append(_row(label, o))
-        print(rows8[-1], flush=True)
-        for c in outs:
-            if len(outs) > 1:
-                cadence_rows.append((label, c["cadence"], c["frames"], f"{c['N_err']:+.1%}",
-                                     f"{c['L_err']:+.1%}", c["lost"],
-                                     f"{c['t_render'] + c['t_read']:.1f}"))
-        if not args.quick:
-            _, _, (o16,) = run_one(params, px_per_radius=16.0, recorded=(result, frames))
-            rows16.append(_row(label, o16))
-            print("16 px", rows16[-1], flush=True)
-            if label in CADENCE_SETS:
-                _, _, (full,) = run_one(params, px_per_radius=16.0, recorded=(result, frames),
-                                        track_px=None)
-                shrink_rows.append((label, f"{o16['N_err']:+.1%}", f"{full['N_err']:+.1%}",
-                                    f"{o16['t_read']:.1f}", f"{full['t_read']:.1f}"))
-                print("full size", shrink_rows[-1], flush=True)
-    robust, robust_rows = [], []
+    tasks = [("panel", label, params) for label, params in sets]
     if not args.quick:
-        by_label = dict(sets)
-        for label in ROBUSTNESS_SETS:
-            rec = recorded_runs[label]
-            for px, photons, blur in ROBUSTNESS:
-                _, _, (o,) = run_one(by_label[label], px_per_radius=px, recorded=rec,
-                                     photons=photons, blur_px=blur)
-                robust.append(o)
-                robust_rows.append(_row(f"{label}, {px:g} px, {photons:g} photons", o))
-                print("robust", robust_rows[-1], flush=True)
-        for blur in BLURS:
-            _, _, (o,) = run_one(by_label[BLUR_SET], recorded=recorded_runs[BLUR_SET],
-                                 blur_px=blur)
-            robust.append(o)
-            robust_rows.append(_row(f"{BLUR_SET}, blur {blur:g} px", o))
-            print("robust", robust_rows[-1], flush=True)
-    held = []
-    if not args.quick:
-        for label, params in sets:
-            if not params.get("disordered"):
-                continue
-            _, _, (o,) = run_one({**params, "seed": HELD_OUT_SEED}, before=True)
-            held.append((label, o))
-            print("held out", _row(label, o), flush=True)
+        tasks += [("held", label, params) for label, params in sets
+                  if params.get("disordered")]
+    done = {}
+    with ProcessPoolExecutor(max_workers=args.workers,
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(_panel_state if kind == "panel" else _held_state, label,
+                               params, *((args.quick,) if kind == "panel" else ())):
+                   (kind, label) for kind, label, params in tasks}
+        for future in as_completed(futures):
+            kind, label = futures[future]
+            done[kind, label] = future.result()
+            o = done[kind, label]["o8"] if kind == "panel" else done[kind, label]
+            print(kind, _row(label, o), f"run's bonds {o['N_err_run_bonds']:+.1%}", flush=True)
+    # Rows in the panel's order, whatever order the workers finished in.
+    panel = [done["panel", label]["o8"] for label, _ in sets]
+    rows8 = [_row_bonds(label, done["panel", label]["o8"]) for label, _ in sets]
+    cadence_rows = [r for label, _ in sets for r in done["panel", label]["cadence_rows"]]
+    rows16 = [_row(label, done["panel", label]["o16"]) for label, _ in sets
+              if done["panel", label]["o16"] is not None]
+    shrink_rows = [done["panel", label]["shrink_row"] for label, _ in sets
+                   if done["panel", label]["shrink_row"] is not None]
+    robust_named = [r for label, _ in sets for r in done["panel", label]["robust"]] + \
+        [r for label, _ in sets for r in done["panel", label]["blur"]]
+    robust = [o for _, o in robust_named]
+    robust_rows = [_row(name, o) for name, o in robust_named]
+    held = [(label, done["held", label]) for label, params in sets
+            if ("held", label) in done]
 
     n8 = [o["N_err"] for o in panel]
     l8 = [o["L_err"] for o in panel]
     hb = [o for _, o in held]
+    clear = [o for o in panel if not _unbridged(o)]
+    clear_held = [o for o in hb if not _unbridged(o)]
     compare_rows = [(name, *_stats([o[f"N_err{tag}"] for o in group]),
                      f"{np.median(np.abs([o[f'L_err{tag}'] for o in group])):.1%}")
                     for name, group in ((f"{len(panel)} states", panel),
@@ -231,7 +288,13 @@ def main(argv=None) -> int:
         "held-out check stated before the first full run: the module docstring.", "",
         "| reading | median |N err| | worst | within 5% | within 10% | median |L_c err| |",
         "|---|---|---|---|---|---|",
-        f"| time lapse, 8 px | {' | '.join(_stats(n8))} | {np.median(np.abs(l8)):.1%} |"]
+        f"| time lapse, 8 px | {' | '.join(_stats(n8))} | {np.median(np.abs(l8)):.1%} |",
+        f"| the same, read with the run's own wet bonds | "
+        f"{' | '.join(_stats([o['N_err_run_bonds'] for o in panel]))} | "
+        f"{np.median(np.abs([o['L_err_run_bonds'] for o in panel])):.1%} |",
+        f"| the same, without the {len(panel) - len(clear)} states whose miss is the "
+        f"unbridged contacts | {' | '.join(_stats([o['N_err'] for o in clear]))} | "
+        f"{np.median(np.abs([o['L_err'] for o in clear])):.1%} |"]
     if rows16:
         n16 = [float(r[5].rstrip("%")) / 100 for r in rows16]
         l16 = [float(r[6].rstrip("%")) / 100 for r in rows16]
@@ -242,6 +305,13 @@ def main(argv=None) -> int:
         lh = [o["L_err"] for _, o in held]
         lines.append(f"| time lapse, 8 px, disordered states at seed {HELD_OUT_SEED} "
                      f"(held out) | {' | '.join(_stats(nh))} | {np.median(np.abs(lh)):.1%} |")
+        lines.append(f"| the same, read with the run's own wet bonds | "
+                     f"{' | '.join(_stats([o['N_err_run_bonds'] for o in hb]))} | "
+                     f"{np.median(np.abs([o['L_err_run_bonds'] for o in hb])):.1%} |")
+        lines.append(f"| the same, without the {len(hb) - len(clear_held)} states whose miss "
+                     f"is the unbridged contacts | "
+                     f"{' | '.join(_stats([o['N_err'] for o in clear_held]))} | "
+                     f"{np.median(np.abs([o['L_err'] for o in clear_held])):.1%} |")
     if robust:
         whole = panel + robust
         nw = [o["N_err"] for o in whole]
@@ -270,12 +340,15 @@ def main(argv=None) -> int:
         lines += ["", f"Held out: median {med[0]:.1%} -> {med[1]:.1%}, worst {worst[0]:.1%} -> "
                   f"{worst[1]:.1%}: the new reading is {'kept' if keep else 'NOT kept'} by the "
                   "stated rule."]
-    lines += ["", f"Against the targets at 8 px: {_verdict(n8, l8)}."]
+    lines += ["", f"Against the targets at 8 px: {_verdict(n8, l8)}.",
+              f"Without the {len(panel) - len(clear)} states whose miss is the unbridged "
+              f"contacts (marked in the tables; the rule: the module docstring): "
+              f"{_verdict([o['N_err'] for o in clear], [o['L_err'] for o in clear])}."]
     if rows16:
         lines.append(f"At 16 px: {_verdict(n16, l16)}.")
     if robust:
         lines.append(f"On the whole panel ({len(whole)} states): {_verdict(nw, lw)}.")
-    lines += ["", "## 8 px per dried bead radius", "", table(HEADER, rows8)]
+    lines += ["", "## 8 px per dried bead radius", "", table(HEADER_BONDS, rows8)]
     if rows16:
         lines += ["", "## 16 px per dried bead radius", "", table(HEADER, rows16)]
     if robust_rows:
@@ -283,7 +356,7 @@ def main(argv=None) -> int:
                   table(HEADER, robust_rows)]
     if held:
         lines += ["", f"## Held out: the disordered states at seed {HELD_OUT_SEED}, 8 px", "",
-                  table(HEADER, [_row(label, o) for label, o in held])]
+                  table(HEADER_BONDS, [_row_bonds(label, o) for label, o in held])]
     if cadence_rows:
         lines += ["", "## Cadence: drying increments between frames, against error and time",
                   "", "Wall time: rendering and reading the whole time lapse (8 px).", "",
