@@ -46,7 +46,7 @@ A state over the worst-case target (``|N err|`` > 10 %) is put down to the unbri
 contacts, and marked so, if read with the run's bonds it is within 10 %. The verdicts
 are reported with and without those states; no other state is set aside.
 
-    python benchmarks/bench_loop_timelapse.py            # about 40 min on 2 cores
+    python benchmarks/bench_loop_timelapse.py            # about 50 min, 2 workers on 2 cores
     python benchmarks/bench_loop_timelapse.py --quick    # 4 states, about 1 min
 """
 
