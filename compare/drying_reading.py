@@ -162,7 +162,8 @@ def _find_coarse(image, radius_px, track_px, **find):
 
 def _matched_bonds(found, centres, pairs, reach):
     """``pairs`` of beads at ``centres`` (px), as pairs of the ``found`` beads that each
-    matches within ``reach`` px (one to one, nearest first); sorted, unmatched dropped."""
+    matches within ``reach`` px (one to one, nearest first); (B', 2) int, sorted, each
+    pair once, those with an unmatched bead dropped."""
     from crackvision.tracking import link
 
     centres = np.asarray(centres, float)
@@ -174,8 +175,8 @@ def _matched_bonds(found, centres, pairs, reach):
         raise ValueError(f"wet_bonds: pair indices must lie in 0..{len(centres) - 1}")
     match = link(centres, found, reach)
     both = match[pairs.astype(np.int64)].reshape(-1, 2)
-    both = np.sort(both[(both >= 0).all(axis=1)], axis=1)
-    return both[np.lexsort((both[:, 1], both[:, 0]))]
+    # Sorted, and each pair once (a list may hold a bond twice, or both ways round).
+    return np.unique(np.sort(both[(both >= 0).all(axis=1)], axis=1), axis=0)
 
 
 def _recover(positions, dried_found, bonds, reach):

@@ -189,6 +189,10 @@ def test_bonds_given_from_elsewhere_replace_the_wet_frames_contacts():
     where = np.argsort(order)
     shuffled = read_drying(lapse.images, 10.0, wet_bonds=(centres[order], where[bonds]))
     assert np.array_equal(shuffled.bond_pairs, given.bond_pairs)
+    # A bond listed twice, once each way round, is one bond.
+    twice = read_drying(lapse.images, 10.0,
+                        wet_bonds=(centres, np.vstack([bonds, bonds[:5, ::-1]])))
+    assert np.array_equal(twice.bond_pairs, given.bond_pairs)
     # Pairs across the cut that never held a bridge: they are no bonds, the halves are
     # still two clusters with the crack between them, and the intact bonds are the same.
     right = state["positions"][:, 0] > 0.1
