@@ -31,9 +31,10 @@ right). Session 25 reads a gap also as a bright line between two rims
 carried it (``compare.drying_reading._recover``), and takes a weaker ring where a whole
 bead has room (``crackvision.beads.ROOM_SCORE_SHARE``: small beads beside pores). The
 first two were measured on scratch runs of the 36 states before this run, the last two
-on three and seven states (two of them at the held-out seed). Both readings are reported at 8 px on the 36 states and the
-held-out seed. The new reading is kept if, on the held-out states, its median does not
-rise by more than a point and its worst falls; the issue's targets are unchanged.
+on three and seven states (two of them at the held-out seed). Both readings are
+reported at 8 px on the 36 states and the held-out seed. The new reading is kept if,
+on the held-out states, its median does not rise by more than a point and its worst
+falls; the issue's targets are unchanged.
 
 Stated before session 26's run (the reading is session 25's, unchanged): the issue
 allows an xfail only for a documented ambiguity, shown in the table. One is documented

@@ -36,7 +36,7 @@ import bench_loop as B  # noqa: E402
 import dem  # noqa: E402
 from bench_loop_timelapse import CADENCE, _stats  # noqa: E402
 from compare.drying_reading import read_drying  # noqa: E402
-from scipy.spatial import Delaunay  # noqa: E402
+from crackvision.beads import neighbour_pairs  # noqa: E402
 from _report import table, write  # noqa: E402
 
 PX = 8.0
@@ -46,9 +46,7 @@ def unbonded_contacts(frame):
     """Neighbour pairs (Delaunay edges) of a frame that touch (surface gap <= 0) without
     a bond, and all touching pairs."""
     pos, radii = np.asarray(frame["positions"], float), np.asarray(frame["radii"], float)
-    tri = Delaunay(pos).simplices
-    edges = np.unique(np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]],
-                                              tri[:, [2, 0]]]), axis=1), axis=0)
+    edges = neighbour_pairs(pos)
     gap = np.linalg.norm(pos[edges[:, 0]] - pos[edges[:, 1]], axis=1) - radii[edges].sum(1)
     bonds = np.sort(np.asarray(frame["bonds"], np.int64).reshape(-1, 2), axis=1)
     bonded = set(map(tuple, bonds.tolist()))

@@ -37,8 +37,9 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["CONTACT_RATIO", "CONTACT_SPAN", "GAP_RISE", "MIN_SCORE", "NOISE_SIGMAS",
-           "RING_SCALES", "ROOM", "ROOM_SCORE_SHARE", "find_beads", "gap_rise", "image_noise", "neighbour_pairs",
-           "radius_from_contacts", "read_contacts", "refine_centres"]
+           "RING_SCALES", "ROOM", "ROOM_SCORE_SHARE", "find_beads", "gap_rise",
+           "image_noise", "neighbour_pairs", "radius_from_contacts", "read_contacts",
+           "refine_centres"]
 
 #: A pair touches when the brightest point across its gap stays below this multiple of
 #: its beads' own level (bead-free background reads about 1.7 times it in brightfield).

@@ -244,6 +244,14 @@ def test_refine_centres_keeps_what_it_cannot_fit():
     assert out[0].tolist() == [100.0, 100.0]
 
 
+def _missed_and_extra(image, truth, px):
+    """Beads of ``truth`` with no centre found within half a radius, and centres found
+    with no bead of ``truth`` there."""
+    found, _ = find_beads(image, px)
+    d = np.linalg.norm(found[:, None] - truth[None], axis=2)
+    return int((d.min(axis=0) > 0.5 * px).sum()), int((d.min(axis=1) > 0.5 * px).sum())
+
+
 def test_small_beads_beside_pores_in_a_wet_random_packing_are_found(monkeypatch):
     # A wet random packing (the loop panel's fig1d-H8-dis, 584 beads at 10 px radii):
     # some small beads beside pores correlate with the ring under MIN_SCORE, because the
@@ -260,15 +268,10 @@ def test_small_beads_beside_pores_in_a_wet_random_packing_are_found(monkeypatch)
                                   px_per_wet_radius=px)
     truth = lapse.centres_px[0]
 
-    def missed_and_extra():
-        found, _ = find_beads(lapse.images[0], px)
-        d = np.linalg.norm(found[:, None] - truth[None], axis=2)
-        return int((d.min(axis=0) > 0.5 * px).sum()), int((d.min(axis=1) > 0.5 * px).sum())
-
-    missed, extra = missed_and_extra()
+    missed, extra = _missed_and_extra(lapse.images[0], truth, px)
     assert missed <= 2 and extra <= 2
     monkeypatch.setattr(cb, "ROOM_SCORE_SHARE", 1.0)
-    assert missed_and_extra()[0] >= missed + 5
+    assert _missed_and_extra(lapse.images[0], truth, px)[0] >= missed + 5
 
 
 def test_every_bead_of_a_wet_lattice_at_20_px_is_found():
@@ -282,6 +285,5 @@ def test_every_bead_of_a_wet_lattice_at_20_px_is_found():
     px = 16 * 2 ** (1 / 3)
     lapse = dem.render_time_lapse([dict(positions=p.positions, radii=p.radii)],
                                   px_per_wet_radius=px)
-    found, _ = find_beads(lapse.images[0], px)
-    d = np.linalg.norm(found[:, None] - lapse.centres_px[0][None], axis=2)
-    assert (d.min(axis=0) > 0.5 * px).sum() <= 1 and (d.min(axis=1) > 0.5 * px).sum() <= 1
+    missed, extra = _missed_and_extra(lapse.images[0], lapse.centres_px[0], px)
+    assert missed <= 1 and extra <= 1
