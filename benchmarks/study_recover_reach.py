@@ -2,12 +2,15 @@
 
 ``compare.drying_reading._recover`` seeks a bead that the tracker lost in the dried
 frame, at its last position plus its bonded neighbours' displacement since, among the
-dried beads no track took, within half a dried radius. On the loop panel's dis-f the
+dried beads no track took, within half a dried radius (session 26's reading; session
+27's also keeps the search clear of the followed beads and searches again for weaker
+rings, ``compare.drying_reading.RECOVER_CLEAR``; this study measures reach alone, as
+session 26 ran it). On the loop panel's dis-f the
 two beads it does not find are the whole error (-10 % at 8 px; 0 % with them put back
 by hand). They are lost where a crack opens beside them: they leave their bonded
 neighbours, whose motion then predicts them 5-9 px (about a radius) off. This study
 reads every loop state at 8 px (the 36 and the disordered ones at
-``bench_loop_timelapse.HELD_OUT_SEED``) with the search reach at 0.5 (the default), 1.0
+``bench_loop_timelapse.HELD_OUT_SEED``) with the search reach at 0.5 (session 26's), 1.0
 and 1.5 dried radii, and checks each bead it links against the bead's true dried
 position (a link over half a radius from it is wrong).
 
@@ -37,7 +40,7 @@ from bench_loop_timelapse import CADENCE, HELD_OUT_SEED  # noqa: E402
 from _report import table, write  # noqa: E402
 
 PX = 8.0
-#: Search reach [dried radii]; 0.5 is read_drying's.
+#: Search reach [dried radii]; 0.5 was session 26's reading's.
 REACHES = (0.5, 1.0, 1.5)
 
 
@@ -61,8 +64,10 @@ def read_state(task):
     out = {}
     try:
         for reach in REACHES:
-            # read_drying passes half a dried radius; scale it to this reach.
-            dr._recover = lambda p, f, b, r, k=reach / 0.5: default(p, f, b, k * r)
+            # Session 26's search (no clearance from the followed beads, no second
+            # search for weaker rings) at this reach; session 27's rule adds both.
+            dr._recover = lambda p, f, b, r, s=None, k=reach: default(p, f, b, r, reach=k,
+                                                                     clear=0.0)
             reading = dr.read_drying(lapse.images, px_wet)
             out[reach] = (reading.N / n_true - 1, reading.positions, reading.radius_dried_px)
     finally:

@@ -47,6 +47,15 @@ TRACK_PX = 8.0
 #: Share of the wet frame's beads lost on the way above which the reading warns (the
 #: loop panel loses under 3 % where frames come often enough).
 LOST_WARNING = 0.05
+#: A bead lost on the way is sought this far [dried radii] from where its bonded
+#: neighbours carried it (:func:`_recover`): one lost at a crack's opening leaves
+#: them, and is predicted 0.6-1.1 radii off at the loop panel's cadence.
+RECOVER_REACH = 1.5
+#: ... among the dried frame's beads that lie at least this far [dried radii] from every
+#: followed bead: two beads' centres are two radii apart less their overlap (1.9 in a
+#: compressed wet packing), and the ring template's false peaks lie 1.0-1.3 radii from a
+#: bead (:data:`crackvision.beads.SEPARATION`).
+RECOVER_CLEAR = 1.6
 
 
 @dataclass(frozen=True)
@@ -179,24 +188,30 @@ def _matched_bonds(found, centres, pairs, reach):
     return np.unique(np.sort(both[(both >= 0).all(axis=1)], axis=1), axis=0)
 
 
-def _recover(positions, dried_found, bonds, reach):
+def _recover(positions, dried_found, bonds, radius, search=None, *,
+             reach=None, clear=None):
     """Give the beads lost on the way a dried position, in place, where one can be had.
 
     A bead last seen in frame ``f`` is predicted in the dried frame at its position
     there plus the mean displacement, from ``f`` to the dried frame, of its bonded
-    neighbours that were followed to the end. The predictions are linked
-    (:func:`crackvision.tracking.link`, within ``reach`` px) to the dried frame's beads
-    that no track took.
+    neighbours that were followed to the end. Each prediction is linked
+    (:func:`crackvision.tracking.link`, within ``reach`` dried radii, default
+    :data:`RECOVER_REACH`) to a dried-frame bead that no track took and that lies at
+    least ``clear`` radii (:data:`RECOVER_CLEAR`) from every followed bead: nearer one
+    it is the ring template's false peak, not a bead. A prediction still unmatched is
+    passed to ``search`` (``(G, 2) px -> (C, 2) px``: beads sought again near them,
+    with weaker rings), and linked within half a radius to what it finds that is as
+    clear. ``radius`` is the dried bead radius [px].
     """
+    from scipy.spatial import cKDTree
+
     from crackvision.tracking import link
 
+    reach = RECOVER_REACH if reach is None else reach
+    clear = RECOVER_CLEAR if clear is None else clear
     seen = np.isfinite(positions).all(axis=2)                      # (F, K)
     lost = np.flatnonzero(~seen[-1] & seen[0])
-    if len(lost) == 0 or len(bonds) == 0 or len(dried_found) == 0:
-        return
-    taken = link(positions[-1], dried_found, reach)
-    free = np.setdiff1d(np.arange(len(dried_found)), taken[taken >= 0])
-    if len(free) == 0:
+    if len(lost) == 0 or len(bonds) == 0 or not seen[-1].any():
         return
     last_seen = positions.shape[0] - 1 - np.argmax(seen[::-1], axis=0)
     both = np.concatenate([bonds, bonds[:, ::-1]])
@@ -208,9 +223,27 @@ def _recover(positions, dried_found, bonds, reach):
         if len(mates):
             move = (positions[-1, mates] - positions[f, mates]).mean(axis=0)
             guess[n] = positions[f, k] + move
-    match = link(guess, dried_found[free], reach)
-    hit = match >= 0
-    positions[-1, lost[hit]] = dried_found[free[match[hit]]]
+    followed = cKDTree(positions[-1][seen[-1]])
+
+    def place(candidates, within):
+        """Link the unplaced predictions to the clear ``candidates``; True where placed."""
+        candidates = np.asarray(candidates, float).reshape(-1, 2)
+        candidates = candidates[followed.query(candidates)[0] >= clear * radius] \
+            if len(candidates) else candidates
+        todo = np.flatnonzero(np.isfinite(guess).all(axis=1)
+                              & ~np.isfinite(positions[-1, lost]).all(axis=1))
+        if len(candidates) == 0 or len(todo) == 0:
+            return
+        match = link(guess[todo], candidates, within * radius)
+        hit = match >= 0
+        positions[-1, lost[todo[hit]]] = candidates[match[hit]]
+
+    taken = link(positions[-1], dried_found, 0.5 * radius)
+    place(np.delete(dried_found, taken[taken >= 0], axis=0), reach)
+    if search is not None:
+        todo = np.isfinite(guess).all(axis=1) & ~np.isfinite(positions[-1, lost]).all(axis=1)
+        if todo.any():
+            place(search(guess[todo]), 0.5)
 
 
 def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
@@ -266,8 +299,10 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
     carry : bool
         A bead lost on the way (a jump at a crack's opening, longer than ``max_step``)
         is sought in the dried frame where its wet-frame contacts carried it since it
-        was last seen (:func:`_recover`). False: lost beads stay lost (the reading
-        before session 25).
+        was last seen (:func:`_recover`): among the beads no track took, up to
+        :data:`RECOVER_REACH` radii off and clear of the followed beads, then as a
+        weaker ring within half a radius. False: lost beads stay lost (the reading
+        before session 25; session 25's sought them within half a radius only).
     wet_bonds : tuple of ((K, 2) float, (B, 2) int), optional
         Bonds known from elsewhere, used instead of the wet frame's contacts: the wet
         centres [px, (x, y)] of ``K`` beads in the first frame's pixels and ``B`` pairs
@@ -290,8 +325,8 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         Fewer than two frames, frames of different shapes, or too few beads found in
         the wet frame (under 3) for a network.
     """
-    from crackvision.beads import (CONTACT_RATIO, MIN_SCORE, find_beads, read_contacts,
-                                   refine_centres)
+    from crackvision.beads import (CONTACT_RATIO, MIN_SCORE, ROOM_SCORE_SHARE, find_beads,
+                                   read_contacts, refine_centres)
     from crackvision.tracking import link, track
     from dem.crack_size import crack_network, crack_size
     from dem.result import cluster_labels
@@ -370,7 +405,20 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         positions[-1, match >= 0] = fine[match[match >= 0]]
         found[-1] = fine
     if carry:
-        _recover(positions, found[-1], bonds, 0.5 * r)
+        def search(guesses):
+            # Weaker rings (the finder's share for a bead with room) within half a
+            # radius of each prediction: a bead beside a crack's light correlates less.
+            yy, xx = np.ogrid[:last.shape[0], :last.shape[1]]
+            region = np.zeros(last.shape[:2], bool)
+            for x, y in guesses:
+                region |= (xx - x) ** 2 + (yy - y) ** 2 <= (0.5 * r) ** 2
+            c, c_r = find_beads(last, r, region=region, scales=near,
+                                **{**find, "min_score": ROOM_SCORE_SHARE * find["min_score"]})
+            if refine and len(c):
+                c = refine_centres(last, c, c_r, polarity=polarity)[0]
+            return c
+
+        _recover(positions, found[-1], bonds, r, search)
     dried = positions[-1]
     kept = np.isfinite(dried).all(axis=1)
     r_dried, _ = _frame_radius(last, found[-1], r, **judge)

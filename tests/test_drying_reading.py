@@ -144,29 +144,72 @@ def test_bonds_opened_by_a_pixel_read_broken_and_no_others():
 
 
 def test_a_bead_lost_on_the_way_is_found_where_its_contacts_took_it():
-    from compare.drying_reading import _recover
+    from compare.drying_reading import RECOVER_CLEAR, RECOVER_REACH, _recover
 
-    # Three frames of four beads in a row, all sliding +5 px a frame; bead 1 jumps out
-    # of the tracker's reach after the wet frame. Its bonded neighbours (0 and 2) moved
-    # +10 px since, so it is sought at 15 + 10 px: the dried frame's free bead there.
-    nan = np.nan
+    # Three frames of four beads of radius 7.5 px in a row, all sliding +5 px a frame;
+    # bead 1 jumps out of the tracker's reach after the wet frame. Its bonded neighbours
+    # (0 and 2) moved +10 px since, so it is sought at 15 + 10 px: the dried frame's
+    # free bead there.
+    nan, radius = np.nan, 7.5
     positions = np.array([[[0.0, 0], [15, 0], [30, 0], [45, 0]],
                           [[5, 0], [nan, nan], [35, 0], [50, 0]],
                           [[10, 0], [nan, nan], [40, 0], [55, 0]]])
     dried = np.array([[10.0, 0], [25.6, 0.3], [40, 0], [55, 0], [90, 0]])
     bonds = np.array([[0, 1], [1, 2], [2, 3]])
     out = positions.copy()
-    _recover(out, dried, bonds, 3.0)
+    _recover(out, dried, bonds, radius)
     assert out[-1, 1].tolist() == [25.6, 0.3]
     assert np.array_equal(out[:-1], positions[:-1], equal_nan=True)
     # Nothing free near the prediction (or no bonded neighbour followed): still lost.
     far = positions.copy()
-    _recover(far, np.delete(dried, 1, axis=0), bonds, 3.0)
+    _recover(far, np.delete(dried, 1, axis=0), bonds, radius)
     assert np.isnan(far[-1, 1]).all()
     alone = positions.copy()
-    _recover(alone, dried, np.array([[2, 3]]), 3.0)
+    _recover(alone, dried, np.array([[2, 3]]), radius)
     assert np.isnan(alone[-1, 1]).all()
+    # A free bead just inside the reach (beads lost at a crack's opening are predicted
+    # up to a radius off) is taken; one just outside is not.
+    for offset, taken in ((0.95 * RECOVER_REACH, True), (1.05 * RECOVER_REACH, False)):
+        moved = positions.copy()
+        _recover(moved, np.array([[10.0, 0], [25, offset * radius], [40, 0], [55, 0]]),
+                 bonds, radius)
+        assert np.isfinite(moved[-1, 1]).all() == taken
+    # A free peak nearer a followed bead than RECOVER_CLEAR radii is the template's
+    # false peak between two beads, never a bead, however near the prediction.
+    peak = 40 - 0.9 * RECOVER_CLEAR * radius
+    assert abs(peak - 25) < RECOVER_REACH * radius
+    false = positions.copy()
+    _recover(false, np.array([[10.0, 0], [peak, 0], [40, 0], [55, 0]]), bonds, radius)
+    assert np.isnan(false[-1, 1]).all()
 
+
+def test_a_lost_bead_no_finder_saw_is_sought_again_near_its_prediction():
+    from compare.drying_reading import _recover
+
+    nan, radius = np.nan, 7.5
+    positions = np.array([[[0.0, 0], [15, 0], [30, 0]],
+                          [[10, 0], [nan, nan], [40, 0]]])
+    bonds = np.array([[0, 1], [1, 2]])
+    asked = []
+
+    def search(guesses):
+        asked.append(np.array(guesses))
+        return np.array([[25.0 + 0.4 * radius, 0], [80, 0]])
+
+    out = positions.copy()
+    _recover(out, np.array([[10.0, 0], [40, 0]]), bonds, radius, search)
+    assert len(asked) == 1 and np.allclose(asked[0], [[25.0, 0]])
+    assert out[-1, 1].tolist() == [25.0 + 0.4 * radius, 0]
+    # What the search finds is taken within half a radius only.
+    far = positions.copy()
+    _recover(far, np.array([[10.0, 0], [40, 0]]), bonds, radius,
+             lambda g: np.array([[25.0 + 0.6 * radius, 0]]))
+    assert np.isnan(far[-1, 1]).all()
+    # Nothing lost: the search is never run.
+    whole = positions.copy()
+    whole[1, 1] = [25, 0]
+    _recover(whole, np.array([[10.0, 0], [25, 0], [40, 0]]), bonds, radius,
+             lambda g: pytest.fail("searched with nothing lost"))
 
 
 def test_bonds_given_from_elsewhere_replace_the_wet_frames_contacts():
