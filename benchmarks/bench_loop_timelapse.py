@@ -47,7 +47,25 @@ A state over the worst-case target (``|N err|`` > 10 %) is put down to the unbri
 contacts, and marked so, if read with the run's bonds it is within 10 %. The verdicts
 are reported with and without those states; no other state is set aside.
 
-    python benchmarks/bench_loop_timelapse.py            # about 50 min, 2 workers on 2 cores
+Stated before session 27's run (written after a scratch run of the new recovery on
+nine states: dis-f, dis-a, dis-e, fig1e-H16-dis, phi1.5-ord5, phi6-ord5 and phi6-dis at
+seed 1, dis-f and phi6-dis at seed 11). Session 27 seeks a bead lost on the way up to
+``RECOVER_REACH`` radii from its prediction among the dried beads clear of the followed
+ones, and then as a weaker ring (``compare.drying_reading._recover``). It is compared
+with session 26's reading (the search within half a radius only) at 8 px, and kept if,
+on the held-out states (seed 11, and seed 12, which no session had read), the median
+``|N err|`` rises by at most a point, no fewer are within 10 %, and under a tenth of the
+beads it places that session 26's did not lie over half a radius from their true dried
+positions (session 26's criterion in ``study_recover_reach.py``). A second documented
+ambiguity is allowed for the xfail: bonds broken but closed to under the crack rule's
+``min_crack_gap`` (0.1 radii), which the rule itself calls closed ("no crack in an
+image") and no frame of the lapse shows open (session 27's scratch: those of phi6-ord5
+and phi6-dis never open wider in any frame). A state over 10 % is put down to them,
+and marked so, if it is within 10 % of ``N_cells`` with those bonds counted intact
+(``N_visible``). Verdicts are given with all states, without the unbridged ones, and
+without both kinds.
+
+    python benchmarks/bench_loop_timelapse.py            # about 60 min, 2 workers on 2 cores
     python benchmarks/bench_loop_timelapse.py --quick    # 4 states, about 1 min
 """
 
@@ -74,22 +92,51 @@ from _report import table, write  # noqa: E402
 CADENCE = 5
 #: Seed of the held-out disordered packings (the panel's are at seeds 0 and 1).
 HELD_OUT_SEED = 11
-#: Session 24's reading (before the gap-rise test, the rim fit, the recovery of lost
-#: beads and the weaker rings where a bead has room), for comparison.
-BEFORE = dict(contact_rise=None, refine=False, carry=False)
+#: The held-out seeds read: ``HELD_OUT_SEED`` and one first read in session 27.
+HELD_OUT_SEEDS = (HELD_OUT_SEED, 12)
 
 
-def session24_reading(images, px_wet, *, track_px=TRACK_PX):
-    """``read_drying`` as session 24 read: :data:`BEFORE`, and a bead finder without
-    the weaker rings (``crackvision.beads.ROOM_SCORE_SHARE`` 1)."""
-    import crackvision.beads as cb
+def session26_reading(images, px_wet, *, track_px=TRACK_PX):
+    """``read_drying`` as session 26 read: a bead lost on the way sought within half a
+    radius of its prediction, among every dried bead no track took, and nowhere else."""
+    import compare.drying_reading as dr
 
-    saved = cb.ROOM_SCORE_SHARE
-    cb.ROOM_SCORE_SHARE = 1.0
+    saved = dr._recover
+    dr._recover = lambda p, f, b, r, search=None: saved(p, f, b, r, reach=0.5, clear=0.0)
     try:
-        return read_drying(images, px_wet, track_px=track_px, **BEFORE)
+        return read_drying(images, px_wet, track_px=track_px)
     finally:
-        cb.ROOM_SCORE_SHARE = saved
+        dr._recover = saved
+
+
+def visible_cells(frame):
+    """``N_cells`` of a recorded frame with the broken bonds closed to under the crack
+    rule's ``min_crack_gap`` counted intact: what the rule itself calls closed."""
+    from dem.crack_size import CRACK_RULE, crack_network, crack_size
+    from dem.result import cluster_labels
+
+    pos, radii = np.asarray(frame["positions"], float), np.asarray(frame["radii"], float)
+    bonds = np.asarray(frame["bonds"], np.int64).reshape(-1, 2)
+    gap = np.linalg.norm(pos[bonds[:, 0]] - pos[bonds[:, 1]], axis=1) - radii[bonds].sum(1)
+    intact = np.asarray(frame["intact"], bool) | (gap < CRACK_RULE["min_crack_gap"]
+                                                  * radii.mean())
+    labels = cluster_labels(len(pos), bonds, intact)
+    return crack_size(crack_network(pos, radii, labels, bonds, intact), radii)["N_cells"]
+
+
+def _placed(reading, lapse, px_wet):
+    """(K,) the distance [dried radii] of each wet bead's dried position from its true
+    one (NaN where it was not followed or has no true bead within half a radius)."""
+    from crackvision.tracking import link
+
+    truth = link(reading.positions[0], lapse.centres_px[0], 0.5 * px_wet)
+    off = np.full(len(truth), np.nan)
+    ok = truth >= 0
+    off[ok] = np.linalg.norm(reading.positions[-1, ok] - lapse.centres_px[-1][truth[ok]],
+                             axis=1) / reading.radius_dried_px
+    return off
+
+
 CADENCE_SETS = ("ord-b", "dis-a", "dis-f", "fig1e-H8-dis", "fig1d-H16-dis", "phi6-dis")
 #: The loop panel's robustness cases (bench_loop.py): sampling and photon count on four
 #: sets, and blur on one, as (px per dried radius, photons, blur [px]).
@@ -104,8 +151,10 @@ def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
             track_px=TRACK_PX, before=False, run_bonds=False, **look):
     """Simulate one state (or take ``recorded`` = (result, frames)) and read its time
     lapse at each cadence (``look``: :func:`dem.render_time_lapse` camera options;
-    ``before``: also with session 24's reading, :data:`BEFORE`, as ``N_err_before`` and
-    ``L_err_before``; ``run_bonds``: also with the run's own wet bonds, as
+    ``before``: also with session 26's reading, :func:`session26_reading`, as
+    ``N_err_before`` and ``L_err_before``, and the beads this reading places that it did
+    not, ``added``, with those over half a radius from their true positions,
+    ``added_wrong``; ``run_bonds``: also with the run's own wet bonds, as
     ``N_err_run_bonds`` and ``L_err_run_bonds``). Returns the result, its frames and one
     dict per cadence."""
     if recorded is None:
@@ -126,6 +175,7 @@ def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
         t2 = time.perf_counter()
         # The reference: the rule on the exact dried state (the lapse's last frame).
         n_true, l_true = lapse.truth["N_cells"], lapse.truth["crack_length_px"]
+        n_visible = visible_cells(kept[-1])
         out.append(dict(cadence=cadence, frames=len(kept), N=reading.N, N_true=n_true,
                         N_sigma=reading.N_err,
                         covered=abs(reading.N - n_true) <= reading.N_err,
@@ -135,11 +185,15 @@ def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
                         lost=result.M - reading.beads, M=result.M, bonds=reading.bonds,
                         bonds_true=len(result.bonds), intact=reading.bonds_intact,
                         intact_true=int(result.intact.sum()), t_render=t1 - t0,
-                        t_read=t2 - t1))
+                        t_read=t2 - t1, N_err_visible=reading.N / n_visible - 1))
         if before:
-            old = session24_reading(lapse.images, px_wet, track_px=track_px)
+            old = session26_reading(lapse.images, px_wet, track_px=track_px)
+            now_off, old_off = _placed(reading, lapse, px_wet), _placed(old, lapse, px_wet)
+            added = np.isfinite(now_off) & ~np.isfinite(old_off)
             out[-1].update(N_err_before=old.N / n_true - 1,
-                           L_err_before=old.crack_length_px / l_true - 1)
+                           L_err_before=old.crack_length_px / l_true - 1,
+                           added=int(added.sum()),
+                           added_wrong=int((added & (now_off > 0.5)).sum()))
         if run_bonds:
             # Which touching wet beads hold a bridge, from the run instead of the image
             # (the bonds' beads at their wet-frame pixels); all else read as above.
@@ -175,7 +229,7 @@ def _row(label, o):
 HEADER = ("state", "M", "frames", "N_cells", "N (time lapse)", "N err", "L_c err",
           "beads not followed", "bonds read / run", "intact read / run", "t_render [s]",
           "t_read [s]")
-HEADER_BONDS = HEADER + ("N err, the run's wet bonds",)
+HEADER_BONDS = HEADER + ("N err, the run's wet bonds", "N err against N_visible")
 
 
 def _unbridged(o):
@@ -184,9 +238,18 @@ def _unbridged(o):
     return abs(o["N_err"]) > WORST_TARGET and abs(o["N_err_run_bonds"]) <= WORST_TARGET
 
 
+def _hairline(o):
+    """Whether a state's miss is its broken bonds closed under ``min_crack_gap`` (the
+    rule stated in the module docstring): over the worst-case target, not unbridged, and
+    within the target of ``N_visible``."""
+    return (abs(o["N_err"]) > WORST_TARGET and not _unbridged(o)
+            and abs(o["N_err_visible"]) <= WORST_TARGET)
+
+
 def _row_bonds(label, o):
-    mark = " (unbridged contacts)" if _unbridged(o) else ""
-    return _row(label, o) + (f"{o['N_err_run_bonds']:+.1%}{mark}",)
+    mark = (" (unbridged contacts)" if _unbridged(o) else
+            " (hairline closures)" if _hairline(o) else "")
+    return _row(label, o) + (f"{o['N_err_run_bonds']:+.1%}", f"{o['N_err_visible']:+.1%}{mark}")
 
 
 def _panel_state(label, params, quick):
@@ -222,9 +285,9 @@ def _panel_state(label, params, quick):
     return out
 
 
-def _held_state(label, params):
-    """A disordered set at the held-out seed, 8 px, both readings and the run's bonds."""
-    return run_one({**params, "seed": HELD_OUT_SEED}, before=True, run_bonds=True)[2][0]
+def _held_state(label, params, seed):
+    """A disordered set at a held-out seed, 8 px, both readings and the run's bonds."""
+    return run_one({**params, "seed": seed}, before=True, run_bonds=True)[2][0]
 
 
 def main(argv=None) -> int:
@@ -239,21 +302,22 @@ def main(argv=None) -> int:
     sets = B.LOOP_SETS + B.PAPER_SETS + B.SPAN_SETS
     if args.quick:
         sets = [s for s in sets if s[0] in ("ord-b", "dis-a", "dis-f", "fig1e-H8-dis")]
-    tasks = [("panel", label, params) for label, params in sets]
+    tasks = [("panel", label, params, args.quick) for label, params in sets]
     if not args.quick:
-        tasks += [("held", label, params) for label, params in sets
-                  if params.get("disordered")]
+        tasks += [(seed, label, params, seed) for seed in HELD_OUT_SEEDS
+                  for label, params in sets if params.get("disordered")]
     done = {}
     with ProcessPoolExecutor(max_workers=args.workers,
                              mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = {pool.submit(_panel_state if kind == "panel" else _held_state, label,
-                               params, *((args.quick,) if kind == "panel" else ())):
-                   (kind, label) for kind, label, params in tasks}
+                               params, extra): (kind, label)
+                   for kind, label, params, extra in tasks}
         for future in as_completed(futures):
             kind, label = futures[future]
             done[kind, label] = future.result()
             o = done[kind, label]["o8"] if kind == "panel" else done[kind, label]
-            print(kind, _row(label, o), f"run's bonds {o['N_err_run_bonds']:+.1%}", flush=True)
+            print(kind, _row(label, o), f"run's bonds {o['N_err_run_bonds']:+.1%}",
+                  f"visible {o['N_err_visible']:+.1%}", flush=True)
     # Rows in the panel's order, whatever order the workers finished in.
     panel = [done["panel", label]["o8"] for label, _ in sets]
     rows8 = [_row_bonds(label, done["panel", label]["o8"]) for label, _ in sets]
@@ -266,53 +330,55 @@ def main(argv=None) -> int:
         [r for label, _ in sets for r in done["panel", label]["blur"]]
     robust = [o for _, o in robust_named]
     robust_rows = [_row(name, o) for name, o in robust_named]
-    held = [(label, done["held", label]) for label, params in sets
-            if ("held", label) in done]
+    held = {seed: [(label, done[seed, label]) for label, _ in sets if (seed, label) in done]
+            for seed in HELD_OUT_SEEDS}
+    hb = [o for seed in HELD_OUT_SEEDS for _, o in held[seed]]
 
     n8 = [o["N_err"] for o in panel]
     l8 = [o["L_err"] for o in panel]
-    hb = [o for _, o in held]
-    clear = [o for o in panel if not _unbridged(o)]
-    clear_held = [o for o in hb if not _unbridged(o)]
+
+    def stats_row(name, group, key="N_err", lkey="L_err"):
+        return (f"| {name} | {' | '.join(_stats([o[key] for o in group]))} | "
+                f"{np.median(np.abs([o[lkey] for o in group])):.1%} |")
+
+    def variants(name, group):
+        """The rows of one group: as read, with the run's bonds, and without the states
+        set aside by each stated rule."""
+        clear = [o for o in group if not _unbridged(o)]
+        neither = [o for o in clear if not _hairline(o)]
+        return [stats_row(name, group),
+                stats_row("the same, read with the run's own wet bonds", group,
+                          "N_err_run_bonds", "L_err_run_bonds"),
+                stats_row(f"the same, without the {len(group) - len(clear)} states whose "
+                          "miss is the unbridged contacts", clear),
+                stats_row(f"the same, without those and the {len(clear) - len(neither)} "
+                          "whose miss is the hairline closures", neither)]
+
     compare_rows = [(name, *_stats([o[f"N_err{tag}"] for o in group]),
                      f"{np.median(np.abs([o[f'L_err{tag}'] for o in group])):.1%}")
-                    for name, group in ((f"{len(panel)} states", panel),
-                                        (f"held out (seed {HELD_OUT_SEED})", hb))
-                    if group
-                    for name, tag in ((f"{name}, session 24's reading", "_before"),
+                    for name, group in [(f"{len(panel)} states", panel)] +
+                    [(f"held out (seed {seed})", [o for _, o in held[seed]])
+                     for seed in HELD_OUT_SEEDS if held[seed]]
+                    for name, tag in ((f"{name}, session 26's reading", "_before"),
                                       (f"{name}, this reading", ""))]
     lines = [
         f"{len(panel)} states of the loop panel, each drawn as a time lapse (a frame every "
         f"{CADENCE} drying increments, the wet frame at 8 Phi^(1/3) px per wet radius, "
         "2000 photons, blur 0.8 px) and read by `compare.drying_reading.read_drying`; "
-        "`N_cells` and `L_c` of the exact dried state are the reference. Targets and the "
-        "held-out check stated before the first full run: the module docstring.", "",
+        "`N_cells` and `L_c` of the exact dried state are the reference. Targets, the "
+        "held-out checks and the rules for setting a state aside stated before each full "
+        "run: the module docstring.", "",
         "| reading | median |N err| | worst | within 5% | within 10% | median |L_c err| |",
-        "|---|---|---|---|---|---|",
-        f"| time lapse, 8 px | {' | '.join(_stats(n8))} | {np.median(np.abs(l8)):.1%} |",
-        f"| the same, read with the run's own wet bonds | "
-        f"{' | '.join(_stats([o['N_err_run_bonds'] for o in panel]))} | "
-        f"{np.median(np.abs([o['L_err_run_bonds'] for o in panel])):.1%} |",
-        f"| the same, without the {len(panel) - len(clear)} states whose miss is the "
-        f"unbridged contacts | {' | '.join(_stats([o['N_err'] for o in clear]))} | "
-        f"{np.median(np.abs([o['L_err'] for o in clear])):.1%} |"]
+        "|---|---|---|---|---|---|"] + variants("time lapse, 8 px", panel)
     if rows16:
         n16 = [float(r[5].rstrip("%")) / 100 for r in rows16]
         l16 = [float(r[6].rstrip("%")) / 100 for r in rows16]
         lines.append(f"| time lapse, 16 px | {' | '.join(_stats(n16))} | "
                      f"{np.median(np.abs(l16)):.1%} |")
-    if held:
-        nh = [o["N_err"] for _, o in held]
-        lh = [o["L_err"] for _, o in held]
-        lines.append(f"| time lapse, 8 px, disordered states at seed {HELD_OUT_SEED} "
-                     f"(held out) | {' | '.join(_stats(nh))} | {np.median(np.abs(lh)):.1%} |")
-        lines.append(f"| the same, read with the run's own wet bonds | "
-                     f"{' | '.join(_stats([o['N_err_run_bonds'] for o in hb]))} | "
-                     f"{np.median(np.abs([o['L_err_run_bonds'] for o in hb])):.1%} |")
-        lines.append(f"| the same, without the {len(hb) - len(clear_held)} states whose miss "
-                     f"is the unbridged contacts | "
-                     f"{' | '.join(_stats([o['N_err'] for o in clear_held]))} | "
-                     f"{np.median(np.abs([o['L_err'] for o in clear_held])):.1%} |")
+    for seed in HELD_OUT_SEEDS:
+        if held[seed]:
+            lines += variants(f"time lapse, 8 px, disordered states at seed {seed} (held "
+                              "out)", [o for _, o in held[seed]])
     if robust:
         whole = panel + robust
         nw = [o["N_err"] for o in whole]
@@ -326,25 +392,47 @@ def main(argv=None) -> int:
               f"{len(cover)} states at 8 px and in the robustness cases, twice it on "
               f"{np.mean([o['covered2'] for o in cover]):.0%} (a standard uncertainty: 68% "
               "and 95%)."]
-    lines += ["", "## Session 24's reading against this one (8 px)", "",
-              "Session 24's: `read_drying(contact_rise=None, refine=False, carry=False)` "
-              "with `crackvision.beads.ROOM_SCORE_SHARE` 1; this one adds the gap-rise "
-              "test, the rim fit, the recovery of lost beads and the weaker rings where a "
-              "bead has room (the module docstring; rule for keeping it stated there "
-              "before the run).", "",
+    lines += ["", "## Session 26's reading against this one (8 px)", "",
+              "Session 26's: a bead lost on the way sought within half a radius of where "
+              "its bonded neighbours carried it; this one up to `RECOVER_REACH` radii, "
+              "among the beads clear of the followed ones by `RECOVER_CLEAR` radii, then "
+              "as a weaker ring within half a radius (the module docstring; rule for "
+              "keeping it stated there before the run). `placed`: beads this reading "
+              "follows to the dried frame that session 26's did not; `off`: of them, more "
+              "than half a radius from their true dried position.", "",
               table(("reading", "median |N err|", "worst", "within 5%", "within 10%",
                      "median |L_c err|"), compare_rows)]
+    for name, group in [(f"{len(panel)} states", panel), ("held out", hb)]:
+        if group:
+            lines.append(f"\n{name}: placed {sum(o['added'] for o in group)}, off "
+                         f"{sum(o['added_wrong'] for o in group)}.")
     if hb:
         med = [np.median(np.abs([o[k] for o in hb])) for k in ("N_err_before", "N_err")]
-        worst = [np.max(np.abs([o[k] for o in hb])) for k in ("N_err_before", "N_err")]
-        keep = med[1] <= med[0] + 0.01 and worst[1] < worst[0]
-        lines += ["", f"Held out: median {med[0]:.1%} -> {med[1]:.1%}, worst {worst[0]:.1%} -> "
-                  f"{worst[1]:.1%}: the new reading is {'kept' if keep else 'NOT kept'} by the "
-                  "stated rule."]
+        within = [int((np.abs([o[k] for o in hb]) <= WORST_TARGET).sum())
+                  for k in ("N_err_before", "N_err")]
+        added, wrong = sum(o["added"] for o in hb), sum(o["added_wrong"] for o in hb)
+        keep = med[1] <= med[0] + 0.01 and within[1] >= within[0] and wrong < 0.1 * max(added, 1)
+        lines += ["", f"Held out (seeds {', '.join(map(str, HELD_OUT_SEEDS))}, {len(hb)} "
+                  f"states): median {med[0]:.1%} -> {med[1]:.1%}, within 10 % {within[0]} -> "
+                  f"{within[1]}, {wrong} of {added} beads placed off: the new reading is "
+                  f"{'kept' if keep else 'NOT kept'} by the stated rule."]
+    clear = [o for o in panel if not _unbridged(o)]
+    neither = [o for o in clear if not _hairline(o)]
     lines += ["", f"Against the targets at 8 px: {_verdict(n8, l8)}.",
               f"Without the {len(panel) - len(clear)} states whose miss is the unbridged "
               f"contacts (marked in the tables; the rule: the module docstring): "
-              f"{_verdict([o['N_err'] for o in clear], [o['L_err'] for o in clear])}."]
+              f"{_verdict([o['N_err'] for o in clear], [o['L_err'] for o in clear])}.",
+              f"Without those and the {len(clear) - len(neither)} whose miss is the "
+              f"hairline closures: "
+              f"{_verdict([o['N_err'] for o in neither], [o['L_err'] for o in neither])}."]
+    for seed in HELD_OUT_SEEDS:
+        group = [o for _, o in held[seed]]
+        if group:
+            kept = [o for o in group if not (_unbridged(o) or _hairline(o))]
+            lines.append(f"Held out, seed {seed}: "
+                         f"{_verdict([o['N_err'] for o in group], [o['L_err'] for o in group])}; "
+                         f"without the {len(group) - len(kept)} set aside: "
+                         f"{_verdict([o['N_err'] for o in kept], [o['L_err'] for o in kept])}.")
     if rows16:
         lines.append(f"At 16 px: {_verdict(n16, l16)}.")
     if robust:
@@ -355,9 +443,10 @@ def main(argv=None) -> int:
     if robust_rows:
         lines += ["", "## Robustness and blur (the loop panel's cases)", "",
                   table(HEADER, robust_rows)]
-    if held:
-        lines += ["", f"## Held out: the disordered states at seed {HELD_OUT_SEED}, 8 px", "",
-                  table(HEADER_BONDS, [_row_bonds(label, o) for label, o in held])]
+    for seed in HELD_OUT_SEEDS:
+        if held[seed]:
+            lines += ["", f"## Held out: the disordered states at seed {seed}, 8 px", "",
+                      table(HEADER_BONDS, [_row_bonds(label, o) for label, o in held[seed]])]
     if cadence_rows:
         lines += ["", "## Cadence: drying increments between frames, against error and time",
                   "", "Wall time: rendering and reading the whole time lapse (8 px).", "",
