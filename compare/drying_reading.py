@@ -18,9 +18,12 @@ both, so :func:`read_drying` reads the network the way the simulation defines it
    ``N_cells``, lengths are the rule's (outline plus power-diagram edges between
    cracked neighbours).
 
-Beads not found in the wet frame, or lost on the way, are left out of the dried frame;
-each leaves a hole, which the rule reads as a pore or, next to a broken bond, a crack.
-The reading reports how many were lost. It lives in ``compare`` because it uses both
+A bead lost on the way (it jumped further than the tracker follows where a crack
+opened beside it, or the dried frame's finder missed it) is sought in the dried frame
+where its bonded neighbours carried it (:func:`_recover`). Beads not found in the wet
+frame, or lost and not found again, are left out of the dried frame; each leaves a
+hole, which the rule reads as a pore or, next to a broken bond, a crack. The reading
+reports how many were lost. It lives in ``compare`` because it uses both
 ``crackvision`` (the image) and ``dem`` (the rule): one definition of a crack for the
 simulation and the image.
 """
@@ -223,15 +226,19 @@ def _recover(positions, dried_found, bonds, radius, search=None, *,
         if len(mates):
             move = (positions[-1, mates] - positions[f, mates]).mean(axis=0)
             guess[n] = positions[f, k] + move
-    followed = cKDTree(positions[-1][seen[-1]])
+
+    def unplaced():
+        return np.flatnonzero(np.isfinite(guess).all(axis=1)
+                              & ~np.isfinite(positions[-1, lost]).all(axis=1))
 
     def place(candidates, within):
-        """Link the unplaced predictions to the clear ``candidates``; True where placed."""
+        """Link the unplaced predictions to those ``candidates`` [px] that are clear of
+        every bead in the dried frame so far (the ones just placed included)."""
         candidates = np.asarray(candidates, float).reshape(-1, 2)
-        candidates = candidates[followed.query(candidates)[0] >= clear * radius] \
-            if len(candidates) else candidates
-        todo = np.flatnonzero(np.isfinite(guess).all(axis=1)
-                              & ~np.isfinite(positions[-1, lost]).all(axis=1))
+        dried = positions[-1][np.isfinite(positions[-1]).all(axis=1)]
+        if len(candidates):
+            candidates = candidates[cKDTree(dried).query(candidates)[0] >= clear * radius]
+        todo = unplaced()
         if len(candidates) == 0 or len(todo) == 0:
             return
         match = link(guess[todo], candidates, within * radius)
@@ -240,10 +247,8 @@ def _recover(positions, dried_found, bonds, radius, search=None, *,
 
     taken = link(positions[-1], dried_found, 0.5 * radius)
     place(np.delete(dried_found, taken[taken >= 0], axis=0), reach)
-    if search is not None:
-        todo = np.isfinite(guess).all(axis=1) & ~np.isfinite(positions[-1, lost]).all(axis=1)
-        if todo.any():
-            place(search(guess[todo]), 0.5)
+    if search is not None and len(unplaced()):
+        place(search(guess[unplaced()]), 0.5)
 
 
 def read_drying(images, radius_px: float, *, pixel_um: float | None = None,

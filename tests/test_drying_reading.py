@@ -205,6 +205,14 @@ def test_a_lost_bead_no_finder_saw_is_sought_again_near_its_prediction():
     _recover(far, np.array([[10.0, 0], [40, 0]]), bonds, radius,
              lambda g: np.array([[25.0 + 0.6 * radius, 0]]))
     assert np.isnan(far[-1, 1]).all()
+    # What the search finds must be clear of the beads placed just before it too: two
+    # lost beads in a row, the first placed at 25.5 px; the search's ring at 37 px, 1.5
+    # radii from it, is not a bead.
+    pair = np.array([[[0.0, 0], [15, 0], [30, 0], [45, 0]],
+                     [[10, 0], [nan, nan], [nan, nan], [55, 0]]])
+    _recover(pair, np.array([[10.0, 0], [25.5, 0], [55, 0]]), np.array([[0, 1], [1, 2], [2, 3]]),
+             radius, lambda g: np.array([[37.0, 0]]))
+    assert pair[-1, 1].tolist() == [25.5, 0] and np.isnan(pair[-1, 2]).all()
     # Nothing lost: the search is never run.
     whole = positions.copy()
     whole[1, 1] = [25, 0]
