@@ -65,7 +65,7 @@ and marked so, if it is within 10 % of ``N_cells`` with those bonds counted inta
 (``N_visible``). Verdicts are given with all states, without the unbridged ones, and
 without both kinds.
 
-    python benchmarks/bench_loop_timelapse.py            # about 60 min, 2 workers on 2 cores
+    python benchmarks/bench_loop_timelapse.py            # about 55 min, 2 workers on 2 cores
     python benchmarks/bench_loop_timelapse.py --quick    # 4 states, about 1 min
 """
 
