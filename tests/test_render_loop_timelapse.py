@@ -40,21 +40,20 @@ def test_a_time_lapse_reads_the_state_s_n_cells_at_8_px(label):
     assert abs(n_err) <= N_TOL, f"{label}: N {n_err:+.1%}"
 
 
-#: dis-f (delta_hat 0.3, few cracks: N_cells 251) at 16 px: the wet frame reads as
-#: contacts 23 neighbour pairs that the jammed preparation left unbonded (touching, or
-#: a hair apart); the dried frame, with the gap-rise test, reads them open (gaps of
-#: 0.07-0.15 radii), and the reading counts them as broken bonds where the run has
-#: never-bonded pairs (N -15%; -6% with session 24's reading, which took them for
-#: intact). No wet micrograph tells those pairs from bonded ones:
-#: benchmarks/results/findings.md, session 25.
-AMBIGUOUS_AT_16_PX = {"dis-f"}
+def test_beads_lost_where_cracks_open_are_found_again():
+    # dis-f (delta_hat 0.3, few cracks: N_cells 251) loses four of its 583 followed beads
+    # on the way at 8 px: two leave their bonded neighbours where a crack opens and are
+    # predicted 0.7-1.1 radii off, two sit beside a stronger false ring in the dried
+    # frame. Each hole reads as crack: N was 10% low when they were sought within half
+    # a radius only (session 26; benchmarks/results/findings.md, session 27).
+    n_err, l_err, reading = _loop(SETS["dis-f"], 8.0)
+    assert reading.beads_lost == 0
+    assert abs(n_err) <= 0.05, f"dis-f: N {n_err:+.1%}"
+    assert abs(l_err) <= L_TOL, f"dis-f: L_c {l_err:+.1%}"
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("label", [
-    pytest.param(label, marks=pytest.mark.xfail(
-        strict=True, reason="unbonded wet near-contacts (AMBIGUOUS_AT_16_PX)"))
-    if label in AMBIGUOUS_AT_16_PX else label for label in sorted(SETS)])
+@pytest.mark.parametrize("label", sorted(SETS))
 def test_every_loop_set_reads_within_the_bounds_at_16_px(label):
     n_err, l_err, _ = _loop(SETS[label], 16.0)
     assert abs(l_err) <= L_TOL, f"{label}: L_c {l_err:+.1%}"
