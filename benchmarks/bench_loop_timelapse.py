@@ -112,16 +112,16 @@ def session26_reading(images, px_wet, *, track_px=TRACK_PX):
 def visible_cells(frame):
     """``N_cells`` of a recorded frame with the broken bonds closed to under the crack
     rule's ``min_crack_gap`` counted intact: what the rule itself calls closed."""
-    from dem.crack_size import CRACK_RULE, crack_network, crack_size
-    from dem.result import cluster_labels
+    from dem.crack_size import CRACK_RULE
+    from dem.time_lapse import _last_frame_truth
 
     pos, radii = np.asarray(frame["positions"], float), np.asarray(frame["radii"], float)
     bonds = np.asarray(frame["bonds"], np.int64).reshape(-1, 2)
     gap = np.linalg.norm(pos[bonds[:, 0]] - pos[bonds[:, 1]], axis=1) - radii[bonds].sum(1)
     intact = np.asarray(frame["intact"], bool) | (gap < CRACK_RULE["min_crack_gap"]
                                                   * radii.mean())
-    labels = cluster_labels(len(pos), bonds, intact)
-    return crack_size(crack_network(pos, radii, labels, bonds, intact), radii)["N_cells"]
+    # The time lapse's own truth (the rule on the exact frame), with those bonds intact.
+    return _last_frame_truth(dict(frame, intact=intact), 1.0, 1.0)["N_cells"]
 
 
 def _placed(reading, lapse, px_wet):

@@ -413,10 +413,15 @@ def read_drying(images, radius_px: float, *, pixel_um: float | None = None,
         def search(guesses):
             # Weaker rings (the finder's share for a bead with room) within half a
             # radius of each prediction: a bead beside a crack's light correlates less.
-            yy, xx = np.ogrid[:last.shape[0], :last.shape[1]]
             region = np.zeros(last.shape[:2], bool)
             for x, y in guesses:
-                region |= (xx - x) ** 2 + (yy - y) ** 2 <= (0.5 * r) ** 2
+                # The disc of half a radius, drawn in its own box only.
+                rows = slice(max(0, int(np.floor(y - 0.5 * r))),
+                             min(region.shape[0], int(np.ceil(y + 0.5 * r)) + 1))
+                cols = slice(max(0, int(np.floor(x - 0.5 * r))),
+                             min(region.shape[1], int(np.ceil(x + 0.5 * r)) + 1))
+                yy, xx = np.ogrid[rows, cols]
+                region[rows, cols] |= (xx - x) ** 2 + (yy - y) ** 2 <= (0.5 * r) ** 2
             c, c_r = find_beads(last, r, region=region, scales=near,
                                 **{**find, "min_score": ROOM_SCORE_SHARE * find["min_score"]})
             if refine and len(c):
