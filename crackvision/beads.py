@@ -37,9 +37,9 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["CONTACT_RATIO", "CONTACT_SPAN", "GAP_RISE", "MIN_SCORE", "NOISE_SIGMAS",
-           "RING_SCALES", "ROOM", "ROOM_SCORE_SHARE", "find_beads", "gap_rise",
-           "image_noise", "neighbour_pairs", "radius_from_contacts", "read_contacts",
-           "refine_centres"]
+           "RING_SCALES", "ROOM", "ROOM_OF_SPACING", "ROOM_SCORE_SHARE", "find_beads",
+           "gap_rise", "image_noise", "neighbour_pairs", "radius_from_contacts",
+           "read_contacts", "refine_centres"]
 
 #: A pair touches when the brightest point across its gap stays below this multiple of
 #: its beads' own level (bead-free background reads about 1.7 times it in brightfield).
@@ -80,6 +80,13 @@ MIN_SCORE = 0.2
 #: compressed wet contact's overlap) and from the other weak peaks taken.
 ROOM_SCORE_SHARE = 0.6
 ROOM = 1.7
+#: ... or this share of the strong beads' median centre spacing where that is less
+#: (1.7 of 1.9 radii): a packing compressed by ``delta_hat`` 0.36 has its wet beads
+#: 1.5-1.6 radii apart, so :data:`ROOM` leaves no room anywhere in it, and its beads,
+#: whose rims overlap, ring weakly (session 28).
+ROOM_OF_SPACING = 0.9
+#: ... measured where at least this many strong beads were found.
+ROOM_SPACING_BEADS = 7
 #: ... and has two stronger beads within this many expected radii (touching reach).
 ROOM_NEIGHBOURS_REACH = 2.3
 #: Least distance between two bead centres [expected radii]. Touching beads sit two
@@ -255,13 +262,18 @@ def find_beads(image, radius_px: float, *, region=None, min_score: float = MIN_S
         from scipy.spatial import cKDTree
 
         tree = cKDTree(beads.astype(float))
-        weak = weak[tree.query(weak.astype(float))[0] >= ROOM * r]
+        room = ROOM * r
+        if len(beads) >= ROOM_SPACING_BEADS:
+            # The packing's own spacing: a compressed packing's beads sit closer.
+            spacing = float(np.median(tree.query(beads.astype(float), 2)[0][:, 1]))
+            room = min(room, ROOM_OF_SPACING * spacing)
+        weak = weak[tree.query(weak.astype(float))[0] >= room]
         # ... and held among beads, as a bead of the packing is: two of them within
         # touching reach (the correlation's noise outside the packing is not).
         near = tree.query_ball_point(weak.astype(float), ROOM_NEIGHBOURS_REACH * r,
                                      return_length=True) if len(weak) else np.zeros(0)
         weak = weak[np.asarray(near) >= 2]
-        weak = _strongest_apart(weak, score[weak[:, 0], weak[:, 1]], ROOM * r)
+        weak = _strongest_apart(weak, score[weak[:, 0], weak[:, 1]], room)
         beads = np.concatenate([beads, weak])
     peaks = beads
     peaks = peaks[np.lexsort((peaks[:, 1], peaks[:, 0]))]

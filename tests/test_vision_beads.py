@@ -287,3 +287,29 @@ def test_every_bead_of_a_wet_lattice_at_20_px_is_found():
                                   px_per_wet_radius=px)
     missed, extra = _missed_and_extra(lapse.images[0], lapse.centres_px[0], px)
     assert missed <= 1 and extra <= 1
+
+
+def test_weak_beads_of_a_compressed_wet_packing_are_found_at_its_own_spacing(monkeypatch):
+    # The paper's Fig. 1e class (delta_hat 21/59) prepared as a random packing: its wet
+    # beads overlap to 1.5-1.6 radii apart, their rims are cut and some ring under
+    # MIN_SCORE. ROOM (1.7 radii) leaves no room anywhere in such a packing; room measured
+    # against the strong beads' own spacing finds them, and takes no false peak.
+    import crackvision.beads as cb
+    from dem.drying import build_packing
+
+    px = 8 * 8.5 ** (1 / 3)
+    counts, default = {}, cb.ROOM_OF_SPACING
+    for share in (default, np.inf):   # np.inf: room is ROOM alone
+        monkeypatch.setattr(cb, "ROOM_OF_SPACING", share)
+        missed = extra = 0
+        for seed in (2, 3):
+            p = build_packing(dem.Params(phi=8.5, delta_hat=21 / 59, friction=0.0025,
+                                         disk_radius=13, seed=seed, disordered=True))
+            lapse = dem.render_time_lapse([dict(positions=p.positions, radii=p.radii)],
+                                          px_per_wet_radius=px)
+            m, e = _missed_and_extra(lapse.images[0], lapse.centres_px[0], px)
+            missed, extra = missed + m, extra + e
+        counts[share] = missed, extra
+    (missed, extra), (missed_fixed, extra_fixed) = counts[default], counts[np.inf]
+    assert missed <= 2 and missed_fixed >= missed + 5
+    assert extra <= extra_fixed
