@@ -65,7 +65,25 @@ and marked so, if it is within 10 % of ``N_cells`` with those bonds counted inta
 (``N_visible``). Verdicts are given with all states, without the unbridged ones, and
 without both kinds.
 
-    python benchmarks/bench_loop_timelapse.py            # about 55 min, 2 workers on 2 cores
+Stated before session 28's run (written after scratch reads of ten recorded states: the
+nine of session 27's scratch and fig1e-H16-dis at seed 12). The finder misses weakly
+ringing beads of compressed wet packings: at ``delta_hat`` 0.36 the wet beads sit
+1.5-1.6 radii apart, so no spot in the packing is ``crackvision.beads.ROOM`` (1.7 radii)
+from every strong bead, and the weaker-ring rule never applies there. Session 28 measures
+the room against the strong beads' own median spacing (``ROOM_OF_SPACING`` of it where
+that is less than ``ROOM``; a no-op for packings whose beads sit 1.9 or more radii apart,
+so in every dried frame). It is compared with session 27's reading (room ``ROOM`` alone,
+``session27_reading``) at 8 px, and kept by session 27's rule on the held-out states:
+the median ``|N err|`` rises by at most a point, no fewer are within 10 %, and under a
+tenth of the beads it follows that session 27's did not lie over half a radius from
+their true dried positions. The held-out states are seeds 11 and 12, both read before
+(by session 27's reading, and in scratch by this one at seed 12 on fig1e-H16-dis), and
+seed 13, whose `N` no session has read (a scratch count of the finder's misses on the
+wet frames of two seed-13 packings, 3 against 12 beads, was seen before this was
+written). The verdict at seed 13 is reported on its own. The targets and the rules for
+setting a state aside are unchanged.
+
+    python benchmarks/bench_loop_timelapse.py            # about 70 min, 2 workers on 2 cores
     python benchmarks/bench_loop_timelapse.py --quick    # 4 states, about 1 min
 """
 
@@ -92,8 +110,10 @@ from _report import table, write  # noqa: E402
 CADENCE = 5
 #: Seed of the held-out disordered packings (the panel's are at seeds 0 and 1).
 HELD_OUT_SEED = 11
-#: The held-out seeds read: ``HELD_OUT_SEED`` and one first read in session 27.
-HELD_OUT_SEEDS = (HELD_OUT_SEED, 12)
+#: The held-out seeds read: ``HELD_OUT_SEED`` and those first read in sessions 27 and 28.
+HELD_OUT_SEEDS = (HELD_OUT_SEED, 12, 13)
+#: The reading the current one is compared with (``previous_reading``).
+PREVIOUS = "session 27"
 
 
 def session26_reading(images, px_wet, *, track_px=TRACK_PX):
@@ -107,6 +127,24 @@ def session26_reading(images, px_wet, *, track_px=TRACK_PX):
         return read_drying(images, px_wet, track_px=track_px)
     finally:
         dr._recover = saved
+
+
+def session27_reading(images, px_wet, *, track_px=TRACK_PX):
+    """``read_drying`` as session 27 read: a weaker ring is a bead only where it is
+    ``crackvision.beads.ROOM`` radii from every strong bead, however closely the
+    packing's beads sit (room not measured against their spacing)."""
+    import crackvision.beads as cb
+
+    saved = cb.ROOM_OF_SPACING
+    cb.ROOM_OF_SPACING = np.inf
+    try:
+        return read_drying(images, px_wet, track_px=track_px)
+    finally:
+        cb.ROOM_OF_SPACING = saved
+
+
+#: The reading this one is compared with.
+previous_reading = session27_reading
 
 
 def visible_cells(frame):
@@ -125,15 +163,18 @@ def visible_cells(frame):
 
 
 def _placed(reading, lapse, px_wet):
-    """(K,) the distance [dried radii] of each wet bead's dried position from its true
-    one (NaN where it was not followed or has no true bead within half a radius)."""
+    """(M,) the distance [dried radii] of each true bead's dried position as read from
+    its true one: NaN where no wet bead was found within half a radius of it, or the one
+    found was not followed. Per true bead, so that two readings that find different wet
+    beads compare."""
     from crackvision.tracking import link
 
     truth = link(reading.positions[0], lapse.centres_px[0], 0.5 * px_wet)
-    off = np.full(len(truth), np.nan)
+    off = np.full(len(lapse.centres_px[0]), np.nan)
     ok = truth >= 0
-    off[ok] = np.linalg.norm(reading.positions[-1, ok] - lapse.centres_px[-1][truth[ok]],
-                             axis=1) / reading.radius_dried_px
+    off[truth[ok]] = np.linalg.norm(reading.positions[-1, ok]
+                                    - lapse.centres_px[-1][truth[ok]],
+                                    axis=1) / reading.radius_dried_px
     return off
 
 
@@ -151,7 +192,7 @@ def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
             track_px=TRACK_PX, before=False, run_bonds=False, **look):
     """Simulate one state (or take ``recorded`` = (result, frames)) and read its time
     lapse at each cadence (``look``: :func:`dem.render_time_lapse` camera options;
-    ``before``: also with session 26's reading, :func:`session26_reading`, as
+    ``before``: also with the previous reading, :func:`previous_reading`, as
     ``N_err_before`` and ``L_err_before``, and the beads this reading places that it did
     not, ``added``, with those over half a radius from their true positions,
     ``added_wrong``; ``run_bonds``: also with the run's own wet bonds, as
@@ -187,7 +228,7 @@ def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
                         intact_true=int(result.intact.sum()), t_render=t1 - t0,
                         t_read=t2 - t1, N_err_visible=reading.N / n_visible - 1))
         if before:
-            old = session26_reading(lapse.images, px_wet, track_px=track_px)
+            old = previous_reading(lapse.images, px_wet, track_px=track_px)
             now_off, old_off = _placed(reading, lapse, px_wet), _placed(old, lapse, px_wet)
             added = np.isfinite(now_off) & ~np.isfinite(old_off)
             out[-1].update(N_err_before=old.N / n_true - 1,
@@ -359,7 +400,7 @@ def main(argv=None) -> int:
                     for name, group in [(f"{len(panel)} states", panel)] +
                     [(f"held out (seed {seed})", [o for _, o in held[seed]])
                      for seed in HELD_OUT_SEEDS if held[seed]]
-                    for name, tag in ((f"{name}, session 26's reading", "_before"),
+                    for name, tag in ((f"{name}, {PREVIOUS}'s reading", "_before"),
                                       (f"{name}, this reading", ""))]
     lines = [
         f"{len(panel)} states of the loop panel, each drawn as a time lapse (a frame every "
@@ -392,13 +433,13 @@ def main(argv=None) -> int:
               f"{len(cover)} states at 8 px and in the robustness cases, twice it on "
               f"{np.mean([o['covered2'] for o in cover]):.0%} (a standard uncertainty: 68% "
               "and 95%)."]
-    lines += ["", "## Session 26's reading against this one (8 px)", "",
-              "Session 26's: a bead lost on the way sought within half a radius of where "
-              "its bonded neighbours carried it; this one up to `RECOVER_REACH` radii, "
-              "among the beads clear of the followed ones by `RECOVER_CLEAR` radii, then "
-              "as a weaker ring within half a radius (the module docstring; rule for "
-              "keeping it stated there before the run). `placed`: beads this reading "
-              "follows to the dried frame that session 26's did not; `off`: of them, more "
+    lines += ["", f"## {PREVIOUS.capitalize()}'s reading against this one (8 px)", "",
+              f"{PREVIOUS.capitalize()}'s: a weaker ring taken as a bead only where it is "
+              "`crackvision.beads.ROOM` radii from every strong bead; this one also where "
+              "it is `ROOM_OF_SPACING` of the strong beads' median spacing from them, if "
+              "that is less (compressed wet packings; the module docstring, with the rule "
+              "for keeping it, stated there before the run). `placed`: beads this reading "
+              f"follows to the dried frame that {PREVIOUS}'s did not; `off`: of them, more "
               "than half a radius from their true dried position.", "",
               table(("reading", "median |N err|", "worst", "within 5%", "within 10%",
                      "median |L_c err|"), compare_rows)]
