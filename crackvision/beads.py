@@ -203,7 +203,9 @@ def find_beads(image, radius_px: float, *, region=None, min_score: float = MIN_S
         everywhere by default.
     min_score : float
         Least normalised correlation (-1..1) with the ring that counts as a bead;
-        :data:`ROOM_SCORE_SHARE` of it where a whole bead has room (:data:`ROOM`).
+        :data:`ROOM_SCORE_SHARE` of it where a whole bead has room (:data:`ROOM`, or
+        :data:`ROOM_OF_SPACING` of the strong beads' median spacing where that is less:
+        a compressed packing's beads sit closer).
     scales : sequence of float
         Ring radii tried, in units of ``radius_px``.
     polarity : {"bright", "dark"}

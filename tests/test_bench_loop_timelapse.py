@@ -11,7 +11,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 
 import dem  # noqa: E402
 from dem.time_lapse import _last_frame_truth  # noqa: E402
-from bench_loop_timelapse import visible_cells  # noqa: E402
+from bench_loop_timelapse import _placed, visible_cells  # noqa: E402
 
 
 def _split_lattice(shift=0.0, turn=0.0):
@@ -57,3 +57,22 @@ def test_a_crack_closed_or_open_all_along_reads_as_the_truth():
         frame, gaps = _split_lattice(shift=shift)
         assert (gaps < 0.1 * frame["radii"].mean()).all() == (shift < 0.1)
         assert visible_cells(frame) == pytest.approx(_n_cells(frame), rel=1e-12)
+
+
+def test_placed_is_per_true_bead_whatever_wet_beads_a_reading_found():
+    # Three true beads. One reading found all three in the wet frame (in another order)
+    # and followed two, one of them a radius off; another found only the first and the
+    # third. Each distance lands on its true bead, in dried radii.
+    from types import SimpleNamespace
+
+    wet = np.array([[10.0, 10.0], [30.0, 10.0], [50.0, 10.0]])
+    dried = wet + [1.0, 0.0]
+    lapse = SimpleNamespace(centres_px=[wet, dried])
+    nan = np.nan
+    first = SimpleNamespace(positions=np.array([[wet[2], wet[0], wet[1]],
+                                                [dried[2] + [0, 4.0], dried[0], [nan, nan]]]),
+                            radius_dried_px=4.0)
+    second = SimpleNamespace(positions=np.array([[wet[0], wet[2]], [dried[0], [nan, nan]]]),
+                             radius_dried_px=4.0)
+    np.testing.assert_array_equal(_placed(first, lapse, 8.0), [0.0, nan, 1.0])
+    np.testing.assert_array_equal(_placed(second, lapse, 8.0), [0.0, nan, nan])
