@@ -8,14 +8,16 @@ compressed by ``delta_hat`` 0.36, so the rims of its beads are cut by their neig
 overlaps, and the ring template scores the missed ones near ``MIN_SCORE``.
 
 This study draws the wet frame of every loop state (the 36 of the panel, and the
-disordered ones at the two held-out seeds of ``bench_loop_timelapse.py``) as the
+disordered ones at the held-out seeds of ``bench_loop_timelapse.py``) as the
 time-lapse benchmark draws it: the packing as prepared (``dem.drying.build_packing``,
 the run's step 0), 8 ``Phi**(1/3)`` px per wet radius, 2000 photons, blur 0.8 px. It
 then runs ``crackvision.beads.find_beads`` at the least ring correlation ``MIN_SCORE``
 and two lower ones. Each true bead with no bead found within half a radius is missed,
 and each bead found with no true bead within half a radius is extra. No rule was stated
-for it; it changes nothing. A lower threshold for the wet frame alone would be a change
-to the reading, to be stated and run on the whole time-lapse panel.
+for it; it changes nothing. Session 28 measured the finder's room for a weaker ring
+against the packing's own spacing (``crackvision.beads.ROOM_OF_SPACING``), which took
+the misses at the default from 83 to 48 with no extra bead on the 36 states and seeds 11
+and 12; the results file is the finder as it now is.
 
     python benchmarks/study_wet_finding.py        # about 30 s on 2 cores
 """
