@@ -18,6 +18,12 @@ sets prepared ``"pendular"`` the wet frame's contacts match the run's bonds (bon
 within 5% of the run's) and the median ``|N err|`` at 8 px falls by at least a third
 against ``"jammed"``. Both are reported, whichever way it goes.
 
+Session 26's run did not meet it (median 3.8 % jammed, 5.1 % pendular). The pendular
+packings at ``delta_hat`` 0.3-0.36 overlap by 0.3-0.45 radii, and their wet frames hid
+up to 15 beads from the finder, each a hole. Session 28 gave the finder room for a weak
+ring at the packing's own spacing (``crackvision.beads.ROOM_OF_SPACING``) and reran this
+study unchanged, with the same criterion, stated again here before the rerun.
+
     python benchmarks/study_wet_bonds.py            # about 10 min on one core
 """
 
