@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+import multiprocessing
 import os
 import platform
 import sys
@@ -60,3 +62,24 @@ def write(name, title, body):
     print(text)
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / f"{name}.md").write_text(text, encoding="utf-8")
+
+
+def _workers(text):
+    n = int(text)
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
+    return n
+
+
+def add_workers(parser, default=2):
+    """Add ``--workers`` (processes, one task each at a time) to ``parser``."""
+    parser.add_argument("--workers", type=_workers, default=default,
+                        help=f"processes, one state each at a time (default {default}; "
+                             "the rows do not depend on it)")
+
+
+def spawn_map(function, tasks, workers):
+    """``[function(t) for t in tasks]`` in ``workers`` spawned processes (fresh
+    interpreters: no state leaks from one study into the next), in the tasks' order."""
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        return pool.map(function, tasks, chunksize=1)

@@ -33,7 +33,6 @@ No rule was stated for it; it changes nothing.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import sys
 import time
 from pathlib import Path
@@ -44,7 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_loop as B  # noqa: E402
-from _report import table, write  # noqa: E402
+from _report import add_workers, spawn_map, table, write  # noqa: E402
 
 SETS = ("ord-a", "dis-a")
 #: Pixels per dried bead radius.
@@ -168,14 +167,11 @@ HEADER = ("state", "px per dried radius", "photons", "blur [px]",
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--workers", type=int, default=2)
+    add_workers(ap)
     args = ap.parse_args(argv)
-    if args.workers < 1:
-        ap.error("--workers must be at least 1")
     tasks = [(label, px, photons, blur) for label in SETS for px in PXS
              for photons, blur in CAMERAS]
-    with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
-        rows = pool.map(read_state, tasks, chunksize=1)
+    rows = spawn_map(read_state, tasks, args.workers)
     write("centre_accuracy", "Bead centres against resolution, noise and blur (issue 13)",
           "\n".join([
               "The dried frames of two loop states drawn by the time-lapse camera; the "

@@ -26,7 +26,6 @@ beads it adds) and improves the held-out seed.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import sys
 from pathlib import Path
 
@@ -37,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_loop as B  # noqa: E402
 from bench_loop_timelapse import CADENCE, HELD_OUT_SEED  # noqa: E402
-from _report import table, write  # noqa: E402
+from _report import add_workers, spawn_map, table, write  # noqa: E402
 
 PX = 8.0
 #: Search reach [dried radii]; 0.5 was session 26's reading's.
@@ -118,7 +117,7 @@ def report(rows):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--states", nargs="*", help="only these labels (default: all)")
-    ap.add_argument("--workers", type=int, default=2)
+    add_workers(ap)
     args = ap.parse_args(argv)
     sets = B.LOOP_SETS + B.PAPER_SETS + B.SPAN_SETS
     if args.states:
@@ -126,8 +125,7 @@ def main(argv=None) -> int:
     tasks = [(f"panel:{label}", params) for label, params in sets]
     tasks += [(f"held:{label}", {**params, "seed": HELD_OUT_SEED}) for label, params in sets
               if params.get("disordered")]
-    with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
-        rows = pool.map(read_state, tasks, chunksize=1)
+    rows = spawn_map(read_state, tasks, args.workers)
     write("recover_reach" + ("_subset" if args.states else ""),
           "How far to look for a bead lost on the way (issue 13)", report(rows))
     return 0

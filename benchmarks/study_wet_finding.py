@@ -25,7 +25,6 @@ and 12; the results file is the finder as it now is.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import sys
 from pathlib import Path
 
@@ -36,7 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_loop as B  # noqa: E402
 from bench_loop_timelapse import HELD_OUT_SEEDS  # noqa: E402
-from _report import table, write  # noqa: E402
+from _report import add_workers, spawn_map, table, write  # noqa: E402
 
 #: Pixels per dried bead radius of the panel's time lapses.
 PX = 8.0
@@ -115,16 +114,13 @@ def report(rows):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--workers", type=int, default=2)
+    add_workers(ap)
     args = ap.parse_args(argv)
-    if args.workers < 1:
-        ap.error("--workers must be at least 1")
     sets = B.LOOP_SETS + B.PAPER_SETS + B.SPAN_SETS
     tasks = [("panel", label, params) for label, params in sets]
     tasks += [(f"seed {seed}", label, {**params, "seed": seed}) for seed in HELD_OUT_SEEDS
               for label, params in sets if params.get("disordered")]
-    with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
-        rows = pool.map(read_state, tasks, chunksize=1)
+    rows = spawn_map(read_state, tasks, args.workers)
     write("wet_finding", "How many beads the wet frame hides from the finder (issue 13)",
           report(rows))
     return 0
