@@ -81,7 +81,9 @@ their true dried positions. The held-out states are seeds 11 and 12, both read b
 seed 13, whose `N` no session has read (a scratch count of the finder's misses on the
 wet frames of two seed-13 packings, 3 against 12 beads, was seen before this was
 written). The verdict at seed 13 is reported on its own. The targets and the rules for
-setting a state aside are unchanged.
+setting a state aside are unchanged. (After the run: at 4 px per radius and under 2.4 px
+of blur the found centres of dried beads sit closer than the beads, so some dried frames
+there read differently too; ``results/findings.md``, session 28.)
 
     python benchmarks/bench_loop_timelapse.py            # about 70 min, 2 workers on 2 cores
     python benchmarks/bench_loop_timelapse.py --quick    # 4 states, about 1 min
@@ -94,6 +96,7 @@ import multiprocessing
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -116,21 +119,9 @@ HELD_OUT_SEEDS = (HELD_OUT_SEED, 12, 13)
 PREVIOUS = "session 27"
 
 
-def session26_reading(images, px_wet, *, track_px=TRACK_PX):
-    """``read_drying`` as session 26 read: a bead lost on the way sought within half a
-    radius of its prediction, among every dried bead no track took, and nowhere else."""
-    import compare.drying_reading as dr
-
-    saved = dr._recover
-    dr._recover = lambda p, f, b, r, search=None: saved(p, f, b, r, reach=0.5, clear=0.0)
-    try:
-        return read_drying(images, px_wet, track_px=track_px)
-    finally:
-        dr._recover = saved
-
-
-def session27_reading(images, px_wet, *, track_px=TRACK_PX):
-    """``read_drying`` as session 27 read: a weaker ring is a bead only where it is
+@contextmanager
+def _finder_before_session28():
+    """The finder as before session 28: a weaker ring is a bead only where it is
     ``crackvision.beads.ROOM`` radii from every strong bead, however closely the
     packing's beads sit (room not measured against their spacing)."""
     import crackvision.beads as cb
@@ -138,9 +129,30 @@ def session27_reading(images, px_wet, *, track_px=TRACK_PX):
     saved = cb.ROOM_OF_SPACING
     cb.ROOM_OF_SPACING = np.inf
     try:
-        return read_drying(images, px_wet, track_px=track_px)
+        yield
     finally:
         cb.ROOM_OF_SPACING = saved
+
+
+def session26_reading(images, px_wet, *, track_px=TRACK_PX):
+    """``read_drying`` as session 26 read: a bead lost on the way sought within half a
+    radius of its prediction, among every dried bead no track took, and nowhere else
+    (and the finder as before session 28)."""
+    import compare.drying_reading as dr
+
+    saved = dr._recover
+    dr._recover = lambda p, f, b, r, search=None: saved(p, f, b, r, reach=0.5, clear=0.0)
+    try:
+        with _finder_before_session28():
+            return read_drying(images, px_wet, track_px=track_px)
+    finally:
+        dr._recover = saved
+
+
+def session27_reading(images, px_wet, *, track_px=TRACK_PX):
+    """``read_drying`` as session 27 read: the finder as before session 28."""
+    with _finder_before_session28():
+        return read_drying(images, px_wet, track_px=track_px)
 
 
 #: The reading this one is compared with.

@@ -313,3 +313,18 @@ def test_weak_beads_of_a_compressed_wet_packing_are_found_at_its_own_spacing(mon
     (missed, extra), (missed_fixed, extra_fixed) = counts[default], counts[np.inf]
     assert missed <= 2 and missed_fixed >= missed + 5
     assert extra <= extra_fixed
+
+
+@pytest.mark.parametrize("spacing", [1.9, 2.0])
+def test_room_at_the_packings_spacing_changes_nothing_where_beads_sit_apart(monkeypatch,
+                                                                              spacing):
+    # Beads 1.9 radii apart or more: 0.9 of their spacing is at least ROOM, so the room
+    # is ROOM and the finder finds exactly what it found before the spacing rule.
+    import crackvision.beads as cb
+
+    image, _, _, _ = _lattice_image(8.0, spacing=spacing)
+    now = find_beads(image, 8.0)
+    monkeypatch.setattr(cb, "ROOM_OF_SPACING", np.inf)
+    before = find_beads(image, 8.0)
+    np.testing.assert_array_equal(now[0], before[0])
+    np.testing.assert_array_equal(now[1], before[1])
