@@ -58,3 +58,17 @@ def test_every_loop_set_reads_within_the_bounds_at_16_px(label):
     n_err, l_err, _ = _loop(SETS[label], 16.0)
     assert abs(l_err) <= L_TOL, f"{label}: L_c {l_err:+.1%}"
     assert abs(n_err) <= N_TOL, f"{label}: N {n_err:+.1%}"
+
+
+def test_a_compressed_random_packing_with_every_contact_bonded_reads_within_5_percent():
+    # The paper's Fig. 1e class at H 4 (Phi 8.5, delta_hat 21/59) on a random packing
+    # prepared "pendular", so that every wet contact is a bond and the wet frame shows
+    # the bonds exactly. Its wet beads overlap to 1.5 radii apart; before the finder
+    # measured room for a weak ring against the packing's own spacing it missed beads
+    # there (565 followed where 578 are now), each a hole read as crack, and N read
+    # -11.7 % (benchmarks/results/findings.md, sessions 26 and 28); now -3.3 %.
+    params = dict(phi=8.5, delta_hat=21 / 59, friction=0.005, disk_radius=13, seed=1,
+                  disordered=True, preparation="pendular")
+    n_err, l_err, reading = _loop(params, 8.0)
+    assert abs(n_err) <= 0.05, f"fig1e-H4-dis pendular: N {n_err:+.1%}"
+    assert abs(l_err) <= L_TOL, f"fig1e-H4-dis pendular: L_c {l_err:+.1%}"
