@@ -14,20 +14,20 @@ with and without the panel's blur (0.8 px) and at 2000 and 10^7 photons. In each
 - the centres found (``crackvision.beads.find_beads``) and fitted to the rims
   (``refine_centres``), as the reading takes them: their median distance from the
   true centres [dried radii], and the true beads with none found within half a radius;
-- the same beads drawn apart (every bead at least 4 radii from the others kept, the
-  rest removed): the finder's accuracy where no neighbour's rim enters its window;
+- beads drawn apart (a subset of the packing's beads at least 4 radii from each other,
+  the rest removed): the finder's accuracy where no neighbour's rim enters its window;
 - the contact judgement on the run's intact bonds (``read_contacts``, the reading's
   rule, at the true radius) with the found centres and with the exact ones: intact
   bonds read open;
 - the whole time lapse read by ``compare.drying_reading.read_drying`` (a frame every 5
   increments, this camera): the dried radius it reads over the true one, ``N`` against
   the exact state's ``N_cells``, the same with the dried radius given exactly (the
-  crack rule's gaps are centre distance less the radii: a radius read short opens the
-  hairline closures), and the wall time of the reading.
+  crack rule's gaps are centre distance less the radii, so a radius read short widens
+  every gap), and the wall time of the reading.
 
 No rule was stated for it; it changes nothing.
 
-    python benchmarks/study_centre_accuracy.py        # about 2 min on 2 cores
+    python benchmarks/study_centre_accuracy.py        # about 3 min on 2 cores
 """
 
 from __future__ import annotations
