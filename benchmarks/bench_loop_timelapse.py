@@ -159,6 +159,13 @@ def session27_reading(images, px_wet, *, track_px=TRACK_PX):
 previous_reading = session27_reading
 
 
+def thinned(frames, cadence):
+    """Every ``cadence``-th recorded frame, the wet one first and the dried one always
+    last: the time lapse a camera taking a frame every ``cadence`` increments sees."""
+    kept = list(frames[::cadence])
+    return kept if (len(frames) - 1) % cadence == 0 else kept + [frames[-1]]
+
+
 def visible_cells(frame):
     """``N_cells`` of a recorded frame with the broken bonds closed to under the crack
     rule's ``min_crack_gap`` counted intact: what the rule itself calls closed."""
@@ -219,8 +226,7 @@ def run_one(params, *, px_per_radius=8.0, cadences=(CADENCE,), recorded=None,
     px_wet = px_per_radius * params["phi"] ** (1 / 3)
     out = []
     for cadence in cadences:
-        kept = frames[::cadence] if (len(frames) - 1) % cadence == 0 \
-            else frames[::cadence] + [frames[-1]]
+        kept = thinned(frames, cadence)
         t0 = time.perf_counter()
         lapse = dem.render_time_lapse(kept, px_per_wet_radius=px_wet, **look)
         t1 = time.perf_counter()

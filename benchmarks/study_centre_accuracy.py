@@ -27,7 +27,7 @@ with and without the panel's blur (0.8 px) and at 2000 and 10^7 photons. In each
 
 No rule was stated for it; it changes nothing.
 
-    python benchmarks/study_centre_accuracy.py        # about 3 min on 2 cores
+    python benchmarks/study_centre_accuracy.py        # about 1 min on 2 cores
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_loop as B  # noqa: E402
+from bench_loop_timelapse import CADENCE, thinned  # noqa: E402
 from _report import add_workers, spawn_map, table, write  # noqa: E402
 
 SETS = ("ord-a", "dis-a")
@@ -50,8 +51,6 @@ SETS = ("ord-a", "dis-a")
 PXS = (4.0, 6.0, 8.0, 12.0)
 #: (photons, blur [px]): the panel's camera first.
 CAMERAS = ((2000.0, 0.8), (1e7, 0.8), (2000.0, 0.0))
-#: Drying increments between the time lapse's frames (as the panel's).
-CADENCE = 5
 #: Least distance between the beads kept for the isolated control [mean dried radii].
 APART = 4.0
 
@@ -83,17 +82,24 @@ def _apart(positions, radii):
     return keep
 
 
-def read_state(task):
-    """One state at one resolution and camera: a table row."""
+def read_state(label):
+    """One state, dried once, at every resolution and camera: its table rows."""
     import dem
-    from compare.drying_reading import read_drying
-    from crackvision.beads import GAP_RISE, read_contacts
 
-    label, px, photons, blur = task
     params = dict(B.LOOP_SETS + B.PAPER_SETS + B.SPAN_SETS)[label]
     recorder = dem.FrameRecorder(every=1)
     dem.simulate(dem.Params(**params), observer=recorder)
     frames = recorder.finish()
+    return [_read_drawn(label, params, frames, px, photons, blur)
+            for px in PXS for photons, blur in CAMERAS]
+
+
+def _read_drawn(label, params, frames, px, photons, blur):
+    """The state's frames drawn at one resolution and camera, read: a table row."""
+    import dem
+    from compare.drying_reading import read_drying
+    from crackvision.beads import GAP_RISE, read_contacts
+
     px_wet = px * params["phi"] ** (1 / 3)
     look = dict(photons=photons, blur_px=blur)
     wet, dried = frames[0], frames[-1]
@@ -121,8 +127,7 @@ def read_state(task):
     lone_template, lone_refined, _, _, _ = _centre_errors(
         lone.images[-1], lone.centres_px[-1], float(np.median(lone.radii_px[-1])))
 
-    kept = frames[::CADENCE] if (len(frames) - 1) % CADENCE == 0 \
-        else frames[::CADENCE] + [frames[-1]]
+    kept = thinned(frames, CADENCE)
     film = dem.render_time_lapse(kept, px_per_wet_radius=px_wet, **look)
     images = list(film.images)
     t0 = time.perf_counter()
@@ -169,9 +174,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_workers(ap)
     args = ap.parse_args(argv)
-    tasks = [(label, px, photons, blur) for label in SETS for px in PXS
-             for photons, blur in CAMERAS]
-    rows = spawn_map(read_state, tasks, args.workers)
+    rows = [row for rows in spawn_map(read_state, list(SETS), args.workers) for row in rows]
     write("centre_accuracy", "Bead centres against resolution, noise and blur (issue 13)",
           "\n".join([
               "The dried frames of two loop states drawn by the time-lapse camera; the "

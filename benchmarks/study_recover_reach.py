@@ -35,7 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_loop as B  # noqa: E402
-from bench_loop_timelapse import CADENCE, HELD_OUT_SEED  # noqa: E402
+from bench_loop_timelapse import CADENCE, HELD_OUT_SEED, thinned  # noqa: E402
 from _report import add_workers, spawn_map, table, write  # noqa: E402
 
 PX = 8.0
@@ -54,8 +54,7 @@ def read_state(task):
     rec = dem.FrameRecorder(every=1)
     dem.simulate(dem.Params(**params), observer=rec)
     frames = rec.finish()
-    kept = frames[::CADENCE] if (len(frames) - 1) % CADENCE == 0 \
-        else frames[::CADENCE] + [frames[-1]]
+    kept = thinned(frames, CADENCE)
     px_wet = PX * params["phi"] ** (1 / 3)
     lapse = dem.render_time_lapse(kept, px_per_wet_radius=px_wet)
     n_true = lapse.truth["N_cells"]

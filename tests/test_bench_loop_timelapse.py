@@ -76,3 +76,11 @@ def test_placed_is_per_true_bead_whatever_wet_beads_a_reading_found():
                              radius_dried_px=4.0)
     np.testing.assert_array_equal(_placed(first, lapse, 8.0), [0.0, nan, 1.0])
     np.testing.assert_array_equal(_placed(second, lapse, 8.0), [0.0, nan, nan])
+
+
+def test_thinned_keeps_every_nth_frame_and_always_the_dried_one():
+    from bench_loop_timelapse import thinned
+
+    assert thinned(list(range(11)), 5) == [0, 5, 10]
+    assert thinned(list(range(12)), 5) == [0, 5, 10, 11]
+    assert thinned(list(range(3)), 1) == [0, 1, 2]
